@@ -1,0 +1,95 @@
+//! glTF 2.0 metallic-roughness BRDF, as the specification's Appendix B writes it:
+//!
+//! ```text
+//! alpha = roughness^2
+//! D   = alpha^2 / (pi ((n·h)^2 (alpha^2 - 1) + 1)^2)
+//! Vis = 1 / ((|n·l| + sqrt(alpha^2 + (1 - alpha^2)(n·l)^2)) (|n·v| + sqrt(alpha^2 + (1 - alpha^2)(n·v)^2)))
+//! specular = Vis D
+//! metal      = specular (c + (1 - c)(1 - |v·h|)^5)                   (conductor_fresnel, f0 = base colour)
+//! dielectric = mix(c / pi, specular, 0.04 + 0.96 (1 - |v·h|)^5)     (fresnel_mix, ior 1.5)
+//! f = mix(dielectric, metal, metallic)
+//! ```
+//!
+//! `c` is the channel's base colour. Smooth part: `(1 - metallic)(1 - F_dielectric) c / pi`;
+//! lobe: `((1 - metallic) F_dielectric + metallic F_metal) Vis D`.
+
+use glam::DVec3;
+use std::f64::consts::{FRAC_1_PI, PI};
+
+use super::{MIN_ROUGHNESS, schlick};
+use crate::Result;
+use crate::error::check_range;
+
+/// Dielectric f0 of the glTF specification (ior = 1.5).
+const DIELECTRIC_F0: f64 = 0.04;
+
+/// glTF metallic-roughness parameters for one channel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GltfPbr {
+    /// Base colour of this channel, linear, `[0, 1]`.
+    pub base: f64,
+    /// `[0, 1]`.
+    pub metallic: f64,
+    /// Perceptual roughness, `[0, 1]`; values below [`MIN_ROUGHNESS`] are raised to it.
+    pub roughness: f64,
+}
+
+impl GltfPbr {
+    pub fn new(base: f64, metallic: f64, roughness: f64) -> Result<Self> {
+        check_range("base colour", base, 0.0, 1.0)?;
+        check_range("metallic", metallic, 0.0, 1.0)?;
+        check_range("roughness", roughness, 0.0, 1.0)?;
+        Ok(Self {
+            base,
+            metallic,
+            roughness: roughness.max(MIN_ROUGHNESS),
+        })
+    }
+
+    /// GGX alpha = roughness^2.
+    #[inline]
+    pub fn alpha(&self) -> f64 {
+        self.roughness * self.roughness
+    }
+
+    #[inline]
+    fn fresnel_weight(&self, vh: f64) -> f64 {
+        (1.0 - self.metallic) * schlick(DIELECTRIC_F0, vh) + self.metallic * schlick(self.base, vh)
+    }
+
+    #[inline]
+    fn vis(&self, nl: f64, nv: f64) -> f64 {
+        let a2 = self.alpha() * self.alpha();
+        let gl = nl + (a2 + (1.0 - a2) * nl * nl).sqrt();
+        let gv = nv + (a2 + (1.0 - a2) * nv * nv).sqrt();
+        1.0 / (gl * gv)
+    }
+
+    pub(super) fn smooth(&self, l: DVec3, v: DVec3) -> f64 {
+        if self.metallic >= 1.0 {
+            return 0.0;
+        }
+        let h = (l + v).normalize_or_zero();
+        let vh = v.dot(h).abs();
+        (1.0 - self.metallic) * (1.0 - schlick(DIELECTRIC_F0, vh)) * self.base * FRAC_1_PI
+    }
+
+    pub(super) fn lobe(&self, l: DVec3, v: DVec3) -> f64 {
+        let h = (l + v).normalize_or_zero();
+        let nh = h.z;
+        if nh <= 0.0 {
+            return 0.0;
+        }
+        let a2 = self.alpha() * self.alpha();
+        let t = nh * nh * (a2 - 1.0) + 1.0;
+        let d = a2 / (PI * t * t);
+        self.fresnel_weight(v.dot(h)) * self.vis(l.z, v.z) * d
+    }
+
+    /// `lobe (n·l) / pdf(l)` for `l` reflected about `h`, with `pdf(l) = D (n·h) / (4 v·h)`:
+    /// `4 F Vis (n·l)(v·h) / (n·h)`, free of the (possibly huge) `D`.
+    pub(super) fn lobe_sample_weight(&self, l: DVec3, v: DVec3, h: DVec3) -> f64 {
+        let vh = v.dot(h);
+        4.0 * self.fresnel_weight(vh) * self.vis(l.z, v.z) * l.z * vh / h.z
+    }
+}

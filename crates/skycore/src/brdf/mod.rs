@@ -1,0 +1,279 @@
+//! Reflectance models, evaluated in the local frame of a calculation point (`z` = normal), for
+//! one channel (a wavelength or a colour channel): every value is a scalar in 1/sr.
+//!
+//! | model | source |
+//! |---|---|
+//! | [`Brdf::Lambert`] | `albedo / pi` |
+//! | [`Brdf::Gltf`] | glTF 2.0 metallic-roughness, specification Appendix B (GGX, separable Smith, Schlick) |
+//! | [`Brdf::CookTorrance`] | Cook and Torrance 1982 with the exact complex-index Fresnel of a conductor; Beckmann distribution normalised as in Walter et al. 2007 |
+//!
+//! Every glossy model splits into a smooth part and a specular lobe (`eval = smooth + lobe`) so
+//! that the weight quadrature can integrate a lobe too narrow for its grid with samples placed
+//! by the lobe's own distribution ([`Brdf::sample_lobe`]).
+
+mod cook_torrance;
+mod fresnel;
+mod gltf;
+
+pub use cook_torrance::{ALUMINIUM_NK, CookTorrance, aluminium_nk};
+pub use fresnel::{Complex, fresnel_conductor, schlick};
+pub use gltf::GltfPbr;
+
+use glam::DVec3;
+use std::f64::consts::{FRAC_1_PI, PI};
+
+use crate::Result;
+use crate::error::check_range;
+
+/// The smallest glTF roughness used; below it the lobe (GGX alpha = 1e-6 rad) is a mirror in
+/// every practical sense, and 0 would make the distribution a true delta (0/0 in D).
+pub const MIN_ROUGHNESS: f64 = 1e-3;
+
+/// A reflectance model for one channel.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Brdf {
+    /// Ideal diffuse reflector, `albedo / pi`, independent of the view.
+    Lambert { albedo: f64 },
+    /// glTF 2.0 metallic-roughness material.
+    Gltf(GltfPbr),
+    /// Cook–Torrance conductor (plus an optional diffuse term).
+    CookTorrance(CookTorrance),
+}
+
+/// One sample of a specular lobe: a unit local light direction and the estimator weight
+/// `lobe(l, v) (n·l) / pdf(l)`, so that `∫ lobe(l, v) g(l) (n·l) dω ≈ Σ weight g(l) / count`.
+#[derive(Clone, Copy, Debug)]
+pub struct LobeSample {
+    pub dir: DVec3,
+    pub weight: f64,
+}
+
+impl Brdf {
+    /// Lambertian reflector; `albedo` in `[0, 1]`.
+    pub fn lambert(albedo: f64) -> Result<Self> {
+        check_range("albedo", albedo, 0.0, 1.0)?;
+        Ok(Brdf::Lambert { albedo })
+    }
+
+    /// BRDF value (1/sr) for unit local light direction `l` and view direction `v`.
+    /// Zero when `l` is below the surface; glossy models are zero for views from behind.
+    #[inline]
+    pub fn eval(&self, l: DVec3, v: DVec3) -> f64 {
+        self.smooth(l, v) + self.lobe(l, v)
+    }
+
+    /// The smooth (diffuse) part of [`Brdf::eval`].
+    #[inline]
+    pub fn smooth(&self, l: DVec3, v: DVec3) -> f64 {
+        if l.z <= 0.0 {
+            return 0.0;
+        }
+        match self {
+            Brdf::Lambert { albedo } => albedo * FRAC_1_PI,
+            Brdf::Gltf(g) => g.smooth(l, v),
+            Brdf::CookTorrance(c) => c.smooth(l, v),
+        }
+    }
+
+    /// The specular-lobe part of [`Brdf::eval`].
+    #[inline]
+    pub fn lobe(&self, l: DVec3, v: DVec3) -> f64 {
+        if l.z <= 0.0 || v.z <= 0.0 {
+            return 0.0;
+        }
+        match self {
+            Brdf::Lambert { .. } => 0.0,
+            Brdf::Gltf(g) => g.lobe(l, v),
+            Brdf::CookTorrance(c) => c.lobe(l, v),
+        }
+    }
+
+    /// Angular width of the specular lobe's microfacet distribution (GGX alpha or Beckmann
+    /// RMS slope, radians of half-vector spread), or `None` for a purely diffuse model.
+    pub fn lobe_width(&self) -> Option<f64> {
+        match self {
+            Brdf::Lambert { .. } => None,
+            Brdf::Gltf(g) => Some(g.alpha()),
+            Brdf::CookTorrance(c) => Some(c.m),
+        }
+    }
+
+    /// Whether the reflectance depends on the view direction (then weights are keyed by it).
+    pub fn depends_on_view(&self) -> bool {
+        self.lobe_width().is_some()
+    }
+
+    /// Samples the lobe for view `v` with a stratified `q x q` grid of half vectors drawn from
+    /// the microfacet distribution `D(h)(n·h)` (deterministic: midpoints of the strata).
+    /// Samples below the surface are dropped (they carry no energy).
+    pub fn sample_lobe(&self, v: DVec3, q: usize) -> Vec<LobeSample> {
+        let mut out = Vec::with_capacity(q * q);
+        if v.z <= 0.0 {
+            return out;
+        }
+        for i in 0..q {
+            for j in 0..q {
+                let u1 = (i as f64 + 0.5) / q as f64;
+                let u2 = (j as f64 + 0.5) / q as f64;
+                let phi = 2.0 * PI * u2;
+                let tan2 = match self {
+                    Brdf::Lambert { .. } => return Vec::new(),
+                    Brdf::Gltf(g) => g.alpha() * g.alpha() * u1 / (1.0 - u1),
+                    Brdf::CookTorrance(c) => -c.m * c.m * (1.0 - u1).ln(),
+                };
+                let cos_t = 1.0 / (1.0 + tan2).sqrt();
+                let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+                let h = DVec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t);
+                let vh = v.dot(h);
+                if vh <= 0.0 {
+                    continue;
+                }
+                let l = 2.0 * vh * h - v;
+                if l.z <= 0.0 {
+                    continue;
+                }
+                let weight = match self {
+                    Brdf::Lambert { .. } => 0.0,
+                    Brdf::Gltf(g) => g.lobe_sample_weight(l, v, h),
+                    Brdf::CookTorrance(c) => c.lobe_sample_weight(l, v, h),
+                };
+                out.push(LobeSample { dir: l, weight });
+            }
+        }
+        out
+    }
+
+    /// Directional albedo `∫ f(l, v) (n·l) dω` by dense quadrature (for energy checks).
+    pub fn directional_albedo(&self, v: DVec3) -> f64 {
+        let smooth = crate::quadrature::hemisphere(512, |l| self.smooth(l, v) * l.z);
+        let lobe = match self.lobe_width() {
+            None => 0.0,
+            Some(_) => {
+                let s = self.sample_lobe(v, 256);
+                s.iter().map(|s| s.weight).sum::<f64>() / (256.0 * 256.0)
+            }
+        };
+        smooth + lobe
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(theta: f64, phi: f64) -> DVec3 {
+        DVec3::new(
+            theta.sin() * phi.cos(),
+            theta.sin() * phi.sin(),
+            theta.cos(),
+        )
+    }
+
+    fn glossy_set() -> Vec<Brdf> {
+        let mut v = Vec::new();
+        for r in [MIN_ROUGHNESS, 0.05, 0.3, 0.7, 1.0] {
+            for m in [0.0, 0.5, 1.0] {
+                v.push(Brdf::Gltf(GltfPbr::new(0.8, m, r).unwrap()));
+            }
+        }
+        for m in [0.02, 0.1, 0.4] {
+            v.push(Brdf::CookTorrance(
+                CookTorrance::aluminium(550.0, m).unwrap(),
+            ));
+        }
+        v
+    }
+
+    #[test]
+    fn reciprocity() {
+        for b in glossy_set() {
+            for &(t1, p1, t2, p2) in &[
+                (0.3, 0.1, 1.1, 2.0),
+                (1.4, 0.5, 0.2, 4.0),
+                (0.8, 1.0, 0.8, 1.0 + PI),
+            ] {
+                let (l, v) = (dir(t1, p1), dir(t2, p2));
+                let (a, c) = (b.eval(l, v), b.eval(v, l));
+                assert!(
+                    (a - c).abs() <= 1e-12 * a.abs().max(1.0),
+                    "{b:?}: {a} vs {c}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn directional_albedo_at_most_one() {
+        // Metals (glTF metallic = 1, Cook-Torrance) and every model up to 40 deg from the
+        // normal: at most 1 (plus the quadrature's 2e-3).
+        for b in glossy_set()
+            .into_iter()
+            .chain([Brdf::lambert(1.0).unwrap()])
+        {
+            let metal = match &b {
+                Brdf::Gltf(g) => g.metallic == 1.0,
+                _ => true,
+            };
+            for theta in [0.0, 0.35, 0.7, 1.0, 1.4, 1.55] {
+                if !metal && theta > 0.7 {
+                    continue;
+                }
+                let a = b.directional_albedo(dir(theta, 0.3));
+                assert!(
+                    a.is_finite() && a <= 1.0 + 2e-3,
+                    "{b:?} at {theta}: albedo {a}"
+                );
+                assert!(a > 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn gltf_dielectric_exceeds_unit_albedo_at_grazing_as_specified() {
+        // Appendix B's fresnel_mix weights the diffuse term by 1 - F(v·h) per light direction,
+        // not by the lobe's albedo, so a white smooth dielectric reflects more than it receives
+        // at grazing views. We implement the specification as written; this pins the size of
+        // the excess (measured: 1.02 at 57 deg, 1.84 at 89 deg for white, roughness 0.001).
+        let white_smooth = Brdf::Gltf(GltfPbr::new(1.0, 0.0, MIN_ROUGHNESS).unwrap());
+        let at = |t: f64| white_smooth.directional_albedo(dir(t, 0.0));
+        assert!(at(0.0) <= 1.0 + 2e-3);
+        let grazing = at(1.55);
+        assert!(grazing > 1.5 && grazing < 1.9, "{grazing}");
+        // The specular lobe alone conserves energy at every angle.
+        let lobe_only = Brdf::Gltf(GltfPbr::new(0.0, 0.0, 0.3).unwrap());
+        for t in [0.0, 1.0, 1.55] {
+            assert!(lobe_only.directional_albedo(dir(t, 0.0)) <= 1.0 + 2e-3);
+        }
+    }
+
+    #[test]
+    fn white_lambert_albedo_is_one() {
+        let a = Brdf::lambert(1.0).unwrap().directional_albedo(DVec3::Z);
+        assert!((a - 1.0).abs() < 1e-5, "{a}");
+    }
+
+    #[test]
+    fn no_nan_at_grazing_and_behind() {
+        for b in glossy_set() {
+            for v in [
+                dir(PI / 2.0 - 1e-12, 0.0),
+                dir(PI / 2.0, 0.0),
+                dir(2.0, 0.0),
+                DVec3::Z,
+            ] {
+                for l in [
+                    dir(PI / 2.0 - 1e-12, PI),
+                    DVec3::Z,
+                    dir(1.0, 1.0),
+                    dir(2.5, 0.0),
+                ] {
+                    let f = b.eval(l, v);
+                    assert!(f.is_finite() && f >= 0.0, "{b:?} l {l} v {v}: {f}");
+                }
+                for s in b.sample_lobe(v, 8) {
+                    assert!(s.weight.is_finite() && s.weight >= 0.0);
+                }
+            }
+        }
+    }
+}

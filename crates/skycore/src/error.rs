@@ -1,0 +1,55 @@
+//! Typed errors of the library. Every variant names the offending input so that a binary can
+//! print it as one clear line.
+
+/// Errors returned by `skycore`.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum Error {
+    /// A numeric parameter is NaN, infinite or outside its documented range.
+    #[error("{name} = {value} is invalid: {reason}")]
+    Parameter {
+        name: &'static str,
+        value: f64,
+        reason: &'static str,
+    },
+    /// The Fourier degree N is outside `1..=MAX_DEGREE`.
+    #[error("degree N = {0} is out of range: it must be between 1 and {max}", max = crate::MAX_DEGREE)]
+    Degree(usize),
+    /// The weight quadrature grid cannot resolve the requested degree.
+    #[error(
+        "weight grid M = {m} is too small for degree N = {n}: sin(N a) needs at least M = {min} samples (default rule gives {default})"
+    )]
+    GridTooSmall {
+        m: usize,
+        n: usize,
+        min: usize,
+        default: usize,
+    },
+    /// A sky description could not be understood.
+    #[error("unknown sky '{0}': expected cie:1 .. cie:15, overcast or uniform")]
+    UnknownSky(String),
+    /// A visibility description is malformed (sections out of order, outside [0, pi], ...).
+    #[error("invalid visibility: {0}")]
+    Visibility(String),
+}
+
+/// Result alias of the crate.
+pub type Result<T> = std::result::Result<T, Error>;
+
+/// Checks that `value` is finite and within `[lo, hi]`.
+pub(crate) fn check_range(name: &'static str, value: f64, lo: f64, hi: f64) -> Result<f64> {
+    if !value.is_finite() {
+        return Err(Error::Parameter {
+            name,
+            value,
+            reason: "not a finite number",
+        });
+    }
+    if value < lo || value > hi {
+        return Err(Error::Parameter {
+            name,
+            value,
+            reason: "outside its allowed range",
+        });
+    }
+    Ok(value)
+}

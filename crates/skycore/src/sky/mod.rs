@@ -1,0 +1,211 @@
+//! Sky luminance distributions in world space (METHOD.md section 8).
+//!
+//! | model | string | source |
+//! |---|---|---|
+//! | CIE general sky, types 1..15 | `cie:1` .. `cie:15` | CIE S 011/E:2003 = ISO 15469:2004, Table 1 |
+//! | traditional overcast | `overcast` | Moon and Spencer 1942, CIE 1955 |
+//! | uniform | `uniform` | constant luminance |
+//!
+//! Frame: world +Y up, sun given by [`Sun`] (altitude above the horizon, azimuth clockwise
+//! from north, radians). All models are zero below the horizon (no ground light: the method
+//! neglects inter-reflection, seed section 1). Absolute scale: the zenith luminance `Lz` in
+//! cd/m^2 is an explicit input; [`default_zenith_luminance`] documents the default used when a
+//! user gives none.
+
+mod cie;
+mod overcast;
+mod uniform;
+
+pub use cie::{CIE_TYPES, CieParams, CieSky};
+pub use overcast::OvercastSky;
+pub use uniform::UniformSky;
+
+use glam::DVec3;
+use std::f64::consts::{FRAC_PI_2, PI};
+
+use crate::error::check_range;
+use crate::frame::{EAST, NORTH, UP};
+use crate::{Error, Result};
+
+/// Position of the sun.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sun {
+    /// Radians above the horizon, `[-pi/2, pi/2]` (negative: below it).
+    pub altitude: f64,
+    /// Radians clockwise from north (east = pi/2), any finite value.
+    pub azimuth: f64,
+}
+
+impl Sun {
+    /// A sun from radians; rejects NaN and altitudes outside `[-pi/2, pi/2]`.
+    pub fn new(altitude: f64, azimuth: f64) -> Result<Self> {
+        check_range("sun altitude (rad)", altitude, -FRAC_PI_2, FRAC_PI_2)?;
+        check_range("sun azimuth (rad)", azimuth, -1e6, 1e6)?;
+        Ok(Self { altitude, azimuth })
+    }
+
+    /// A sun from degrees (the interface unit).
+    pub fn from_degrees(altitude_deg: f64, azimuth_deg: f64) -> Result<Self> {
+        check_range("sun altitude (deg)", altitude_deg, -90.0, 90.0)?;
+        check_range("sun azimuth (deg)", azimuth_deg, -1e6, 1e6)?;
+        Self::new(altitude_deg.to_radians(), azimuth_deg.to_radians())
+    }
+
+    /// Unit world vector towards the sun.
+    pub fn direction(&self) -> DVec3 {
+        let (sh, ch) = self.altitude.sin_cos();
+        let (sa, ca) = self.azimuth.sin_cos();
+        UP * sh + (NORTH * ca + EAST * sa) * ch
+    }
+
+    /// Zenith angle of the sun, `[0, pi]`.
+    pub fn zenith_angle(&self) -> f64 {
+        FRAC_PI_2 - self.altitude
+    }
+}
+
+/// Which distribution, independent of sun and scale.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SkyModel {
+    /// CIE general sky, standard type 1..=15 (12 = CIE 1973 clear sky).
+    Cie(u8),
+    /// Traditional CIE overcast sky, `L = Lz (1 + 2 cos Z) / 3`.
+    Overcast,
+    /// Uniform luminance `Lz` over the upper hemisphere.
+    Uniform,
+}
+
+impl SkyModel {
+    /// Parses `cie:1` .. `cie:15`, `overcast`, `uniform`.
+    pub fn parse(s: &str) -> Result<Self> {
+        let t = s.trim().to_ascii_lowercase();
+        match t.as_str() {
+            "overcast" => Ok(Self::Overcast),
+            "uniform" => Ok(Self::Uniform),
+            _ => match t.strip_prefix("cie:").map(str::parse::<u8>) {
+                Some(Ok(k)) if (1..=15).contains(&k) => Ok(Self::Cie(k)),
+                _ => Err(Error::UnknownSky(s.to_string())),
+            },
+        }
+    }
+
+    /// Whether the model belongs to the overcast family (for the default zenith luminance).
+    fn is_overcast_family(self) -> bool {
+        match self {
+            Self::Cie(k) => k <= 5,
+            Self::Overcast | Self::Uniform => true,
+        }
+    }
+}
+
+impl std::fmt::Display for SkyModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Cie(k) => write!(f, "cie:{k}"),
+            Self::Overcast => write!(f, "overcast"),
+            Self::Uniform => write!(f, "uniform"),
+        }
+    }
+}
+
+/// Linke turbidity assumed by the clear-sky default zenith luminance.
+pub const DEFAULT_TURBIDITY: f64 = 2.75;
+
+/// The zenith luminance (cd/m^2) used when the user gives none.
+///
+/// * Overcast family (CIE types 1..5, `overcast`, `uniform`): Krochmann and Seidl (1974),
+///   `Lz = 123 + 8600 sin h`.
+/// * Clear and intermediate family (CIE types 6..15): Karayel, Navvab, Neeman and Selkowitz
+///   (1984), `Lz = 1000 ((1.376 T - 1.81) tan h + 0.38)` with Linke turbidity
+///   `T = DEFAULT_TURBIDITY`. `tan h` diverges at the zenith: the formula was fitted for
+///   `h <= 60..70 deg`, so `h` is held at 75 deg above that (documented, not physical).
+/// * Sun below the horizon: a linear fade from the horizon value to 0 at the end of civil
+///   twilight (`h = -6 deg`), and 0 below. The physically based sky of a later issue models
+///   twilight properly; here it only has to be finite and monotone.
+pub fn default_zenith_luminance(model: SkyModel, sun: Sun) -> f64 {
+    let h = sun.altitude;
+    let at = |h: f64| {
+        if model.is_overcast_family() {
+            123.0 + 8600.0 * h.sin()
+        } else {
+            let h = h.min(75f64.to_radians());
+            1000.0 * ((1.376 * DEFAULT_TURBIDITY - 1.81) * h.tan() + 0.38)
+        }
+    };
+    if h >= 0.0 {
+        at(h)
+    } else {
+        let civil = -6f64.to_radians();
+        if h <= civil {
+            0.0
+        } else {
+            at(0.0) * (1.0 - h / civil)
+        }
+    }
+}
+
+/// A sky: model, sun and absolute scale, ready to evaluate.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Sky {
+    Cie(CieSky),
+    Overcast(OvercastSky),
+    Uniform(UniformSky),
+}
+
+impl Sky {
+    /// Builds a sky with zenith luminance `zenith_luminance` (cd/m^2, finite, >= 0).
+    pub fn new(model: SkyModel, sun: Sun, zenith_luminance: f64) -> Result<Self> {
+        check_range("zenith luminance (cd/m^2)", zenith_luminance, 0.0, 1e9)?;
+        Ok(match model {
+            SkyModel::Cie(k) => {
+                Sky::Cie(CieSky::new(CieParams::standard(k)?, sun, zenith_luminance))
+            }
+            SkyModel::Overcast => Sky::Overcast(OvercastSky::new(zenith_luminance)),
+            SkyModel::Uniform => Sky::Uniform(UniformSky::new(zenith_luminance)),
+        })
+    }
+
+    /// Builds a sky with [`default_zenith_luminance`].
+    pub fn with_default_scale(model: SkyModel, sun: Sun) -> Result<Self> {
+        Self::new(model, sun, default_zenith_luminance(model, sun))
+    }
+
+    /// Luminance (cd/m^2) seen looking along the unit world direction `dir`; 0 below the horizon.
+    #[inline]
+    pub fn luminance(&self, dir: DVec3) -> f64 {
+        match self {
+            Sky::Cie(s) => s.luminance(dir),
+            Sky::Overcast(s) => s.luminance(dir),
+            Sky::Uniform(s) => s.luminance(dir),
+        }
+    }
+
+    /// Zenith luminance (cd/m^2).
+    pub fn zenith_luminance(&self) -> f64 {
+        match self {
+            Sky::Cie(s) => s.zenith_luminance,
+            Sky::Overcast(s) => s.zenith_luminance,
+            Sky::Uniform(s) => s.zenith_luminance,
+        }
+    }
+
+    /// Horizontal illuminance (lux) of the whole unobstructed sky, by dense quadrature.
+    pub fn horizontal_illuminance(&self) -> f64 {
+        // Midpoint rule in (zenith angle, azimuth); smooth except the circumsolar cusp.
+        let (nz, naz) = (512, 1024);
+        let (dz, daz) = (FRAC_PI_2 / nz as f64, 2.0 * PI / naz as f64);
+        let mut sum = 0.0;
+        for i in 0..nz {
+            let z = (i as f64 + 0.5) * dz;
+            let (sz, cz) = z.sin_cos();
+            let mut ring = 0.0;
+            for j in 0..naz {
+                let phi = (j as f64 + 0.5) * daz;
+                let dir = UP * cz + (NORTH * phi.cos() + EAST * phi.sin()) * sz;
+                ring += self.luminance(dir);
+            }
+            sum += ring * cz * sz;
+        }
+        sum * dz * daz
+    }
+}

@@ -1,0 +1,68 @@
+//! Small analytic scenes for tests and benchmarks: axis-aligned boxes as occluders, with exact
+//! ray tests, so visibility can be computed independently of any BVH.
+
+use glam::DVec3;
+
+/// An axis-aligned box occluder.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aabb {
+    pub min: DVec3,
+    pub max: DVec3,
+}
+
+impl Aabb {
+    pub fn new(min: DVec3, max: DVec3) -> Self {
+        Self { min, max }
+    }
+
+    /// Whether the ray `origin + t dir`, `t > 0`, hits the box (slab test).
+    pub fn hit(&self, origin: DVec3, dir: DVec3) -> bool {
+        let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+        for k in 0..3 {
+            let (o, d) = (origin[k], dir[k]);
+            if d.abs() < 1e-300 {
+                if o < self.min[k] || o > self.max[k] {
+                    return false;
+                }
+                continue;
+            }
+            let (mut a, mut b) = ((self.min[k] - o) / d, (self.max[k] - o) / d);
+            if a > b {
+                std::mem::swap(&mut a, &mut b);
+            }
+            t0 = t0.max(a);
+            t1 = t1.min(b);
+            if t0 > t1 {
+                return false;
+            }
+        }
+        t1 > 0.0
+    }
+}
+
+/// A set of box occluders seen from one point.
+#[derive(Clone, Debug, Default)]
+pub struct BoxScene {
+    pub boxes: Vec<Aabb>,
+}
+
+impl BoxScene {
+    /// Whether the sky is visible from `origin` along `dir`.
+    pub fn visible(&self, origin: DVec3, dir: DVec3) -> bool {
+        !self.boxes.iter().any(|b| b.hit(origin, dir))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slab_test() {
+        let b = Aabb::new(DVec3::new(1.0, 0.0, -1.0), DVec3::new(2.0, 1.0, 1.0));
+        assert!(b.hit(DVec3::ZERO, DVec3::new(1.0, 0.2, 0.0).normalize()));
+        assert!(!b.hit(DVec3::ZERO, DVec3::new(1.0, 1.5, 0.0).normalize()));
+        assert!(!b.hit(DVec3::ZERO, DVec3::new(-1.0, 0.2, 0.0).normalize()));
+        assert!(!b.hit(DVec3::new(0.0, 0.5, 0.0), DVec3::Y));
+    }
+}

@@ -1,0 +1,312 @@
+//! Fourier weights `w_lm` (METHOD.md sections 2 and 4):
+//!
+//! ```text
+//! w_lm = 4 / (pi^2 l m) ∫∫ f(a, d) sin(l a) sin(m d) da dd,   f = rho(s, v) L(s) sin^2 a sin d
+//! ```
+//!
+//! (the seed's Eq. 4 integrated by parts twice; its "2/pi" is an OCR loss).
+//!
+//! ## Quadrature rule
+//!
+//! * **Grid**: midpoint rule on an `M x M` grid of `(a, d)`, evaluated as a separable sine
+//!   transform in `M^2 N + M N^2` operations after `M^2` evaluations of `f`.
+//! * **M** (unless overridden): `max(4 N, 64, M_lobe)`, where `M_lobe = ceil(2 pi / width)`
+//!   puts two grid steps across a specular lobe of microfacet width `width` (GGX alpha or
+//!   Beckmann m) — but only while `M_lobe <= 256`.
+//! * **Narrow lobes**: when the grid cannot resolve the lobe (`M_lobe > M`), the grid takes only
+//!   the BRDF's smooth part and the lobe is integrated with `Q x Q` stratified samples of its
+//!   own microfacet distribution, `Q = max(32, 2 N)`. This keeps mirrors (roughness 0.001)
+//!   exact instead of missing the lobe between grid points.
+//! * An override `M < 2 N` is rejected: the grid could not tell `sin(N a)` from lower terms.
+
+use glam::DVec3;
+use std::f64::consts::PI;
+
+use crate::brdf::Brdf;
+use crate::frame::LocalFrame;
+use crate::sky::Sky;
+use crate::{Error, MAX_DEGREE, Result};
+
+/// Grid size below which the default rule never goes.
+pub const MIN_GRID: usize = 64;
+/// Largest grid the default rule uses to resolve a lobe; narrower lobes are sampled.
+pub const MAX_LOBE_GRID: usize = 256;
+
+/// The integrand of one calculation point: frame, view, sky and one channel's BRDF.
+#[derive(Clone, Debug)]
+pub struct Integrand<'a> {
+    pub frame: LocalFrame,
+    /// Unit view direction (from the point towards the eye), local frame.
+    pub view: DVec3,
+    pub sky: &'a Sky,
+    pub brdf: &'a Brdf,
+}
+
+impl<'a> Integrand<'a> {
+    /// `view_world`: direction from the point towards the eye, world frame (any length > 0).
+    pub fn new(frame: LocalFrame, view_world: DVec3, sky: &'a Sky, brdf: &'a Brdf) -> Self {
+        let view = frame.to_local(view_world.normalize_or(frame.z));
+        Self {
+            frame,
+            view,
+            sky,
+            brdf,
+        }
+    }
+
+    /// Local unit direction of `(a, d)`: `(cos a, sin a cos d, sin a sin d)`.
+    #[inline]
+    pub fn local_dir(a: f64, d: f64) -> DVec3 {
+        let (sa, ca) = a.sin_cos();
+        let (sd, cd) = d.sin_cos();
+        DVec3::new(ca, sa * cd, sa * sd)
+    }
+
+    /// `f(a, d) = rho L sin^2 a sin d` (the whole BRDF).
+    pub fn f(&self, a: f64, d: f64) -> f64 {
+        let l = Self::local_dir(a, d);
+        let lum = self.sky.luminance(self.frame.to_world(l));
+        if lum == 0.0 {
+            return 0.0;
+        }
+        self.brdf.eval(l, self.view) * lum * l.z * a.sin()
+    }
+
+    /// `f` of the BRDF's smooth part only.
+    pub fn f_smooth(&self, a: f64, d: f64) -> f64 {
+        let l = Self::local_dir(a, d);
+        let lum = self.sky.luminance(self.frame.to_world(l));
+        if lum == 0.0 {
+            return 0.0;
+        }
+        self.brdf.smooth(l, self.view) * lum * l.z * a.sin()
+    }
+
+    /// Lobe samples as `(a, d, value)`, `value` such that `∫∫ f_lobe g da dd ≈ Σ value g(a, d)`.
+    pub fn lobe_samples(&self, q: usize) -> Vec<(f64, f64, f64)> {
+        let samples = self.brdf.sample_lobe(self.view, q);
+        let norm = 1.0 / (q * q) as f64;
+        samples
+            .into_iter()
+            .filter_map(|s| {
+                let lum = self.sky.luminance(self.frame.to_world(s.dir));
+                if lum == 0.0 || s.weight == 0.0 {
+                    return None;
+                }
+                let a = s.dir.x.clamp(-1.0, 1.0).acos();
+                let d = s.dir.z.atan2(s.dir.y).clamp(0.0, PI);
+                Some((a, d, s.weight * lum * norm))
+            })
+            .collect()
+    }
+}
+
+/// How a weight entry is integrated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Quadrature {
+    /// Grid size M (M x M midpoints).
+    pub m: usize,
+    /// `Some(Q)`: the lobe is sampled with `Q x Q` samples, the grid takes the smooth part.
+    pub lobe_q: Option<usize>,
+}
+
+/// `ceil(2 pi / width)`: the grid that puts two steps across a lobe of this width.
+fn lobe_grid(width: f64) -> usize {
+    (2.0 * PI / width).ceil().min(1e9) as usize
+}
+
+/// The quadrature for degree `n`, BRDF `brdf` and an optional grid override (module docs).
+pub fn quadrature(n: usize, brdf: &Brdf, m_override: Option<usize>) -> Result<Quadrature> {
+    if n == 0 || n > MAX_DEGREE {
+        return Err(Error::Degree(n));
+    }
+    let m_lobe = brdf.lobe_width().map(lobe_grid);
+    let default = {
+        let base = (4 * n).max(MIN_GRID);
+        match m_lobe {
+            Some(ml) if ml <= MAX_LOBE_GRID => base.max(ml),
+            _ => base,
+        }
+    };
+    let m = match m_override {
+        Some(m) if m < 2 * n => {
+            return Err(Error::GridTooSmall {
+                m,
+                n,
+                min: 2 * n,
+                default,
+            });
+        }
+        Some(m) if m > 8192 => {
+            return Err(Error::Parameter {
+                name: "weight grid M",
+                value: m as f64,
+                reason: "must be at most 8192",
+            });
+        }
+        Some(m) => m,
+        None => default,
+    };
+    let lobe_q = match m_lobe {
+        Some(ml) if ml > m => Some((2 * n).max(32)),
+        _ => None,
+    };
+    Ok(Quadrature { m, lobe_q })
+}
+
+/// The `N^2` weights of one (normal, view, sky, BRDF) entry.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Weights {
+    pub n: usize,
+    /// Index `(l-1) N + (m-1)`, as [`crate::basis::basis_vector`].
+    pub values: Vec<f64>,
+    pub quadrature: Quadrature,
+}
+
+/// `sin(l x)` for `l = 1..=n` into `out[0..n]` by the recurrence `s_{l+1} = 2 cos x s_l - s_{l-1}`.
+#[inline]
+fn sin_multiples(x: f64, n: usize, out: &mut [f64]) {
+    let (s1, c1) = x.sin_cos();
+    let (mut prev, mut cur) = (0.0, s1);
+    for o in out.iter_mut().take(n) {
+        *o = cur;
+        let next = 2.0 * c1 * cur - prev;
+        prev = cur;
+        cur = next;
+    }
+}
+
+/// Computes one weight entry at degree `n` (grid override `m_override`, see [`quadrature`]).
+pub fn compute(integrand: &Integrand<'_>, n: usize, m_override: Option<usize>) -> Result<Weights> {
+    let q = quadrature(n, integrand.brdf, m_override)?;
+    let m = q.m;
+    let h = PI / m as f64;
+    let full = q.lobe_q.is_none();
+
+    // Grid angles: sin/cos of the midpoints and the sine tables S[l][j] = sin((l+1) x_j).
+    let (sx, cx): (Vec<f64>, Vec<f64>) = (0..m).map(|j| ((j as f64 + 0.5) * h).sin_cos()).unzip();
+    let mut sines = vec![0.0; n * m]; // [l * m + j]
+    let mut tmp = vec![0.0; n];
+    for j in 0..m {
+        sin_multiples((j as f64 + 0.5) * h, n, &mut tmp);
+        for l in 0..n {
+            sines[l * m + j] = tmp[l];
+        }
+    }
+
+    let fr = integrand.frame;
+    let v = integrand.view;
+    let mut t = vec![0.0; n * m]; // T[l][k] = Σ_j S[l][j] f(a_j, d_k)
+    let mut row = vec![0.0; m];
+    for k in 0..m {
+        let (sd, cd) = (sx[k], cx[k]);
+        // World direction = x cos a + (y cos d + z sin d) sin a.
+        let yz = fr.y * cd + fr.z * sd;
+        for j in 0..m {
+            let (sa, ca) = (sx[j], cx[j]);
+            let world = fr.x * ca + yz * sa;
+            let lum = integrand.sky.luminance(world);
+            row[j] = if lum == 0.0 {
+                0.0
+            } else {
+                let l = DVec3::new(ca, sa * cd, sa * sd);
+                let rho = if full {
+                    integrand.brdf.eval(l, v)
+                } else {
+                    integrand.brdf.smooth(l, v)
+                };
+                rho * lum * sa * sa * sd
+            };
+        }
+        for l in 0..n {
+            let s = &sines[l * m..(l + 1) * m];
+            t[l * m + k] = s.iter().zip(&row).map(|(a, b)| a * b).sum();
+        }
+    }
+    let mut values = vec![0.0; n * n];
+    for l in 0..n {
+        let tl = &t[l * m..(l + 1) * m];
+        for mm in 0..n {
+            let s = &sines[mm * m..(mm + 1) * m];
+            values[l * n + mm] = tl.iter().zip(s).map(|(a, b)| a * b).sum::<f64>() * h * h;
+        }
+    }
+
+    if let Some(qn) = q.lobe_q {
+        let mut sa = vec![0.0; n];
+        let mut sd = vec![0.0; n];
+        for (a, d, val) in integrand.lobe_samples(qn) {
+            sin_multiples(a, n, &mut sa);
+            sin_multiples(d, n, &mut sd);
+            for l in 0..n {
+                let c = val * sa[l];
+                let out = &mut values[l * n..(l + 1) * n];
+                for mm in 0..n {
+                    out[mm] += c * sd[mm];
+                }
+            }
+        }
+    }
+
+    for l in 0..n {
+        for mm in 0..n {
+            values[l * n + mm] *= 4.0 / (PI * PI * ((l + 1) * (mm + 1)) as f64);
+        }
+    }
+    Ok(Weights {
+        n,
+        values,
+        quadrature: q,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::brdf::GltfPbr;
+
+    #[test]
+    fn quadrature_rule() {
+        let lam = Brdf::lambert(0.5).unwrap();
+        assert_eq!(
+            quadrature(10, &lam, None).unwrap(),
+            Quadrature {
+                m: 64,
+                lobe_q: None
+            }
+        );
+        assert_eq!(quadrature(32, &lam, None).unwrap().m, 128);
+        let glossy = Brdf::Gltf(GltfPbr::new(0.5, 1.0, 0.3).unwrap()); // alpha 0.09 -> 70
+        assert_eq!(
+            quadrature(10, &glossy, None).unwrap(),
+            Quadrature {
+                m: 70,
+                lobe_q: None
+            }
+        );
+        let mirror = Brdf::Gltf(GltfPbr::new(0.5, 1.0, 0.0).unwrap());
+        assert_eq!(
+            quadrature(10, &mirror, None).unwrap(),
+            Quadrature {
+                m: 64,
+                lobe_q: Some(32)
+            }
+        );
+        assert_eq!(quadrature(40, &mirror, Some(80)).unwrap().lobe_q, Some(80));
+        match quadrature(16, &lam, Some(20)) {
+            Err(Error::GridTooSmall { min: 32, .. }) => {}
+            other => panic!("{other:?}"),
+        }
+        assert!(quadrature(0, &lam, None).is_err());
+        assert!(quadrature(MAX_DEGREE + 1, &lam, None).is_err());
+    }
+
+    #[test]
+    fn sine_recurrence_matches_sin() {
+        let mut s = vec![0.0; 64];
+        sin_multiples(0.3, 64, &mut s);
+        for (l, v) in s.iter().enumerate() {
+            assert!((v - ((l + 1) as f64 * 0.3).sin()).abs() < 1e-12);
+        }
+    }
+}
