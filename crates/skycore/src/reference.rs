@@ -5,8 +5,9 @@
 //! Each visible rectangle `[a_j, a_j+1] x [d_i-, d_i+]` is integrated with composite
 //! Gauss–Legendre of order [`ReferenceParams::order`] on panels no wider than
 //! [`ReferenceParams::panel`], refined to `width / 4` within `8 width` of the mirror direction
-//! of a glossy lobe. Lobes narrower than [`ReferenceParams::min_lobe`] are integrated by
-//! `lobe_q x lobe_q` samples of their microfacet distribution, each tested against `H`.
+//! of a glossy lobe. For lobes narrower than [`ReferenceParams::min_lobe`] the core (half
+//! vectors within eight lobe widths, at least four panels, of the normal) is integrated by `lobe_q x lobe_q` samples of
+//! the microfacet distribution, each tested against `H`, and the tail stays on the panels.
 
 use std::f64::consts::PI;
 
@@ -81,6 +82,12 @@ pub fn integrate(
         }
         _ => None,
     };
+    // Sampled lobes: the core (eight widths, at least four panels) is sampled, the tail stays
+    // on the panels.
+    let theta_core = (8.0 * width.unwrap_or(PI))
+        .max(4.0 * params.panel)
+        .min(PI / 2.0);
+    let cos_core = theta_core.cos();
     let mut total = 0.0;
     for band in &vis.bands {
         let d_nodes = composite(
@@ -96,7 +103,7 @@ pub fn integrate(
                 let mut row = 0.0;
                 for &(a, wa) in &a_nodes {
                     let f = if sampled {
-                        integrand.f_smooth(a, d)
+                        integrand.f_outside_core(a, d, cos_core)
                     } else {
                         integrand.f(a, d)
                     };
@@ -108,7 +115,7 @@ pub fn integrate(
     }
     if sampled {
         total += integrand
-            .lobe_samples(params.lobe_q)
+            .lobe_samples(params.lobe_q, theta_core)
             .into_iter()
             .filter(|&(a, d, _)| vis.is_visible(a, d))
             .map(|(_, _, v)| v)

@@ -13,10 +13,13 @@
 //! * **M** (unless overridden): `max(4 N, 64, M_lobe)`, where `M_lobe = ceil(2 pi / width)`
 //!   puts two grid steps across a specular lobe of microfacet width `width` (GGX alpha or
 //!   Beckmann m) — but only while `M_lobe <= 256`.
-//! * **Narrow lobes**: when the grid cannot resolve the lobe (`M_lobe > M`), the grid takes only
-//!   the BRDF's smooth part and the lobe is integrated with `Q x Q` stratified samples of its
-//!   own microfacet distribution, `Q = max(32, 2 N)`. This keeps mirrors (roughness 0.001)
-//!   exact instead of missing the lobe between grid points.
+//! * **Narrow lobes**: when the grid cannot resolve the lobe (`M_lobe > M`), the lobe's core —
+//!   half vectors within [`core_angle`] `= max(8 width, 4 pi / M)` of the normal — is integrated with
+//!   `Q x Q` stratified samples of its own microfacet distribution, `Q = max(32, 2 N)`, and the
+//!   grid takes the smooth part plus the lobe's tail outside the core (the heavy GGX tail is
+//!   smooth on the grid's scale; sampling it instead put 0.16% error into GGX alpha 0.02 at
+//!   N = 64). This keeps mirrors (roughness 0.001) exact instead of missing the lobe between
+//!   grid points.
 //! * An override `M < 2 N` is rejected: the grid could not tell `sin(N a)` from lower terms.
 
 use glam::DVec3;
@@ -72,20 +75,21 @@ impl<'a> Integrand<'a> {
         self.brdf.eval(l, self.view) * lum * l.z * a.sin()
     }
 
-    /// `f` of the BRDF's smooth part only.
-    pub fn f_smooth(&self, a: f64, d: f64) -> f64 {
+    /// `f` without the lobe core `theta_h < theta_core` (the part that is sampled instead).
+    pub fn f_outside_core(&self, a: f64, d: f64, cos_core: f64) -> f64 {
         let l = Self::local_dir(a, d);
         let lum = self.sky.luminance(self.frame.to_world(l));
         if lum == 0.0 {
             return 0.0;
         }
-        self.brdf.smooth(l, self.view) * lum * l.z * a.sin()
+        let rho = self.brdf.smooth(l, self.view) + self.brdf.lobe_tail(l, self.view, cos_core);
+        rho * lum * l.z * a.sin()
     }
 
-    /// Lobe samples as `(a, d, value)`, `value` such that `∫∫ f_lobe g da dd ≈ Σ value g(a, d)`.
-    pub fn lobe_samples(&self, q: usize) -> Vec<(f64, f64, f64)> {
-        let samples = self.brdf.sample_lobe(self.view, q);
-        let norm = 1.0 / (q * q) as f64;
+    /// Samples of the lobe core `theta_h < theta_core` as `(a, d, value)`, such that
+    /// `∫∫ f_core g da dd ≈ Σ value g(a, d)`.
+    pub fn lobe_samples(&self, q: usize, theta_core: f64) -> Vec<(f64, f64, f64)> {
+        let samples = self.brdf.sample_lobe(self.view, q, theta_core);
         samples
             .into_iter()
             .filter_map(|s| {
@@ -95,7 +99,7 @@ impl<'a> Integrand<'a> {
                 }
                 let a = s.dir.x.clamp(-1.0, 1.0).acos();
                 let d = s.dir.z.atan2(s.dir.y).clamp(0.0, PI);
-                Some((a, d, s.weight * lum * norm))
+                Some((a, d, s.weight * lum))
             })
             .collect()
     }
@@ -108,6 +112,15 @@ pub struct Quadrature {
     pub m: usize,
     /// `Some(Q)`: the lobe is sampled with `Q x Q` samples, the grid takes the smooth part.
     pub lobe_q: Option<usize>,
+}
+
+/// Half-vector angle of the sampled lobe core: `max(8 width, 4 pi / m)`, at most pi/2. Beyond
+/// eight widths the lobe has fallen below 1/4000 of its peak and varies on the scale of the
+/// angle itself, which the grid (steps of `pi / m`, doubled in light-direction space) resolves.
+pub fn core_angle(width: f64, m: usize) -> f64 {
+    (8.0 * width)
+        .max(4.0 * PI / m as f64)
+        .min(std::f64::consts::FRAC_PI_2)
 }
 
 /// `ceil(2 pi / width)`: the grid that puts two steps across a lobe of this width.
@@ -196,6 +209,9 @@ pub fn compute(integrand: &Integrand<'_>, n: usize, m_override: Option<usize>) -
 
     let fr = integrand.frame;
     let v = integrand.view;
+    // Lobe core sampled when the grid cannot resolve it; the grid keeps the tail outside it.
+    let theta_core = core_angle(integrand.brdf.lobe_width().unwrap_or(PI), m);
+    let cos_core = theta_core.cos();
     let mut t = vec![0.0; n * m]; // T[l][k] = Σ_j S[l][j] f(a_j, d_k)
     let mut row = vec![0.0; m];
     for k in 0..m {
@@ -213,7 +229,7 @@ pub fn compute(integrand: &Integrand<'_>, n: usize, m_override: Option<usize>) -
                 let rho = if full {
                     integrand.brdf.eval(l, v)
                 } else {
-                    integrand.brdf.smooth(l, v)
+                    integrand.brdf.smooth(l, v) + integrand.brdf.lobe_tail(l, v, cos_core)
                 };
                 rho * lum * sa * sa * sd
             };
@@ -235,7 +251,7 @@ pub fn compute(integrand: &Integrand<'_>, n: usize, m_override: Option<usize>) -
     if let Some(qn) = q.lobe_q {
         let mut sa = vec![0.0; n];
         let mut sd = vec![0.0; n];
-        for (a, d, val) in integrand.lobe_samples(qn) {
+        for (a, d, val) in integrand.lobe_samples(qn, theta_core) {
             sin_multiples(a, n, &mut sa);
             sin_multiples(d, n, &mut sd);
             for l in 0..n {

@@ -41,7 +41,7 @@ pub enum Brdf {
 }
 
 /// One sample of a specular lobe: a unit local light direction and the estimator weight
-/// `lobe(l, v) (n·l) / pdf(l)`, so that `∫ lobe(l, v) g(l) (n·l) dω ≈ Σ weight g(l) / count`.
+/// `mass lobe(l, v) (n·l) / pdf(l)`, so that `∫ lobe(l, v) g(l) (n·l) dω ≈ Σ weight g(l)`.
 #[derive(Clone, Copy, Debug)]
 pub struct LobeSample {
     pub dir: DVec3,
@@ -103,26 +103,50 @@ impl Brdf {
         self.lobe_width().is_some()
     }
 
-    /// Samples the lobe for view `v` with a stratified `q x q` grid of half vectors drawn from
-    /// the microfacet distribution `D(h)(n·h)` (deterministic: midpoints of the strata).
-    /// Samples below the surface are dropped (they carry no energy).
-    pub fn sample_lobe(&self, v: DVec3, q: usize) -> Vec<LobeSample> {
+    /// Cumulative probability of the microfacet distribution `D(h)(n·h)` inside the cone
+    /// `theta_h < theta` (GGX: `tan^2 / (alpha^2 + tan^2)`; Beckmann: `1 - exp(-tan^2 / m^2)`).
+    pub fn lobe_cdf(&self, theta: f64) -> f64 {
+        if theta >= std::f64::consts::FRAC_PI_2 {
+            return 1.0;
+        }
+        let t2 = theta.tan().powi(2);
+        match self {
+            Brdf::Lambert { .. } => 1.0,
+            Brdf::Gltf(g) => t2 / (g.alpha() * g.alpha() + t2),
+            Brdf::CookTorrance(c) => 1.0 - (-t2 / (c.m * c.m)).exp(),
+        }
+    }
+
+    /// The lobe outside the core cone `theta_h >= theta_core` (the part a grid integrates
+    /// when the core is sampled), `cos_core = cos(theta_core)`.
+    #[inline]
+    pub fn lobe_tail(&self, l: DVec3, v: DVec3, cos_core: f64) -> f64 {
+        let h = (l + v).normalize_or_zero();
+        if h.z > cos_core { 0.0 } else { self.lobe(l, v) }
+    }
+
+    /// Samples the lobe core `theta_h < theta_core` for view `v` with a stratified `q x q` grid
+    /// of half vectors drawn from the microfacet distribution `D(h)(n·h)` (deterministic:
+    /// midpoints of the strata). The estimator weight already includes the stratum mass, so
+    /// `∫_core lobe(l, v) g(l) (n·l) dω ≈ Σ weight g(l)`. Samples below the surface are dropped.
+    pub fn sample_lobe(&self, v: DVec3, q: usize, theta_core: f64) -> Vec<LobeSample> {
         let mut out = Vec::with_capacity(q * q);
-        if v.z <= 0.0 {
+        if v.z <= 0.0 || matches!(self, Brdf::Lambert { .. }) {
             return out;
         }
+        let u_max = self.lobe_cdf(theta_core);
+        let mass = u_max / (q * q) as f64;
         for i in 0..q {
+            let u1 = u_max * (i as f64 + 0.5) / q as f64;
+            let tan2 = match self {
+                Brdf::Lambert { .. } => unreachable!(),
+                Brdf::Gltf(g) => g.alpha() * g.alpha() * u1 / (1.0 - u1),
+                Brdf::CookTorrance(c) => -c.m * c.m * (-u1).ln_1p(),
+            };
+            let cos_t = 1.0 / (1.0 + tan2).sqrt();
+            let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
             for j in 0..q {
-                let u1 = (i as f64 + 0.5) / q as f64;
-                let u2 = (j as f64 + 0.5) / q as f64;
-                let phi = 2.0 * PI * u2;
-                let tan2 = match self {
-                    Brdf::Lambert { .. } => return Vec::new(),
-                    Brdf::Gltf(g) => g.alpha() * g.alpha() * u1 / (1.0 - u1),
-                    Brdf::CookTorrance(c) => -c.m * c.m * (1.0 - u1).ln(),
-                };
-                let cos_t = 1.0 / (1.0 + tan2).sqrt();
-                let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+                let phi = 2.0 * PI * (j as f64 + 0.5) / q as f64;
                 let h = DVec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t);
                 let vh = v.dot(h);
                 if vh <= 0.0 {
@@ -137,7 +161,10 @@ impl Brdf {
                     Brdf::Gltf(g) => g.lobe_sample_weight(l, v, h),
                     Brdf::CookTorrance(c) => c.lobe_sample_weight(l, v, h),
                 };
-                out.push(LobeSample { dir: l, weight });
+                out.push(LobeSample {
+                    dir: l,
+                    weight: weight * mass,
+                });
             }
         }
         out
@@ -149,8 +176,8 @@ impl Brdf {
         let lobe = match self.lobe_width() {
             None => 0.0,
             Some(_) => {
-                let s = self.sample_lobe(v, 256);
-                s.iter().map(|s| s.weight).sum::<f64>() / (256.0 * 256.0)
+                let s = self.sample_lobe(v, 256, std::f64::consts::FRAC_PI_2);
+                s.iter().map(|s| s.weight).sum::<f64>()
             }
         };
         smooth + lobe
@@ -270,7 +297,7 @@ mod tests {
                     let f = b.eval(l, v);
                     assert!(f.is_finite() && f >= 0.0, "{b:?} l {l} v {v}: {f}");
                 }
-                for s in b.sample_lobe(v, 8) {
+                for s in b.sample_lobe(v, 8, 0.3) {
                     assert!(s.weight.is_finite() && s.weight >= 0.0);
                 }
             }

@@ -1,0 +1,93 @@
+//! Helpers of the integration tests: a calculation point with analytic box occluders, its
+//! band-source visibility, and the basis-vs-reference comparison.
+//!
+//! Index of the suites: `numerics.rs` (closed forms, basis vs brute force across N),
+//! `extremes.rs` (sun, normals, views, roughness and N at their limits).
+
+use glam::DVec3;
+use skycore::basis::{BandLayout, Visibility, basis_vector, dot};
+use skycore::brdf::Brdf;
+use skycore::frame::LocalFrame;
+use skycore::reference::{ReferenceParams, integrate};
+use skycore::sky::Sky;
+use skycore::test_util::{Aabb, BoxScene};
+use skycore::visibility::{MarchParams, from_predicate};
+use skycore::weights::{Integrand, compute};
+
+/// A calculation point: position, normal, view direction (towards the eye) and occluders.
+pub struct Point {
+    pub pos: DVec3,
+    pub normal: DVec3,
+    pub view: DVec3,
+    pub scene: BoxScene,
+}
+
+impl Point {
+    pub fn open(normal: DVec3, view: DVec3) -> Self {
+        Self {
+            pos: DVec3::ZERO,
+            normal,
+            view,
+            scene: BoxScene::default(),
+        }
+    }
+
+    pub fn with_box(mut self, min: DVec3, max: DVec3) -> Self {
+        self.scene.boxes.push(Aabb::new(min, max));
+        self
+    }
+
+    pub fn frame(&self) -> LocalFrame {
+        LocalFrame::new(self.normal).unwrap()
+    }
+
+    /// Visibility with `bands` bands, sections bisected to 1e-7 rad.
+    pub fn visibility(&self, bands: usize) -> Visibility {
+        let layout = BandLayout::uniform(bands).unwrap();
+        let params = MarchParams {
+            steps: 256,
+            tolerance: 1e-7,
+        };
+        from_predicate(&self.frame(), &layout, params, |d| {
+            self.scene.visible(self.pos, d)
+        })
+        .0
+    }
+}
+
+/// Basis-method luminance at degree `n` and the reference, for the same visibility.
+pub struct Comparison {
+    pub reference: f64,
+    /// `(N, basis value)`.
+    pub basis: Vec<(usize, f64)>,
+}
+
+impl Comparison {
+    pub fn run(point: &Point, sky: &Sky, brdf: &Brdf, degrees: &[usize], bands: usize) -> Self {
+        let vis = point.visibility(bands);
+        let it = Integrand::new(point.frame(), point.view, sky, brdf);
+        let reference = integrate(&it, &vis, ReferenceParams::default()).unwrap();
+        let basis = degrees
+            .iter()
+            .map(|&n| {
+                let w = compute(&it, n, None).unwrap();
+                let b = basis_vector(&vis, n).unwrap();
+                (n, dot(&w.values, &b))
+            })
+            .collect();
+        Self { reference, basis }
+    }
+
+    /// Relative error at degree `n`.
+    pub fn error(&self, n: usize) -> f64 {
+        let v = self.basis.iter().find(|(k, _)| *k == n).unwrap().1;
+        (v - self.reference).abs() / self.reference.abs()
+    }
+}
+
+/// Direction from altitude and azimuth (degrees, clockwise from north), glTF frame.
+pub fn dir_deg(alt: f64, az: f64) -> DVec3 {
+    skycore::sky::Sun::from_degrees(alt, az)
+        .unwrap()
+        .direction()
+}
