@@ -1,0 +1,215 @@
+//! Every knob at its limit: no NaN, no infinity, no silently wrong value (issue: skycore
+//! numerics, "Extremes").
+
+use glam::DVec3;
+use skycore::Error;
+use skycore::basis::{basis_vector, dot, sky_luminance};
+use skycore::brdf::{Brdf, CookTorrance, GltfPbr};
+use skycore::sky::{Sky, SkyModel, Sun, default_zenith_luminance};
+use skycore::weights::{Integrand, compute};
+use skylight_tests::{Point, dir_deg};
+
+fn all_models() -> Vec<SkyModel> {
+    let mut v: Vec<SkyModel> = (1..=15).map(SkyModel::Cie).collect();
+    v.push(SkyModel::Overcast);
+    v.push(SkyModel::Uniform);
+    v
+}
+
+fn brdfs() -> Vec<Brdf> {
+    let mut v = vec![Brdf::lambert(0.0).unwrap(), Brdf::lambert(1.0).unwrap()];
+    for r in [0.0, 0.001, 0.2, 1.0] {
+        for m in [0.0, 1.0] {
+            v.push(Brdf::Gltf(GltfPbr::new(1.0, m, r).unwrap()));
+        }
+    }
+    for m in [0.0, 0.05, 1.0] {
+        v.push(Brdf::CookTorrance(
+            CookTorrance::aluminium(675.0, m).unwrap(),
+        ));
+    }
+    v
+}
+
+#[test]
+fn skies_are_finite_for_every_sun() {
+    for model in all_models() {
+        for alt in [90.0, 89.999, 45.0, 0.0, -0.0, -3.0, -6.0, -30.0, -90.0] {
+            let sun = Sun::from_degrees(alt, 123.0).unwrap();
+            let lz = default_zenith_luminance(model, sun);
+            assert!(lz.is_finite() && lz >= 0.0, "{model} alt {alt}: Lz {lz}");
+            let sky = Sky::new(model, sun, 5000.0).unwrap();
+            for i in 0..=20 {
+                for j in 0..16 {
+                    let el = (i as f64 * 4.5 - 0.0).to_radians();
+                    let az = j as f64 * 22.5;
+                    let d = dir_deg(el.to_degrees(), az);
+                    let l = sky.luminance(d);
+                    assert!(
+                        l.is_finite() && l >= 0.0,
+                        "{model} sun {alt}: L({el}, {az}) = {l}"
+                    );
+                }
+            }
+            // A direction exactly at the sun.
+            let at_sun = sky.luminance(sun.direction());
+            assert!(at_sun.is_finite() && at_sun >= 0.0);
+        }
+    }
+    // Twilight fades to darkness, monotonically.
+    let lz = |alt: f64| {
+        default_zenith_luminance(SkyModel::Cie(12), Sun::from_degrees(alt, 0.0).unwrap())
+    };
+    assert!(lz(0.0) > lz(-3.0) && lz(-3.0) > 0.0 && lz(-6.0) == 0.0 && lz(-40.0) == 0.0);
+}
+
+#[test]
+fn invalid_parameters_are_rejected_with_a_message() {
+    assert!(Sun::from_degrees(f64::NAN, 0.0).is_err());
+    assert!(Sun::from_degrees(91.0, 0.0).is_err());
+    assert!(Sun::from_degrees(10.0, f64::INFINITY).is_err());
+    let sun = Sun::from_degrees(10.0, 0.0).unwrap();
+    assert!(Sky::new(SkyModel::Cie(12), sun, -1.0).is_err());
+    assert!(Sky::new(SkyModel::Cie(12), sun, f64::NAN).is_err());
+    assert!(Sky::new(SkyModel::Cie(16), sun, 1.0).is_err());
+    for bad in ["cie:0", "cie:16", "clear", "", "cie:", "cie:-1"] {
+        let e = SkyModel::parse(bad).unwrap_err();
+        assert!(e.to_string().contains("unknown sky"), "{e}");
+    }
+    assert_eq!(SkyModel::parse("CIE:12").unwrap(), SkyModel::Cie(12));
+    assert!(GltfPbr::new(1.1, 0.0, 0.5).is_err());
+    assert!(GltfPbr::new(0.5, 0.0, f64::NAN).is_err());
+    assert!(Brdf::lambert(-0.1).is_err());
+}
+
+#[test]
+fn grid_too_small_for_n_is_rejected() {
+    let sky = Sky::new(
+        SkyModel::Uniform,
+        Sun::from_degrees(10.0, 0.0).unwrap(),
+        1.0,
+    )
+    .unwrap();
+    let brdf = Brdf::lambert(1.0).unwrap();
+    let it = Integrand::new(
+        skycore::frame::LocalFrame::new(DVec3::Y).unwrap(),
+        DVec3::Y,
+        &sky,
+        &brdf,
+    );
+    let e = compute(&it, 32, Some(40)).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::GridTooSmall {
+                m: 40,
+                n: 32,
+                min: 64,
+                default: 128
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(
+        e.to_string().contains("M = 40") && e.to_string().contains("N = 32"),
+        "{e}"
+    );
+    assert!(compute(&it, 0, None).is_err());
+    assert!(compute(&it, 32, Some(64)).is_ok());
+}
+
+#[test]
+fn every_normal_view_material_and_degree_stays_finite() {
+    let normals = [
+        DVec3::Y,
+        DVec3::NEG_Y,
+        DVec3::X,
+        DVec3::NEG_Z,
+        DVec3::new(1e-12, 1.0, 0.0),
+        DVec3::new(1.0, 1e-12, 0.0),
+        DVec3::new(0.5, -0.5, 0.2),
+    ];
+    let sun_alts = [90.0, 0.0, -5.0];
+    for &n in &normals {
+        let frame = skycore::frame::LocalFrame::new(n).unwrap();
+        let t = frame.x;
+        // Views: along the normal, grazing (n.v = 1e-12 and 0), from behind.
+        let views = [n, (t + n * 1e-12).normalize(), t, -n + t * 0.3];
+        let vis = Point::open(n, n).visibility(16);
+        for degree in [1usize, 64] {
+            let b = basis_vector(&vis, degree).unwrap();
+            assert!(b.iter().all(|x| x.is_finite()));
+            for alt in sun_alts {
+                let sky = Sky::with_default_scale(
+                    SkyModel::Cie(12),
+                    Sun::from_degrees(alt, 200.0).unwrap(),
+                )
+                .unwrap();
+                for brdf in brdfs() {
+                    for &v in &views {
+                        let w =
+                            compute(&Integrand::new(frame, v, &sky, &brdf), degree, None).unwrap();
+                        assert!(
+                            w.values.iter().all(|x| x.is_finite()),
+                            "n {n} v {v} {brdf:?} N {degree}"
+                        );
+                        let i = sky_luminance(&w.values, &b);
+                        assert!(i.is_finite() && i >= 0.0);
+                        if n == DVec3::NEG_Y {
+                            assert_eq!(i, 0.0, "a ceiling sees no sky");
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Truncation rings: a mirror whose reflected direction lies in a blocked band has true sky
+/// light 0, but the truncated series oscillates around it and dips below 0 at some degrees.
+/// [`sky_luminance`] clamps those pixels to 0; for N >= 4 the raw value stays within the 2-D
+/// Gibbs bound, 19% of the unblocked value (N = 2, 3: up to 49%).
+#[test]
+fn ringing_below_zero_is_clamped() {
+    let sky = Sky::new(
+        SkyModel::Cie(12),
+        Sun::from_degrees(40.0, 120.0).unwrap(),
+        6000.0,
+    )
+    .unwrap();
+    let mirror = Brdf::Gltf(GltfPbr::new(0.9, 1.0, 0.001).unwrap());
+    let view = dir_deg(30.0, 180.0);
+    let open = Point::open(DVec3::Y, view);
+    let top = 10.0 * 30f64.to_radians().tan();
+    let blocked = Point::open(DVec3::Y, view).with_box(
+        DVec3::new(-50.0, -1.0, -30.0),
+        DVec3::new(50.0, top + 3.0, -10.0),
+    );
+    let it = Integrand::new(open.frame(), view, &sky, &mirror);
+    let (vis_open, vis_blocked) = (open.visibility(64), blocked.visibility(64));
+    let mut negatives = 0;
+    for n in 2..=64 {
+        let w = compute(&it, n, None).unwrap();
+        let unblocked = dot(&w.values, &basis_vector(&vis_open, n).unwrap());
+        let raw = dot(&w.values, &basis_vector(&vis_blocked, n).unwrap());
+        // Two-dimensional Gibbs bound: the product of two square-wave partial sums overshoots by
+        // at most (1 + 0.0895)^2 - 1 = 0.187 of the jump (measured: 0.1869 at N = 11).
+        if n >= 4 {
+            assert!(
+                raw.abs() <= 0.19 * unblocked,
+                "N {n}: raw {raw} vs unblocked {unblocked}"
+            );
+        }
+        if raw < 0.0 {
+            negatives += 1;
+            assert_eq!(
+                sky_luminance(&w.values, &basis_vector(&vis_blocked, n).unwrap()),
+                0.0
+            );
+        }
+    }
+    assert!(
+        negatives > 0,
+        "expected the series to ring below zero at some degree"
+    );
+}
