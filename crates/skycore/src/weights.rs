@@ -189,15 +189,72 @@ fn sin_multiples(x: f64, n: usize, out: &mut [f64]) {
     }
 }
 
+/// The sky side of a weight grid: `L(s) sin^2 a sin d` at the `M x M` midpoints of one normal's
+/// local frame. It depends on the normal, the sky and M but not on the view or the material,
+/// so a weight table computes it once per normal and reuses it for every view and material
+/// ([`compute_on`]); [`compute`] builds it for a single entry.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SkyGrid {
+    pub m: usize,
+    pub frame: LocalFrame,
+    /// `[k * m + j]` for `d_k`, `a_j`.
+    values: Vec<f64>,
+    /// `(sin, cos)` of the midpoints `(j + 1/2) pi / m`.
+    trig: Vec<(f64, f64)>,
+}
+
+impl SkyGrid {
+    pub fn new(frame: LocalFrame, sky: &Sky, m: usize) -> Self {
+        let h = PI / m as f64;
+        let trig: Vec<(f64, f64)> = (0..m).map(|j| ((j as f64 + 0.5) * h).sin_cos()).collect();
+        let mut values = vec![0.0; m * m];
+        for (k, &(sd, cd)) in trig.iter().enumerate() {
+            // World direction = x cos a + (y cos d + z sin d) sin a.
+            let yz = frame.y * cd + frame.z * sd;
+            for (j, &(sa, ca)) in trig.iter().enumerate() {
+                let lum = sky.luminance(frame.x * ca + yz * sa);
+                values[k * m + j] = lum * sa * sa * sd;
+            }
+        }
+        Self {
+            m,
+            frame,
+            values,
+            trig,
+        }
+    }
+}
+
 /// Computes one weight entry at degree `n` (grid override `m_override`, see [`quadrature`]).
 pub fn compute(integrand: &Integrand<'_>, n: usize, m_override: Option<usize>) -> Result<Weights> {
     let q = quadrature(n, integrand.brdf, m_override)?;
+    let grid = SkyGrid::new(integrand.frame, integrand.sky, q.m);
+    compute_on(&grid, integrand, n, q)
+}
+
+/// Computes one weight entry on a precomputed [`SkyGrid`] (of the integrand's normal and sky,
+/// with `grid.m == q.m`).
+pub fn compute_on(
+    grid: &SkyGrid,
+    integrand: &Integrand<'_>,
+    n: usize,
+    q: Quadrature,
+) -> Result<Weights> {
+    if n == 0 || n > MAX_DEGREE {
+        return Err(Error::Degree(n));
+    }
     let m = q.m;
+    if grid.m != m {
+        return Err(Error::Parameter {
+            name: "sky grid size",
+            value: grid.m as f64,
+            reason: "differs from the quadrature's M",
+        });
+    }
     let h = PI / m as f64;
     let full = q.lobe_q.is_none();
 
-    // Grid angles: sin/cos of the midpoints and the sine tables S[l][j] = sin((l+1) x_j).
-    let (sx, cx): (Vec<f64>, Vec<f64>) = (0..m).map(|j| ((j as f64 + 0.5) * h).sin_cos()).unzip();
+    // Sine tables S[l][j] = sin((l+1) x_j).
     let mut sines = vec![0.0; n * m]; // [l * m + j]
     let mut tmp = vec![0.0; n];
     for j in 0..m {
@@ -207,32 +264,35 @@ pub fn compute(integrand: &Integrand<'_>, n: usize, m_override: Option<usize>) -
         }
     }
 
-    let fr = integrand.frame;
     let v = integrand.view;
     // Lobe core sampled when the grid cannot resolve it; the grid keeps the tail outside it.
     let theta_core = core_angle(integrand.brdf.lobe_width().unwrap_or(PI), m);
     let cos_core = theta_core.cos();
+    let lambert = match integrand.brdf {
+        Brdf::Lambert { albedo } => Some(albedo / PI),
+        _ => None,
+    };
     let mut t = vec![0.0; n * m]; // T[l][k] = Σ_j S[l][j] f(a_j, d_k)
     let mut row = vec![0.0; m];
-    for k in 0..m {
-        let (sd, cd) = (sx[k], cx[k]);
-        // World direction = x cos a + (y cos d + z sin d) sin a.
-        let yz = fr.y * cd + fr.z * sd;
-        for j in 0..m {
-            let (sa, ca) = (sx[j], cx[j]);
-            let world = fr.x * ca + yz * sa;
-            let lum = integrand.sky.luminance(world);
-            row[j] = if lum == 0.0 {
-                0.0
-            } else {
-                let l = DVec3::new(ca, sa * cd, sa * sd);
-                let rho = if full {
-                    integrand.brdf.eval(l, v)
-                } else {
-                    integrand.brdf.smooth(l, v) + integrand.brdf.lobe_tail(l, v, cos_core)
-                };
-                rho * lum * sa * sa * sd
-            };
+    for (k, &(sd, cd)) in grid.trig.iter().enumerate() {
+        let sky_row = &grid.values[k * m..(k + 1) * m];
+        match lambert {
+            Some(rho) => row.iter_mut().zip(sky_row).for_each(|(r, s)| *r = rho * s),
+            None => {
+                for (j, &(sa, ca)) in grid.trig.iter().enumerate() {
+                    row[j] = if sky_row[j] == 0.0 {
+                        0.0
+                    } else {
+                        let l = DVec3::new(ca, sa * cd, sa * sd);
+                        let rho = if full {
+                            integrand.brdf.eval(l, v)
+                        } else {
+                            integrand.brdf.smooth(l, v) + integrand.brdf.lobe_tail(l, v, cos_core)
+                        };
+                        rho * sky_row[j]
+                    };
+                }
+            }
         }
         for l in 0..n {
             let s = &sines[l * m..(l + 1) * m];
@@ -315,6 +375,38 @@ mod tests {
         }
         assert!(quadrature(0, &lam, None).is_err());
         assert!(quadrature(MAX_DEGREE + 1, &lam, None).is_err());
+    }
+
+    #[test]
+    fn cached_sky_grid_gives_the_same_weights() {
+        use crate::sky::{SkyModel, Sun};
+        let sky = Sky::new(
+            SkyModel::Cie(12),
+            Sun::from_degrees(30.0, 100.0).unwrap(),
+            1.0,
+        )
+        .unwrap();
+        let frame = LocalFrame::new(DVec3::new(0.2, 0.1, 1.0)).unwrap();
+        let brdf = Brdf::Gltf(GltfPbr::new(0.5, 0.0, 0.4).unwrap());
+        let q = quadrature(12, &brdf, None).unwrap();
+        let grid = SkyGrid::new(frame, &sky, q.m);
+        for view in [DVec3::Z, DVec3::new(1.0, 0.5, 0.4)] {
+            let it = Integrand::new(frame, view, &sky, &brdf);
+            assert_eq!(
+                compute_on(&grid, &it, 12, q).unwrap(),
+                compute(&it, 12, None).unwrap()
+            );
+        }
+        let other = Quadrature { m: q.m + 2, ..q };
+        assert!(
+            compute_on(
+                &grid,
+                &Integrand::new(frame, DVec3::Z, &sky, &brdf),
+                12,
+                other
+            )
+            .is_err()
+        );
     }
 
     #[test]

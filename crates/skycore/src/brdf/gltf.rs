@@ -65,6 +65,24 @@ impl GltfPbr {
         1.0 / (gl * gv)
     }
 
+    /// `smooth + lobe` in one pass (one half vector, one Schlick term each).
+    #[inline]
+    pub(super) fn eval(&self, l: DVec3, v: DVec3) -> f64 {
+        let h = (l + v).normalize_or_zero();
+        let vh = v.dot(h).abs();
+        let fd = schlick(DIELECTRIC_F0, vh);
+        let diffuse = (1.0 - self.metallic) * (1.0 - fd) * self.base * FRAC_1_PI;
+        let nh = h.z;
+        if nh <= 0.0 || v.z <= 0.0 {
+            return diffuse;
+        }
+        let a2 = self.alpha() * self.alpha();
+        let t = nh * nh * (a2 - 1.0) + 1.0;
+        let d = a2 / (PI * t * t);
+        let f = (1.0 - self.metallic) * fd + self.metallic * schlick(self.base, vh);
+        diffuse + f * self.vis(l.z, v.z) * d
+    }
+
     pub(super) fn smooth(&self, l: DVec3, v: DVec3) -> f64 {
         if self.metallic >= 1.0 {
             return 0.0;

@@ -59,7 +59,10 @@ impl Brdf {
     /// Zero when `l` is below the surface; glossy models are zero for views from behind.
     #[inline]
     pub fn eval(&self, l: DVec3, v: DVec3) -> f64 {
-        self.smooth(l, v) + self.lobe(l, v)
+        match self {
+            Brdf::Gltf(g) if l.z > 0.0 => g.eval(l, v),
+            _ => self.smooth(l, v) + self.lobe(l, v),
+        }
     }
 
     /// The smooth (diffuse) part of [`Brdf::eval`].
@@ -209,6 +212,20 @@ mod tests {
             ));
         }
         v
+    }
+
+    #[test]
+    fn fused_eval_is_smooth_plus_lobe() {
+        for b in glossy_set() {
+            for (l, v) in [
+                (dir(0.3, 0.1), dir(1.1, 2.0)),
+                (dir(1.5, 0.0), dir(0.0, 0.0)),
+                (dir(0.7, 1.0), dir(2.0, 1.0)),
+            ] {
+                let (e, s) = (b.eval(l, v), b.smooth(l, v) + b.lobe(l, v));
+                assert!((e - s).abs() <= 1e-12 * s.max(1.0), "{b:?}: {e} vs {s}");
+            }
+        }
     }
 
     #[test]
