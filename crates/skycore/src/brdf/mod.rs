@@ -56,7 +56,9 @@ impl Brdf {
     }
 
     /// BRDF value (1/sr) for unit local light direction `l` and view direction `v`.
-    /// Zero when `l` is below the surface; glossy models are zero for views from behind.
+    /// Zero when `l` is below the surface. The specular lobe is zero for views from behind
+    /// (`v.z <= 0`); the diffuse part does not depend on the side of the eye (a renderer that
+    /// sees a back face flips the normal first).
     #[inline]
     pub fn eval(&self, l: DVec3, v: DVec3) -> f64 {
         match self {
