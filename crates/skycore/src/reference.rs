@@ -14,7 +14,7 @@ use std::f64::consts::PI;
 use crate::Result;
 use crate::basis::Visibility;
 use crate::quadrature::{composite, gauss_legendre, panel_edges};
-use crate::weights::Integrand;
+use crate::weights::{Integrand, core_angle};
 
 /// Settings of the reference quadrature.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -84,9 +84,7 @@ pub fn integrate(
     };
     // Sampled lobes: the core (eight widths, at least four panels) is sampled, the tail stays
     // on the panels.
-    let theta_core = (8.0 * width.unwrap_or(PI))
-        .max(4.0 * params.panel)
-        .min(PI / 2.0);
+    let theta_core = core_angle(width.unwrap_or(PI), params.panel);
     let cos_core = theta_core.cos();
     let mut total = 0.0;
     for band in &vis.bands {

@@ -114,12 +114,14 @@ pub struct Quadrature {
     pub lobe_q: Option<usize>,
 }
 
-/// Half-vector angle of the sampled lobe core: `max(8 width, 4 pi / m)`, at most pi/2. Beyond
-/// eight widths the lobe has fallen below 1/4000 of its peak and varies on the scale of the
-/// angle itself, which the grid (steps of `pi / m`, doubled in light-direction space) resolves.
-pub fn core_angle(width: f64, m: usize) -> f64 {
+/// Half-vector angle of the sampled lobe core: `max(8 width, 4 step)`, at most pi/2, where
+/// `step` is the angular step of the rule that integrates the tail (the grid's `pi / M`, the
+/// reference's panel). Beyond eight widths the lobe has fallen below 1/4000 of its peak and
+/// varies on the scale of the angle itself, which that rule (its step doubled in
+/// light-direction space) resolves.
+pub fn core_angle(width: f64, step: f64) -> f64 {
     (8.0 * width)
-        .max(4.0 * PI / m as f64)
+        .max(4.0 * step)
         .min(std::f64::consts::FRAC_PI_2)
 }
 
@@ -266,7 +268,7 @@ pub fn compute_on(
 
     let v = integrand.view;
     // Lobe core sampled when the grid cannot resolve it; the grid keeps the tail outside it.
-    let theta_core = core_angle(integrand.brdf.lobe_width().unwrap_or(PI), m);
+    let theta_core = core_angle(integrand.brdf.lobe_width().unwrap_or(PI), h);
     let cos_core = theta_core.cos();
     let lambert = match integrand.brdf {
         Brdf::Lambert { albedo } => Some(albedo / PI),
