@@ -253,6 +253,13 @@ pub fn compute_on(
             reason: "differs from the quadrature's M",
         });
     }
+    if grid.frame != integrand.frame {
+        return Err(Error::Parameter {
+            name: "sky grid normal (z)",
+            value: grid.frame.z.dot(integrand.frame.z),
+            reason: "the sky grid was built for another normal (value: cosine between them)",
+        });
+    }
     let h = PI / m as f64;
     let full = q.lobe_q.is_none();
 
@@ -399,6 +406,8 @@ mod tests {
                 compute(&it, 12, None).unwrap()
             );
         }
+        let tilted = LocalFrame::new(DVec3::new(0.2, 0.1, 0.9)).unwrap();
+        assert!(compute_on(&grid, &Integrand::new(tilted, DVec3::Z, &sky, &brdf), 12, q).is_err());
         let other = Quadrature { m: q.m + 2, ..q };
         assert!(
             compute_on(
