@@ -7,7 +7,7 @@ use skycore::basis::{basis_vector, dot, sky_luminance};
 use skycore::brdf::{Brdf, CookTorrance, GltfPbr};
 use skycore::sky::{Sky, SkyModel, Sun, default_zenith_luminance};
 use skycore::weights::{Integrand, compute};
-use skylight_tests::{Point, dir_deg};
+use skylight_tests::{Point, dir_deg, roof_under_north_wall, sky};
 
 fn all_models() -> Vec<SkyModel> {
     let mut v: Vec<SkyModel> = (1..=15).map(SkyModel::Cie).collect();
@@ -84,12 +84,7 @@ fn invalid_parameters_are_rejected_with_a_message() {
 
 #[test]
 fn grid_too_small_for_n_is_rejected() {
-    let sky = Sky::new(
-        SkyModel::Uniform,
-        Sun::from_degrees(10.0, 0.0).unwrap(),
-        1.0,
-    )
-    .unwrap();
+    let sky = sky(SkyModel::Uniform, 10.0, 0.0, 1.0);
     let brdf = Brdf::lambert(1.0).unwrap();
     let it = Integrand::new(
         skycore::frame::LocalFrame::new(DVec3::Y).unwrap(),
@@ -171,20 +166,11 @@ fn every_normal_view_material_and_degree_stays_finite() {
 /// Gibbs bound, 19% of the unblocked value (N = 2, 3: up to 49%).
 #[test]
 fn ringing_below_zero_is_clamped() {
-    let sky = Sky::new(
-        SkyModel::Cie(12),
-        Sun::from_degrees(40.0, 120.0).unwrap(),
-        6000.0,
-    )
-    .unwrap();
+    let sky = sky(SkyModel::Cie(12), 40.0, 120.0, 6000.0);
     let mirror = Brdf::Gltf(GltfPbr::new(0.9, 1.0, 0.001).unwrap());
     let view = dir_deg(30.0, 180.0);
     let open = Point::open(DVec3::Y, view);
-    let top = 10.0 * 30f64.to_radians().tan();
-    let blocked = Point::open(DVec3::Y, view).with_box(
-        DVec3::new(-50.0, -1.0, -30.0),
-        DVec3::new(50.0, top + 3.0, -10.0),
-    );
+    let blocked = roof_under_north_wall(30.0, 3.0);
     let it = Integrand::new(open.frame(), view, &sky, &mirror);
     let (vis_open, vis_blocked) = (open.visibility(64), blocked.visibility(64));
     let mut negatives = 0;

@@ -5,13 +5,13 @@ use skycore::basis::{BandLayout, Visibility, basis_vector, dot};
 use skycore::brdf::{Brdf, GltfPbr};
 use skycore::frame::LocalFrame;
 use skycore::reference::{ReferenceParams, integrate};
-use skycore::sky::{Sky, SkyModel, Sun};
+use skycore::sky::{Sky, SkyModel};
 use skycore::weights::{Integrand, compute};
-use skylight_tests::{Comparison, Point, dir_deg};
+use skylight_tests::{Comparison, Point, dir_deg, roof_under_north_wall, sky};
 use std::f64::consts::PI;
 
 fn uniform_sky(l: f64) -> Sky {
-    Sky::new(SkyModel::Uniform, Sun::from_degrees(45.0, 0.0).unwrap(), l).unwrap()
+    sky(SkyModel::Uniform, 45.0, 0.0, l)
 }
 
 /// Closed-form degree-N partial sum of the white furnace on a roof:
@@ -73,12 +73,7 @@ fn white_wall_under_uniform_sky_sees_half() {
 #[test]
 fn overcast_roof_is_seven_ninths_of_zenith() {
     // Horizontal illuminance (7/9) pi Lz, so a white Lambert roof has I = (7/9) Lz.
-    let sky = Sky::new(
-        SkyModel::Overcast,
-        Sun::from_degrees(30.0, 0.0).unwrap(),
-        9000.0,
-    )
-    .unwrap();
+    let sky = sky(SkyModel::Overcast, 30.0, 0.0, 9000.0);
     let p = Point::open(DVec3::Y, DVec3::Y);
     let c = Comparison::run(&p, &sky, &Brdf::lambert(1.0).unwrap(), &[16], 16);
     let want = 7000.0;
@@ -89,17 +84,9 @@ fn overcast_roof_is_seven_ninths_of_zenith() {
 #[test]
 fn reference_is_converged() {
     // The reference quadrature agrees with itself refined (panels halved, lobe samples doubled).
-    let sky = Sky::new(
-        SkyModel::Cie(12),
-        Sun::from_degrees(25.0, 150.0).unwrap(),
-        6000.0,
-    )
-    .unwrap();
+    let sky = sky(SkyModel::Cie(12), 25.0, 150.0, 6000.0);
     let brdf = Brdf::Gltf(GltfPbr::new(0.9, 1.0, 0.05f64.sqrt()).unwrap());
-    let p = Point::open(DVec3::Y, dir_deg(30.0, 180.0)).with_box(
-        DVec3::new(-50.0, -1.0, -30.0),
-        DVec3::new(50.0, 10.0 * 30f64.to_radians().tan(), -10.0),
-    );
+    let p = roof_under_north_wall(30.0, 0.0);
     let vis = p.visibility(32);
     let it = Integrand::new(p.frame(), p.view, &sky, &brdf);
     let r0 = integrate(&it, &vis, ReferenceParams::default()).unwrap();
@@ -117,12 +104,7 @@ fn diffuse_open_sky_error_falls_as_the_table_says() {
     let mut worst = [0.0f64; 4];
     for sun_alt in [10.0, 30.0, 50.0, 80.0] {
         let sun_az = 160.0;
-        let sky = Sky::new(
-            SkyModel::Cie(12),
-            Sun::from_degrees(sun_alt, sun_az).unwrap(),
-            6000.0,
-        )
-        .unwrap();
+        let sky = sky(SkyModel::Cie(12), sun_alt, sun_az, 6000.0);
         let towards = dir_deg(0.0, sun_az);
         let away = -towards;
         for normal in [DVec3::Y, towards, away] {
@@ -147,10 +129,10 @@ fn diffuse_open_sky_error_falls_as_the_table_says() {
 fn glossy_cases() -> Vec<(String, Point)> {
     let mut out = Vec::new();
     for elev in [30.0f64, 45.0, 60.0, 75.0, 89.0] {
-        let top = 10.0 * elev.to_radians().tan();
-        let p = Point::open(DVec3::Y, dir_deg(elev, 180.0))
-            .with_box(DVec3::new(-50.0, -1.0, -30.0), DVec3::new(50.0, top, -10.0));
-        out.push((format!("roof, view {elev} deg"), p));
+        out.push((
+            format!("roof, view {elev} deg"),
+            roof_under_north_wall(elev, 0.0),
+        ));
     }
     // Wall facing south (+Z) seen from below (street level), from the south-east.
     let v = dir_deg(-20.0, 140.0);
@@ -164,12 +146,7 @@ fn glossy_cases() -> Vec<(String, Point)> {
 
 /// Worst relative error over [`glossy_cases`] for GGX `alpha` at each degree.
 fn glossy_worst(alpha: f64, degrees: &[usize]) -> Vec<f64> {
-    let sky = Sky::new(
-        SkyModel::Cie(12),
-        Sun::from_degrees(40.0, 120.0).unwrap(),
-        6000.0,
-    )
-    .unwrap();
+    let sky = sky(SkyModel::Cie(12), 40.0, 120.0, 6000.0);
     let brdf = Brdf::Gltf(GltfPbr::new(0.9, 1.0, alpha.sqrt()).unwrap());
     let mut worst = vec![0.0f64; degrees.len()];
     for (name, p) in glossy_cases() {
@@ -236,12 +213,7 @@ fn glossy_error_matches_the_table_strictly() {
 /// H = 1 and the two integrate the same function by different rules).
 #[test]
 fn reference_matches_independent_hemisphere_quadrature() {
-    let sky = Sky::new(
-        SkyModel::Cie(12),
-        Sun::from_degrees(40.0, 120.0).unwrap(),
-        6000.0,
-    )
-    .unwrap();
+    let sky = sky(SkyModel::Cie(12), 40.0, 120.0, 6000.0);
     for alpha in [0.1f64, 0.02] {
         let brdf = Brdf::Gltf(GltfPbr::new(0.9, 1.0, alpha.sqrt()).unwrap());
         let p = Point::open(DVec3::Y, dir_deg(30.0, 180.0));
@@ -261,12 +233,7 @@ fn reference_matches_independent_hemisphere_quadrature() {
 /// Narrow lobes: the sampled-core weights agree with a brute-force fine grid (M = 1024) to 1e-4.
 #[test]
 fn sampled_lobe_weights_match_a_fine_grid() {
-    let sky = Sky::new(
-        SkyModel::Cie(12),
-        Sun::from_degrees(40.0, 120.0).unwrap(),
-        6000.0,
-    )
-    .unwrap();
+    let sky = sky(SkyModel::Cie(12), 40.0, 120.0, 6000.0);
     let brdf = Brdf::Gltf(GltfPbr::new(0.9, 1.0, 0.02f64.sqrt()).unwrap());
     let p = Point::open(DVec3::Y, dir_deg(30.0, 180.0));
     let it = Integrand::new(p.frame(), p.view, &sky, &brdf);

@@ -9,7 +9,7 @@ use skycore::basis::{BandLayout, Visibility, basis_vector, dot};
 use skycore::brdf::Brdf;
 use skycore::frame::LocalFrame;
 use skycore::reference::{ReferenceParams, integrate};
-use skycore::sky::Sky;
+use skycore::sky::{Sky, SkyModel, Sun};
 use skycore::test_util::{Aabb, BoxScene};
 use skycore::visibility::{MarchParams, from_predicate};
 use skycore::weights::{Integrand, compute};
@@ -90,4 +90,18 @@ pub fn dir_deg(alt: f64, az: f64) -> DVec3 {
     skycore::sky::Sun::from_degrees(alt, az)
         .unwrap()
         .direction()
+}
+
+/// A sky with the sun at `alt`, `az` (degrees) and zenith luminance `lz` (cd/m^2).
+pub fn sky(model: SkyModel, alt: f64, az: f64, lz: f64) -> Sky {
+    Sky::new(model, Sun::from_degrees(alt, az).unwrap(), lz).unwrap()
+}
+
+/// A roof seen from the south at `view_elev` degrees, with a wall to the north (z in
+/// [-30, -10]) whose top edge passes exactly through the mirror direction, raised by `raise`
+/// metres (0: the edge cuts the lobe in half; > 0: the mirror direction is blocked).
+pub fn roof_under_north_wall(view_elev: f64, raise: f64) -> Point {
+    let top = 10.0 * view_elev.to_radians().tan() + raise;
+    Point::open(DVec3::Y, dir_deg(view_elev, 180.0))
+        .with_box(DVec3::new(-50.0, -1.0, -30.0), DVec3::new(50.0, top, -10.0))
 }
