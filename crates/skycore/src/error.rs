@@ -30,6 +30,15 @@ pub enum Error {
     /// A visibility description is malformed (sections out of order, outside [0, pi], ...).
     #[error("invalid visibility: {0}")]
     Visibility(String),
+    /// A scene could not be loaded or used (unreadable, not glTF, no triangles, bad camera ...).
+    #[error("scene '{path}': {reason}")]
+    Scene { path: String, reason: String },
+    /// A basis file could not be read or written, or does not match its scene.
+    #[error("basis file '{path}': {reason}")]
+    Basis { path: String, reason: String },
+    /// Any other invalid input, described in full.
+    #[error("{0}")]
+    Input(String),
 }
 
 /// Result alias of the crate.
