@@ -1,0 +1,3 @@
+//! File formats of the library.
+
+pub mod skyb;

@@ -1,0 +1,336 @@
+//! The basis file (`.skyb`): everything a relight needs from a precompute — the G-buffer and
+//! the per-pixel basis — with the parameters that made it and hashes that tie it to its scene
+//! and camera. All integers and floats little-endian.
+//!
+//! ```text
+//! offset  size  field
+//! 0       8     magic "SKYB\r\n\x1a\n" (catches text-mode and truncating transfers)
+//! 8       4     version (u32) = 1
+//! 12      4     header length H (u32)
+//! 16      H     header: scene hash u64, camera hash u64, north (deg) f64, ray offset f32,
+//!               width u32, height u32, degree N u32, bands u32, march steps u32,
+//!               strips per band u32 (0: band-centre lines),
+//!               bisection tolerance f64, camera [eye, forward, up, yfov] 10 x f64,
+//!               surface count S u32, scene path (u32 length + UTF-8)
+//! 16+H    4     CRC-32 of bytes 0 .. 16+H
+//! 20+H    ...   payload: pixel index (width x height u32, u32::MAX = sky),
+//!               S surfaces (position 3 f32, normal 3 f32, material u32, base colour 3 f32),
+//!               S x N^2 basis f32
+//! end-4   4     CRC-32 of the payload
+//! ```
+//!
+//! Writes go to a temporary file in the same directory, are synced, then renamed over the
+//! target, so a crash never leaves a half-written basis under the final name. Reads check the
+//! magic, version, lengths, both checksums and the internal consistency of the index.
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+
+use crate::pipeline::gbuffer::{GBuffer, SKY, Surface, check_size};
+use crate::pipeline::precompute::{BasisImage, Sampling};
+use crate::scene::{Camera, Fnv};
+use crate::visibility::MarchParams;
+use crate::{Error, MAX_DEGREE, Result};
+
+/// File magic.
+pub const MAGIC: [u8; 8] = *b"SKYB\r\n\x1a\n";
+/// Format version written and read.
+pub const VERSION: u32 = 1;
+
+/// A basis with its view and provenance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BasisFile {
+    /// Scene file the basis was computed from (as given to the precompute, made absolute).
+    pub scene_path: String,
+    /// [`crate::scene::Scene::hash`] of that scene after the north rotation.
+    pub scene_hash: u64,
+    pub north_deg: f64,
+    /// Ray offset along the normal used for visibility (metres).
+    pub offset: f32,
+    pub gbuffer: GBuffer,
+    pub basis: BasisImage,
+}
+
+/// Hash of a camera and image size.
+pub fn camera_hash(camera: &Camera, width: usize, height: usize) -> u64 {
+    let mut h = Fnv::new();
+    h.f64s(&camera.to_array());
+    h.u64(width as u64);
+    h.u64(height as u64);
+    h.finish()
+}
+
+fn put_u32(b: &mut Vec<u8>, x: u32) {
+    b.extend_from_slice(&x.to_le_bytes());
+}
+fn put_f32(b: &mut Vec<u8>, x: f32) {
+    b.extend_from_slice(&x.to_le_bytes());
+}
+
+impl BasisFile {
+    /// Serialises to bytes.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let g = &self.gbuffer;
+        let mut head = Vec::new();
+        head.extend_from_slice(&self.scene_hash.to_le_bytes());
+        head.extend_from_slice(&camera_hash(&g.camera, g.width, g.height).to_le_bytes());
+        head.extend_from_slice(&self.north_deg.to_le_bytes());
+        put_f32(&mut head, self.offset);
+        for x in [
+            g.width,
+            g.height,
+            self.basis.degree,
+            self.basis.bands,
+            self.basis.march.steps,
+            self.basis.sampling.strips(),
+        ] {
+            put_u32(&mut head, x as u32);
+        }
+        head.extend_from_slice(&self.basis.march.tolerance.to_le_bytes());
+        for x in g.camera.to_array() {
+            head.extend_from_slice(&x.to_le_bytes());
+        }
+        put_u32(&mut head, g.surfaces.len() as u32);
+        put_u32(&mut head, self.scene_path.len() as u32);
+        head.extend_from_slice(self.scene_path.as_bytes());
+
+        let mut out = Vec::with_capacity(
+            head.len() + 24 + g.index.len() * 4 + g.surfaces.len() * 40 + self.basis.data.len() * 4,
+        );
+        out.extend_from_slice(&MAGIC);
+        put_u32(&mut out, VERSION);
+        put_u32(&mut out, head.len() as u32);
+        out.extend_from_slice(&head);
+        let crc = crc32fast::hash(&out);
+        put_u32(&mut out, crc);
+        let start = out.len();
+        for &i in &g.index {
+            put_u32(&mut out, i);
+        }
+        for s in &g.surfaces {
+            for x in s.pos.to_array().into_iter().chain(s.normal.to_array()) {
+                put_f32(&mut out, x);
+            }
+            put_u32(&mut out, s.material);
+            for x in s.base {
+                put_f32(&mut out, x);
+            }
+        }
+        for &x in &self.basis.data {
+            put_f32(&mut out, x);
+        }
+        let crc = crc32fast::hash(&out[start..]);
+        put_u32(&mut out, crc);
+        out
+    }
+
+    /// Writes atomically (temporary file, sync, rename).
+    pub fn write(&self, path: &Path) -> Result<()> {
+        write_atomic(path, &self.to_bytes()).map_err(|reason| Error::Basis {
+            path: path.display().to_string(),
+            reason,
+        })
+    }
+
+    /// Reads and checks a basis file.
+    pub fn read(path: &Path) -> Result<Self> {
+        let name = path.display().to_string();
+        let bytes = fs::read(path).map_err(|e| Error::Basis {
+            path: name.clone(),
+            reason: format!("cannot read: {e}"),
+        })?;
+        Self::from_bytes(&bytes).map_err(|reason| Error::Basis { path: name, reason })
+    }
+
+    /// Parses bytes (see the module docs); the error says what is wrong.
+    pub fn from_bytes(bytes: &[u8]) -> std::result::Result<Self, String> {
+        if bytes.len() < 16 || bytes[..8] != MAGIC {
+            return Err("not a skylight basis file (bad magic)".into());
+        }
+        let mut r = Reader { b: bytes, at: 8 };
+        let version = r.u32()?;
+        if version != VERSION {
+            return Err(format!(
+                "format version {version} is not supported (this build reads version {VERSION})"
+            ));
+        }
+        let head_len = r.u32()? as usize;
+        if bytes.len() < 16 + head_len + 4 {
+            return Err(format!(
+                "truncated: {} bytes, the header alone needs {}",
+                bytes.len(),
+                16 + head_len + 4
+            ));
+        }
+        let crc = u32::from_le_bytes(bytes[16 + head_len..20 + head_len].try_into().unwrap());
+        if crc32fast::hash(&bytes[..16 + head_len]) != crc {
+            return Err("header checksum mismatch: the file is corrupted".into());
+        }
+        let scene_hash = r.u64()?;
+        let cam_hash = r.u64()?;
+        let north_deg = r.f64()?;
+        let offset = r.f32()?;
+        let width = r.u32()? as usize;
+        let height = r.u32()? as usize;
+        let degree = r.u32()? as usize;
+        let bands = r.u32()? as usize;
+        let steps = r.u32()? as usize;
+        let strips = r.u32()? as usize;
+        let tolerance = r.f64()?;
+        let mut cam = [0.0; 10];
+        for c in &mut cam {
+            *c = r.f64()?;
+        }
+        let count = r.u32()? as usize;
+        let path_len = r.u32()? as usize;
+        let scene_path = String::from_utf8(r.take(path_len)?.to_vec())
+            .map_err(|_| "scene path is not UTF-8".to_string())?;
+        if r.at != 16 + head_len {
+            return Err("header length does not match its fields".into());
+        }
+        check_size(width, height).map_err(|e| e.to_string())?;
+        if degree == 0 || degree > MAX_DEGREE || bands == 0 {
+            return Err(format!("degree {degree} / bands {bands} out of range"));
+        }
+        let camera = Camera::from_array(cam).map_err(|e| e.to_string())?;
+        if camera_hash(&camera, width, height) != cam_hash {
+            return Err("camera hash does not match the stored camera".into());
+        }
+        if count > width * height {
+            return Err(format!("{count} surfaces for {width}x{height} pixels"));
+        }
+        let payload = (width * height) as u64 * 4
+            + count as u64 * 40
+            + count as u64 * (degree * degree) as u64 * 4;
+        let expected = (20 + head_len) as u64 + payload + 4;
+        if (bytes.len() as u64) < expected {
+            return Err(format!(
+                "truncated: {} bytes, expected {expected}",
+                bytes.len()
+            ));
+        }
+        if bytes.len() as u64 > expected {
+            return Err(format!(
+                "{} unexpected bytes after the end",
+                bytes.len() as u64 - expected
+            ));
+        }
+        let start = 20 + head_len;
+        let end = bytes.len() - 4;
+        let crc = u32::from_le_bytes(bytes[end..].try_into().unwrap());
+        if crc32fast::hash(&bytes[start..end]) != crc {
+            return Err("payload checksum mismatch: the file is corrupted".into());
+        }
+        r.at = start;
+        let mut index = Vec::with_capacity(width * height);
+        let mut next = 0u32;
+        for _ in 0..width * height {
+            let i = r.u32()?;
+            if i != SKY {
+                if i != next {
+                    return Err("pixel index is inconsistent".into());
+                }
+                next += 1;
+            }
+            index.push(i);
+        }
+        if next as usize != count {
+            return Err(format!(
+                "pixel index names {next} surfaces, header says {count}"
+            ));
+        }
+        let mut surfaces = Vec::with_capacity(count);
+        for _ in 0..count {
+            let pos = Vec3::new(r.f32()?, r.f32()?, r.f32()?);
+            let normal = Vec3::new(r.f32()?, r.f32()?, r.f32()?);
+            let material = r.u32()?;
+            let base = [r.f32()?, r.f32()?, r.f32()?];
+            surfaces.push(Surface {
+                pos,
+                normal,
+                material,
+                base,
+            });
+        }
+        let data: Vec<f32> = bytes[r.at..end]
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        Ok(Self {
+            scene_path,
+            scene_hash,
+            north_deg,
+            offset,
+            gbuffer: GBuffer {
+                width,
+                height,
+                camera,
+                index,
+                surfaces,
+            },
+            basis: BasisImage {
+                degree,
+                bands,
+                march: MarchParams { steps, tolerance },
+                sampling: Sampling::from_strips(strips),
+                data,
+                rays: 0,
+            },
+        })
+    }
+}
+
+struct Reader<'a> {
+    b: &'a [u8],
+    at: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize) -> std::result::Result<&'a [u8], String> {
+        let s = self
+            .b
+            .get(self.at..self.at + n)
+            .ok_or_else(|| format!("truncated at byte {}", self.at))?;
+        self.at += n;
+        Ok(s)
+    }
+    fn u32(&mut self) -> std::result::Result<u32, String> {
+        Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap()))
+    }
+    fn u64(&mut self) -> std::result::Result<u64, String> {
+        Ok(u64::from_le_bytes(self.take(8)?.try_into().unwrap()))
+    }
+    fn f32(&mut self) -> std::result::Result<f32, String> {
+        Ok(f32::from_le_bytes(self.take(4)?.try_into().unwrap()))
+    }
+    fn f64(&mut self) -> std::result::Result<f64, String> {
+        Ok(f64::from_le_bytes(self.take(8)?.try_into().unwrap()))
+    }
+}
+
+/// Writes `bytes` to `path` through a temporary sibling file that is synced and renamed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::result::Result<(), String> {
+    let tmp = temp_sibling(path);
+    let result = (|| -> std::io::Result<()> {
+        let mut f = fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        fs::rename(&tmp, path)
+    })();
+    result.map_err(|e| {
+        let _ = fs::remove_file(&tmp);
+        format!("cannot write: {e}")
+    })
+}
+
+/// `dir/.name.tmp-PID` next to `path`.
+pub fn temp_sibling(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+}

@@ -1,0 +1,445 @@
+//! Relighting a precomputed view: sky light as `Σ w · B` per pixel through a lazily filled
+//! weight table, plus direct sun with one shadow ray per pixel (METHOD.md sections 4 and 7).
+//!
+//! ## The weight table
+//!
+//! Weights depend on the normal, the view direction (for glossy terms), the sky and the BRDF
+//! term ([`super::shading`]), not on the pixel. A [`Relighter`] is built once per view: it
+//! finds the distinct normals (planar architecture has a handful), and for every pixel the
+//! table cells its view falls in. Keys are `(normal, term, view cell)`; the view grid lives in
+//! the normal's local frame, regular in `(theta_v, phi_v)` with the term's step
+//! ([`super::shading::Shading::view_step`]), and a pixel interpolates its four corner entries
+//! bilinearly. View-independent terms (Lambert) have one entry per normal. Only the cells the
+//! image uses exist; [`Relighter::relight`] fills them for the current sky, sharing the sky
+//! grid of each normal between its entries, then does the per-pixel dot products.
+
+use std::collections::HashMap;
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use std::time::Instant;
+
+use glam::{DVec3, Vec3A};
+use rayon::prelude::*;
+
+use super::gbuffer::{GBuffer, SKY, Surface};
+use super::precompute::BasisImage;
+use super::shading::Shading;
+use crate::brdf::Brdf;
+use crate::frame::LocalFrame;
+use crate::scene::Tracer;
+use crate::sky::Sky;
+use crate::sun::SunLight;
+use crate::weights::{Integrand, SkyGrid, compute_on, quadrature};
+use crate::{Error, Result};
+
+/// Largest view polar angle a table corner uses (radians): grazing views are clamped here,
+/// where Cook–Torrance's `1 / (n·v)` stays finite.
+const MAX_VIEW_THETA: f64 = 89.5 * PI / 180.0;
+
+/// What lights the scene for one image.
+#[derive(Clone, Debug)]
+pub struct Lighting {
+    pub sky: Sky,
+    /// `None`: no direct sun (overcast skies, `--no-sun`).
+    pub sun: Option<SunLight>,
+    /// Degree n used (at most the basis's N).
+    pub degree: usize,
+}
+
+/// A linear image: RGB in cd/m^2 (photometric: luminance `Y = 0.2126 R + 0.7152 G +
+/// 0.0722 B` of linear sRGB primaries under an achromatic sky), and a mask of the pixels that
+/// show a surface (the others show the sky).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    pub width: usize,
+    pub height: usize,
+    pub rgb: Vec<[f32; 3]>,
+    pub surface: Vec<bool>,
+}
+
+impl Image {
+    /// Luminance of pixel `i` (cd/m^2).
+    pub fn luminance(&self, i: usize) -> f32 {
+        let [r, g, b] = self.rgb[i];
+        0.2126 * r + 0.7152 * g + 0.0722 * b
+    }
+}
+
+/// Wall-clock seconds of the stages of one relight.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Timings {
+    /// Sky grids and weight entries.
+    pub weights: f64,
+    /// Weight entries computed.
+    pub entries: usize,
+    /// Per-pixel dot products, sun and sky pixels.
+    pub pixels: f64,
+    pub total: f64,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Entry {
+    frame: u32,
+    term: u32,
+    /// View direction of the entry, local frame.
+    view: DVec3,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+struct Corner {
+    entry: u32,
+    weight: f32,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct PixelSetup {
+    frame: u32,
+    material: u32,
+    /// Corners per term of the material (first `count` used).
+    corners: [[Corner; 4]; 3],
+    count: [u8; 3],
+    coefs: [[f32; 3]; 3],
+}
+
+/// One view, ready to relight under any sky.
+pub struct Relighter<'a> {
+    gbuffer: &'a GBuffer,
+    basis: &'a BasisImage,
+    tracer: &'a Tracer,
+    offset: f32,
+    /// Distinct BRDF terms.
+    terms: Vec<Brdf>,
+    /// Term ids per scene material.
+    material_terms: Vec<Vec<u32>>,
+    frames: Vec<LocalFrame>,
+    entries: Vec<Entry>,
+    pixels: Vec<PixelSetup>,
+}
+
+/// Key of a normal: components rounded to 1e-5 (normals of one planar face agree to f32
+/// rounding; the frame of the first one seen is used for all).
+fn normal_key(n: DVec3) -> [i64; 3] {
+    (n * 1e5).round().as_i64vec3().to_array()
+}
+
+impl<'a> Relighter<'a> {
+    /// Prepares the table cells and interpolation factors of every pixel. `shadings[i]` is the
+    /// shading of scene material `i`.
+    pub fn new(
+        gbuffer: &'a GBuffer,
+        basis: &'a BasisImage,
+        tracer: &'a Tracer,
+        offset: f32,
+        shadings: &[Shading],
+    ) -> Result<Self> {
+        if basis.data.len() != gbuffer.surfaces.len() * basis.degree * basis.degree {
+            return Err(Error::Input(format!(
+                "basis has {} coefficients, not {} surfaces x {}^2",
+                basis.data.len(),
+                gbuffer.surfaces.len(),
+                basis.degree
+            )));
+        }
+        let mut terms: Vec<Brdf> = Vec::new();
+        let mut steps: Vec<Option<f64>> = Vec::new();
+        let mut material_terms = Vec::with_capacity(shadings.len());
+        for s in shadings {
+            let mut ids = Vec::new();
+            let step = s.view_step()?;
+            for t in s.terms()? {
+                let id = match terms.iter().position(|x| *x == t) {
+                    Some(i) => i,
+                    None => {
+                        steps.push(step.filter(|_| t.depends_on_view()));
+                        terms.push(t);
+                        terms.len() - 1
+                    }
+                };
+                ids.push(id as u32);
+            }
+            material_terms.push(ids);
+        }
+
+        let mut frames = Vec::new();
+        let mut frame_ids: HashMap<[i64; 3], u32> = HashMap::new();
+        let mut entries = Vec::new();
+        let mut entry_ids: HashMap<(u32, u32, u32, u32), u32> = HashMap::new();
+        let mut pixels = Vec::with_capacity(gbuffer.surfaces.len());
+        for s in &gbuffer.surfaces {
+            let m = s.material as usize;
+            let Some(tids) = material_terms.get(m) else {
+                return Err(Error::Input(format!(
+                    "surface material {m} has no shading ({} given)",
+                    shadings.len()
+                )));
+            };
+            let n = s.normal.as_dvec3();
+            let key = normal_key(n);
+            let f = match frame_ids.get(&key) {
+                Some(&f) => f,
+                None => {
+                    frames.push(LocalFrame::new(n)?);
+                    frame_ids.insert(key, frames.len() as u32 - 1);
+                    frames.len() as u32 - 1
+                }
+            };
+            let frame = frames[f as usize];
+            let v = frame.to_local(gbuffer.view(s));
+            let mut px = PixelSetup {
+                frame: f,
+                material: s.material,
+                corners: [[Corner::default(); 4]; 3],
+                count: [0; 3],
+                coefs: shadings[m].coefs(s.base),
+            };
+            for (k, &t) in tids.iter().enumerate() {
+                let mut add = |it: u32, ip: u32, view: DVec3| -> u32 {
+                    *entry_ids.entry((f, t, it, ip)).or_insert_with(|| {
+                        entries.push(Entry {
+                            frame: f,
+                            term: t,
+                            view,
+                        });
+                        entries.len() as u32 - 1
+                    })
+                };
+                match steps[t as usize] {
+                    None => {
+                        px.corners[k][0] = Corner {
+                            entry: add(0, 0, DVec3::Z),
+                            weight: 1.0,
+                        };
+                        px.count[k] = 1;
+                    }
+                    Some(step) => {
+                        let nt = (FRAC_PI_2 / step).ceil().max(1.0) as u32;
+                        let np = (TAU / step).ceil().max(3.0) as u32;
+                        let (dt, dp) = (FRAC_PI_2 / nt as f64, TAU / np as f64);
+                        let theta = v.z.clamp(-1.0, 1.0).acos().min(FRAC_PI_2);
+                        let phi = v.y.atan2(v.x).rem_euclid(TAU);
+                        let ti = ((theta / dt).floor() as u32).min(nt - 1);
+                        let pi = ((phi / dp).floor() as u32).min(np - 1);
+                        let ft = (theta / dt - ti as f64).clamp(0.0, 1.0);
+                        let fp = (phi / dp - pi as f64).clamp(0.0, 1.0);
+                        let dir = |it: u32, ip: u32| {
+                            let th = (it as f64 * dt).min(MAX_VIEW_THETA);
+                            let ph = ip as f64 * dp;
+                            DVec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos())
+                        };
+                        let mut c = [Corner::default(); 4];
+                        for (j, (a, b, w)) in [
+                            (0, 0, (1.0 - ft) * (1.0 - fp)),
+                            (1, 0, ft * (1.0 - fp)),
+                            (0, 1, (1.0 - ft) * fp),
+                            (1, 1, ft * fp),
+                        ]
+                        .into_iter()
+                        .enumerate()
+                        {
+                            let (it, ip) = (ti + a, (pi + b) % np);
+                            c[j] = Corner {
+                                entry: add(it, ip, dir(it, ip)),
+                                weight: w as f32,
+                            };
+                        }
+                        px.corners[k] = c;
+                        px.count[k] = 4;
+                    }
+                }
+            }
+            pixels.push(px);
+        }
+        Ok(Self {
+            gbuffer,
+            basis,
+            tracer,
+            offset,
+            terms,
+            material_terms,
+            frames,
+            entries,
+            pixels,
+        })
+    }
+
+    /// Distinct normals of the view.
+    pub fn normals(&self) -> usize {
+        self.frames.len()
+    }
+
+    /// Weight-table entries the view uses.
+    pub fn entries(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// Renders the view under `lighting`.
+    pub fn relight(&self, lighting: &Lighting) -> Result<(Image, Timings)> {
+        let t0 = Instant::now();
+        let n = lighting.degree;
+        let ns = self.basis.degree;
+        if n == 0 || n > ns {
+            return Err(Error::Input(format!(
+                "degree n = {n} is invalid: the basis was computed to N = {ns}, use 1..={ns}"
+            )));
+        }
+        let sky = &lighting.sky;
+
+        // Sky grids per (normal, M), then every entry.
+        let quads: Vec<_> = self
+            .terms
+            .iter()
+            .map(|b| quadrature(n, b, None))
+            .collect::<Result<_>>()?;
+        let mut grid_keys: Vec<(u32, usize)> = self
+            .entries
+            .iter()
+            .map(|e| (e.frame, quads[e.term as usize].m))
+            .collect();
+        grid_keys.sort_unstable();
+        grid_keys.dedup();
+        let grids: Vec<SkyGrid> = grid_keys
+            .par_iter()
+            .map(|&(f, m)| SkyGrid::new(self.frames[f as usize], sky, m))
+            .collect();
+        let weights: Vec<Vec<f32>> = self
+            .entries
+            .par_iter()
+            .map(|e| {
+                let q = quads[e.term as usize];
+                let g = grid_keys
+                    .binary_search(&(e.frame, q.m))
+                    .expect("grid exists for every entry");
+                let frame = self.frames[e.frame as usize];
+                let brdf = &self.terms[e.term as usize];
+                let integrand = Integrand::new(frame, frame.to_world(e.view), sky, brdf);
+                compute_on(&grids[g], &integrand, n, q)
+                    .map(|w| w.values.iter().map(|&x| x as f32).collect())
+            })
+            .collect::<Result<_>>()?;
+        let t_weights = t0.elapsed().as_secs_f64();
+
+        let g = self.gbuffer;
+        let sun = lighting.sun.filter(|s| s.sun.altitude > 0.0);
+        let mut rgb = vec![[0f32; 3]; g.width * g.height];
+        let mut surface = vec![false; g.width * g.height];
+        rgb.par_chunks_mut(g.width)
+            .zip(surface.par_chunks_mut(g.width))
+            .enumerate()
+            .for_each(|(y, (row, mask))| {
+                for x in 0..g.width {
+                    let i = y * g.width + x;
+                    let si = g.index[i];
+                    if si == SKY {
+                        let l = sky.luminance(g.ray(i)) as f32;
+                        row[x] = [l; 3];
+                        continue;
+                    }
+                    mask[x] = true;
+                    let si = si as usize;
+                    let px = &self.pixels[si];
+                    let b = self.basis.vector(si);
+                    let tids = &self.material_terms[px.material as usize];
+                    let mut j = [0f32; 3];
+                    for (k, _) in tids.iter().enumerate() {
+                        let mut acc = 0f32;
+                        for c in &px.corners[k][..px.count[k] as usize] {
+                            if c.weight != 0.0 {
+                                acc +=
+                                    c.weight * dot_truncated(&weights[c.entry as usize], b, n, ns);
+                            }
+                        }
+                        j[k] = acc;
+                    }
+                    if let Some(s) = sun {
+                        let surf = &g.surfaces[si];
+                        let frame = &self.frames[px.frame as usize];
+                        let terms = tids.iter().map(|&t| &self.terms[t as usize]);
+                        let e = sun_terms(
+                            self.tracer,
+                            self.offset,
+                            surf,
+                            frame,
+                            g.view(surf),
+                            terms,
+                            &s,
+                        );
+                        for (a, b) in j.iter_mut().zip(e).take(tids.len()) {
+                            *a += b as f32;
+                        }
+                    }
+                    row[x] = px.coefs.map(|c| {
+                        let v: f32 = c.iter().zip(&j).take(tids.len()).map(|(a, b)| a * b).sum();
+                        v.max(0.0)
+                    });
+                }
+            });
+        let total = t0.elapsed().as_secs_f64();
+        Ok((
+            Image {
+                width: g.width,
+                height: g.height,
+                rgb,
+                surface,
+            },
+            Timings {
+                weights: t_weights,
+                entries: self.entries.len(),
+                pixels: total - t_weights,
+                total,
+            },
+        ))
+    }
+}
+
+/// Direct sun per term at a surface: `rho_t(sun, v) E_vn cos` where one shadow ray from the
+/// offset surface point sees the sun, else 0 (METHOD.md section 7).
+pub fn sun_terms<'b>(
+    tracer: &Tracer,
+    offset: f32,
+    surf: &Surface,
+    frame: &LocalFrame,
+    view_world: DVec3,
+    terms: impl Iterator<Item = &'b Brdf>,
+    sun: &SunLight,
+) -> [f64; 3] {
+    let mut out = [0.0; 3];
+    let l = sun.sun.direction();
+    let cos = surf.normal.as_dvec3().dot(l);
+    if sun.sun.altitude <= 0.0 || cos <= 0.0 {
+        return out;
+    }
+    let origin = Vec3A::from(surf.pos + surf.normal * offset);
+    if !tracer.sees_sky(origin, Vec3A::from(l.as_vec3())) {
+        return out;
+    }
+    let (ll, vl) = (frame.to_local(l), frame.to_local(view_world));
+    for (o, t) in out.iter_mut().zip(terms) {
+        *o = t.eval(ll, vl) * sun.illuminance * cos;
+    }
+    out
+}
+
+/// `Σ_{l,m <= n} w_lm b_lm` with `w` of degree `n` and `b` of degree `ns >= n`.
+#[inline]
+fn dot_truncated(w: &[f32], b: &[f32], n: usize, ns: usize) -> f32 {
+    if n == ns {
+        return dot(w, b);
+    }
+    (0..n)
+        .map(|l| dot(&w[l * n..(l + 1) * n], &b[l * ns..l * ns + n]))
+        .sum()
+}
+
+/// f32 dot product in eight independent lanes (vectorises).
+#[inline]
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut acc = [0f32; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..8 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let tail: f32 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    acc.iter().sum::<f32>() + tail
+}

@@ -1,0 +1,161 @@
+//! Illuminance at sensor points (lux): sky light `E = ∫ L cos V dω` by the method (bands,
+//! basis and Lambert weights with albedo 1, `E = pi Σ w·B`) or by the brute-force hemisphere
+//! quadrature, plus the direct sun with one shadow ray.
+
+use std::collections::HashMap;
+use std::f64::consts::PI;
+
+use glam::{DVec3, Vec3, Vec3A};
+use rayon::prelude::*;
+
+use super::brute::{BruteParams, point_terms};
+use super::gbuffer::Surface;
+use super::precompute::{Sampling, point_visibility};
+use super::relight::sun_terms;
+use crate::basis::{BandLayout, basis_vector, sky_luminance};
+use crate::brdf::Brdf;
+use crate::frame::LocalFrame;
+use crate::scene::Tracer;
+use crate::sky::Sky;
+use crate::sun::SunLight;
+use crate::visibility::MarchParams;
+use crate::weights::{Integrand, compute};
+use crate::{Error, Result};
+
+/// A sensor: position and unit normal, scene frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sensor {
+    pub pos: Vec3,
+    pub normal: Vec3,
+}
+
+/// Illuminance at one sensor (lux).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reading {
+    pub sky: f64,
+    pub sun: f64,
+}
+
+impl Reading {
+    pub fn total(&self) -> f64 {
+        self.sky + self.sun
+    }
+}
+
+/// How sky light is integrated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Method {
+    /// Band visibility and basis at degree N with this many bands.
+    Basis {
+        degree: usize,
+        bands: usize,
+        march: MarchParams,
+        sampling: Sampling,
+    },
+    Reference(BruteParams),
+}
+
+/// Reads every sensor (in parallel, output in input order).
+pub fn read(
+    tracer: &Tracer,
+    offset: f32,
+    sensors: &[Sensor],
+    sky: &Sky,
+    sun: Option<&SunLight>,
+    method: Method,
+) -> Result<Vec<Reading>> {
+    let white = Brdf::lambert(1.0)?;
+    for (i, s) in sensors.iter().enumerate() {
+        if !s.pos.is_finite() || !s.normal.is_finite() || s.normal.length() < 1e-6 {
+            return Err(Error::Input(format!(
+                "sensor {} (row {}): position {} / normal {} must be finite with a non-zero normal",
+                i,
+                i + 2,
+                s.pos,
+                s.normal
+            )));
+        }
+    }
+    let sensors: Vec<Sensor> = sensors
+        .iter()
+        .map(|s| Sensor {
+            pos: s.pos,
+            normal: s.normal.normalize(),
+        })
+        .collect();
+    // Lambert weights depend on the normal only: one entry per distinct normal.
+    let weights: HashMap<[i64; 3], Vec<f64>> = match method {
+        Method::Basis { degree, bands, .. } => {
+            BandLayout::uniform(bands)?;
+            let mut keys: Vec<([i64; 3], DVec3)> = sensors
+                .iter()
+                .map(|s| (key(s.normal.as_dvec3()), s.normal.as_dvec3()))
+                .collect();
+            keys.sort_by_key(|k| k.0);
+            keys.dedup_by_key(|k| k.0);
+            keys.par_iter()
+                .map(|(k, n)| {
+                    let frame = LocalFrame::new(*n)?;
+                    let w = compute(&Integrand::new(frame, *n, sky, &white), degree, None)?;
+                    Ok((*k, w.values))
+                })
+                .collect::<Result<_>>()?
+        }
+        Method::Reference(p) => {
+            p.check()?;
+            HashMap::new()
+        }
+    };
+    sensors
+        .par_iter()
+        .map(|s| {
+            let n = s.normal.as_dvec3();
+            let frame = LocalFrame::new(n)?;
+            let sky_e = match method {
+                Method::Basis {
+                    degree,
+                    bands,
+                    march,
+                    sampling,
+                } => {
+                    let layout = BandLayout::uniform(bands)?;
+                    let (vis, _) = point_visibility(
+                        tracer, s.pos, s.normal, offset, &layout, march, sampling,
+                    )?;
+                    let b = basis_vector(&vis, degree)?;
+                    PI * sky_luminance(&weights[&key(n)], &b)
+                }
+                Method::Reference(p) => {
+                    let origin = Vec3A::from(s.pos + s.normal * offset);
+                    let (j, _) = point_terms(tracer, origin, &frame, DVec3::Z, sky, &[&white], p);
+                    PI * j[0]
+                }
+            };
+            let sun_e = sun.map_or(0.0, |sun| {
+                let surf = Surface {
+                    pos: s.pos,
+                    normal: s.normal,
+                    material: 0,
+                    base: [1.0; 3],
+                };
+                PI * sun_terms(
+                    tracer,
+                    offset,
+                    &surf,
+                    &frame,
+                    n,
+                    std::iter::once(&white),
+                    sun,
+                )[0]
+            });
+            Ok(Reading {
+                sky: sky_e,
+                sun: sun_e,
+            })
+        })
+        .collect()
+}
+
+fn key(n: DVec3) -> [i64; 3] {
+    (n * 1e6).round().as_i64vec3().to_array()
+}
