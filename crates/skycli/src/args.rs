@@ -1,7 +1,8 @@
 //! Raw command-line flags (stage one); each command turns them into a checked job before any
 //! work starts, so bad input fails in milliseconds.
 
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -18,6 +19,211 @@ pub struct Cli {
 pub enum Command {
     /// Sky light at one point: basis method at each degree vs the brute-force reference.
     Point(PointArgs),
+    /// Trace a view of a glTF scene and store its per-pixel basis (.skyb).
+    Precompute(PrecomputeArgs),
+    /// Relight a stored basis under a sky (and sun) to EXR (cd/m^2) or PNG.
+    Render(RenderArgs),
+    /// Brute-force image of a view (dense hemisphere quadrature, one ray per direction).
+    Reference(ReferenceArgs),
+    /// Relative luminance error of image A against reference B (EXR).
+    Compare(CompareArgs),
+    /// Illuminance (lux) at points given in a CSV file.
+    Sensors(SensorsArgs),
+    /// Write the bundled demo scene (assets/demo.glb) from its generator.
+    MakeDemo(MakeDemoArgs),
+}
+
+/// The view: a camera of the scene file, or one given by eye, target and field of view.
+#[derive(Args, Debug, Clone)]
+pub struct ViewArgs {
+    /// Name of a camera defined in the scene file.
+    #[arg(long, conflicts_with_all = ["eye", "target"])]
+    pub camera: Option<String>,
+    /// Eye position X,Y,Z (scene frame, metres).
+    #[arg(long, allow_hyphen_values = true, requires = "target")]
+    pub eye: Option<String>,
+    /// Point looked at X,Y,Z.
+    #[arg(long, allow_hyphen_values = true, requires = "eye")]
+    pub target: Option<String>,
+    /// Vertical field of view, degrees (with --eye/--target).
+    #[arg(long, default_value_t = 60.0)]
+    pub fov: f64,
+    /// Image width, pixels.
+    #[arg(long, default_value_t = 512)]
+    pub width: usize,
+    /// Image height, pixels.
+    #[arg(long, default_value_t = 420)]
+    pub height: usize,
+    /// Azimuth of true north, degrees clockwise from the model's -Z axis seen from above.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub north_deg: f64,
+}
+
+/// Sky, sun and materials.
+#[derive(Args, Debug, Clone)]
+pub struct LightArgs {
+    /// Sky: cie:1 .. cie:15, overcast, uniform.
+    #[arg(long, default_value = "cie:12")]
+    pub sky: String,
+    /// Sun altitude above the horizon, degrees.
+    #[arg(long, allow_hyphen_values = true)]
+    pub sun_altitude: Option<f64>,
+    /// Sun azimuth, degrees clockwise from north.
+    #[arg(long, allow_hyphen_values = true)]
+    pub sun_azimuth: Option<f64>,
+    /// Leave out the direct sun (sky light only).
+    #[arg(long)]
+    pub no_sun: bool,
+    /// Zenith luminance in cd/m^2 (default: skycore::sky::default_zenith_luminance).
+    #[arg(long, allow_hyphen_values = true)]
+    pub zenith_luminance: Option<f64>,
+    /// Direct normal illuminance of the sun in lux (default: skycore::sun, clear atmosphere).
+    #[arg(long, allow_hyphen_values = true)]
+    pub sun_illuminance: Option<f64>,
+    /// Replace a scene material: NAME=PRESET with PRESET lambert:A, gltf:B,M,R or
+    /// aluminium[:SLOPE]; repeatable. NAME `default` is glTF's default material.
+    #[arg(long = "material")]
+    pub materials: Vec<String>,
+}
+
+#[derive(Args, Debug)]
+pub struct PrecomputeArgs {
+    /// Scene file (.gltf or .glb).
+    pub scene: PathBuf,
+    #[command(flatten)]
+    pub view: ViewArgs,
+    /// Fourier degree N (N^2 basis luminances per pixel).
+    #[arg(long, default_value_t = 10)]
+    pub degree: usize,
+    /// Number of band sources.
+    #[arg(long, default_value_t = 32)]
+    pub bands: usize,
+    /// March samples along each band line (features narrower than 180/steps degrees may be missed).
+    #[arg(long, default_value_t = 64)]
+    pub march_steps: usize,
+    /// Band sampling: sections interpolated between lines at band edges over this many strips
+    /// per band; 0 = one line at each band centre (the seed's band sources).
+    #[arg(long, default_value_t = 4)]
+    pub strips: usize,
+    /// Refuse bases larger than this many GiB.
+    #[arg(long, default_value_t = 8.0)]
+    pub max_memory_gb: f64,
+    /// Output basis file (.skyb).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// Basis file from `skycli precompute`.
+    pub basis: PathBuf,
+    #[command(flatten)]
+    pub light: LightArgs,
+    /// Scene file (default: the one recorded in the basis; it must be the same scene).
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Degree n to relight with (at most the basis's N; default N).
+    #[arg(long)]
+    pub degree: Option<usize>,
+    /// Print the time of each stage.
+    #[arg(long)]
+    pub timings: bool,
+    /// PNG exposure EV100 (default: automatic, mean surface luminance at 18% grey).
+    #[arg(long, allow_hyphen_values = true)]
+    pub exposure: Option<f64>,
+    /// Output image: .exr (linear RGBA, cd/m^2) or .png (tone mapped sRGB).
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct ReferenceArgs {
+    /// Scene file (.gltf or .glb).
+    pub scene: PathBuf,
+    #[command(flatten)]
+    pub view: ViewArgs,
+    #[command(flatten)]
+    pub light: LightArgs,
+    /// Polar samples K of the hemisphere grid (2 K^2 rays per pixel).
+    #[arg(long, default_value_t = 64)]
+    pub samples: usize,
+    /// Samples per dimension of narrow glossy lobes.
+    #[arg(long, default_value_t = 64)]
+    pub lobe_samples: usize,
+    /// Sub-cells per dimension of grid cells on a visibility or horizon edge.
+    #[arg(long, default_value_t = 8)]
+    pub refine: usize,
+    /// PNG exposure EV100 (default: automatic).
+    #[arg(long, allow_hyphen_values = true)]
+    pub exposure: Option<f64>,
+    /// Output image: .exr or .png.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    /// Image under test (EXR).
+    pub a: PathBuf,
+    /// Reference image (EXR).
+    pub b: PathBuf,
+    /// Write a heat map of the relative error (PNG).
+    #[arg(long)]
+    pub heatmap: Option<PathBuf>,
+    /// Relative error (percent) shown as full scale in the heat map.
+    #[arg(long, default_value_t = 5.0)]
+    pub heatmap_scale: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum SensorMethod {
+    Basis,
+    Reference,
+}
+
+#[derive(Args, Debug)]
+pub struct SensorsArgs {
+    /// Scene file (.gltf or .glb).
+    pub scene: PathBuf,
+    /// CSV with header x,y,z,nx,ny,nz (scene frame).
+    #[arg(long)]
+    pub points: PathBuf,
+    #[command(flatten)]
+    pub light: LightArgs,
+    /// Azimuth of true north, degrees clockwise from the model's -Z axis.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub north_deg: f64,
+    #[arg(long, default_value_t = 16)]
+    pub degree: usize,
+    #[arg(long, default_value_t = 32)]
+    pub bands: usize,
+    /// Strips per band (0 = band-centre lines), as for precompute.
+    #[arg(long, default_value_t = 4)]
+    pub strips: usize,
+    #[arg(long, value_enum, default_value_t = SensorMethod::Basis)]
+    pub method: SensorMethod,
+    /// Polar samples K of the reference's hemisphere grid.
+    #[arg(long, default_value_t = 128)]
+    pub samples: usize,
+    /// Sub-cells per dimension of reference cells on an edge.
+    #[arg(long, default_value_t = 8)]
+    pub refine: usize,
+    /// Output CSV.
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct MakeDemoArgs {
+    /// Output .glb.
+    #[arg(short, long, default_value = "assets/demo.glb")]
+    pub output: PathBuf,
 }
 
 #[derive(Args, Debug)]

@@ -1,11 +1,17 @@
 //! `skycli`: command-line access to skylight.
 //!
-//! Today it evaluates the method at one calculation point (`skycli point`), next to the
-//! brute-force reference, so the speed/accuracy trade of the degree N can be read off directly.
-//! The scene commands (`precompute`, `render`, `reference`, `compare`, `sensors`) arrive with
-//! the scene pipeline.
+//! * `point`: the method at one calculation point next to the brute-force reference, so the
+//!   speed/accuracy trade of the degree N can be read off directly;
+//! * `precompute` -> `render`: a view of a glTF scene to a basis file, then relit stills;
+//! * `reference`, `compare`: the brute-force image and the error of one image against another;
+//! * `sensors`: illuminance at points;
+//! * `make-demo`: the bundled demo scene from its generator.
 
 mod args;
+mod commands;
+mod demo;
+mod image_io;
+mod job;
 mod point;
 
 use clap::Parser;
@@ -15,6 +21,12 @@ fn main() -> ExitCode {
     let cli = args::Cli::parse();
     let result = match cli.command {
         args::Command::Point(a) => point::run(a),
+        args::Command::Precompute(a) => commands::precompute_cmd(a),
+        args::Command::Render(a) => commands::render_cmd(a),
+        args::Command::Reference(a) => commands::reference_cmd(a),
+        args::Command::Compare(a) => commands::compare_cmd(a),
+        args::Command::Sensors(a) => commands::sensors_cmd(a),
+        args::Command::MakeDemo(a) => demo::run(&a.output),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

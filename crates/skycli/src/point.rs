@@ -14,7 +14,7 @@ use std::time::Instant;
 use crate::args::PointArgs;
 
 /// Parses `X,Y,Z` into a finite vector.
-fn parse_vec3(name: &str, s: &str) -> Result<DVec3> {
+pub(crate) fn parse_vec3(name: &str, s: &str) -> Result<DVec3> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
     if parts.len() != 3 {
         bail!("--{name} '{s}': expected three comma-separated numbers X,Y,Z");

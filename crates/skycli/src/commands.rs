@@ -1,0 +1,412 @@
+//! The scene commands: `precompute`, `render`, `reference`, `compare`, `sensors`.
+
+use anyhow::{Context, Result, bail};
+use glam::Vec3;
+use skycore::io::skyb::{BasisFile, write_atomic};
+use skycore::pipeline::brute::{self, BruteParams};
+use skycore::pipeline::gbuffer::GBuffer;
+use skycore::pipeline::precompute::{PrecomputeParams, Sampling, precompute};
+use skycore::pipeline::relight::Relighter;
+use skycore::pipeline::sensors::{self, Method, Sensor};
+use skycore::visibility::MarchParams;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::args::{
+    CompareArgs, PrecomputeArgs, ReferenceArgs, RenderArgs, SensorMethod, SensorsArgs,
+};
+use crate::image_io;
+use crate::job::{camera, lighting, load_scene, progress, shadings};
+
+pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
+    let t0 = Instant::now();
+    let mut params = PrecomputeParams::new(a.degree, a.bands);
+    params.march = MarchParams {
+        steps: a.march_steps,
+        ..MarchParams::default()
+    };
+    params.sampling = Sampling::from_strips(a.strips);
+    if !(a.max_memory_gb.is_finite() && a.max_memory_gb > 0.0) {
+        bail!(
+            "--max-memory-gb {} must be a positive number",
+            a.max_memory_gb
+        );
+    }
+    params.max_bytes = (a.max_memory_gb * (1u64 << 30) as f64) as u64;
+    // Checks that need no scene first: fail in milliseconds.
+    skycore::pipeline::gbuffer::check_size(a.view.width, a.view.height)?;
+    params.check(a.view.width * a.view.height)?;
+    image_io_check_parent(&a.output)?;
+
+    let (scene, tracer) = load_scene(&a.scene, a.view.north_deg)?;
+    let cam = camera(&a.view, &scene)?;
+    let g = GBuffer::trace(&scene, &tracer, cam, a.view.width, a.view.height)?;
+    let t_setup = t0.elapsed().as_secs_f64();
+    let bar = progress(g.surfaces.len(), a.quiet, "precompute");
+    let t1 = Instant::now();
+    let offset = scene.ray_offset();
+    let basis = precompute(&tracer, &g, offset, params, &|done, _| {
+        bar.set_position(done as u64)
+    })?;
+    bar.finish_and_clear();
+    let t_basis = t1.elapsed().as_secs_f64();
+    let surfaces = g.surfaces.len();
+    let rays = basis.rays;
+    let scene_path = std::fs::canonicalize(&a.scene)
+        .unwrap_or_else(|_| a.scene.clone())
+        .display()
+        .to_string();
+    let file = BasisFile {
+        scene_path,
+        scene_hash: scene.hash(),
+        north_deg: a.view.north_deg,
+        offset,
+        gbuffer: g,
+        basis,
+    };
+    file.write(&a.output)?;
+    eprintln!(
+        "precompute: {}x{} pixels, {} surfaces, {} triangles, N = {}, {} bands: {:.2} s setup, {:.2} s basis, {:.0} rays per surface pixel -> {}",
+        a.view.width,
+        a.view.height,
+        surfaces,
+        scene.triangles.len(),
+        a.degree,
+        a.bands,
+        t_setup,
+        t_basis,
+        rays as f64 / surfaces.max(1) as f64,
+        a.output.display()
+    );
+    Ok(())
+}
+
+/// Fails early when an output's directory does not exist.
+fn image_io_check_parent(out: &Path) -> Result<()> {
+    let parent = out.parent().filter(|p| !p.as_os_str().is_empty());
+    if let Some(p) = parent
+        && !p.is_dir()
+    {
+        bail!(
+            "output '{}': directory '{}' does not exist",
+            out.display(),
+            p.display()
+        );
+    }
+    Ok(())
+}
+
+pub fn render_cmd(a: RenderArgs) -> Result<()> {
+    image_io::format_of(&a.output)?;
+    image_io_check_parent(&a.output)?;
+    let file = BasisFile::read(&a.basis)?;
+    let degree = a.degree.unwrap_or(file.basis.degree);
+    let light = lighting(&a.light, degree)?;
+    if degree == 0 || degree > file.basis.degree {
+        bail!(
+            "--degree {degree} is invalid: the basis '{}' holds N = {}, use 1..={}",
+            a.basis.display(),
+            file.basis.degree,
+            file.basis.degree
+        );
+    }
+    let scene_path = a
+        .scene
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(&file.scene_path));
+    let (scene, tracer) = load_scene(&scene_path, file.north_deg)?;
+    if scene.hash() != file.scene_hash {
+        bail!(
+            "basis file '{}' was computed for another scene than '{}' (scene hash differs): precompute it again",
+            a.basis.display(),
+            scene_path.display()
+        );
+    }
+    let sh = shadings(&scene, &a.light.materials)?;
+    let t0 = Instant::now();
+    let relighter = Relighter::new(&file.gbuffer, &file.basis, &tracer, file.offset, &sh)?;
+    let t_setup = t0.elapsed().as_secs_f64();
+    let (img, t) = relighter.relight(&light)?;
+    image_io::write(&a.output, &img, a.exposure)?;
+    if a.timings {
+        eprintln!(
+            "render: {}x{}, n = {degree}, {} normals, {} weight entries: setup {:.1} ms; relight {:.1} ms (weights {:.1} ms, pixels + sun {:.1} ms)",
+            img.width,
+            img.height,
+            relighter.normals(),
+            t.entries,
+            t_setup * 1e3,
+            t.total * 1e3,
+            t.weights * 1e3,
+            t.pixels * 1e3
+        );
+    }
+    Ok(())
+}
+
+pub fn reference_cmd(a: ReferenceArgs) -> Result<()> {
+    image_io::format_of(&a.output)?;
+    image_io_check_parent(&a.output)?;
+    let params = BruteParams {
+        k: a.samples,
+        lobe_q: a.lobe_samples,
+        refine: a.refine,
+    };
+    params.check()?;
+    skycore::pipeline::gbuffer::check_size(a.view.width, a.view.height)?;
+    let light = lighting(&a.light, 1)?;
+    let (scene, tracer) = load_scene(&a.scene, a.view.north_deg)?;
+    let sh = shadings(&scene, &a.light.materials)?;
+    let cam = camera(&a.view, &scene)?;
+    let g = GBuffer::trace(&scene, &tracer, cam, a.view.width, a.view.height)?;
+    let bar = progress(g.height, a.quiet, "reference");
+    let t0 = Instant::now();
+    let (img, rays) = brute::render(
+        &tracer,
+        &g,
+        scene.ray_offset(),
+        &sh,
+        &light,
+        params,
+        &|done, _| bar.set_position(done as u64),
+    )?;
+    bar.finish_and_clear();
+    let secs = t0.elapsed().as_secs_f64();
+    image_io::write(&a.output, &img, a.exposure)?;
+    eprintln!(
+        "reference: {}x{}, {} surfaces, {} directions per pixel, {:.0} rays per surface pixel: {:.2} s",
+        g.width,
+        g.height,
+        g.surfaces.len(),
+        params.directions(),
+        rays as f64 / g.surfaces.len().max(1) as f64,
+        secs
+    );
+    Ok(())
+}
+
+/// Error statistics of `compare`.
+#[derive(Debug)]
+pub struct Stats {
+    pub pixels: usize,
+    pub max: f64,
+    pub rms: f64,
+    pub p99: f64,
+    pub worst: (usize, usize),
+}
+
+/// Relative luminance error `|A - B| / B` over surface pixels of B with `B > 0`.
+pub fn stats(
+    a: &image_io::Luminance,
+    b: &image_io::Luminance,
+) -> Result<(Stats, Vec<Option<f64>>)> {
+    if (a.width, a.height) != (b.width, b.height) {
+        bail!(
+            "images differ in size: {}x{} vs {}x{}",
+            a.width,
+            a.height,
+            b.width,
+            b.height
+        );
+    }
+    let rel: Vec<Option<f64>> = (0..a.y.len())
+        .map(|i| {
+            let (ya, yb) = (a.y[i] as f64, b.y[i] as f64);
+            (b.surface[i] && yb > 0.0 && yb.is_finite()).then(|| {
+                if ya.is_finite() {
+                    (ya - yb).abs() / yb
+                } else {
+                    f64::INFINITY
+                }
+            })
+        })
+        .collect();
+    let mut v: Vec<(f64, usize)> = rel
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| r.map(|r| (r, i)))
+        .collect();
+    if v.is_empty() {
+        bail!("no lit surface pixels to compare (the reference image has none)");
+    }
+    v.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let n = v.len();
+    let (max, wi) = v[n - 1];
+    let rms = (v.iter().map(|x| x.0 * x.0).sum::<f64>() / n as f64).sqrt();
+    let p99 = v[((0.99 * n as f64).ceil() as usize).clamp(1, n) - 1].0;
+    Ok((
+        Stats {
+            pixels: n,
+            max,
+            rms,
+            p99,
+            worst: (wi % a.width, wi / a.width),
+        },
+        rel,
+    ))
+}
+
+pub fn compare_cmd(a: CompareArgs) -> Result<()> {
+    if !(a.heatmap_scale.is_finite() && a.heatmap_scale > 0.0) {
+        bail!(
+            "--heatmap-scale {} must be a positive percentage",
+            a.heatmap_scale
+        );
+    }
+    if let Some(h) = &a.heatmap {
+        if image_io::format_of(h)? != image_io::Format::Png {
+            bail!(
+                "--heatmap '{}': the heat map is written as PNG",
+                h.display()
+            );
+        }
+        image_io_check_parent(h)?;
+    }
+    let ia = image_io::read_exr(&a.a)?;
+    let ib = image_io::read_exr(&a.b)?;
+    let (s, rel) = stats(&ia, &ib)?;
+    println!(
+        "lit pixels {}  max {:.4}%  rms {:.4}%  p99 {:.4}%  (worst at x = {}, y = {})",
+        s.pixels,
+        100.0 * s.max,
+        100.0 * s.rms,
+        100.0 * s.p99,
+        s.worst.0,
+        s.worst.1
+    );
+    if let Some(h) = &a.heatmap {
+        let scale = a.heatmap_scale / 100.0;
+        let img = image::RgbImage::from_fn(ia.width as u32, ia.height as u32, |x, y| {
+            match rel[y as usize * ia.width + x as usize] {
+                None => image::Rgb([40, 40, 40]),
+                Some(r) => {
+                    // black -> red -> yellow -> white over [0, scale].
+                    let t = (r / scale).clamp(0.0, 1.0) * 3.0;
+                    let c = |u: f64| (u.clamp(0.0, 1.0) * 255.0) as u8;
+                    image::Rgb([c(t), c(t - 1.0), c(t - 2.0)])
+                }
+            }
+        });
+        let tmp = skycore::io::skyb::temp_sibling(h);
+        img.save_with_format(&tmp, image::ImageFormat::Png)
+            .and_then(|()| std::fs::rename(&tmp, h).map_err(image::ImageError::IoError))
+            .map_err(|e| {
+                let _ = std::fs::remove_file(&tmp);
+                anyhow::anyhow!("cannot write heat map '{}': {e}", h.display())
+            })?;
+    }
+    Ok(())
+}
+
+/// Parses the sensors CSV (header `x,y,z,nx,ny,nz`).
+pub fn read_points(path: &Path) -> Result<Vec<Sensor>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("points file '{}': cannot read", path.display()))?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let header: Vec<String> = lines
+        .next()
+        .map(|(_, l)| {
+            l.split(',')
+                .map(|c| c.trim().to_ascii_lowercase())
+                .collect()
+        })
+        .unwrap_or_default();
+    if header != ["x", "y", "z", "nx", "ny", "nz"] {
+        bail!(
+            "points file '{}': the header must be x,y,z,nx,ny,nz",
+            path.display()
+        );
+    }
+    let mut out = Vec::new();
+    for (i, line) in lines {
+        let v: Vec<f32> = line
+            .split(',')
+            .map(|c| c.trim().parse::<f32>())
+            .collect::<std::result::Result<_, _>>()
+            .ok()
+            .filter(|v: &Vec<f32>| v.len() == 6 && v.iter().all(|x| x.is_finite()))
+            .with_context(|| {
+                format!(
+                    "points file '{}' line {}: expected six finite numbers, got '{line}'",
+                    path.display(),
+                    i + 1
+                )
+            })?;
+        let normal = Vec3::new(v[3], v[4], v[5]);
+        if normal.length() < 1e-6 {
+            bail!(
+                "points file '{}' line {}: the normal is zero",
+                path.display(),
+                i + 1
+            );
+        }
+        out.push(Sensor {
+            pos: Vec3::new(v[0], v[1], v[2]),
+            normal,
+        });
+    }
+    if out.is_empty() {
+        bail!("points file '{}' has no points", path.display());
+    }
+    Ok(out)
+}
+
+pub fn sensors_cmd(a: SensorsArgs) -> Result<()> {
+    if !a.light.materials.is_empty() {
+        bail!("--material has no effect on sensors (they measure illuminance)");
+    }
+    let light = lighting(&a.light, a.degree)?;
+    let method = match a.method {
+        SensorMethod::Basis => {
+            if a.degree == 0 || a.degree > skycore::MAX_DEGREE {
+                return Err(skycore::Error::Degree(a.degree).into());
+            }
+            Method::Basis {
+                degree: a.degree,
+                bands: a.bands,
+                march: MarchParams::default(),
+                sampling: Sampling::from_strips(a.strips),
+            }
+        }
+        SensorMethod::Reference => Method::Reference(BruteParams {
+            k: a.samples,
+            lobe_q: 2,
+            refine: a.refine,
+        }),
+    };
+    image_io_check_parent(&a.output)?;
+    let points = read_points(&a.points)?;
+    let (scene, tracer) = load_scene(&a.scene, a.north_deg)?;
+    let readings = sensors::read(
+        &tracer,
+        scene.ray_offset(),
+        &points,
+        &light.sky,
+        light.sun.as_ref(),
+        method,
+    )?;
+    let mut csv = String::from("x,y,z,nx,ny,nz,illuminance_lux,sky_lux,sun_lux\n");
+    for (p, r) in points.iter().zip(&readings) {
+        writeln!(
+            csv,
+            "{},{},{},{},{},{},{:.6},{:.6},{:.6}",
+            p.pos.x,
+            p.pos.y,
+            p.pos.z,
+            p.normal.x,
+            p.normal.y,
+            p.normal.z,
+            r.total(),
+            r.sky,
+            r.sun
+        )
+        .expect("writing to a String");
+    }
+    write_atomic(&a.output, csv.as_bytes())
+        .map_err(|e| anyhow::anyhow!("output '{}': {e}", a.output.display()))?;
+    Ok(())
+}

@@ -1,0 +1,122 @@
+//! Stage two of argument handling: raw flags into checked values (scene, camera, lighting,
+//! shadings), shared by the scene commands.
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use skycore::pipeline::relight::Lighting;
+use skycore::pipeline::shading::Shading;
+use skycore::scene::{Camera, Scene, Tracer};
+use skycore::sky::{Sky, SkyModel, Sun};
+use skycore::sun::SunLight;
+use std::path::Path;
+
+use crate::args::{LightArgs, ViewArgs};
+use crate::point::parse_vec3;
+
+/// Loads a scene and builds its BVH.
+pub fn load_scene(path: &Path, north_deg: f64) -> Result<(Scene, Tracer)> {
+    let scene = Scene::load(path, north_deg)?;
+    let tracer = Tracer::new(&scene)?;
+    Ok((scene, tracer))
+}
+
+/// The camera the view flags name.
+pub fn camera(view: &ViewArgs, scene: &Scene) -> Result<Camera> {
+    match (&view.camera, &view.eye, &view.target) {
+        (Some(name), _, _) => scene.camera(name).copied().with_context(|| {
+            let names: Vec<&str> = scene.cameras.iter().map(|c| c.name.as_str()).collect();
+            format!(
+                "scene '{}' has no camera '{name}' (it has: {})",
+                scene.source,
+                if names.is_empty() {
+                    "none".to_string()
+                } else {
+                    names.join(", ")
+                }
+            )
+        }),
+        (None, Some(eye), Some(target)) => Ok(Camera::look_at(
+            parse_vec3("eye", eye)?,
+            parse_vec3("target", target)?,
+            view.fov,
+        )?),
+        _ => match scene.cameras.first() {
+            Some(c) => Ok(c.camera),
+            None => bail!(
+                "scene '{}' defines no camera: give --eye X,Y,Z --target X,Y,Z [--fov DEG]",
+                scene.source
+            ),
+        },
+    }
+}
+
+/// Sky, sun and degree from the light flags.
+pub fn lighting(light: &LightArgs, degree: usize) -> Result<Lighting> {
+    let model = SkyModel::parse(&light.sky)?;
+    let (alt, az) = match (light.sun_altitude, light.sun_azimuth) {
+        (Some(a), Some(z)) => (a, z),
+        (None, None) if model == SkyModel::Uniform => (45.0, 180.0),
+        _ => bail!(
+            "--sun-altitude and --sun-azimuth are both required for sky '{}' (its luminance depends on the sun)",
+            light.sky
+        ),
+    };
+    let sun = Sun::from_degrees(alt, az)?;
+    let sky = match light.zenith_luminance {
+        Some(lz) => Sky::new(model, sun, lz)?,
+        None => Sky::with_default_scale(model, sun)?,
+    };
+    let sun_light = if light.no_sun {
+        None
+    } else {
+        match light.sun_illuminance {
+            Some(e) if !(e.is_finite() && (0.0..=200_000.0).contains(&e)) => {
+                bail!("--sun-illuminance {e} is invalid: it must be between 0 and 200000 lux")
+            }
+            Some(e) => (sun.altitude > 0.0).then_some(SunLight {
+                sun,
+                illuminance: e,
+            }),
+            None => SunLight::for_sky(model, sun),
+        }
+    };
+    Ok(Lighting {
+        sky,
+        sun: sun_light,
+        degree,
+    })
+}
+
+/// Shading per scene material, with `NAME=PRESET` overrides.
+pub fn shadings(scene: &Scene, overrides: &[String]) -> Result<Vec<Shading>> {
+    let mut out: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
+    for o in overrides {
+        let (name, preset) = o
+            .split_once('=')
+            .with_context(|| format!("--material '{o}': expected NAME=PRESET"))?;
+        let i = scene.material_index(name.trim()).with_context(|| {
+            let names: Vec<&str> = scene.materials.iter().map(|m| m.name.as_str()).collect();
+            format!(
+                "--material '{o}': scene has no material '{name}' (it has: {})",
+                names.join(", ")
+            )
+        })?;
+        out[i] = Shading::parse_preset(preset.trim())?;
+    }
+    Ok(out)
+}
+
+/// A progress bar over `total` items (hidden when quiet or not a terminal).
+pub fn progress(total: usize, quiet: bool, what: &str) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(total as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} {elapsed} (eta {eta})")
+            .expect("static template")
+            .progress_chars("=> "),
+    );
+    bar.set_message(what.to_string());
+    bar
+}
