@@ -2,7 +2,8 @@
 //! band-source visibility, and the basis-vs-reference comparison.
 //!
 //! Index of the suites: `numerics.rs` (closed forms, basis vs brute force across N),
-//! `extremes.rs` (sun, normals, views, roughness and N at their limits).
+//! `extremes.rs` (sun, normals, views, roughness and N at their limits), `pipeline.rs` (the
+//! scene pipeline: closed forms, a slot, box edges, basis vs reference, files, Sponza).
 
 use glam::DVec3;
 use skycore::basis::{BandLayout, Visibility, basis_vector, dot};
@@ -13,6 +14,7 @@ use skycore::sky::{Sky, SkyModel, Sun};
 use skycore::test_util::{Aabb, BoxScene};
 use skycore::visibility::{MarchParams, from_predicate};
 use skycore::weights::{Integrand, compute};
+use std::path::PathBuf;
 
 /// A calculation point: position, normal, view direction (towards the eye) and occluders.
 pub struct Point {
@@ -104,4 +106,12 @@ pub fn roof_under_north_wall(view_elev: f64, raise: f64) -> Point {
     let top = 10.0 * view_elev.to_radians().tan() + raise;
     Point::open(DVec3::Y, dir_deg(view_elev, 180.0))
         .with_box(DVec3::new(-50.0, -1.0, -30.0), DVec3::new(50.0, top, -10.0))
+}
+
+/// Path of a file in the workspace's `assets/`.
+pub fn assets(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join("assets")
+        .join(name)
 }

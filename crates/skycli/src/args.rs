@@ -59,6 +59,30 @@ pub struct ViewArgs {
     pub north_deg: f64,
 }
 
+/// How band visibility is computed.
+#[derive(Args, Debug, Clone)]
+pub struct VisibilityArgs {
+    /// Visible sections of a line: `rays` (march and bisect), `planes` (exact slicing), or
+    /// `auto` (planes up to 20,000 triangles, else rays: the faster one, as measured).
+    #[arg(long, value_enum, default_value_t = LineArg::Auto)]
+    pub lines: LineArg,
+    /// March samples along each line with --lines rays (features narrower than 180/steps
+    /// degrees may be missed).
+    #[arg(long, default_value_t = 64)]
+    pub march_steps: usize,
+    /// Band sampling: sections interpolated between lines at band edges over this many strips
+    /// per band; 0 = one line at each band centre (the seed's band sources).
+    #[arg(long, default_value_t = 4)]
+    pub strips: usize,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum LineArg {
+    Auto,
+    Rays,
+    Planes,
+}
+
 /// Sky, sun and materials.
 #[derive(Args, Debug, Clone)]
 pub struct LightArgs {
@@ -98,13 +122,12 @@ pub struct PrecomputeArgs {
     /// Number of band sources.
     #[arg(long, default_value_t = 32)]
     pub bands: usize,
-    /// March samples along each band line (features narrower than 180/steps degrees may be missed).
-    #[arg(long, default_value_t = 64)]
-    pub march_steps: usize,
-    /// Band sampling: sections interpolated between lines at band edges over this many strips
-    /// per band; 0 = one line at each band centre (the seed's band sources).
-    #[arg(long, default_value_t = 4)]
-    pub strips: usize,
+    #[command(flatten)]
+    pub visibility: VisibilityArgs,
+    /// Snap normals to a grid of this spacing (degrees) so that curved or decimated meshes
+    /// share weight entries (0: exact normals; axis-aligned normals always stay exact).
+    #[arg(long, default_value_t = 0.0)]
+    pub normal_tolerance: f64,
     /// Refuse bases larger than this many GiB.
     #[arg(long, default_value_t = 8.0)]
     pub max_memory_gb: f64,
@@ -179,6 +202,9 @@ pub struct CompareArgs {
     /// Relative error (percent) shown as full scale in the heat map.
     #[arg(long, default_value_t = 5.0)]
     pub heatmap_scale: f64,
+    /// Lit pixels are those of B at least this fraction of B's mean surface luminance.
+    #[arg(long, default_value_t = 0.01)]
+    pub floor: f64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -203,9 +229,8 @@ pub struct SensorsArgs {
     pub degree: usize,
     #[arg(long, default_value_t = 32)]
     pub bands: usize,
-    /// Strips per band (0 = band-centre lines), as for precompute.
-    #[arg(long, default_value_t = 4)]
-    pub strips: usize,
+    #[command(flatten)]
+    pub visibility: VisibilityArgs,
     #[arg(long, value_enum, default_value_t = SensorMethod::Basis)]
     pub method: SensorMethod,
     /// Polar samples K of the reference's hemisphere grid.

@@ -5,7 +5,9 @@ use glam::Vec3;
 use skycore::io::skyb::{BasisFile, write_atomic};
 use skycore::pipeline::brute::{self, BruteParams};
 use skycore::pipeline::gbuffer::GBuffer;
-use skycore::pipeline::precompute::{PrecomputeParams, Sampling, precompute};
+use skycore::pipeline::precompute::{
+    LineMethod, PrecomputeParams, Sampling, VisibilityParams, precompute,
+};
 use skycore::pipeline::relight::Relighter;
 use skycore::pipeline::sensors::{self, Method, Sensor};
 use skycore::visibility::MarchParams;
@@ -14,19 +16,39 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::args::{
-    CompareArgs, PrecomputeArgs, ReferenceArgs, RenderArgs, SensorMethod, SensorsArgs,
+    CompareArgs, LineArg, PrecomputeArgs, ReferenceArgs, RenderArgs, SensorMethod, SensorsArgs,
+    VisibilityArgs,
 };
 use crate::image_io;
 use crate::job::{camera, lighting, load_scene, progress, shadings};
 
+/// Visibility settings from the flags for a scene of `triangles` (checked with the
+/// precompute parameters).
+fn visibility(v: &VisibilityArgs, triangles: usize) -> VisibilityParams {
+    VisibilityParams {
+        lines: match v.lines {
+            LineArg::Auto => LineMethod::auto(triangles),
+            LineArg::Rays => LineMethod::Rays,
+            LineArg::Planes => LineMethod::Planes,
+        },
+        march: MarchParams {
+            steps: v.march_steps,
+            ..MarchParams::default()
+        },
+        sampling: Sampling::from_strips(v.strips),
+    }
+}
+
 pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
     let t0 = Instant::now();
     let mut params = PrecomputeParams::new(a.degree, a.bands);
-    params.march = MarchParams {
-        steps: a.march_steps,
-        ..MarchParams::default()
-    };
-    params.sampling = Sampling::from_strips(a.strips);
+    params.visibility = visibility(&a.visibility, 0);
+    if !(a.normal_tolerance.is_finite() && (0.0..=10.0).contains(&a.normal_tolerance)) {
+        bail!(
+            "--normal-tolerance {} is invalid: between 0 and 10 degrees",
+            a.normal_tolerance
+        );
+    }
     if !(a.max_memory_gb.is_finite() && a.max_memory_gb > 0.0) {
         bail!(
             "--max-memory-gb {} must be a positive number",
@@ -40,8 +62,10 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
     image_io_check_parent(&a.output)?;
 
     let (scene, tracer) = load_scene(&a.scene, a.view.north_deg)?;
+    params.visibility = visibility(&a.visibility, scene.triangles.len());
     let cam = camera(&a.view, &scene)?;
-    let g = GBuffer::trace(&scene, &tracer, cam, a.view.width, a.view.height)?;
+    let mut g = GBuffer::trace(&scene, &tracer, cam, a.view.width, a.view.height)?;
+    g.snap_normals(a.normal_tolerance.to_radians())?;
     let t_setup = t0.elapsed().as_secs_f64();
     let bar = progress(g.surfaces.len(), a.quiet, "precompute");
     let t1 = Instant::now();
@@ -61,22 +85,29 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
         scene_path,
         scene_hash: scene.hash(),
         north_deg: a.view.north_deg,
+        normal_tolerance_deg: a.normal_tolerance,
         offset,
         gbuffer: g,
         basis,
     };
     file.write(&a.output)?;
     eprintln!(
-        "precompute: {}x{} pixels, {} surfaces, {} triangles, N = {}, {} bands: {:.2} s setup, {:.2} s basis, {:.0} rays per surface pixel -> {}",
+        "precompute: {}x{} pixels, {} surfaces, {} triangles, N = {}, {} bands, {:?} lines, {:?}: {:.2} s setup, {:.2} s basis, {:.0} {} per surface pixel -> {}",
         a.view.width,
         a.view.height,
         surfaces,
         scene.triangles.len(),
         a.degree,
         a.bands,
+        params.visibility.lines,
+        params.visibility.sampling,
         t_setup,
         t_basis,
         rays as f64 / surfaces.max(1) as f64,
+        match params.visibility.lines {
+            LineMethod::Rays => "rays",
+            LineMethod::Planes => "triangle cuts",
+        },
         a.output.display()
     );
     Ok(())
@@ -189,17 +220,26 @@ pub fn reference_cmd(a: ReferenceArgs) -> Result<()> {
 /// Error statistics of `compare`.
 #[derive(Debug)]
 pub struct Stats {
+    /// Lit pixels (the relative statistics are over these).
     pub pixels: usize,
+    /// Surface pixels of B darker than the floor (left out of the relative statistics).
+    pub dark: usize,
     pub max: f64,
     pub rms: f64,
     pub p99: f64,
     pub worst: (usize, usize),
+    /// `max |A - B| / mean(B)` over all surface pixels.
+    pub abs_max: f64,
 }
 
-/// Relative luminance error `|A - B| / B` over surface pixels of B with `B > 0`.
+/// Relative luminance error `|A - B| / B` over the lit surface pixels of B: those at least
+/// `floor` times the mean surface luminance of B (a pixel that sees a sliver of sky has a
+/// huge relative error on a negligible value); the absolute error over every surface pixel is
+/// reported relative to that mean.
 pub fn stats(
     a: &image_io::Luminance,
     b: &image_io::Luminance,
+    floor: f64,
 ) -> Result<(Stats, Vec<Option<f64>>)> {
     if (a.width, a.height) != (b.width, b.height) {
         bail!(
@@ -210,16 +250,30 @@ pub fn stats(
             b.height
         );
     }
+    let surface: Vec<usize> = (0..b.y.len())
+        .filter(|&i| b.surface[i] && b.y[i].is_finite())
+        .collect();
+    if surface.is_empty() {
+        bail!("the reference image has no surface pixels to compare");
+    }
+    let mean = surface.iter().map(|&i| b.y[i] as f64).sum::<f64>() / surface.len() as f64;
+    if mean <= 0.0 {
+        bail!("the reference image is black: nothing to compare against");
+    }
+    let diff = |i: usize| {
+        let (ya, yb) = (a.y[i] as f64, b.y[i] as f64);
+        if ya.is_finite() {
+            (ya - yb).abs()
+        } else {
+            f64::INFINITY
+        }
+    };
+    let abs_max = surface.iter().map(|&i| diff(i)).fold(0.0, f64::max) / mean;
+    let threshold = floor * mean;
     let rel: Vec<Option<f64>> = (0..a.y.len())
         .map(|i| {
-            let (ya, yb) = (a.y[i] as f64, b.y[i] as f64);
-            (b.surface[i] && yb > 0.0 && yb.is_finite()).then(|| {
-                if ya.is_finite() {
-                    (ya - yb).abs() / yb
-                } else {
-                    f64::INFINITY
-                }
-            })
+            (b.surface[i] && b.y[i].is_finite() && b.y[i] as f64 >= threshold && b.y[i] > 0.0)
+                .then(|| diff(i) / b.y[i] as f64)
         })
         .collect();
     let mut v: Vec<(f64, usize)> = rel
@@ -228,7 +282,7 @@ pub fn stats(
         .filter_map(|(i, r)| r.map(|r| (r, i)))
         .collect();
     if v.is_empty() {
-        bail!("no lit surface pixels to compare (the reference image has none)");
+        bail!("no lit surface pixels to compare");
     }
     v.sort_by(|x, y| x.0.total_cmp(&y.0));
     let n = v.len();
@@ -238,10 +292,12 @@ pub fn stats(
     Ok((
         Stats {
             pixels: n,
+            dark: surface.len() - n,
             max,
             rms,
             p99,
             worst: (wi % a.width, wi / a.width),
+            abs_max,
         },
         rel,
     ))
@@ -265,15 +321,20 @@ pub fn compare_cmd(a: CompareArgs) -> Result<()> {
     }
     let ia = image_io::read_exr(&a.a)?;
     let ib = image_io::read_exr(&a.b)?;
-    let (s, rel) = stats(&ia, &ib)?;
+    if !(a.floor.is_finite() && (0.0..1.0).contains(&a.floor)) {
+        bail!("--floor {} must be in [0, 1)", a.floor);
+    }
+    let (s, rel) = stats(&ia, &ib, a.floor)?;
     println!(
-        "lit pixels {}  max {:.4}%  rms {:.4}%  p99 {:.4}%  (worst at x = {}, y = {})",
+        "lit pixels {}  max {:.4}%  rms {:.4}%  p99 {:.4}%  (worst at x = {}, y = {}); {} darker pixels left out; max |A-B| {:.4}% of the mean",
         s.pixels,
         100.0 * s.max,
         100.0 * s.rms,
         100.0 * s.p99,
         s.worst.0,
-        s.worst.1
+        s.worst.1,
+        s.dark,
+        100.0 * s.abs_max
     );
     if let Some(h) = &a.heatmap {
         let scale = a.heatmap_scale / 100.0;
@@ -360,27 +421,26 @@ pub fn sensors_cmd(a: SensorsArgs) -> Result<()> {
         bail!("--material has no effect on sensors (they measure illuminance)");
     }
     let light = lighting(&a.light, a.degree)?;
+    if a.method == SensorMethod::Basis {
+        let mut p = PrecomputeParams::new(a.degree, a.bands);
+        p.visibility = visibility(&a.visibility, 0);
+        p.check(0)?;
+    }
+    image_io_check_parent(&a.output)?;
+    let points = read_points(&a.points)?;
+    let (scene, tracer) = load_scene(&a.scene, a.north_deg)?;
     let method = match a.method {
-        SensorMethod::Basis => {
-            if a.degree == 0 || a.degree > skycore::MAX_DEGREE {
-                return Err(skycore::Error::Degree(a.degree).into());
-            }
-            Method::Basis {
-                degree: a.degree,
-                bands: a.bands,
-                march: MarchParams::default(),
-                sampling: Sampling::from_strips(a.strips),
-            }
-        }
+        SensorMethod::Basis => Method::Basis {
+            degree: a.degree,
+            bands: a.bands,
+            visibility: visibility(&a.visibility, scene.triangles.len()),
+        },
         SensorMethod::Reference => Method::Reference(BruteParams {
             k: a.samples,
             lobe_q: 2,
             refine: a.refine,
         }),
     };
-    image_io_check_parent(&a.output)?;
-    let points = read_points(&a.points)?;
-    let (scene, tracer) = load_scene(&a.scene, a.north_deg)?;
     let readings = sensors::read(
         &tracer,
         scene.ray_offset(),

@@ -2,7 +2,8 @@
 //! reviewed: `skycli make-demo -o assets/demo.glb`. A test checks that the committed file is
 //! byte-for-byte what this code writes.
 //!
-//! Scene frame (metres, +Y up, +X east, -Z north), on a 140 m square of paving:
+//! Scene frame (metres, +Y up, +X east, -Z north), on a 2 km square of paving (it reaches the
+//! horizon of every camera):
 //! * a courtyard building, 30 x 30 m, 12 m high, around a 14 x 14 m courtyard (brick);
 //! * a street canyon: two 50 m long blocks, 18 m and 15 m high, 8 m apart (concrete);
 //! * a 45 m tower (plaster) whose south facade is glossy metal (glTF metallic 1, roughness 0.3);
@@ -106,10 +107,10 @@ pub fn glb() -> Result<Vec<u8>> {
     let mut ground = Mesh::default();
     ground.quad(
         [
-            [-70.0, 0.0, 70.0],
-            [70.0, 0.0, 70.0],
-            [70.0, 0.0, -70.0],
-            [-70.0, 0.0, -70.0],
+            [-1000.0, 0.0, 1000.0],
+            [1000.0, 0.0, 1000.0],
+            [1000.0, 0.0, -1000.0],
+            [-1000.0, 0.0, -1000.0],
         ],
         (0, 2),
         4.0,

@@ -18,7 +18,20 @@ use clap::Parser;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    let cli = args::Cli::parse();
+    // Flag errors are one line too (clap's own message, without its usage block).
+    let cli = match args::Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if e.use_stderr() => {
+            let text = e.to_string();
+            let first = text.lines().next().unwrap_or("invalid arguments");
+            eprintln!(
+                "skycli: error: {} (see --help)",
+                first.trim_start_matches("error: ").trim()
+            );
+            return ExitCode::FAILURE;
+        }
+        Err(e) => e.exit(),
+    };
     let result = match cli.command {
         args::Command::Point(a) => point::run(a),
         args::Command::Precompute(a) => commands::precompute_cmd(a),

@@ -53,6 +53,31 @@ impl BoxScene {
     }
 }
 
+/// The 12 triangles of a box's six faces (outward winding), for triangle scenes.
+pub fn box_triangles(b: &Aabb) -> Vec<[glam::Vec3; 3]> {
+    let (lo, hi) = (b.min.as_vec3(), b.max.as_vec3());
+    let c = |i: u32| {
+        glam::Vec3::new(
+            if i & 1 == 0 { lo.x } else { hi.x },
+            if i & 2 == 0 { lo.y } else { hi.y },
+            if i & 4 == 0 { lo.z } else { hi.z },
+        )
+    };
+    // Faces as corner-index quads, counter-clockwise seen from outside.
+    let quads = [
+        [0, 4, 6, 2], // -X
+        [1, 3, 7, 5], // +X
+        [0, 1, 5, 4], // -Y
+        [2, 6, 7, 3], // +Y
+        [0, 2, 3, 1], // -Z
+        [4, 5, 7, 6], // +Z
+    ];
+    quads
+        .iter()
+        .flat_map(|q| [[c(q[0]), c(q[1]), c(q[2])], [c(q[0]), c(q[2]), c(q[3])]])
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

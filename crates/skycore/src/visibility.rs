@@ -124,24 +124,35 @@ impl Horizon {
     }
 }
 
+/// The visible sections of the line at tilt `d`, and the work it took (rays, or triangles
+/// sliced).
+pub type LineFn<'a> = dyn FnMut(f64) -> (Vec<(f64, f64)>, usize) + 'a;
+
 /// Traces lines above the horizon and caches them; lines below copy the traced line nearest
 /// to their mirror image.
-struct LineTracer<'a, F: Fn(DVec3) -> bool> {
-    frame: &'a LocalFrame,
-    params: MarchParams,
-    visible: &'a F,
+struct LineTracer<'a, 'b> {
+    line: &'a mut LineFn<'b>,
     horizon: Horizon,
     traced: Vec<(f64, Vec<(f64, f64)>)>,
     calls: usize,
 }
 
-impl<F: Fn(DVec3) -> bool> LineTracer<'_, F> {
+impl<'a, 'b> LineTracer<'a, 'b> {
+    fn new(frame: &LocalFrame, line: &'a mut LineFn<'b>) -> Self {
+        Self {
+            line,
+            horizon: Horizon::new(frame),
+            traced: Vec::new(),
+            calls: 0,
+        }
+    }
+
     /// Traces (if above the horizon) the line at `d`; `None` below it.
     fn trace(&mut self, d: f64) -> Option<Vec<(f64, f64)>> {
         if !self.horizon.above(d) {
             return None;
         }
-        let (s, c) = band_sections(self.frame, d, self.params, self.visible);
+        let (s, c) = (self.line)(d);
         self.calls += c;
         self.traced.push((d, s.clone()));
         Some(s)
@@ -163,21 +174,25 @@ impl<F: Fn(DVec3) -> bool> LineTracer<'_, F> {
 }
 
 /// Visibility of every band of `layout` from one line at each band's centre (the seed's band
-/// sources; module docs); also returns the number of predicate calls.
+/// sources; module docs), lines by march and bisection of `visible`; also returns the number
+/// of predicate calls.
 pub fn from_predicate(
     frame: &LocalFrame,
     layout: &BandLayout,
     params: MarchParams,
     visible: impl Fn(DVec3) -> bool,
 ) -> (Visibility, usize) {
-    let mut lt = LineTracer {
-        frame,
-        params,
-        visible: &visible,
-        horizon: Horizon::new(frame),
-        traced: Vec::new(),
-        calls: 0,
-    };
+    let mut line = |d: f64| band_sections(frame, d, params, &visible);
+    from_lines(frame, layout, &mut line)
+}
+
+/// [`from_predicate`] with any line source.
+pub fn from_lines(
+    frame: &LocalFrame,
+    layout: &BandLayout,
+    line: &mut LineFn<'_>,
+) -> (Visibility, usize) {
+    let mut lt = LineTracer::new(frame, line);
     let lines: Vec<Option<Vec<(f64, f64)>>> = (0..layout.len())
         .map(|i| lt.trace(layout.band(i).1))
         .collect();
@@ -197,8 +212,8 @@ pub fn from_predicate(
 }
 
 /// Visibility from lines at the band edges with sections interpolated over `strips` strips
-/// per band (module docs); also returns the number of predicate calls. The returned
-/// visibility has `layout.len() * strips` thin bands.
+/// per band (module docs), lines by march and bisection of `visible`; also returns the number
+/// of predicate calls. The returned visibility has at least `layout.len() * strips` thin bands.
 pub fn interpolated(
     frame: &LocalFrame,
     layout: &BandLayout,
@@ -206,15 +221,19 @@ pub fn interpolated(
     strips: usize,
     visible: impl Fn(DVec3) -> bool,
 ) -> (Visibility, usize) {
+    let mut line = |d: f64| band_sections(frame, d, params, &visible);
+    interpolated_lines(frame, layout, strips, &mut line)
+}
+
+/// [`interpolated`] with any line source.
+pub fn interpolated_lines(
+    frame: &LocalFrame,
+    layout: &BandLayout,
+    strips: usize,
+    line: &mut LineFn<'_>,
+) -> (Visibility, usize) {
     let strips = strips.max(1);
-    let mut lt = LineTracer {
-        frame,
-        params,
-        visible: &visible,
-        horizon: Horizon::new(frame),
-        traced: Vec::new(),
-        calls: 0,
-    };
+    let mut lt = LineTracer::new(frame, line);
     // Edge lines, nudged off the tangent plane (d = 0, pi), where rays would graze the surface.
     let nudge = 1e-3;
     let edges: Vec<f64> = (0..=layout.len())
@@ -270,14 +289,14 @@ fn compatible(s0: &[(f64, f64)], s1: &[(f64, f64)], dd: f64) -> bool {
 /// interpolated strips where the lines are compatible, else halved with a new line, at most
 /// `depth` times; an interval still incompatible then takes its centre line.
 #[allow(clippy::too_many_arguments)]
-fn refine<F: Fn(DVec3) -> bool>(
+fn refine(
     d0: f64,
     s0: &[(f64, f64)],
     d1: f64,
     s1: &[(f64, f64)],
     strips: usize,
     depth: u32,
-    lt: &mut LineTracer<'_, F>,
+    lt: &mut LineTracer<'_, '_>,
     out: &mut Vec<BandVisibility>,
 ) {
     if compatible(s0, s1, d1 - d0) {

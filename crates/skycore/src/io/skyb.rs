@@ -7,9 +7,10 @@
 //! 0       8     magic "SKYB\r\n\x1a\n" (catches text-mode and truncating transfers)
 //! 8       4     version (u32) = 1
 //! 12      4     header length H (u32)
-//! 16      H     header: scene hash u64, camera hash u64, north (deg) f64, ray offset f32,
+//! 16      H     header: scene hash u64, camera hash u64, north (deg) f64,
+//!               normal snapping tolerance (deg, 0 = none) f64, ray offset f32,
 //!               width u32, height u32, degree N u32, bands u32, march steps u32,
-//!               strips per band u32 (0: band-centre lines),
+//!               strips per band u32 (0: band-centre lines), line method u32 (0 rays, 1 planes),
 //!               bisection tolerance f64, camera [eye, forward, up, yfov] 10 x f64,
 //!               surface count S u32, scene path (u32 length + UTF-8)
 //! 16+H    4     CRC-32 of bytes 0 .. 16+H
@@ -30,7 +31,7 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 
 use crate::pipeline::gbuffer::{GBuffer, SKY, Surface, check_size};
-use crate::pipeline::precompute::{BasisImage, Sampling};
+use crate::pipeline::precompute::{BasisImage, LineMethod, Sampling, VisibilityParams};
 use crate::scene::{Camera, Fnv};
 use crate::visibility::MarchParams;
 use crate::{Error, MAX_DEGREE, Result};
@@ -48,6 +49,8 @@ pub struct BasisFile {
     /// [`crate::scene::Scene::hash`] of that scene after the north rotation.
     pub scene_hash: u64,
     pub north_deg: f64,
+    /// Spacing of the normal grid the G-buffer's normals were snapped to (degrees; 0: none).
+    pub normal_tolerance_deg: f64,
     /// Ray offset along the normal used for visibility (metres).
     pub offset: f32,
     pub gbuffer: GBuffer,
@@ -78,18 +81,20 @@ impl BasisFile {
         head.extend_from_slice(&self.scene_hash.to_le_bytes());
         head.extend_from_slice(&camera_hash(&g.camera, g.width, g.height).to_le_bytes());
         head.extend_from_slice(&self.north_deg.to_le_bytes());
+        head.extend_from_slice(&self.normal_tolerance_deg.to_le_bytes());
         put_f32(&mut head, self.offset);
         for x in [
             g.width,
             g.height,
             self.basis.degree,
             self.basis.bands,
-            self.basis.march.steps,
-            self.basis.sampling.strips(),
+            self.basis.visibility.march.steps,
+            self.basis.visibility.sampling.strips(),
+            self.basis.visibility.lines.code() as usize,
         ] {
             put_u32(&mut head, x as u32);
         }
-        head.extend_from_slice(&self.basis.march.tolerance.to_le_bytes());
+        head.extend_from_slice(&self.basis.visibility.march.tolerance.to_le_bytes());
         for x in g.camera.to_array() {
             head.extend_from_slice(&x.to_le_bytes());
         }
@@ -172,6 +177,7 @@ impl BasisFile {
         let scene_hash = r.u64()?;
         let cam_hash = r.u64()?;
         let north_deg = r.f64()?;
+        let normal_tolerance_deg = r.f64()?;
         let offset = r.f32()?;
         let width = r.u32()? as usize;
         let height = r.u32()? as usize;
@@ -179,6 +185,8 @@ impl BasisFile {
         let bands = r.u32()? as usize;
         let steps = r.u32()? as usize;
         let strips = r.u32()? as usize;
+        let lines = r.u32()?;
+        let lines = LineMethod::from_code(lines).ok_or(format!("unknown line method {lines}"))?;
         let tolerance = r.f64()?;
         let mut cam = [0.0; 10];
         for c in &mut cam {
@@ -263,6 +271,7 @@ impl BasisFile {
             scene_path,
             scene_hash,
             north_deg,
+            normal_tolerance_deg,
             offset,
             gbuffer: GBuffer {
                 width,
@@ -274,8 +283,11 @@ impl BasisFile {
             basis: BasisImage {
                 degree,
                 bands,
-                march: MarchParams { steps, tolerance },
-                sampling: Sampling::from_strips(strips),
+                visibility: VisibilityParams {
+                    lines,
+                    march: MarchParams { steps, tolerance },
+                    sampling: Sampling::from_strips(strips),
+                },
                 data,
                 rays: 0,
             },

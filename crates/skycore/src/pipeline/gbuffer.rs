@@ -48,8 +48,8 @@ pub fn check_size(width: usize, height: usize) -> Result<()> {
 }
 
 impl GBuffer {
-    /// Traces the primary rays. Fails on a bad size, and on a camera inside geometry (no pixel
-    /// sees the sky and more than 90% of the hits are back faces).
+    /// Traces the primary rays. Fails on a bad size, and on a camera inside geometry (under 5%
+    /// of the pixels see the sky and more than 90% of the hits are back faces).
     pub fn trace(
         scene: &Scene,
         tracer: &Tracer,
@@ -79,7 +79,7 @@ impl GBuffer {
                                 };
                                 let s = Surface {
                                     pos: eye + dir * h.t,
-                                    normal: n,
+                                    normal: canonical(n),
                                     material: scene.triangle_material[h.triangle],
                                     base: scene.base_color(h.triangle, h.bary),
                                 };
@@ -104,12 +104,15 @@ impl GBuffer {
             }
         }
         let sky = width * height - surfaces.len();
-        if sky == 0 && back * 10 > surfaces.len() * 9 {
+        // (Rays slip through the shared edges of a closed mesh now and then, so "no sky" is
+        // "under 5% sky".)
+        if sky * 20 < width * height && back * 10 > surfaces.len() * 9 {
             return Err(Error::Scene {
                 path: scene.source.clone(),
                 reason: format!(
-                    "the camera at {} seems to be inside geometry: no pixel sees the sky and {:.0}% of the primary rays hit back faces",
+                    "the camera at {} seems to be inside geometry: {} pixels see the sky and {:.0}% of the primary rays hit back faces",
                     camera.eye,
+                    sky,
                     100.0 * back as f64 / surfaces.len() as f64
                 ),
             });
@@ -128,9 +131,113 @@ impl GBuffer {
         (self.camera.eye - s.pos.as_dvec3()).normalize_or(s.normal.as_dvec3())
     }
 
+    /// Snaps every normal to the nearest node of a grid of spacing `tolerance` (radians) on
+    /// the sphere, [`snap_normal`]: the basis and the weights then share a few hundred
+    /// normals instead of one per facet of a curved, decimated mesh, at the price of normals
+    /// off by up to half the spacing. `tolerance = 0` leaves them as they are.
+    pub fn snap_normals(&mut self, tolerance: f64) -> Result<()> {
+        if !(0.0..=0.2).contains(&tolerance) {
+            return Err(Error::Input(format!(
+                "normal tolerance {} degrees is invalid: between 0 and 11.4",
+                tolerance.to_degrees()
+            )));
+        }
+        if tolerance > 0.0 {
+            let eye = self.camera.eye.as_vec3();
+            for s in &mut self.surfaces {
+                let n = snap_normal(s.normal.as_dvec3(), tolerance).as_vec3();
+                // Keep the snapped normal on the eye's side.
+                s.normal = if n.dot(eye - s.pos) < 0.0 && s.normal.dot(eye - s.pos) >= 0.0 {
+                    s.normal
+                } else {
+                    n
+                };
+            }
+        }
+        Ok(())
+    }
+
     /// Direction of pixel `i`'s primary ray.
     pub fn ray(&self, i: usize) -> DVec3 {
         self.camera
             .ray(i % self.width, i / self.width, self.width, self.height)
+    }
+}
+
+/// `n` with components below 1e-6 set to zero (then renormalised): the f32 noise of a flat
+/// roof's normal would otherwise give it a frame of its own ([`crate::frame::LocalFrame`]
+/// turns x for any horizontal tilt) and a weight entry of its own.
+pub fn canonical(n: Vec3) -> Vec3 {
+    let c = Vec3::select(n.abs().cmplt(Vec3::splat(1e-6)), Vec3::ZERO, n);
+    c.try_normalize().unwrap_or(n)
+}
+
+/// The node nearest to `n` of a grid on the sphere with spacing about `step` radians: rings of
+/// constant angle from +Y (up) at multiples of a step that divides 90 degrees, and on each
+/// ring a multiple of four nodes, so that up, down and the four horizontal axes are nodes
+/// (axis-aligned walls and flat roofs keep their exact normals).
+pub fn snap_normal(n: DVec3, step: f64) -> DVec3 {
+    let n = n.normalize();
+    let quarter = (std::f64::consts::FRAC_PI_2 / step).round().max(1.0);
+    let dt = std::f64::consts::FRAC_PI_2 / quarter;
+    let theta = n.y.clamp(-1.0, 1.0).acos();
+    let ring = (theta / dt).round();
+    let t = ring * dt;
+    if t.sin() < 1e-9 {
+        return DVec3::new(0.0, t.cos().signum(), 0.0);
+    }
+    let per_ring = 4.0
+        * (std::f64::consts::TAU * t.sin() / (4.0 * step))
+            .round()
+            .max(1.0);
+    let dp = std::f64::consts::TAU / per_ring;
+    let phi = n.z.atan2(n.x);
+    let p = (phi / dp).round() * dp;
+    let (st, ct) = t.sin_cos();
+    let v = DVec3::new(st * p.cos(), ct, st * p.sin());
+    // Exact zeros on the axes (no 6e-17 from cos(pi/2)).
+    DVec3::new(
+        if v.x.abs() < 1e-12 { 0.0 } else { v.x },
+        if v.y.abs() < 1e-12 { 0.0 } else { v.y },
+        if v.z.abs() < 1e-12 { 0.0 } else { v.z },
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn snapping_keeps_axes_and_stays_within_the_step() {
+        let step = 2f64.to_radians();
+        for axis in [
+            DVec3::X,
+            DVec3::NEG_X,
+            DVec3::Y,
+            DVec3::NEG_Y,
+            DVec3::Z,
+            DVec3::NEG_Z,
+        ] {
+            assert_eq!(snap_normal(axis, step), axis);
+        }
+        let mut k = 0u64;
+        for i in 0..2000 {
+            // A deterministic spread of directions.
+            k = k
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let u = (k >> 11) as f64 / (1u64 << 53) as f64;
+            let v = i as f64 * 0.618_033_988_749_895 % 1.0;
+            let z = 2.0 * u - 1.0;
+            let r = (1.0 - z * z).sqrt();
+            let n = DVec3::new(
+                r * (v * std::f64::consts::TAU).cos(),
+                z,
+                r * (v * std::f64::consts::TAU).sin(),
+            );
+            let s = snap_normal(n, step);
+            assert!((s.length() - 1.0).abs() < 1e-12);
+            assert!(s.dot(n).clamp(-1.0, 1.0).acos() < step, "{n} -> {s}");
+        }
     }
 }

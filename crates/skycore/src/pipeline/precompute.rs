@@ -14,7 +14,7 @@ use super::gbuffer::GBuffer;
 use crate::basis::{BandLayout, Visibility, basis_vector};
 use crate::frame::LocalFrame;
 use crate::scene::Tracer;
-use crate::visibility::{MarchParams, from_predicate, interpolated};
+use crate::visibility::{LineFn, MarchParams, band_sections, from_lines, interpolated_lines};
 use crate::{Error, MAX_DEGREE, Result};
 
 /// Precompute settings.
@@ -24,8 +24,7 @@ pub struct PrecomputeParams {
     pub degree: usize,
     /// Number of bands.
     pub bands: usize,
-    pub march: MarchParams,
-    pub sampling: Sampling,
+    pub visibility: VisibilityParams,
     /// Refuse when the basis would need more memory than this (bytes).
     pub max_bytes: u64,
 }
@@ -35,8 +34,7 @@ impl PrecomputeParams {
         Self {
             degree,
             bands,
-            march: MarchParams::default(),
-            sampling: Sampling::Interpolated(DEFAULT_STRIPS),
+            visibility: VisibilityParams::default(),
             max_bytes: 8 << 30,
         }
     }
@@ -47,23 +45,23 @@ impl PrecomputeParams {
             return Err(Error::Degree(self.degree));
         }
         BandLayout::uniform(self.bands)?;
-        if self.march.steps == 0 || self.march.steps > 1 << 16 {
+        if self.visibility.march.steps == 0 || self.visibility.march.steps > 1 << 16 {
             return Err(Error::Input(format!(
                 "march steps {} is invalid: between 1 and 65536",
-                self.march.steps
+                self.visibility.march.steps
             )));
         }
-        if let Sampling::Interpolated(s) = self.sampling
+        if let Sampling::Interpolated(s) = self.visibility.sampling
             && !(1..=64).contains(&s)
         {
             return Err(Error::Input(format!(
                 "strips per band {s} is invalid: between 1 and 64"
             )));
         }
-        if !(self.march.tolerance > 0.0 && self.march.tolerance < 0.1) {
+        if !(self.visibility.march.tolerance > 0.0 && self.visibility.march.tolerance < 0.1) {
             return Err(Error::Input(format!(
                 "bisection tolerance {} rad is invalid: it must be in (0, 0.1)",
-                self.march.tolerance
+                self.visibility.march.tolerance
             )));
         }
         let bytes = basis_bytes(surfaces, self.degree);
@@ -89,11 +87,10 @@ pub fn basis_bytes(surfaces: usize, n: usize) -> u64 {
 pub struct BasisImage {
     pub degree: usize,
     pub bands: usize,
-    pub march: MarchParams,
-    pub sampling: Sampling,
+    pub visibility: VisibilityParams,
     /// `surfaces x N^2`, f32, index `(l-1) N + (m-1)` per surface.
     pub data: Vec<f32>,
-    /// Occlusion rays traced.
+    /// Work of the visibility: occlusion rays traced, or triangles sliced.
     pub rays: u64,
 }
 
@@ -112,6 +109,50 @@ pub enum Sampling {
     Centre,
     /// Lines at the band edges, sections interpolated over this many strips per band.
     Interpolated(usize),
+}
+
+/// How the visible sections of one line are found ([`crate::visibility`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LineMethod {
+    /// March with rays and bisect every change ([`MarchParams`]): misses features narrower
+    /// than the march step.
+    Rays,
+    /// Slice the scene with the line's plane ([`Tracer::slice_sections`]): exact.
+    Planes,
+}
+
+/// Scenes up to this many triangles use plane slicing by default, larger ones rays
+/// ([`LineMethod::auto`]).
+pub const PLANES_UP_TO: usize = 20_000;
+
+impl LineMethod {
+    /// The faster method for a scene of `triangles`, as measured (docs/pipeline.md): a plane
+    /// cuts few triangles of a small scene (the 64-triangle demo: 527 cuts per pixel, 2.5x
+    /// faster than 3179 rays) and very many of a large one (Sponza's 187k: 13,900 cuts per
+    /// pixel, 8x slower than rays).
+    pub fn auto(triangles: usize) -> Self {
+        if triangles <= PLANES_UP_TO {
+            LineMethod::Planes
+        } else {
+            LineMethod::Rays
+        }
+    }
+
+    /// 0 rays, 1 planes (file code).
+    pub fn code(&self) -> u32 {
+        match self {
+            LineMethod::Rays => 0,
+            LineMethod::Planes => 1,
+        }
+    }
+
+    pub fn from_code(c: u32) -> Option<Self> {
+        match c {
+            0 => Some(LineMethod::Rays),
+            1 => Some(LineMethod::Planes),
+            _ => None,
+        }
+    }
 }
 
 /// Default strips per band of [`Sampling::Interpolated`].
@@ -136,23 +177,50 @@ impl Sampling {
     }
 }
 
-/// Band visibility at a point: rays from `pos + offset n` (`n` unit). Returns the visibility
-/// and the number of rays.
+/// How lines are found and combined into bands.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VisibilityParams {
+    pub lines: LineMethod,
+    pub march: MarchParams,
+    pub sampling: Sampling,
+}
+
+impl Default for VisibilityParams {
+    fn default() -> Self {
+        Self {
+            lines: LineMethod::Rays,
+            march: MarchParams::default(),
+            sampling: Sampling::Interpolated(DEFAULT_STRIPS),
+        }
+    }
+}
+
+/// Band visibility at a point, from `pos + offset n` (`n` unit). Returns the visibility and
+/// the work: rays traced, or triangles sliced.
 pub fn point_visibility(
     tracer: &Tracer,
     pos: Vec3,
     normal: Vec3,
     offset: f32,
     layout: &BandLayout,
-    march: MarchParams,
-    sampling: Sampling,
+    params: VisibilityParams,
 ) -> Result<(Visibility, u64)> {
     let frame = LocalFrame::new(normal.as_dvec3())?;
     let origin = Vec3A::from(pos + normal * offset);
     let visible = |dir: DVec3| tracer.sees_sky(origin, Vec3A::from(dir.as_vec3()));
-    let (vis, calls) = match sampling {
-        Sampling::Centre => from_predicate(&frame, layout, march, visible),
-        Sampling::Interpolated(s) => interpolated(&frame, layout, march, s, visible),
+    let x = Vec3A::from(frame.x.as_vec3());
+    let mut rays = |d: f64| band_sections(&frame, d, params.march, &visible);
+    let mut planes = |d: f64| {
+        let u = frame.y * d.cos() + frame.z * d.sin();
+        tracer.slice_sections(origin, x, Vec3A::from(u.as_vec3()))
+    };
+    let line: &mut LineFn<'_> = match params.lines {
+        LineMethod::Rays => &mut rays,
+        LineMethod::Planes => &mut planes,
+    };
+    let (vis, calls) = match params.sampling {
+        Sampling::Centre => from_lines(&frame, layout, line),
+        Sampling::Interpolated(s) => interpolated_lines(&frame, layout, s, line),
     };
     Ok((vis, calls as u64))
 }
@@ -180,15 +248,8 @@ pub fn precompute(
         .try_for_each(|(c, out)| -> Result<()> {
             for (j, o) in out.chunks_mut(k).enumerate() {
                 let s = &gbuffer.surfaces[c * chunk + j];
-                let (vis, r) = point_visibility(
-                    tracer,
-                    s.pos,
-                    s.normal,
-                    offset,
-                    &layout,
-                    params.march,
-                    params.sampling,
-                )?;
+                let (vis, r) =
+                    point_visibility(tracer, s.pos, s.normal, offset, &layout, params.visibility)?;
                 rays.fetch_add(r, Ordering::Relaxed);
                 let b = basis_vector(&vis, n)?;
                 for (x, y) in o.iter_mut().zip(&b) {
@@ -202,8 +263,7 @@ pub fn precompute(
     Ok(BasisImage {
         degree: n,
         bands: params.bands,
-        march: params.march,
-        sampling: params.sampling,
+        visibility: params.visibility,
         data,
         rays: rays.into_inner(),
     })

@@ -115,10 +115,13 @@ pub struct Relighter<'a> {
     pixels: Vec<PixelSetup>,
 }
 
-/// Key of a normal: components rounded to 1e-5 (normals of one planar face agree to f32
-/// rounding; the frame of the first one seen is used for all).
-fn normal_key(n: DVec3) -> [i64; 3] {
-    (n * 1e5).round().as_i64vec3().to_array()
+/// Key of a pixel's local frame: its x and z axes rounded to 1e-5 (normals of one planar face
+/// agree to f32 rounding; the frame of the first one seen is used for all). Keyed by the frame,
+/// not the normal alone: near-vertical normals that round alike can have frames turned far
+/// apart (METHOD.md section 1), and a pixel's weights must be in its basis's frame.
+fn frame_key(f: &LocalFrame) -> [i64; 6] {
+    let (x, z) = ((f.x * 1e5).round(), (f.z * 1e5).round());
+    [x.x, x.y, x.z, z.x, z.y, z.z].map(|v| v as i64)
 }
 
 impl<'a> Relighter<'a> {
@@ -160,7 +163,7 @@ impl<'a> Relighter<'a> {
         }
 
         let mut frames = Vec::new();
-        let mut frame_ids: HashMap<[i64; 3], u32> = HashMap::new();
+        let mut frame_ids: HashMap<[i64; 6], u32> = HashMap::new();
         let mut entries = Vec::new();
         let mut entry_ids: HashMap<(u32, u32, u32, u32), u32> = HashMap::new();
         let mut pixels = Vec::with_capacity(gbuffer.surfaces.len());
@@ -172,12 +175,12 @@ impl<'a> Relighter<'a> {
                     shadings.len()
                 )));
             };
-            let n = s.normal.as_dvec3();
-            let key = normal_key(n);
+            let own = LocalFrame::new(s.normal.as_dvec3())?;
+            let key = frame_key(&own);
             let f = match frame_ids.get(&key) {
                 Some(&f) => f,
                 None => {
-                    frames.push(LocalFrame::new(n)?);
+                    frames.push(own);
                     frame_ids.insert(key, frames.len() as u32 - 1);
                     frames.len() as u32 - 1
                 }

@@ -10,7 +10,7 @@ use rayon::prelude::*;
 
 use super::brute::{BruteParams, point_terms};
 use super::gbuffer::Surface;
-use super::precompute::{Sampling, point_visibility};
+use super::precompute::{VisibilityParams, point_visibility};
 use super::relight::sun_terms;
 use crate::basis::{BandLayout, basis_vector, sky_luminance};
 use crate::brdf::Brdf;
@@ -18,7 +18,6 @@ use crate::frame::LocalFrame;
 use crate::scene::Tracer;
 use crate::sky::Sky;
 use crate::sun::SunLight;
-use crate::visibility::MarchParams;
 use crate::weights::{Integrand, compute};
 use crate::{Error, Result};
 
@@ -49,8 +48,7 @@ pub enum Method {
     Basis {
         degree: usize,
         bands: usize,
-        march: MarchParams,
-        sampling: Sampling,
+        visibility: VisibilityParams,
     },
     Reference(BruteParams),
 }
@@ -115,13 +113,11 @@ pub fn read(
                 Method::Basis {
                     degree,
                     bands,
-                    march,
-                    sampling,
+                    visibility,
                 } => {
                     let layout = BandLayout::uniform(bands)?;
-                    let (vis, _) = point_visibility(
-                        tracer, s.pos, s.normal, offset, &layout, march, sampling,
-                    )?;
+                    let (vis, _) =
+                        point_visibility(tracer, s.pos, s.normal, offset, &layout, visibility)?;
                     let b = basis_vector(&vis, degree)?;
                     PI * sky_luminance(&weights[&key(n)], &b)
                 }

@@ -135,9 +135,10 @@ impl Scene {
     }
 
     /// Offset along the normal that keeps rays from a surface off the surface itself:
-    /// `2e-5` of the scene extent (3 mm for a 150 m scene), far above f32 rounding there.
+    /// `1e-5` of the scene extent (2 cm for the 2 km demo ground, 0.4 mm for Sponza), some
+    /// 100 times the f32 rounding of coordinates that large.
     pub fn ray_offset(&self) -> f32 {
-        2e-5 * self.extent()
+        1e-5 * self.extent()
     }
 
     /// Material index by name.

@@ -4,6 +4,8 @@
 
 use std::time::Duration;
 
+use std::f64::consts::PI;
+
 use glam::{Vec2, Vec3, Vec3A};
 use obvhs::BvhBuildParams;
 use obvhs::cwbvh::CwBvh;
@@ -113,6 +115,126 @@ impl Tracer {
     }
 }
 
+/// Hit mask of the children of `node` whose boxes the plane `m · (q - o) = 0` crosses (the
+/// node test of a plane query, in the form the `traverse!` macro expects).
+#[inline(always)]
+fn plane_hitmask(node: &obvhs::cwbvh::node::CwBvhNode, o: Vec3A, m: Vec3A, oct_inv4: u32) -> u32 {
+    let (child_bits8, bit_index8) = node.get_child_and_index_bits(oct_inv4);
+    let mut hit_mask = 0;
+    let am = m.abs();
+    for child in 0..8 {
+        let b = node.child_aabb(child);
+        let c = 0.5 * (b.min + b.max) - o;
+        let e = 0.5 * (b.max - b.min);
+        if m.dot(c).abs() <= am.dot(e) {
+            let child_bits = obvhs::cwbvh::node::extract_byte64(child_bits8, child);
+            let bit_index = obvhs::cwbvh::node::extract_byte64(bit_index8, child);
+            hit_mask |= child_bits << bit_index;
+        }
+    }
+    hit_mask
+}
+
+impl Tracer {
+    /// Exact visibility of the half-plane fan `s(a) = cos a x + sin a u`, `a ∈ [0, pi]`, from
+    /// `origin` (Nishita's plane slicing, METHOD.md section 3): every triangle the plane
+    /// through `origin` spanned by the unit, orthogonal `x` and `u` crosses is cut to a
+    /// segment, each segment blocks the angles it subtends, and the visible sections are what
+    /// the union of those leaves. Returns the sections and the number of triangles cut.
+    pub fn slice_sections(&self, origin: Vec3A, x: Vec3A, u: Vec3A) -> (Vec<(f64, f64)>, usize) {
+        use glam::UVec2;
+        let m = x.cross(u);
+        let mut blocked: Vec<(f64, f64)> = Vec::new();
+        let mut cut = 0usize;
+        let mut state = self.bvh.new_traversal(m);
+        let mut node;
+        obvhs::traverse!(
+            self.bvh,
+            node,
+            state,
+            plane_hitmask(node, origin, m, state.oct_inv4),
+            {
+                let t = &self.tris[state.primitive_id as usize];
+                if let Some(iv) = subtended(t, origin, x, u, m) {
+                    blocked.push(iv);
+                    cut += 1;
+                }
+            }
+        );
+        (complement(blocked), cut)
+    }
+}
+
+/// The angles `[a0, a1] ⊂ [0, pi]` that triangle `t` blocks in the half-plane fan, if any.
+fn subtended(t: &Triangle, o: Vec3A, x: Vec3A, u: Vec3A, m: Vec3A) -> Option<(f64, f64)> {
+    let v = [t.v0 - o, t.v1 - o, t.v2 - o];
+    let s = v.map(|p| m.dot(p) as f64);
+    if (s[0] > 0.0 && s[1] > 0.0 && s[2] > 0.0) || (s[0] < 0.0 && s[1] < 0.0 && s[2] < 0.0) {
+        return None;
+    }
+    if s.iter().all(|&x| x == 0.0) {
+        return None; // in the plane: no area to block
+    }
+    // Points where the triangle meets the plane, in plane coordinates (alpha, beta).
+    let coords = |p: Vec3A| (p.dot(x) as f64, p.dot(u) as f64);
+    let mut pts: [(f64, f64); 3] = [(0.0, 0.0); 3];
+    let mut n = 0;
+    for i in 0..3 {
+        let j = (i + 1) % 3;
+        if s[i] == 0.0 {
+            if n < 3 {
+                pts[n] = coords(v[i]);
+                n += 1;
+            }
+        } else if s[i] * s[j] < 0.0 {
+            let f = (s[i] / (s[i] - s[j])) as f32;
+            if n < 3 {
+                pts[n] = coords(v[i] + (v[j] - v[i]) * f);
+                n += 1;
+            }
+        }
+    }
+    if n < 2 {
+        return None;
+    }
+    let (mut p0, mut p1) = (pts[0], pts[1]);
+    // Keep the part with beta >= 0 (the fan's side).
+    if p0.1 < 0.0 && p1.1 < 0.0 {
+        return None;
+    }
+    if p0.1 < 0.0 || p1.1 < 0.0 {
+        if p0.1 < 0.0 {
+            std::mem::swap(&mut p0, &mut p1);
+        }
+        let f = p0.1 / (p0.1 - p1.1);
+        p1 = (p0.0 + f * (p1.0 - p0.0), 0.0);
+    }
+    let a0 = p0.1.atan2(p0.0).clamp(0.0, PI);
+    let a1 = p1.1.atan2(p1.0).clamp(0.0, PI);
+    let (lo, hi) = if a0 <= a1 { (a0, a1) } else { (a1, a0) };
+    // A segment through the origin itself blocks nothing we can see past.
+    let through = (p0.0 * p1.1 - p0.1 * p1.0).abs() < 1e-12 && p0.0 * p1.0 < 0.0;
+    (!through && hi > lo).then_some((lo, hi))
+}
+
+/// `[0, pi]` minus the union of `blocked`; sections shorter than 1e-7 rad (cracks between
+/// triangles that share an edge, from rounding) are dropped.
+fn complement(mut blocked: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    blocked.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut out = Vec::new();
+    let mut at = 0.0;
+    for (lo, hi) in blocked {
+        if lo > at + 1e-7 {
+            out.push((at, lo));
+        }
+        at = f64::max(at, hi);
+    }
+    if at < PI - 1e-7 {
+        out.push((at, PI));
+    }
+    out
+}
+
 /// Barycentric coordinates `(b1, b2)` of `p` (on the triangle's plane) for vertices 1 and 2.
 fn barycentric(t: &Triangle, p: Vec3A) -> Vec2 {
     let (e1, e2, q) = (t.v1 - t.v0, t.v2 - t.v0, p - t.v0);
@@ -151,6 +273,40 @@ mod tests {
         assert!(t.occluded(Vec3A::ZERO, Vec3A::Y, f32::INFINITY));
         assert!(!t.occluded(Vec3A::ZERO, Vec3A::Y, 1.9));
         assert!(t.sees_sky(Vec3A::new(3.0, 0.0, 0.0), Vec3A::Y));
+    }
+
+    #[test]
+    fn plane_slices_agree_with_rays() {
+        // A box east of the origin and a floating slab overhead: slice a few fans and
+        // check every section end against rays either side of it.
+        let mut tris = Vec::new();
+        for (lo, hi) in [
+            (Vec3::new(2.0, -1.0, -3.0), Vec3::new(4.0, 5.0, 3.0)),
+            (Vec3::new(-3.0, 6.0, -1.0), Vec3::new(1.0, 6.5, 4.0)),
+        ] {
+            tris.extend(crate::test_util::box_triangles(
+                &crate::test_util::Aabb::new(lo.as_dvec3(), hi.as_dvec3()),
+            ));
+        }
+        let scene = Scene::from_triangles(tris, Material::gltf_default());
+        let t = Tracer::new(&scene).unwrap();
+        let o = Vec3A::new(0.0, 0.1, 0.0);
+        for k in 0..12 {
+            let d = (k as f32 + 0.5) * std::f32::consts::PI / 12.0;
+            let x = Vec3A::X;
+            let u = Vec3A::new(0.0, d.sin(), -d.cos()); // y = north (-Z), z = up
+            let (sections, _) = t.slice_sections(o, x, u);
+            let dir = |a: f64| x * a.cos() as f32 + u * a.sin() as f32;
+            for &(lo, hi) in &sections {
+                let mid = 0.5 * (lo + hi);
+                assert!(t.sees_sky(o, dir(mid)), "d {d}: [{lo}, {hi}] mid blocked");
+                for (e, outside) in [(lo, lo - 1e-4), (hi, hi + 1e-4)] {
+                    if (1e-4..PI - 1e-4).contains(&e) {
+                        assert!(!t.sees_sky(o, dir(outside)), "d {d}: end {e} not an edge");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -1,0 +1,429 @@
+//! The scene commands end to end on the demo scene: precompute, render, reference, compare,
+//! sensors; and every kind of bad input as one line on stderr with exit status 1.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn skycli(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_skycli"))
+        .args(args)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .expect("run skycli");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn asset(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+/// A fresh scratch directory for one test.
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("skycli-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn ok(args: &[&str]) -> String {
+    let (code, out, err) = skycli(args);
+    assert_eq!(code, 0, "{args:?}\n{out}\n{err}");
+    out
+}
+
+fn fails(args: &[&str], needle: &str) {
+    let (code, out, err) = skycli(args);
+    assert_eq!(code, 1, "{args:?}: {out} {err}");
+    assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+    assert!(err.starts_with("skycli: error: "), "{args:?}: {err}");
+    assert!(
+        err.to_lowercase().contains(&needle.to_lowercase()),
+        "{args:?}: '{err}' lacks '{needle}'"
+    );
+}
+
+const DIFFUSE: [&str; 10] = [
+    "--material",
+    "paving=lambert:0.4",
+    "--material",
+    "brick=lambert:0.4",
+    "--material",
+    "concrete=lambert:0.5",
+    "--material",
+    "plaster=lambert:0.7",
+    "--material",
+    "metal=lambert:0.8",
+];
+
+#[test]
+fn precompute_render_and_compare_with_the_reference() {
+    let d = scratch("e2e");
+    let p = |n: &str| d.join(n).display().to_string();
+    let demo = asset("demo.glb");
+    let view = ["--camera", "street", "--width", "48", "--height", "40"];
+    let sun = ["--sun-altitude", "50", "--sun-azimuth", "160"];
+    let mut a = vec!["precompute", &demo];
+    a.extend(view);
+    let basis = p("v.skyb");
+    a.extend(["--degree", "16", "--bands", "32", "-o", &basis, "--quiet"]);
+    ok(&a);
+
+    let (exr, png, refx) = (p("m.exr"), p("m.png"), p("r.exr"));
+    let mut r = vec!["render", basis.as_str(), "--timings", "-o", &exr];
+    r.extend(sun);
+    r.extend(DIFFUSE);
+    let (code, _, err) = skycli(&r);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("relight"),
+        "--timings prints the stages: {err}"
+    );
+    let mut r = vec!["render", basis.as_str(), "-o", &png, "--degree", "10"];
+    r.extend(sun);
+    ok(&r);
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (48, 40));
+
+    let mut f = vec![
+        "reference",
+        &demo,
+        "-o",
+        &refx,
+        "--quiet",
+        "--samples",
+        "48",
+    ];
+    f.extend(view);
+    f.extend(sun);
+    f.extend(DIFFUSE);
+    ok(&f);
+    let heat = p("heat.png");
+    let out = ok(&["compare", &exr, &refx, "--heatmap", &heat]);
+    let max: f64 = out
+        .split("max ")
+        .nth(1)
+        .and_then(|s| s.split('%').next())
+        .and_then(|s| s.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no max in '{out}'"));
+    // Diffuse target at N = 16, 32 bands: 2% (the reference at K = 48 adds up to ~0.7%).
+    assert!(max < 2.0, "{out}");
+    assert!(Path::new(&heat).is_file());
+    // An image against itself: zero.
+    let same = ok(&["compare", &refx, &refx]);
+    assert!(same.contains("max 0.0000%"), "{same}");
+}
+
+#[test]
+fn sensors_write_one_row_per_point_in_order() {
+    let d = scratch("sensors");
+    let pts = d.join("p.csv");
+    std::fs::write(
+        &pts,
+        "x,y,z,nx,ny,nz\n0,200,0,0,1,0\n7,0,25,0,1,0\n3.01,5,25,1,0,0\n0,200,0,0,0,1\n",
+    )
+    .unwrap();
+    let out = d.join("o.csv").display().to_string();
+    let demo = asset("demo.glb");
+    ok(&[
+        "sensors",
+        &demo,
+        "--points",
+        pts.to_str().unwrap(),
+        "--sky",
+        "uniform",
+        "--zenith-luminance",
+        "1000",
+        "-o",
+        &out,
+    ]);
+    let text = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert!(text.starts_with("x,y,z,nx,ny,nz,illuminance_lux"), "{text}");
+    assert_eq!(rows.len(), 4);
+    // High above the scene: pi L on a roof, pi L / 2 on a wall; in input order.
+    assert!(
+        (rows[0][6] / (std::f64::consts::PI * 1000.0) - 1.0).abs() < 1e-3,
+        "{text}"
+    );
+    assert!(
+        (rows[3][6] / (std::f64::consts::PI * 500.0) - 1.0).abs() < 2e-3,
+        "{text}"
+    );
+    assert_eq!(rows[2][..3], [3.01, 5.0, 25.0]);
+    // The canyon floor sees less sky than the open roof, more than the canyon wall's foot.
+    assert!(rows[1][6] < rows[0][6] && rows[2][6] < rows[1][6], "{text}");
+    // Sun on: the total includes it (cie:12, sun high).
+    let out2 = d.join("o2.csv").display().to_string();
+    ok(&[
+        "sensors",
+        &demo,
+        "--points",
+        pts.to_str().unwrap(),
+        "--sun-altitude",
+        "60",
+        "--sun-azimuth",
+        "180",
+        "-o",
+        &out2,
+    ]);
+    let t2 = std::fs::read_to_string(&out2).unwrap();
+    let first: Vec<f64> = t2
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
+    assert!(
+        (first[6] - first[7] - first[8]).abs() < 1e-3 && first[8] > 50_000.0,
+        "{t2}"
+    );
+}
+
+#[test]
+fn demo_asset_is_what_the_generator_writes() {
+    let d = scratch("demo");
+    let out = d.join("demo.glb");
+    ok(&["make-demo", "-o", out.to_str().unwrap()]);
+    let fresh = std::fs::read(&out).unwrap();
+    let committed = std::fs::read(asset("demo.glb")).unwrap();
+    assert!(
+        fresh == committed,
+        "assets/demo.glb is stale: run `skycli make-demo -o assets/demo.glb`"
+    );
+}
+
+#[test]
+fn bad_scene_input_is_one_line_and_nonzero() {
+    let d = scratch("bad");
+    let p = |n: &str| d.join(n).display().to_string();
+    let demo = asset("demo.glb");
+    std::fs::write(d.join("junk.glb"), b"this is not a glTF file at all").unwrap();
+    std::fs::write(
+        d.join("empty.gltf"),
+        br#"{"asset":{"version":"2.0"},"scenes":[{"nodes":[]}],"scene":0}"#,
+    )
+    .unwrap();
+    let out = p("o.skyb");
+    let v = ["--width", "16", "--height", "12"];
+    let with = |extra: &[&str]| -> Vec<String> {
+        let mut a: Vec<String> = vec!["precompute".into(), demo.clone(), "-o".into(), out.clone()];
+        if !extra.contains(&"--width") {
+            a.extend(v.iter().map(|s| s.to_string()));
+        }
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec![
+                "precompute".into(),
+                p("missing.glb"),
+                "-o".into(),
+                out.clone(),
+            ],
+            "no such file",
+        ),
+        (
+            vec!["precompute".into(), p("junk.glb"), "-o".into(), out.clone()],
+            "glTF",
+        ),
+        (
+            vec![
+                "precompute".into(),
+                p("empty.gltf"),
+                "-o".into(),
+                out.clone(),
+            ],
+            "no triangles",
+        ),
+        (
+            with(&["--eye", "30,10,-30", "--target", "30,40,-30"]),
+            "inside geometry",
+        ),
+        (with(&["--width", "0"]), "image size"),
+        (with(&["--degree", "0"]), "degree"),
+        (with(&["--degree", "999"]), "degree"),
+        (
+            vec![
+                "precompute".into(),
+                demo.clone(),
+                "-o".into(),
+                out.clone(),
+                "--degree".into(),
+                "200".into(),
+            ],
+            "GiB",
+        ),
+        (with(&["--bands", "1"]), "bands"),
+        (with(&["--camera", "nowhere"]), "no camera"),
+        (with(&["--north-deg", "nan"]), "north"),
+        (with(&["--eye", "0,1,0", "--target", "0,1,0"]), "target"),
+        (with(&["--strips", "100"]), "strips"),
+    ];
+    for (args, needle) in &cases {
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        fails(&a, needle);
+    }
+    assert!(!Path::new(&out).exists(), "no basis written by failed runs");
+
+    // Flag errors are one line too.
+    fails(
+        &["precompute", &demo, "--colour", "red"],
+        "unexpected argument",
+    );
+    fails(
+        &["precompute", &demo, "--width", "wide", "-o", &out],
+        "invalid value",
+    );
+
+    // A good basis, then damaged copies of it.
+    let a = with(&["--degree", "4", "--bands", "8", "--quiet"]);
+    let a: Vec<&str> = a.iter().map(String::as_str).collect();
+    ok(&a);
+    let good = std::fs::read(&out).unwrap();
+    std::fs::write(p("cut.skyb"), &good[..good.len() / 2]).unwrap();
+    let mut flipped = good.clone();
+    let mid = flipped.len() / 2;
+    flipped[mid] ^= 1;
+    std::fs::write(p("flip.skyb"), &flipped).unwrap();
+    let sun = ["--sun-altitude", "30", "--sun-azimuth", "180"];
+    let render = |basis: &str, extra: &[&str]| -> Vec<String> {
+        let mut a: Vec<String> = vec!["render".into(), basis.into(), "-o".into(), p("x.png")];
+        a.extend(sun.iter().map(|s| s.to_string()));
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let sponza = asset("sponza_lod4.glb");
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (render(&p("cut.skyb"), &[]), "truncated"),
+        (render(&p("flip.skyb"), &[]), "checksum"),
+        (render(&p("missing.skyb"), &[]), "cannot read"),
+        (render(&p("junk.glb"), &[]), "magic"),
+        (render(&out, &["--scene", &sponza]), "another scene"),
+        (render(&out, &["--sky", "cie:0"]), "unknown sky"),
+        (render(&out, &["--sky", "sunny"]), "unknown sky"),
+        (
+            render(&out, &["--material", "marble=lambert:0.5"]),
+            "no material 'marble'",
+        ),
+        (render(&out, &["--material", "brick=velvet"]), "preset"),
+        (render(&out, &["--material", "brick=lambert:1.5"]), "albedo"),
+        (render(&out, &["--degree", "5"]), "degree"),
+        (render(&out, &["--zenith-luminance", "nan"]), "zenith"),
+        (
+            render(&out, &["--sun-illuminance", "-1"]),
+            "sun-illuminance",
+        ),
+        (
+            vec!["render".into(), out.clone(), "-o".into(), p("x.png")],
+            "sun-altitude",
+        ),
+        (
+            vec![
+                "render".into(),
+                out.clone(),
+                "-o".into(),
+                p("x.tiff"),
+                "--sun-altitude".into(),
+                "30".into(),
+                "--sun-azimuth".into(),
+                "0".into(),
+            ],
+            "image type",
+        ),
+        (
+            vec![
+                "render".into(),
+                out.clone(),
+                "-o".into(),
+                p("nodir/x.png"),
+                "--sun-altitude".into(),
+                "30".into(),
+                "--sun-azimuth".into(),
+                "0".into(),
+            ],
+            "does not exist",
+        ),
+    ];
+    for (args, needle) in &cases {
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        fails(&a, needle);
+    }
+    assert!(!Path::new(&p("x.png")).exists());
+
+    // compare and sensors.
+    std::fs::write(p("pts.csv"), "x,y,z\n1,2,3\n").unwrap();
+    std::fs::write(p("pts2.csv"), "x,y,z,nx,ny,nz\n1,2,3,0,0,0\n").unwrap();
+    std::fs::write(p("pts3.csv"), "x,y,z,nx,ny,nz\n1,2,x,0,1,0\n").unwrap();
+    for (args, needle) in [
+        (vec!["compare", &p("a.exr"), &p("b.exr")], "no such file"),
+        (vec!["compare", &p("junk.glb"), &p("junk.glb")], "EXR"),
+        (
+            vec![
+                "sensors",
+                &demo,
+                "--points",
+                &p("pts.csv"),
+                "-o",
+                &p("s.csv"),
+                "--sky",
+                "uniform",
+            ],
+            "header",
+        ),
+        (
+            vec![
+                "sensors",
+                &demo,
+                "--points",
+                &p("pts2.csv"),
+                "-o",
+                &p("s.csv"),
+                "--sky",
+                "uniform",
+            ],
+            "normal is zero",
+        ),
+        (
+            vec![
+                "sensors",
+                &demo,
+                "--points",
+                &p("pts3.csv"),
+                "-o",
+                &p("s.csv"),
+                "--sky",
+                "uniform",
+            ],
+            "line 2",
+        ),
+        (
+            vec![
+                "sensors",
+                &demo,
+                "--points",
+                &p("none.csv"),
+                "-o",
+                &p("s.csv"),
+                "--sky",
+                "uniform",
+            ],
+            "cannot read",
+        ),
+    ] {
+        fails(&args, needle);
+    }
+}

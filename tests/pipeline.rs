@@ -1,0 +1,458 @@
+//! The scene pipeline against independent answers: closed forms on open planes, a narrow
+//! slot's sky fraction, exact box edges, the brute-force reference, and the demo scene and
+//! Sponza end to end.
+
+use glam::{DVec3, Vec3};
+use skycore::basis::BandLayout;
+use skycore::io::skyb::BasisFile;
+use skycore::pipeline::brute::BruteParams;
+use skycore::pipeline::gbuffer::GBuffer;
+use skycore::pipeline::precompute::{
+    LineMethod, PrecomputeParams, Sampling, VisibilityParams, point_visibility, precompute,
+};
+use skycore::pipeline::relight::{Lighting, Relighter};
+use skycore::pipeline::sensors::{Method, Reading, Sensor, read};
+use skycore::pipeline::shading::Shading;
+use skycore::scene::{Camera, Material, Scene, Tracer};
+use skycore::sky::{Sky, SkyModel, Sun};
+use skycore::sun::SunLight;
+use skycore::test_util::{Aabb, box_triangles};
+use skycore::visibility::MarchParams;
+use skylight_tests::assets;
+use std::f64::consts::PI;
+
+fn basis(degree: usize) -> Method {
+    Method::Basis {
+        degree,
+        bands: 32,
+        visibility: VisibilityParams::default(),
+    }
+}
+
+fn scene_of(boxes: &[Aabb]) -> (Scene, Tracer) {
+    let tris = boxes.iter().flat_map(box_triangles).collect();
+    let scene = Scene::from_triangles(tris, Material::gltf_default());
+    let tracer = Tracer::new(&scene).unwrap();
+    (scene, tracer)
+}
+
+fn uniform(lz: f64) -> Sky {
+    Sky::new(
+        SkyModel::Uniform,
+        Sun::from_degrees(45.0, 180.0).unwrap(),
+        lz,
+    )
+    .unwrap()
+}
+
+#[test]
+fn open_planes_match_closed_forms() {
+    // A small box far below: nothing above the horizon of the sensors.
+    let (scene, tracer) = scene_of(&[Aabb::new(DVec3::splat(-1.0), DVec3::new(1.0, -0.5, 1.0))]);
+    let up = Sensor {
+        pos: Vec3::ZERO,
+        normal: Vec3::Y,
+    };
+    let south = Sensor {
+        pos: Vec3::ZERO,
+        normal: Vec3::Z,
+    };
+    let lz = 1000.0;
+    for method in [
+        basis(16),
+        Method::Reference(BruteParams {
+            k: 64,
+            ..BruteParams::default()
+        }),
+    ] {
+        let r = read(
+            &tracer,
+            scene.ray_offset(),
+            &[up, south],
+            &uniform(lz),
+            None,
+            method,
+        )
+        .unwrap();
+        // Uniform sky: E = pi L on a roof, pi L / 2 on a wall (the lower half sees no sky).
+        assert!(
+            (r[0].sky / (PI * lz) - 1.0).abs() < 1e-3,
+            "{method:?} {:?}",
+            r[0]
+        );
+        assert!(
+            (r[1].sky / (PI * lz / 2.0) - 1.0).abs() < 2e-3,
+            "{method:?} {:?}",
+            r[1]
+        );
+        // Traditional overcast: E_h = 7 pi Lz / 9 (Moon & Spencer).
+        let sun = Sun::from_degrees(30.0, 180.0).unwrap();
+        let overcast = Sky::new(SkyModel::Overcast, sun, lz).unwrap();
+        let r = read(&tracer, scene.ray_offset(), &[up], &overcast, None, method).unwrap();
+        assert!(
+            (r[0].sky / (7.0 * PI * lz / 9.0) - 1.0).abs() < 1e-3,
+            "{method:?} {:?}",
+            r[0]
+        );
+    }
+    // Direct sun on the roof: E_vn sin(altitude), exactly.
+    let sun = Sun::from_degrees(35.0, 200.0).unwrap();
+    let light = SunLight::for_sky(SkyModel::Cie(12), sun).unwrap();
+    let sky = Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap();
+    let r = read(
+        &tracer,
+        scene.ray_offset(),
+        &[up],
+        &sky,
+        Some(&light),
+        basis(10),
+    )
+    .unwrap();
+    let expected = light.illuminance * 35f64.to_radians().sin();
+    assert!(
+        (r[0].sun / expected - 1.0).abs() < 1e-6,
+        "{} vs {expected}",
+        r[0].sun
+    );
+}
+
+#[test]
+fn a_narrow_slot_sees_its_sky_fraction() {
+    // Two 2 km walls, 10 m high, 2 m apart, along z; a sensor on the floor between them sees
+    // the sky through a slot of half-angle beta, tan(beta) = 1 / 10. For an infinite slot a
+    // horizontal receiver under a uniform sky gets E = pi L sin(beta) (configuration factor
+    // of a strip, (sin b2 - sin b1) / 2, summed over both sides); the ends 1 km away add
+    // about 1e-5 of it.
+    let (scene, tracer) = scene_of(&[
+        Aabb::new(
+            DVec3::new(-3.0, 0.0, -1000.0),
+            DVec3::new(-1.0, 10.0, 1000.0),
+        ),
+        Aabb::new(DVec3::new(1.0, 0.0, -1000.0), DVec3::new(3.0, 10.0, 1000.0)),
+    ]);
+    let sensor = Sensor {
+        pos: Vec3::new(0.0, 0.0, 0.0),
+        normal: Vec3::Y,
+    };
+    let exact = PI * 1000.0 * (0.1f64).atan().sin();
+    for (method, tol) in [
+        (basis(16), 0.01),
+        (
+            Method::Reference(BruteParams {
+                k: 128,
+                ..BruteParams::default()
+            }),
+            0.005,
+        ),
+    ] {
+        let r = read(
+            &tracer,
+            scene.ray_offset(),
+            &[sensor],
+            &uniform(1000.0),
+            None,
+            method,
+        )
+        .unwrap();
+        let rel = r[0].sky / exact - 1.0;
+        assert!(
+            rel.abs() < tol,
+            "{method:?}: {} vs {exact} ({:+.3}%)",
+            r[0].sky,
+            100.0 * rel
+        );
+    }
+}
+
+#[test]
+fn section_ends_sit_on_the_box_edge() {
+    // A wall x in [2, 4], 10 m high, 100 m long, east of a roof point at the origin. On the
+    // line of tilt d (frame x = east, y = north, z = up) the direction is
+    // (cos a, sin a sin d, -sin a cos d): it clears the wall's top edge when
+    // 2 tan a sin d = 10, so the visible section starts at a = atan(5 / sin d).
+    let (scene, tracer) = scene_of(&[Aabb::new(
+        DVec3::new(2.0, 0.0, -50.0),
+        DVec3::new(4.0, 10.0, 50.0),
+    )]);
+    let layout = BandLayout::uniform(32).unwrap();
+    for lines in [LineMethod::Rays, LineMethod::Planes] {
+        let params = VisibilityParams {
+            lines,
+            march: MarchParams::default(),
+            sampling: Sampling::Centre,
+        };
+        let (vis, _) = point_visibility(
+            &tracer,
+            Vec3::ZERO,
+            Vec3::Y,
+            scene.ray_offset(),
+            &layout,
+            params,
+        )
+        .unwrap();
+        let mut checked = 0;
+        for b in &vis.bands {
+            let d = 0.5 * (b.d_lo + b.d_hi);
+            if !(0.3..PI - 0.3).contains(&d) {
+                continue; // there the wall's ends, not its top, bound the view
+            }
+            let exact = (5.0 / d.sin()).atan();
+            let start = b.sections[0].0;
+            assert!(
+                (start - exact).abs() < 1e-3,
+                "{lines:?} d = {d}: {start} vs {exact}"
+            );
+            checked += 1;
+        }
+        assert!(checked > 20);
+    }
+}
+
+/// Sky illuminance of the method within `tol` (relative) of the reference at every sensor.
+fn assert_agree(method: &[Reading], reference: &[Reading], tol: f64, what: &str) {
+    for (i, (a, b)) in method.iter().zip(reference).enumerate() {
+        let rel = a.sky / b.sky - 1.0;
+        assert!(
+            rel.abs() < tol,
+            "{what} sensor {i}: {} vs {} ({:+.2}%)",
+            a.sky,
+            b.sky,
+            100.0 * rel
+        );
+    }
+}
+
+/// The demo scene with diffuse presets (the glossy facade is reported separately).
+fn diffuse(scene: &Scene) -> Vec<Shading> {
+    scene
+        .materials
+        .iter()
+        .map(|_| Shading::Lambert { albedo: 0.5 })
+        .collect()
+}
+
+#[test]
+fn sensors_agree_between_basis_and_reference_among_occluders() {
+    let scene = Scene::load(&assets("demo.glb"), 0.0).unwrap();
+    let tracer = Tracer::new(&scene).unwrap();
+    // Canyon walls at several heights, the canyon floor, the courtyard, the tower's foot.
+    let sensors: Vec<Sensor> = [
+        ([3.01, 2.0, 25.0], [1.0, 0.0, 0.0]),
+        ([3.01, 9.0, 25.0], [1.0, 0.0, 0.0]),
+        ([10.99, 5.0, 10.0], [-1.0, 0.0, 0.0]),
+        ([7.0, 0.0, 25.0], [0.0, 1.0, 0.0]),
+        ([7.0, 0.0, 2.0], [0.0, 1.0, 0.0]),
+        ([-30.0, 0.0, -10.0], [0.0, 1.0, 0.0]),
+        ([-30.0, 3.0, -17.99], [0.0, 0.0, 1.0]),
+        ([30.0, 0.0, -24.0], [0.0, 1.0, 0.0]),
+        ([30.0, 20.0, -24.99], [0.0, 0.0, 1.0]),
+    ]
+    .iter()
+    .map(|(p, n)| Sensor {
+        pos: Vec3::from_array(*p),
+        normal: Vec3::from_array(*n),
+    })
+    .collect();
+    for model in [SkyModel::Cie(12), SkyModel::Overcast] {
+        let sun = Sun::from_degrees(40.0, 200.0).unwrap();
+        let sky = Sky::with_default_scale(model, sun).unwrap();
+        let m = read(&tracer, scene.ray_offset(), &sensors, &sky, None, basis(16)).unwrap();
+        let r = read(
+            &tracer,
+            scene.ray_offset(),
+            &sensors,
+            &sky,
+            None,
+            Method::Reference(BruteParams {
+                k: 128,
+                ..BruteParams::default()
+            }),
+        )
+        .unwrap();
+        assert_agree(&m, &r, 0.02, &model.to_string());
+    }
+}
+
+fn demo_view(width: usize, height: usize) -> (Scene, Tracer, GBuffer) {
+    let scene = Scene::load(&assets("demo.glb"), 0.0).unwrap();
+    let tracer = Tracer::new(&scene).unwrap();
+    let camera = *scene.camera("overview").unwrap();
+    let g = GBuffer::trace(&scene, &tracer, camera, width, height).unwrap();
+    (scene, tracer, g)
+}
+
+#[test]
+fn demo_image_matches_the_brute_force_reference() {
+    let (scene, tracer, g) = demo_view(64, 52);
+    let params = PrecomputeParams::new(16, 32);
+    let b = precompute(&tracer, &g, scene.ray_offset(), params, &|_, _| {}).unwrap();
+    let shadings = diffuse(&scene);
+    let sun = Sun::from_degrees(40.0, 200.0).unwrap();
+    let light = Lighting {
+        sky: Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
+        sun: None,
+        degree: 16,
+    };
+    let relighter = Relighter::new(&g, &b, &tracer, scene.ray_offset(), &shadings).unwrap();
+    let (img, _) = relighter.relight(&light).unwrap();
+    let (reference, _) = skycore::pipeline::brute::render(
+        &tracer,
+        &g,
+        scene.ray_offset(),
+        &shadings,
+        &light,
+        BruteParams::default(),
+        &|_, _| {},
+    )
+    .unwrap();
+    let mut worst: f64 = 0.0;
+    for i in 0..img.rgb.len() {
+        if img.surface[i] {
+            let (a, r) = (img.luminance(i) as f64, reference.luminance(i) as f64);
+            worst = worst.max((a / r - 1.0).abs());
+        } else {
+            assert_eq!(img.rgb[i], reference.rgb[i], "sky pixels show the same sky");
+        }
+    }
+    // Diffuse target (issue 3): max relative error <= 2% at N = 16, 32 bands. The reference's
+    // own error at K = 64 is below 0.6% (docs/pipeline.md).
+    assert!(worst < 0.02, "max relative error {:.3}%", 100.0 * worst);
+}
+
+#[test]
+fn basis_files_round_trip_and_reject_damage() {
+    let (scene, tracer, g) = demo_view(24, 20);
+    let b = precompute(
+        &tracer,
+        &g,
+        scene.ray_offset(),
+        PrecomputeParams::new(6, 8),
+        &|_, _| {},
+    )
+    .unwrap();
+    let file = BasisFile {
+        scene_path: "demo.glb".into(),
+        scene_hash: scene.hash(),
+        north_deg: 0.0,
+        normal_tolerance_deg: 0.0,
+        offset: scene.ray_offset(),
+        gbuffer: g,
+        basis: b,
+    };
+    let bytes = file.to_bytes();
+    let mut back = BasisFile::from_bytes(&bytes).unwrap();
+    back.basis.rays = file.basis.rays;
+    assert_eq!(back, file);
+    // Truncated anywhere, a flipped byte anywhere, trailing bytes: each a clear error.
+    for cut in [0, 7, 15, 40, bytes.len() / 2, bytes.len() - 1] {
+        let e = BasisFile::from_bytes(&bytes[..cut]).unwrap_err();
+        assert!(
+            e.contains("truncated") || e.contains("magic"),
+            "cut {cut}: {e}"
+        );
+    }
+    for at in [9, 30, 200, bytes.len() / 2, bytes.len() - 2] {
+        let mut bad = bytes.clone();
+        bad[at] ^= 0x40;
+        assert!(BasisFile::from_bytes(&bad).is_err(), "flip at {at}");
+    }
+    let mut long = bytes.clone();
+    long.push(0);
+    assert!(
+        BasisFile::from_bytes(&long)
+            .unwrap_err()
+            .contains("unexpected bytes")
+    );
+}
+
+#[test]
+fn north_rotation_turns_the_scene() {
+    let a = Scene::load(&assets("demo.glb"), 0.0).unwrap();
+    let b = Scene::load(&assets("demo.glb"), 90.0).unwrap();
+    // True north 90 degrees clockwise of the model's -Z is the model's +X: it becomes -Z.
+    let (lo_a, hi_a) = a.bounds();
+    let (lo_b, hi_b) = b.bounds();
+    assert!(
+        (hi_a.x - (-lo_b.z)).abs() < 1e-3 && (lo_a.x - (-hi_b.z)).abs() < 1e-3,
+        "{lo_b} {hi_b}"
+    );
+    assert_ne!(a.hash(), b.hash());
+    let cam = b.camera("overview").unwrap();
+    assert!((cam.eye.z - (-40.0)).abs() < 1e-3, "{}", cam.eye);
+}
+
+#[test]
+fn sponza_runs_end_to_end() {
+    let scene = Scene::load(&assets("sponza_lod4.glb"), 0.0).unwrap();
+    assert_eq!(scene.triangles.len(), 187_364);
+    let tracer = Tracer::new(&scene).unwrap();
+    // Inside the atrium, looking along its long axis and up at the opening.
+    let camera =
+        Camera::look_at(DVec3::new(-12.0, 2.0, 0.0), DVec3::new(8.0, 8.0, 0.0), 70.0).unwrap();
+    let g = GBuffer::trace(&scene, &tracer, camera, 40, 30).unwrap();
+    assert!(g.surfaces.len() > 600, "{} surfaces", g.surfaces.len());
+    let b = precompute(
+        &tracer,
+        &g,
+        scene.ray_offset(),
+        PrecomputeParams::new(10, 16),
+        &|_, _| {},
+    )
+    .unwrap();
+    let shadings: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
+    let sun = Sun::from_degrees(60.0, 150.0).unwrap();
+    let light = Lighting {
+        sky: Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
+        sun: SunLight::for_sky(SkyModel::Cie(12), sun),
+        degree: 10,
+    };
+    let r = Relighter::new(&g, &b, &tracer, scene.ray_offset(), &shadings).unwrap();
+    let (img, _) = r.relight(&light).unwrap();
+    assert!(img.rgb.iter().flatten().all(|x| x.is_finite() && *x >= 0.0));
+
+    // Points that see the opening: the floor at the centre, a plane 6 m up, an upper wall.
+    // Their thin-featured sky (columns, arches, decimation holes) is where band sources are
+    // weakest (docs/pipeline.md); at the defaults they agree with the reference within 3%.
+    let sensors: Vec<Sensor> = [
+        ([0.0, 0.01, 0.0], [0.0, 1.0, 0.0]),
+        ([0.0, 6.0, 0.0], [0.0, 1.0, 0.0]),
+        ([8.105_804, 13.237_355, 0.262_425], [-1.0, 0.0, 0.0]),
+    ]
+    .iter()
+    .map(|(p, n)| Sensor {
+        pos: Vec3::from_array(*p),
+        normal: Vec3::from_array(*n),
+    })
+    .collect();
+    let method = Method::Basis {
+        degree: 16,
+        bands: 32,
+        visibility: VisibilityParams {
+            lines: LineMethod::Planes,
+            ..VisibilityParams::default()
+        },
+    };
+    let m = read(
+        &tracer,
+        scene.ray_offset(),
+        &sensors,
+        &light.sky,
+        None,
+        method,
+    )
+    .unwrap();
+    let reference = Method::Reference(BruteParams {
+        k: 128,
+        ..BruteParams::default()
+    });
+    let r = read(
+        &tracer,
+        scene.ray_offset(),
+        &sensors,
+        &light.sky,
+        None,
+        reference,
+    )
+    .unwrap();
+    assert_agree(&m, &r, 0.03, "sponza");
+}
