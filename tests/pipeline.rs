@@ -10,7 +10,7 @@ use skycore::pipeline::gbuffer::GBuffer;
 use skycore::pipeline::precompute::{
     LineMethod, PrecomputeParams, Sampling, VisibilityParams, point_visibility, precompute,
 };
-use skycore::pipeline::relight::{Lighting, Relighter};
+use skycore::pipeline::relight::{Evaluation, Lighting, Relighter};
 use skycore::pipeline::sensors::{Method, Reading, Sensor, read};
 use skycore::pipeline::shading::Shading;
 use skycore::scene::{Camera, Material, Scene, Tracer};
@@ -18,6 +18,7 @@ use skycore::sky::{Sky, SkyModel, Sun};
 use skycore::sun::SunLight;
 use skycore::test_util::{Aabb, box_triangles};
 use skycore::visibility::MarchParams;
+use skycore::vq;
 use skylight_tests::assets;
 use std::f64::consts::PI;
 
@@ -319,6 +320,26 @@ fn demo_image_matches_the_brute_force_reference() {
     assert!(worst < 0.02, "max relative error {:.3}%", 100.0 * worst);
 }
 
+/// A basis file of the demo scene for `g` and `b`.
+fn demo_file(
+    scene: &Scene,
+    g: GBuffer,
+    b: skycore::pipeline::precompute::BasisImage,
+    store_gbuffer: bool,
+) -> BasisFile {
+    BasisFile {
+        scene_path: "demo.glb".into(),
+        scene_hash: scene.hash(),
+        north_deg: 0.0,
+        normal_tolerance_deg: 0.0,
+        offset: scene.ray_offset(),
+        gbuffer_hash: skycore::io::skyb::gbuffer_hash(&g),
+        gbuffer: g,
+        store_gbuffer,
+        basis: b,
+    }
+}
+
 #[test]
 fn basis_files_round_trip_and_reject_damage() {
     let (scene, tracer, g) = demo_view(24, 20);
@@ -330,15 +351,7 @@ fn basis_files_round_trip_and_reject_damage() {
         &|_, _| {},
     )
     .unwrap();
-    let file = BasisFile {
-        scene_path: "demo.glb".into(),
-        scene_hash: scene.hash(),
-        north_deg: 0.0,
-        normal_tolerance_deg: 0.0,
-        offset: scene.ray_offset(),
-        gbuffer: g,
-        basis: b,
-    };
+    let file = demo_file(&scene, g, b, true);
     let bytes = file.to_bytes();
     let mut back = BasisFile::from_bytes(&bytes).unwrap();
     back.basis.rays = file.basis.rays;
@@ -455,4 +468,84 @@ fn sponza_runs_end_to_end() {
     )
     .unwrap();
     assert_agree(&m, &r, 0.03, "sponza");
+}
+
+/// A demo view's basis held as a codebook only (weighted metric, f16 codewords as stored).
+fn quantized_demo(
+    w: usize,
+    h: usize,
+    n: usize,
+    bands: usize,
+    k: usize,
+) -> (
+    Scene,
+    Tracer,
+    GBuffer,
+    skycore::pipeline::precompute::BasisImage,
+) {
+    let (scene, tracer, g) = demo_view(w, h);
+    let params = PrecomputeParams::new(n, bands);
+    let mut b = precompute(&tracer, &g, scene.ray_offset(), params, &|_, _| {}).unwrap();
+    let scale = vq::luminance_scale(n, vq::SCALE_POWER);
+    let (mut cb, _) =
+        vq::lbg_scaled(&b.data, n * n, &scale, vq::LbgParams::new(k), &|_, _| {}).unwrap();
+    cb.round_to_f16();
+    b.codebook = Some(cb);
+    b.data = Vec::new();
+    (scene, tracer, g, b)
+}
+
+#[test]
+fn codebook_relighting_equals_per_pixel_relighting_of_the_codewords() {
+    let (scene, tracer, g, b) = quantized_demo(48, 40, 6, 16, 60);
+    let shadings: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
+    let sun = Sun::from_degrees(30.0, 120.0).unwrap();
+    let light = Lighting {
+        sky: Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
+        sun: SunLight::for_sky(SkyModel::Cie(12), sun),
+        degree: 6,
+    };
+    let mut r = Relighter::new(&g, &b, &tracer, scene.ray_offset(), &shadings).unwrap();
+    r.set_evaluation(Evaluation::Pairs).unwrap();
+    let (pairs, count) = r.evaluation();
+    assert_eq!(pairs, Evaluation::Pairs);
+    let (a, _) = r.relight(&light).unwrap();
+    r.set_evaluation(Evaluation::PerPixel).unwrap();
+    let (_, per_pixel) = r.evaluation();
+    assert!(
+        count < per_pixel,
+        "{count} pairs vs {per_pixel} per-pixel dot products"
+    );
+    let (p, _) = r.relight(&light).unwrap();
+    for (x, y) in a.rgb.iter().flatten().zip(p.rgb.iter().flatten()) {
+        assert!((x - y).abs() <= 1e-6 * y.abs().max(1.0), "{x} vs {y}");
+    }
+}
+
+#[test]
+fn quantized_files_without_gbuffer_round_trip_and_check_the_view() {
+    let (scene, tracer, g, b) = quantized_demo(24, 20, 4, 8, 20);
+    let file = demo_file(&scene, g.clone(), b, false);
+    let bytes = file.to_bytes();
+    let mut back = BasisFile::from_bytes(&bytes).unwrap();
+    assert!(!back.has_gbuffer());
+    assert_eq!(
+        back.basis.codebook, file.basis.codebook,
+        "f16 codewords read back exactly"
+    );
+    // Another view is refused; the same one, traced again, is accepted.
+    let other = GBuffer::trace(&scene, &tracer, *scene.camera("street").unwrap(), 24, 20).unwrap();
+    assert!(back.attach_gbuffer(other).is_err());
+    let again = GBuffer::trace(&scene, &tracer, g.camera, 24, 20).unwrap();
+    back.attach_gbuffer(again).unwrap();
+    assert!(back.has_gbuffer());
+    // Damage is still caught.
+    let mut bad = bytes.clone();
+    let at = bad.len() - 10;
+    bad[at] ^= 0x10;
+    assert!(
+        BasisFile::from_bytes(&bad)
+            .unwrap_err()
+            .contains("checksum")
+    );
 }

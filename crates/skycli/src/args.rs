@@ -21,6 +21,8 @@ pub enum Command {
     Point(PointArgs),
     /// Trace a view of a glTF scene and store its per-pixel basis (.skyb).
     Precompute(PrecomputeArgs),
+    /// Vector-quantize the basis of an existing file (LBG).
+    Quantize(QuantizeArgs),
     /// Relight a stored basis under a sky (and sun) to EXR (cd/m^2) or PNG.
     Render(RenderArgs),
     /// Brute-force image of a view (dense hemisphere quadrature, one ray per direction).
@@ -131,7 +133,44 @@ pub struct PrecomputeArgs {
     /// Refuse bases larger than this many GiB.
     #[arg(long, default_value_t = 8.0)]
     pub max_memory_gb: f64,
+    /// Vector-quantize the basis into K codewords (LBG) and store the codebook.
+    #[arg(long)]
+    pub codebook: Option<usize>,
+    #[command(flatten)]
+    pub vq: CodebookArgs,
     /// Output basis file (.skyb).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// How a codebook is made and stored.
+#[derive(Args, Debug, Clone)]
+pub struct CodebookArgs {
+    /// Exponent p of the quantization metric's weights (l m)^-p (0: the seed's Euclidean).
+    #[arg(long, default_value_t = skycore::vq::SCALE_POWER)]
+    pub metric_power: f32,
+    /// Keep the raw basis (and the G-buffer) in the file too.
+    #[arg(long)]
+    pub keep_raw: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct QuantizeArgs {
+    /// Basis file with raw vectors.
+    pub basis: PathBuf,
+    /// Codebook size K.
+    #[arg(long, conflicts_with = "pca")]
+    pub codebook: Option<usize>,
+    /// Instead of VQ: project the raw basis on P principal components (kept raw, for
+    /// comparing errors at equal memory).
+    #[arg(long)]
+    pub pca: Option<usize>,
+    #[command(flatten)]
+    pub vq: CodebookArgs,
+    /// Output basis file.
     #[arg(short, long)]
     pub output: PathBuf,
     /// No progress bar.
@@ -151,6 +190,9 @@ pub struct RenderArgs {
     /// Degree n to relight with (at most the basis's N; default N).
     #[arg(long)]
     pub degree: Option<usize>,
+    /// Relight from the raw vectors even when the file holds a codebook too.
+    #[arg(long)]
+    pub unquantized: bool,
     /// Print the time of each stage.
     #[arg(long)]
     pub timings: bool,

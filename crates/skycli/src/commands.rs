@@ -2,22 +2,23 @@
 
 use anyhow::{Context, Result, bail};
 use glam::Vec3;
-use skycore::io::skyb::{BasisFile, write_atomic};
+use skycore::io::skyb::{BasisFile, gbuffer_hash, write_atomic};
 use skycore::pipeline::brute::{self, BruteParams};
 use skycore::pipeline::gbuffer::GBuffer;
 use skycore::pipeline::precompute::{
     LineMethod, PrecomputeParams, Sampling, VisibilityParams, precompute,
 };
-use skycore::pipeline::relight::Relighter;
+use skycore::pipeline::relight::{Evaluation, Relighter};
 use skycore::pipeline::sensors::{self, Method, Sensor};
 use skycore::visibility::MarchParams;
+use skycore::vq::{self, LbgParams};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::args::{
-    CompareArgs, LineArg, PrecomputeArgs, ReferenceArgs, RenderArgs, SensorMethod, SensorsArgs,
-    VisibilityArgs,
+    CodebookArgs, CompareArgs, LineArg, PrecomputeArgs, QuantizeArgs, ReferenceArgs, RenderArgs,
+    SensorMethod, SensorsArgs, VisibilityArgs,
 };
 use crate::image_io;
 use crate::job::{camera, lighting, load_scene, progress, shadings};
@@ -81,15 +82,20 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
         .unwrap_or_else(|_| a.scene.clone())
         .display()
         .to_string();
-    let file = BasisFile {
+    let mut file = BasisFile {
         scene_path,
         scene_hash: scene.hash(),
         north_deg: a.view.north_deg,
         normal_tolerance_deg: a.normal_tolerance,
         offset,
+        gbuffer_hash: gbuffer_hash(&g),
         gbuffer: g,
+        store_gbuffer: true,
         basis,
     };
+    if let Some(k) = a.codebook {
+        quantize_file(&mut file, k, &a.vq, a.quiet)?;
+    }
     file.write(&a.output)?;
     eprintln!(
         "precompute: {}x{} pixels, {} surfaces, {} triangles, N = {}, {} bands, {:?} lines, {:?}: {:.2} s setup, {:.2} s basis, {:.0} {} per surface pixel -> {}",
@@ -113,6 +119,101 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
     Ok(())
 }
 
+/// Quantizes a file's basis into `k` codewords (LBG), keeping the raw vectors if asked;
+/// without them the G-buffer is left out too (it is traced again at render time).
+fn quantize_file(file: &mut BasisFile, k: usize, opts: &CodebookArgs, quiet: bool) -> Result<()> {
+    let (power, keep_raw) = (opts.metric_power, opts.keep_raw);
+    if !(power.is_finite() && (0.0..=4.0).contains(&power)) {
+        bail!("--metric-power {power} is invalid: between 0 and 4");
+    }
+    let b = &mut file.basis;
+    if b.data.is_empty() {
+        bail!("the basis holds no raw vectors to quantize (it is already a codebook only)");
+    }
+    let dim = b.degree * b.degree;
+    let t0 = Instant::now();
+    let bar = progress(LbgParams::new(k).max_iterations, quiet, "quantize");
+    let scale = vq::luminance_scale(b.degree, power);
+    let (mut cb, report) = vq::lbg_scaled(&b.data, dim, &scale, LbgParams::new(k), &|it, _| {
+        bar.set_position(it as u64)
+    })?;
+    bar.finish_and_clear();
+    cb.round_to_f16();
+    let mse = vq::distortion(&b.data, &cb);
+    let energy = b.data.iter().map(|&x| (x as f64) * (x as f64)).sum::<f64>() / b.surfaces() as f64;
+    eprintln!(
+        "quantize: {} vectors of {dim} into {} codewords in {} iterations ({} splits): {:.2} s, {} bytes stored, distortion {:.3e} ({:.3e} of the mean energy), {:.1} candidate codewords per vector",
+        b.surfaces(),
+        cb.len(),
+        report.distortion.len(),
+        report.splits,
+        t0.elapsed().as_secs_f64(),
+        cb.bytes(),
+        mse,
+        mse / energy.max(1e-300),
+        report.candidates
+    );
+    b.codebook = Some(cb);
+    if !keep_raw {
+        b.data = Vec::new();
+        file.store_gbuffer = false;
+    }
+    Ok(())
+}
+
+/// For comparison with VQ: replaces the raw basis by its projection on its first `p` principal
+/// components (per-pixel PCA in the same weighted space) and reports the memory that
+/// representation takes.
+fn pca_file(file: &mut BasisFile, p: usize, power: f32) -> Result<()> {
+    let b = &mut file.basis;
+    let dim = b.degree * b.degree;
+    if b.data.is_empty() {
+        bail!("the basis holds no raw vectors");
+    }
+    if p == 0 || p > dim {
+        bail!("--pca {p} is invalid: between 1 and N^2 = {dim}");
+    }
+    let t0 = Instant::now();
+    // In the same luminance-weighted space as the VQ, for a fair comparison.
+    let scale = vq::luminance_scale(b.degree, power);
+    for v in b.data.chunks_mut(dim) {
+        v.iter_mut().zip(&scale).for_each(|(x, s)| *x *= s);
+    }
+    let pca = vq::Pca::fit(&b.data, dim);
+    let mut coords = vec![0f32; p];
+    for v in b.data.chunks_mut(dim) {
+        pca.project(v, p, &mut coords);
+        pca.reconstruct(&coords, v);
+        v.iter_mut().zip(&scale).for_each(|(x, s)| *x /= s);
+    }
+    // f32 coefficients: f16 ones, spread over all coefficients by the rotation, are magnified
+    // up to (l m)^p by the unscaling.
+    let bytes = b.surfaces() * p * 4 + dim * (p + 1) * 4;
+    let kept: f64 = pca.variance[..p].iter().sum::<f64>() / pca.variance.iter().sum::<f64>();
+    eprintln!(
+        "pca: {} vectors onto {p} components ({:.4}% of the variance): {:.2} s, {bytes} bytes as f32 coefficients and axes",
+        b.surfaces(),
+        100.0 * kept,
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+pub fn quantize_cmd(a: QuantizeArgs) -> Result<()> {
+    image_io_check_parent(&a.output)?;
+    let mut file = BasisFile::read(&a.basis)?;
+    if let Some(p) = a.pca {
+        pca_file(&mut file, p, a.vq.metric_power)?;
+    } else {
+        let k = a
+            .codebook
+            .context("give --codebook K (or --pca P to compare with principal components)")?;
+        quantize_file(&mut file, k, &a.vq, a.quiet)?;
+    }
+    file.write(&a.output)?;
+    Ok(())
+}
+
 /// Fails early when an output's directory does not exist.
 fn image_io_check_parent(out: &Path) -> Result<()> {
     let parent = out.parent().filter(|p| !p.as_os_str().is_empty());
@@ -131,7 +232,19 @@ fn image_io_check_parent(out: &Path) -> Result<()> {
 pub fn render_cmd(a: RenderArgs) -> Result<()> {
     image_io::format_of(&a.output)?;
     image_io_check_parent(&a.output)?;
-    let file = BasisFile::read(&a.basis)?;
+    let mut file = BasisFile::read(&a.basis)?;
+    // Whatever the file holds: the codebook when there is one, unless asked for raw vectors.
+    if a.unquantized {
+        if file.basis.data.is_empty() {
+            bail!(
+                "--unquantized: basis file '{}' holds only a codebook (quantize with --keep-raw to keep both)",
+                a.basis.display()
+            );
+        }
+        file.basis.codebook = None;
+    } else if file.basis.codebook.is_some() {
+        file.basis.data = Vec::new();
+    }
     let degree = a.degree.unwrap_or(file.basis.degree);
     let light = lighting(&a.light, degree)?;
     if degree == 0 || degree > file.basis.degree {
@@ -154,6 +267,18 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
             scene_path.display()
         );
     }
+    if !file.has_gbuffer() {
+        // Small quantized files leave the G-buffer out: trace the view again.
+        let mut g = GBuffer::trace(
+            &scene,
+            &tracer,
+            file.gbuffer.camera,
+            file.gbuffer.width,
+            file.gbuffer.height,
+        )?;
+        g.snap_normals(file.normal_tolerance_deg.to_radians())?;
+        file.attach_gbuffer(g)?;
+    }
     let sh = shadings(&scene, &a.light.materials)?;
     let t0 = Instant::now();
     let relighter = Relighter::new(&file.gbuffer, &file.basis, &tracer, file.offset, &sh)?;
@@ -162,13 +287,20 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
     image_io::write(&a.output, &img, a.exposure)?;
     if a.timings {
         eprintln!(
-            "render: {}x{}, n = {degree}, {} normals, {} weight entries: setup {:.1} ms; relight {:.1} ms (weights {:.1} ms, pixels + sun {:.1} ms)",
+            "render: {}x{}, n = {degree}, {} normals, {} weight entries, {:?} ({} dot products): setup {:.1} ms; relight {:.1} ms (weights{} {:.1} ms, pixels + sun {:.1} ms)",
             img.width,
             img.height,
             relighter.normals(),
             t.entries,
+            relighter.evaluation().0,
+            relighter.evaluation().1,
             t_setup * 1e3,
             t.total * 1e3,
+            if relighter.evaluation().0 == Evaluation::Pairs {
+                " + pair dots"
+            } else {
+                ""
+            },
             t.weights * 1e3,
             t.pixels * 1e3
         );

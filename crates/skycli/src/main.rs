@@ -35,6 +35,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         args::Command::Point(a) => point::run(a),
         args::Command::Precompute(a) => commands::precompute_cmd(a),
+        args::Command::Quantize(a) => commands::quantize_cmd(a),
         args::Command::Render(a) => commands::render_cmd(a),
         args::Command::Reference(a) => commands::reference_cmd(a),
         args::Command::Compare(a) => commands::compare_cmd(a),

@@ -427,3 +427,86 @@ fn bad_scene_input_is_one_line_and_nonzero() {
         fails(&args, needle);
     }
 }
+
+#[test]
+fn quantized_bases_render_and_bad_codebooks_are_refused() {
+    let d = scratch("vq");
+    let p = |n: &str| d.join(n).display().to_string();
+    let demo = asset("demo.glb");
+    let view = ["--camera", "overview", "--width", "40", "--height", "32"];
+    let sun = ["--sun-altitude", "35", "--sun-azimuth", "190"];
+    // Raw + codebook in one file; and a small codebook-only file.
+    let mut a = vec![
+        "precompute",
+        &demo,
+        "--degree",
+        "6",
+        "--bands",
+        "16",
+        "--quiet",
+    ];
+    a.extend(view);
+    let both = p("both.skyb");
+    let mut a1 = a.clone();
+    a1.extend(["--codebook", "200", "--keep-raw", "-o", &both]);
+    ok(&a1);
+    let small = p("small.skyb");
+    ok(&[
+        "quantize",
+        &both,
+        "--codebook",
+        "100",
+        "-o",
+        &small,
+        "--quiet",
+    ]);
+    assert!(std::fs::metadata(&small).unwrap().len() < std::fs::metadata(&both).unwrap().len() / 4);
+    let (q, r, s) = (p("q.exr"), p("r.exr"), p("s.exr"));
+    let render = |basis: &str, out: &str, extra: &[&str]| {
+        let mut a = vec!["render", basis, "-o", out];
+        a.extend(sun);
+        a.extend(extra);
+        ok(&a);
+    };
+    render(&both, &q, &[]);
+    render(&both, &r, &["--unquantized"]);
+    render(&small, &s, &[]); // traces the G-buffer again
+    let out = ok(&["compare", &q, &r]);
+    let max: f64 = out
+        .split("max ")
+        .nth(1)
+        .unwrap()
+        .split('%')
+        .next()
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
+    assert!(max > 0.0 && max < 50.0, "{out}");
+    // Bad codebooks and files.
+    let sun_args: Vec<String> = sun.iter().map(|s| s.to_string()).collect();
+    fails(
+        &["quantize", &both, "--codebook", "0", "-o", &p("x.skyb")],
+        "codebook size",
+    );
+    fails(
+        &[
+            "quantize",
+            &both,
+            "--codebook",
+            "999999",
+            "-o",
+            &p("x.skyb"),
+        ],
+        "codebook size",
+    );
+    fails(
+        &["quantize", &small, "--codebook", "10", "-o", &p("x.skyb")],
+        "no raw vectors",
+    );
+    fails(&["quantize", &both, "-o", &p("x.skyb")], "--codebook");
+    let mut u = vec!["render", small.as_str(), "--unquantized", "-o", &r];
+    u.extend(sun_args.iter().map(String::as_str));
+    fails(&u, "only a codebook");
+    assert!(!Path::new(&p("x.skyb")).exists());
+}

@@ -48,6 +48,7 @@ pub mod sky;
 pub mod sun;
 pub mod test_util;
 pub mod visibility;
+pub mod vq;
 pub mod weights;
 
 pub use error::{Error, Result};

@@ -5,19 +5,28 @@
 //! ```text
 //! offset  size  field
 //! 0       8     magic "SKYB\r\n\x1a\n" (catches text-mode and truncating transfers)
-//! 8       4     version (u32) = 1
+//! 8       4     version (u32) = 2
 //! 12      4     header length H (u32)
 //! 16      H     header: scene hash u64, camera hash u64, north (deg) f64,
 //!               normal snapping tolerance (deg, 0 = none) f64, ray offset f32,
 //!               width u32, height u32, degree N u32, bands u32, march steps u32,
 //!               strips per band u32 (0: band-centre lines), line method u32 (0 rays, 1 planes),
 //!               bisection tolerance f64, camera [eye, forward, up, yfov] 10 x f64,
-//!               surface count S u32, scene path (u32 length + UTF-8)
+//!               surface count S u32, flags u32 (1: G-buffer stored, 2: raw basis stored,
+//!               4: codebook stored), G-buffer hash u64, codebook size K u32,
+//!               scene path (u32 length + UTF-8)
 //! 16+H    4     CRC-32 of bytes 0 .. 16+H
-//! 20+H    ...   payload: pixel index (width x height u32, u32::MAX = sky),
-//!               S surfaces (position 3 f32, normal 3 f32, material u32, base colour 3 f32),
-//!               S x N^2 basis f32
+//! 20+H    ...   payload, each part present when its flag is set:
+//!               G-buffer: pixel index (width x height u32, u32::MAX = sky) and S surfaces
+//!               (position 3 f32, normal 3 f32, material u32, base colour 3 f32);
+//!               raw basis: S x N^2 f32;
+//!               codebook: K x N^2 f16 (IEEE half: 11 significant bits, ample for basis
+//!               values of a few units), then S indices (u16 when K <= 65,536, else u32)
 //! end-4   4     CRC-32 of the payload
+//!
+//! A file without its G-buffer (small quantized files: the G-buffer is 40 bytes a pixel, the
+//! codebook indices 2) is completed by tracing the view again ([`BasisFile::attach_gbuffer`]),
+//! which must reproduce the stored G-buffer hash.
 //! ```
 //!
 //! Writes go to a temporary file in the same directory, are synced, then renamed over the
@@ -34,12 +43,13 @@ use crate::pipeline::gbuffer::{GBuffer, SKY, Surface, check_size};
 use crate::pipeline::precompute::{BasisImage, LineMethod, Sampling, VisibilityParams};
 use crate::scene::{Camera, Fnv};
 use crate::visibility::MarchParams;
+use crate::vq::Codebook;
 use crate::{Error, MAX_DEGREE, Result};
 
 /// File magic.
 pub const MAGIC: [u8; 8] = *b"SKYB\r\n\x1a\n";
 /// Format version written and read.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 
 /// A basis with its view and provenance.
 #[derive(Clone, Debug, PartialEq)]
@@ -53,8 +63,29 @@ pub struct BasisFile {
     pub normal_tolerance_deg: f64,
     /// Ray offset along the normal used for visibility (metres).
     pub offset: f32,
+    /// The view's G-buffer (empty `index` and `surfaces` when read from a file that does not
+    /// store it, until [`BasisFile::attach_gbuffer`]).
     pub gbuffer: GBuffer,
+    /// Whether [`BasisFile::to_bytes`] writes the G-buffer (and whether a read file held it).
+    pub store_gbuffer: bool,
+    /// [`gbuffer_hash`] of the G-buffer the basis was computed for.
+    pub gbuffer_hash: u64,
     pub basis: BasisImage,
+}
+
+/// FNV-1a hash of a G-buffer's index and surfaces.
+pub fn gbuffer_hash(g: &GBuffer) -> u64 {
+    let mut h = Fnv::new();
+    for &i in &g.index {
+        h.u64(i as u64);
+    }
+    for s in &g.surfaces {
+        h.f32s(&s.pos.to_array());
+        h.f32s(&s.normal.to_array());
+        h.u64(s.material as u64);
+        h.f32s(&s.base);
+    }
+    h.finish()
 }
 
 /// Hash of a camera and image size.
@@ -77,6 +108,11 @@ impl BasisFile {
     /// Serialises to bytes.
     pub fn to_bytes(&self) -> Vec<u8> {
         let g = &self.gbuffer;
+        let b = &self.basis;
+        let raw = !b.data.is_empty();
+        let flags =
+            self.store_gbuffer as u32 | (raw as u32) << 1 | (b.codebook.is_some() as u32) << 2;
+        let surfaces = b.surfaces();
         let mut head = Vec::new();
         head.extend_from_slice(&self.scene_hash.to_le_bytes());
         head.extend_from_slice(&camera_hash(&g.camera, g.width, g.height).to_le_bytes());
@@ -86,25 +122,26 @@ impl BasisFile {
         for x in [
             g.width,
             g.height,
-            self.basis.degree,
-            self.basis.bands,
-            self.basis.visibility.march.steps,
-            self.basis.visibility.sampling.strips(),
-            self.basis.visibility.lines.code() as usize,
+            b.degree,
+            b.bands,
+            b.visibility.march.steps,
+            b.visibility.sampling.strips(),
+            b.visibility.lines.code() as usize,
         ] {
             put_u32(&mut head, x as u32);
         }
-        head.extend_from_slice(&self.basis.visibility.march.tolerance.to_le_bytes());
+        head.extend_from_slice(&b.visibility.march.tolerance.to_le_bytes());
         for x in g.camera.to_array() {
             head.extend_from_slice(&x.to_le_bytes());
         }
-        put_u32(&mut head, g.surfaces.len() as u32);
+        put_u32(&mut head, surfaces as u32);
+        put_u32(&mut head, flags);
+        head.extend_from_slice(&self.gbuffer_hash.to_le_bytes());
+        put_u32(&mut head, b.codebook.as_ref().map_or(0, |c| c.len()) as u32);
         put_u32(&mut head, self.scene_path.len() as u32);
         head.extend_from_slice(self.scene_path.as_bytes());
 
-        let mut out = Vec::with_capacity(
-            head.len() + 24 + g.index.len() * 4 + g.surfaces.len() * 40 + self.basis.data.len() * 4,
-        );
+        let mut out = Vec::with_capacity(head.len() + 24 + b.data.len() * 4);
         out.extend_from_slice(&MAGIC);
         put_u32(&mut out, VERSION);
         put_u32(&mut out, head.len() as u32);
@@ -112,24 +149,57 @@ impl BasisFile {
         let crc = crc32fast::hash(&out);
         put_u32(&mut out, crc);
         let start = out.len();
-        for &i in &g.index {
-            put_u32(&mut out, i);
-        }
-        for s in &g.surfaces {
-            for x in s.pos.to_array().into_iter().chain(s.normal.to_array()) {
-                put_f32(&mut out, x);
+        if self.store_gbuffer {
+            for &i in &g.index {
+                put_u32(&mut out, i);
             }
-            put_u32(&mut out, s.material);
-            for x in s.base {
-                put_f32(&mut out, x);
+            for s in &g.surfaces {
+                for x in s.pos.to_array().into_iter().chain(s.normal.to_array()) {
+                    put_f32(&mut out, x);
+                }
+                put_u32(&mut out, s.material);
+                for x in s.base {
+                    put_f32(&mut out, x);
+                }
             }
         }
-        for &x in &self.basis.data {
+        for &x in &b.data {
             put_f32(&mut out, x);
+        }
+        if let Some(cb) = &b.codebook {
+            for &x in &cb.codewords {
+                out.extend_from_slice(&half::f16::from_f32(x).to_le_bytes());
+            }
+            let wide = cb.len() > 1 << 16;
+            for &i in &cb.indices {
+                if wide {
+                    put_u32(&mut out, i);
+                } else {
+                    out.extend_from_slice(&(i as u16).to_le_bytes());
+                }
+            }
         }
         let crc = crc32fast::hash(&out[start..]);
         put_u32(&mut out, crc);
         out
+    }
+
+    /// Completes a file read without its G-buffer with one traced again from the scene and
+    /// camera; it must be the one the basis was computed for.
+    pub fn attach_gbuffer(&mut self, g: GBuffer) -> Result<()> {
+        if gbuffer_hash(&g) != self.gbuffer_hash || g.surfaces.len() != self.basis.surfaces() {
+            return Err(Error::Input(
+                "the view traced again differs from the one the basis was computed for (G-buffer hash mismatch)".into(),
+            ));
+        }
+        self.gbuffer = g;
+        Ok(())
+    }
+
+    /// Whether the G-buffer is present (stored, or attached).
+    pub fn has_gbuffer(&self) -> bool {
+        self.gbuffer.surfaces.len() == self.basis.surfaces()
+            && self.gbuffer.index.len() == self.gbuffer.width * self.gbuffer.height
     }
 
     /// Writes atomically (temporary file, sync, rename).
@@ -193,6 +263,9 @@ impl BasisFile {
             *c = r.f64()?;
         }
         let count = r.u32()? as usize;
+        let flags = r.u32()?;
+        let gbuffer_hash = r.u64()?;
+        let k = r.u32()? as usize;
         let path_len = r.u32()? as usize;
         let scene_path = String::from_utf8(r.take(path_len)?.to_vec())
             .map_err(|_| "scene path is not UTF-8".to_string())?;
@@ -210,9 +283,27 @@ impl BasisFile {
         if count > width * height {
             return Err(format!("{count} surfaces for {width}x{height} pixels"));
         }
-        let payload = (width * height) as u64 * 4
-            + count as u64 * 40
-            + count as u64 * (degree * degree) as u64 * 4;
+        let (has_g, has_raw, has_cb) = (flags & 1 != 0, flags & 2 != 0, flags & 4 != 0);
+        if flags > 7 {
+            return Err(format!("unknown flags {flags}"));
+        }
+        if !has_raw && !has_cb {
+            return Err("it holds no basis vectors (neither raw nor a codebook)".into());
+        }
+        if has_cb && (k == 0 || k > count.max(1)) {
+            return Err(format!("codebook size {k} for {count} surfaces"));
+        }
+        let dim = (degree * degree) as u64;
+        let mut payload = 0u64;
+        if has_g {
+            payload += (width * height) as u64 * 4 + count as u64 * 40;
+        }
+        if has_raw {
+            payload += count as u64 * dim * 4;
+        }
+        if has_cb {
+            payload += k as u64 * dim * 2 + count as u64 * if k > 1 << 16 { 4 } else { 2 };
+        }
         let expected = (20 + head_len) as u64 + payload + 4;
         if (bytes.len() as u64) < expected {
             return Err(format!(
@@ -233,40 +324,80 @@ impl BasisFile {
             return Err("payload checksum mismatch: the file is corrupted".into());
         }
         r.at = start;
-        let mut index = Vec::with_capacity(width * height);
-        let mut next = 0u32;
-        for _ in 0..width * height {
-            let i = r.u32()?;
-            if i != SKY {
-                if i != next {
-                    return Err("pixel index is inconsistent".into());
+        let mut index = Vec::new();
+        let mut surfaces = Vec::new();
+        if has_g {
+            index.reserve(width * height);
+            let mut next = 0u32;
+            for _ in 0..width * height {
+                let i = r.u32()?;
+                if i != SKY {
+                    if i != next {
+                        return Err("pixel index is inconsistent".into());
+                    }
+                    next += 1;
                 }
-                next += 1;
+                index.push(i);
             }
-            index.push(i);
+            if next as usize != count {
+                return Err(format!(
+                    "pixel index names {next} surfaces, header says {count}"
+                ));
+            }
+            surfaces.reserve(count);
+            for _ in 0..count {
+                let pos = Vec3::new(r.f32()?, r.f32()?, r.f32()?);
+                let normal = Vec3::new(r.f32()?, r.f32()?, r.f32()?);
+                let material = r.u32()?;
+                let base = [r.f32()?, r.f32()?, r.f32()?];
+                surfaces.push(Surface {
+                    pos,
+                    normal,
+                    material,
+                    base,
+                });
+            }
         }
-        if next as usize != count {
-            return Err(format!(
-                "pixel index names {next} surfaces, header says {count}"
-            ));
-        }
-        let mut surfaces = Vec::with_capacity(count);
-        for _ in 0..count {
-            let pos = Vec3::new(r.f32()?, r.f32()?, r.f32()?);
-            let normal = Vec3::new(r.f32()?, r.f32()?, r.f32()?);
-            let material = r.u32()?;
-            let base = [r.f32()?, r.f32()?, r.f32()?];
-            surfaces.push(Surface {
-                pos,
-                normal,
-                material,
-                base,
-            });
-        }
-        let data: Vec<f32> = bytes[r.at..end]
-            .chunks_exact(4)
-            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
-            .collect();
+        let floats = |r: &mut Reader, n: usize| -> std::result::Result<Vec<f32>, String> {
+            Ok(r.take(n * 4)?
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+                .collect())
+        };
+        let data = if has_raw {
+            floats(&mut r, count * dim as usize)?
+        } else {
+            Vec::new()
+        };
+        let codebook = if has_cb {
+            let codewords: Vec<f32> = r
+                .take(k * dim as usize * 2)?
+                .chunks_exact(2)
+                .map(|c| half::f16::from_le_bytes([c[0], c[1]]).to_f32())
+                .collect();
+            if codewords.iter().any(|x| !x.is_finite()) {
+                return Err("codebook holds a non-finite value".into());
+            }
+            let mut indices = Vec::with_capacity(count);
+            for _ in 0..count {
+                let i = if k > 1 << 16 {
+                    r.u32()?
+                } else {
+                    u16::from_le_bytes(r.take(2)?.try_into().unwrap()) as u32
+                };
+                if i as usize >= k {
+                    return Err(format!("codeword index {i} out of range (K = {k})"));
+                }
+                indices.push(i);
+            }
+            Some(Codebook {
+                dim: dim as usize,
+                codewords,
+                indices,
+            })
+        } else {
+            None
+        };
         Ok(Self {
             scene_path,
             scene_hash,
@@ -280,6 +411,8 @@ impl BasisFile {
                 index,
                 surfaces,
             },
+            store_gbuffer: has_g,
+            gbuffer_hash,
             basis: BasisImage {
                 degree,
                 bands,
@@ -288,7 +421,9 @@ impl BasisFile {
                     march: MarchParams { steps, tolerance },
                     sampling: Sampling::from_strips(strips),
                 },
+                count,
                 data,
+                codebook,
                 rays: 0,
             },
         })

@@ -88,17 +88,34 @@ pub struct BasisImage {
     pub degree: usize,
     pub bands: usize,
     pub visibility: VisibilityParams,
-    /// `surfaces x N^2`, f32, index `(l-1) N + (m-1)` per surface.
+    /// Number of surface pixels.
+    pub count: usize,
+    /// `surfaces x N^2`, f32, index `(l-1) N + (m-1)` per surface; empty when only the
+    /// codebook is kept.
     pub data: Vec<f32>,
+    /// The vector-quantized basis ([`crate::vq`]), if made.
+    pub codebook: Option<crate::vq::Codebook>,
     /// Work of the visibility: occlusion rays traced, or triangles sliced.
     pub rays: u64,
 }
 
 impl BasisImage {
-    /// The basis vector of surface `i`.
+    /// Number of surface pixels.
+    pub fn surfaces(&self) -> usize {
+        self.count
+    }
+
+    /// The basis vector of surface `i`: the raw one when kept, else its codeword.
     pub fn vector(&self, i: usize) -> &[f32] {
         let k = self.degree * self.degree;
-        &self.data[i * k..(i + 1) * k]
+        if self.data.is_empty() {
+            self.codebook
+                .as_ref()
+                .expect("a basis holds raw vectors or a codebook")
+                .vector(i)
+        } else {
+            &self.data[i * k..(i + 1) * k]
+        }
     }
 }
 
@@ -264,7 +281,9 @@ pub fn precompute(
         degree: n,
         bands: params.bands,
         visibility: params.visibility,
+        count: total,
         data,
+        codebook: None,
         rays: rays.into_inner(),
     })
 }

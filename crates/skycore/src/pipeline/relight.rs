@@ -113,6 +113,25 @@ pub struct Relighter<'a> {
     frames: Vec<LocalFrame>,
     entries: Vec<Entry>,
     pixels: Vec<PixelSetup>,
+    /// Distinct (codeword, entry) pairs, when relighting from a codebook that way.
+    pairs: Option<Pairs>,
+}
+
+/// How a quantized basis is relit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Evaluation {
+    /// One dot product per pixel, term and corner (raw or quantized vectors).
+    PerPixel,
+    /// One dot product per distinct (codeword, weight entry) pair, gathered per pixel
+    /// (METHOD.md section 6): pixels that share a codeword and an entry share the product.
+    Pairs,
+}
+
+/// The distinct (codeword, entry) pairs of a view and each pixel's pair per term and corner.
+struct Pairs {
+    list: Vec<(u32, u32)>,
+    /// `[term * 4 + corner]` per surface.
+    ids: Vec<[u32; 12]>,
 }
 
 /// Key of a pixel's local frame: its x and z axes rounded to 1e-5 (normals of one planar face
@@ -134,12 +153,11 @@ impl<'a> Relighter<'a> {
         offset: f32,
         shadings: &[Shading],
     ) -> Result<Self> {
-        if basis.data.len() != gbuffer.surfaces.len() * basis.degree * basis.degree {
+        if basis.surfaces() != gbuffer.surfaces.len() {
             return Err(Error::Input(format!(
-                "basis has {} coefficients, not {} surfaces x {}^2",
-                basis.data.len(),
-                gbuffer.surfaces.len(),
-                basis.degree
+                "basis has {} vectors for {} surfaces",
+                basis.surfaces(),
+                gbuffer.surfaces.len()
             )));
         }
         let mut terms: Vec<Brdf> = Vec::new();
@@ -261,7 +279,79 @@ impl<'a> Relighter<'a> {
             frames,
             entries,
             pixels,
+            pairs: None,
         })
+        .map(|mut r| {
+            if r.basis.data.is_empty() {
+                let _ = r.set_evaluation(Evaluation::Pairs);
+                // Keep pairs only where they save work.
+                if r.pairs
+                    .as_ref()
+                    .is_some_and(|p| p.list.len() * 10 > r.references() * 7)
+                {
+                    r.pairs = None;
+                }
+            }
+            r
+        })
+    }
+
+    /// Dot products a per-pixel relight does (pixels x terms x corners).
+    fn references(&self) -> usize {
+        self.pixels
+            .iter()
+            .map(|p| p.count.iter().map(|&c| c as usize).sum::<usize>())
+            .sum()
+    }
+
+    /// Chooses the evaluation; [`Evaluation::Pairs`] needs a codebook-only basis.
+    pub fn set_evaluation(&mut self, e: Evaluation) -> Result<()> {
+        match e {
+            Evaluation::PerPixel => self.pairs = None,
+            Evaluation::Pairs => {
+                let Some(cb) = self
+                    .basis
+                    .codebook
+                    .as_ref()
+                    .filter(|_| self.basis.data.is_empty())
+                else {
+                    return Err(Error::Input(
+                        "pairwise relighting needs a basis held as a codebook only".into(),
+                    ));
+                };
+                let mut map: HashMap<(u32, u32), u32> = HashMap::new();
+                let mut list = Vec::new();
+                let ids = self
+                    .pixels
+                    .iter()
+                    .enumerate()
+                    .map(|(si, px)| {
+                        let k = cb.indices[si];
+                        let mut ids = [0u32; 12];
+                        for t in 0..3 {
+                            for c in 0..px.count[t] as usize {
+                                let key = (k, px.corners[t][c].entry);
+                                ids[t * 4 + c] = *map.entry(key).or_insert_with(|| {
+                                    list.push(key);
+                                    list.len() as u32 - 1
+                                });
+                            }
+                        }
+                        ids
+                    })
+                    .collect();
+                self.pairs = Some(Pairs { list, ids });
+            }
+        }
+        Ok(())
+    }
+
+    /// The evaluation in use and its dot products per relight.
+    pub fn evaluation(&self) -> (Evaluation, usize) {
+        match &self.pairs {
+            Some(p) => (Evaluation::Pairs, p.list.len()),
+            None => (Evaluation::PerPixel, self.references()),
+        }
     }
 
     /// Distinct normals of the view.
@@ -318,6 +408,17 @@ impl<'a> Relighter<'a> {
                     .map(|w| w.values.iter().map(|&x| x as f32).collect())
             })
             .collect::<Result<_>>()?;
+        let pair_dots: Option<Vec<f32>> = self.pairs.as_ref().map(|p| {
+            let cb = self
+                .basis
+                .codebook
+                .as_ref()
+                .expect("pairs come with a codebook");
+            p.list
+                .par_iter()
+                .map(|&(k, e)| dot_truncated(&weights[e as usize], cb.codeword(k as usize), n, ns))
+                .collect()
+        });
         let t_weights = t0.elapsed().as_secs_f64();
 
         let g = self.gbuffer;
@@ -344,10 +445,13 @@ impl<'a> Relighter<'a> {
                     let mut j = [0f32; 3];
                     for (k, _) in tids.iter().enumerate() {
                         let mut acc = 0f32;
-                        for c in &px.corners[k][..px.count[k] as usize] {
+                        for (ci, c) in px.corners[k][..px.count[k] as usize].iter().enumerate() {
                             if c.weight != 0.0 {
-                                acc +=
-                                    c.weight * dot_truncated(&weights[c.entry as usize], b, n, ns);
+                                acc += c.weight
+                                    * match (&pair_dots, &self.pairs) {
+                                        (Some(d), Some(p)) => d[p.ids[si][k * 4 + ci] as usize],
+                                        _ => dot_truncated(&weights[c.entry as usize], b, n, ns),
+                                    };
                             }
                         }
                         j[k] = acc;
