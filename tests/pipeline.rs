@@ -470,7 +470,8 @@ fn sponza_runs_end_to_end() {
     assert_agree(&m, &r, 0.03, "sponza");
 }
 
-/// A demo view's basis held as a codebook only (weighted metric, f16 codewords as stored).
+/// A demo view's basis held as a gain-shape codebook only (weighted metric, f16 codewords
+/// and gains as stored).
 fn quantized_demo(
     w: usize,
     h: usize,
@@ -488,7 +489,7 @@ fn quantized_demo(
     let mut b = precompute(&tracer, &g, scene.ray_offset(), params, &|_, _| {}).unwrap();
     let scale = vq::luminance_scale(n, vq::SCALE_POWER);
     let (mut cb, _) =
-        vq::lbg_scaled(&b.data, n * n, &scale, vq::LbgParams::new(k), &|_, _| {}).unwrap();
+        vq::lbg_gain_shape(&b.data, n * n, &scale, vq::LbgParams::new(k), &|_, _| {}).unwrap();
     cb.round_to_f16();
     b.codebook = Some(cb);
     b.data = Vec::new();

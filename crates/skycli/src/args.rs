@@ -155,6 +155,10 @@ pub struct CodebookArgs {
     /// Keep the raw basis (and the G-buffer) in the file too.
     #[arg(long)]
     pub keep_raw: bool,
+    /// Plain VQ of the vectors instead of gain-shape VQ (a per-pixel f16 gain times a
+    /// quantized shape; 2 bytes a pixel more).
+    #[arg(long)]
+    pub no_gain: bool,
 }
 
 #[derive(Args, Debug)]

@@ -53,6 +53,8 @@ pub struct Codebook {
     pub codewords: Vec<f32>,
     /// Per vector.
     pub indices: Vec<u32>,
+    /// Per-vector gains of gain-shape quantization (vector = gain x codeword), or `None`.
+    pub gains: Option<Vec<f32>>,
 }
 
 impl Codebook {
@@ -68,20 +70,30 @@ impl Codebook {
         &self.codewords[k * self.dim..(k + 1) * self.dim]
     }
 
-    /// The quantized vector of data vector `i`.
+    /// The codeword of data vector `i` (multiply by [`Codebook::gain`] for the vector).
     pub fn vector(&self, i: usize) -> &[f32] {
         self.codeword(self.indices[i] as usize)
     }
 
-    /// Bytes of the codebook as stored (f16) and its u16 (K <= 65,536) or u32 indices.
-    pub fn bytes(&self) -> usize {
-        self.codewords.len() * 2 + self.indices.len() * if self.len() <= 1 << 16 { 2 } else { 4 }
+    /// Gain of data vector `i` (1 without gain-shape quantization).
+    #[inline]
+    pub fn gain(&self, i: usize) -> f32 {
+        self.gains.as_ref().map_or(1.0, |g| g[i])
     }
 
-    /// The codewords rounded to f16, as a basis file stores them.
+    /// Bytes as stored: f16 codewords, u16 (K <= 65,536) or u32 indices, f16 gains.
+    pub fn bytes(&self) -> usize {
+        self.codewords.len() * 2
+            + self.indices.len() * if self.len() <= 1 << 16 { 2 } else { 4 }
+            + self.gains.as_ref().map_or(0, |g| g.len() * 2)
+    }
+
+    /// The codewords and gains rounded to f16, as a basis file stores them.
     pub fn round_to_f16(&mut self) {
-        for x in &mut self.codewords {
-            *x = half::f16::from_f32(*x).to_f32();
+        let f16 = |x: &mut f32| *x = half::f16::from_f32(*x).to_f32();
+        self.codewords.iter_mut().for_each(f16);
+        if let Some(g) = &mut self.gains {
+            g.iter_mut().for_each(f16);
         }
     }
 }
@@ -419,6 +431,43 @@ pub fn lbg_scaled(
     Ok((cb, report))
 }
 
+/// Gain-shape quantization: each vector's gain `g = |x scale|` (its norm in the weighted
+/// space) is kept per vector (stored as f16) and only its shape `x / g` is quantized
+/// ([`lbg_scaled`]), so the codebook's error is relative to each vector's size: dim pixels
+/// (little sky) get codewords as good, relatively, as bright ones. Vectors of zero norm (no
+/// sky) get gain 0. Measured against plain VQ in docs/vq.md.
+pub fn lbg_gain_shape(
+    data: &[f32],
+    dim: usize,
+    scale: &[f32],
+    params: LbgParams,
+    progress: &(dyn Fn(usize, f64) + Sync),
+) -> Result<(Codebook, LbgReport)> {
+    // (lbg_scaled checks the scale.)
+    let mut shapes = data.to_vec();
+    let gains: Vec<f32> = shapes
+        .par_chunks_mut(dim)
+        .map(|v| {
+            let g = v
+                .iter()
+                .zip(scale)
+                .map(|(x, s)| (x * s) * (x * s))
+                .sum::<f32>()
+                .sqrt();
+            if g > 1e-20 {
+                v.iter_mut().for_each(|x| *x /= g);
+                g
+            } else {
+                v.iter_mut().for_each(|x| *x = 0.0);
+                0.0
+            }
+        })
+        .collect();
+    let (mut cb, report) = lbg_scaled(&shapes, dim, scale, params, progress)?;
+    cb.gains = Some(gains);
+    Ok((cb, report))
+}
+
 /// Quantizes `data` (`count x dim` vectors) into `params.k` codewords. `progress(iteration,
 /// distortion)` after each iteration.
 pub fn lbg(
@@ -618,6 +667,7 @@ pub fn lbg(
             dim,
             codewords,
             indices,
+            gains: None,
         },
         report,
     ))
@@ -628,7 +678,11 @@ pub fn distortion(data: &[f32], cb: &Codebook) -> f64 {
     let dim = cb.dim;
     data.par_chunks(dim)
         .enumerate()
-        .map(|(i, v)| partial_distance(v, cb.vector(i), f32::INFINITY) as f64)
+        .map(|(i, v)| {
+            let g = cb.gain(i);
+            let q: Vec<f32> = cb.vector(i).iter().map(|c| c * g).collect();
+            partial_distance(v, &q, f32::INFINITY) as f64
+        })
         .sum::<f64>()
         / (data.len() / dim) as f64
 }
@@ -688,12 +742,32 @@ mod tests {
             .collect();
         for k in [20, 30] {
             let (cb, _) = lbg(&x, 12, LbgParams::new(k), &|_, _| {}).unwrap();
+            assert!(distortion(&x, &cb) < 1e-8);
             for (i, v) in x.chunks(12).enumerate() {
                 for (a, b) in v.iter().zip(cb.vector(i)) {
                     assert!((a - b).abs() < 1e-4, "k {k} vector {i}");
                 }
             }
         }
+    }
+
+    #[test]
+    fn gain_shape_keeps_gains_and_reproduces_distinct_shapes() {
+        let base = data(10, 10, 6);
+        // Each of 10 vectors at three scales: 10 shapes.
+        let x: Vec<f32> = (0..30)
+            .flat_map(|i| {
+                let f = [0.5f32, 1.0, 3.0][i / 10];
+                base[(i % 10) * 12..(i % 10 + 1) * 12]
+                    .iter()
+                    .map(move |v| v * f)
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        let scale = vec![1.0; 12];
+        let (cb, _) = lbg_gain_shape(&x, 12, &scale, LbgParams::new(10), &|_, _| {}).unwrap();
+        assert_eq!(cb.gains.as_ref().unwrap().len(), 30);
+        assert!(distortion(&x, &cb) < 1e-8, "{}", distortion(&x, &cb));
     }
 
     #[test]

@@ -13,7 +13,8 @@
 //!               strips per band u32 (0: band-centre lines), line method u32 (0 rays, 1 planes),
 //!               bisection tolerance f64, camera [eye, forward, up, yfov] 10 x f64,
 //!               surface count S u32, flags u32 (1: G-buffer stored, 2: raw basis stored,
-//!               4: codebook stored), G-buffer hash u64, codebook size K u32,
+//!               4: codebook stored, 8: gain-shape gains stored), G-buffer hash u64,
+//!               codebook size K u32,
 //!               scene path (u32 length + UTF-8)
 //! 16+H    4     CRC-32 of bytes 0 .. 16+H
 //! 20+H    ...   payload, each part present when its flag is set:
@@ -21,7 +22,8 @@
 //!               (position 3 f32, normal 3 f32, material u32, base colour 3 f32);
 //!               raw basis: S x N^2 f32;
 //!               codebook: K x N^2 f16 (IEEE half: 11 significant bits, ample for basis
-//!               values of a few units), then S indices (u16 when K <= 65,536, else u32)
+//!               values of a few units), then S indices (u16 when K <= 65,536, else u32),
+//!               then, with flag 8, S gains f16
 //! end-4   4     CRC-32 of the payload
 //!
 //! A file without its G-buffer (small quantized files: the G-buffer is 40 bytes a pixel, the
@@ -110,8 +112,11 @@ impl BasisFile {
         let g = &self.gbuffer;
         let b = &self.basis;
         let raw = !b.data.is_empty();
-        let flags =
-            self.store_gbuffer as u32 | (raw as u32) << 1 | (b.codebook.is_some() as u32) << 2;
+        let gains = b.codebook.as_ref().is_some_and(|c| c.gains.is_some());
+        let flags = self.store_gbuffer as u32
+            | (raw as u32) << 1
+            | (b.codebook.is_some() as u32) << 2
+            | (gains as u32) << 3;
         let surfaces = b.surfaces();
         let mut head = Vec::new();
         head.extend_from_slice(&self.scene_hash.to_le_bytes());
@@ -177,6 +182,9 @@ impl BasisFile {
                 } else {
                     out.extend_from_slice(&(i as u16).to_le_bytes());
                 }
+            }
+            for &g in cb.gains.iter().flatten() {
+                out.extend_from_slice(&half::f16::from_f32(g).to_le_bytes());
             }
         }
         let crc = crc32fast::hash(&out[start..]);
@@ -284,7 +292,8 @@ impl BasisFile {
             return Err(format!("{count} surfaces for {width}x{height} pixels"));
         }
         let (has_g, has_raw, has_cb) = (flags & 1 != 0, flags & 2 != 0, flags & 4 != 0);
-        if flags > 7 {
+        let has_gains = flags & 8 != 0;
+        if flags > 15 || (has_gains && !has_cb) {
             return Err(format!("unknown flags {flags}"));
         }
         if !has_raw && !has_cb {
@@ -303,6 +312,9 @@ impl BasisFile {
         }
         if has_cb {
             payload += k as u64 * dim * 2 + count as u64 * if k > 1 << 16 { 4 } else { 2 };
+            if has_gains {
+                payload += count as u64 * 2;
+            }
         }
         let expected = (20 + head_len) as u64 + payload + 4;
         if (bytes.len() as u64) < expected {
@@ -390,10 +402,24 @@ impl BasisFile {
                 }
                 indices.push(i);
             }
+            let gains = if has_gains {
+                let g: Vec<f32> = r
+                    .take(count * 2)?
+                    .chunks_exact(2)
+                    .map(|c| half::f16::from_le_bytes([c[0], c[1]]).to_f32())
+                    .collect();
+                if g.iter().any(|x| !x.is_finite()) {
+                    return Err("a gain is not finite".into());
+                }
+                Some(g)
+            } else {
+                None
+            };
             Some(Codebook {
                 dim: dim as usize,
                 codewords,
                 indices,
+                gains,
             })
         } else {
             None

@@ -105,7 +105,17 @@ impl BasisImage {
         self.count
     }
 
-    /// The basis vector of surface `i`: the raw one when kept, else its codeword.
+    /// The basis vector of surface `i` as (vector, gain): the raw one with gain 1 when kept,
+    /// else its codeword and gain.
+    pub fn vector_gain(&self, i: usize) -> (&[f32], f32) {
+        match &self.codebook {
+            Some(cb) if self.data.is_empty() => (cb.vector(i), cb.gain(i)),
+            _ => (self.vector(i), 1.0),
+        }
+    }
+
+    /// The raw basis vector of surface `i` when kept, else its codeword (without its gain:
+    /// see [`BasisImage::vector_gain`]).
     pub fn vector(&self, i: usize) -> &[f32] {
         let k = self.degree * self.degree;
         if self.data.is_empty() {

@@ -440,7 +440,7 @@ impl<'a> Relighter<'a> {
                     mask[x] = true;
                     let si = si as usize;
                     let px = &self.pixels[si];
-                    let b = self.basis.vector(si);
+                    let (b, gain) = self.basis.vector_gain(si);
                     let tids = &self.material_terms[px.material as usize];
                     let mut j = [0f32; 3];
                     for (k, _) in tids.iter().enumerate() {
@@ -448,6 +448,7 @@ impl<'a> Relighter<'a> {
                         for (ci, c) in px.corners[k][..px.count[k] as usize].iter().enumerate() {
                             if c.weight != 0.0 {
                                 acc += c.weight
+                                    * gain
                                     * match (&pair_dots, &self.pairs) {
                                         (Some(d), Some(p)) => d[p.ids[si][k * 4 + ci] as usize],
                                         _ => dot_truncated(&weights[c.entry as usize], b, n, ns),
