@@ -488,8 +488,15 @@ fn quantized_demo(
     let params = PrecomputeParams::new(n, bands);
     let mut b = precompute(&tracer, &g, scene.ray_offset(), params, &|_, _| {}).unwrap();
     let scale = vq::luminance_scale(n, vq::SCALE_POWER);
-    let (mut cb, _) =
-        vq::lbg_gain_shape(&b.data, n * n, &scale, vq::LbgParams::new(k), &|_, _| {}).unwrap();
+    let (mut cb, _) = vq::lbg_scaled(
+        &b.data,
+        n * n,
+        &scale,
+        vq::LbgParams::new(k),
+        true,
+        &|_, _| {},
+    )
+    .unwrap();
     cb.round_to_f16();
     b.codebook = Some(cb);
     b.data = Vec::new();

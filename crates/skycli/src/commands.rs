@@ -134,14 +134,11 @@ fn quantize_file(file: &mut BasisFile, k: usize, opts: &CodebookArgs, quiet: boo
     let t0 = Instant::now();
     let bar = progress(LbgParams::new(k).max_iterations, quiet, "quantize");
     let scale = vq::luminance_scale(b.degree, power);
-    let quantize = if opts.no_gain {
-        vq::lbg_scaled
-    } else {
-        vq::lbg_gain_shape
-    };
-    let (mut cb, report) = quantize(&b.data, dim, &scale, LbgParams::new(k), &|it, _| {
-        bar.set_position(it as u64)
-    })?;
+    let params = LbgParams::new(k);
+    let (mut cb, report) =
+        vq::lbg_scaled(&b.data, dim, &scale, params, !opts.no_gain, &|it, _| {
+            bar.set_position(it as u64)
+        })?;
     bar.finish_and_clear();
     cb.round_to_f16();
     let mse = vq::distortion(&b.data, &cb);

@@ -408,11 +408,18 @@ pub fn luminance_scale(n: usize, p: f32) -> Vec<f32> {
 
 /// [`lbg`] in the scaled space `x_i scale_i` (distances weighted by `scale^2`); codewords
 /// are returned unscaled, in the data's own coordinates.
+///
+/// With `gain_shape`, each vector's gain `g = |x scale|` (its norm in the weighted space) is
+/// kept per vector (stored as f16) and only its shape `x / g` is quantized, so the codebook's
+/// error is relative to each vector's size: dim pixels (little sky) get codewords as good,
+/// relatively, as bright ones. Vectors of zero norm (no sky) get gain 0. Measured against
+/// plain VQ in docs/vq.md.
 pub fn lbg_scaled(
     data: &[f32],
     dim: usize,
     scale: &[f32],
     params: LbgParams,
+    gain_shape: bool,
     progress: &(dyn Fn(usize, f64) + Sync),
 ) -> Result<(Codebook, LbgReport)> {
     if scale.len() != dim || scale.iter().any(|&s| !(s > 0.0 && s.is_finite())) {
@@ -420,51 +427,30 @@ pub fn lbg_scaled(
             "quantization scale must have {dim} positive entries"
         )));
     }
-    let scaled: Vec<f32> = data
+    let mut scaled: Vec<f32> = data
         .par_chunks(dim)
         .flat_map_iter(|v| v.iter().zip(scale).map(|(x, s)| x * s))
         .collect();
+    let gains: Option<Vec<f32>> = gain_shape.then(|| {
+        scaled
+            .par_chunks_mut(dim)
+            .map(|v| {
+                let g = v.iter().map(|x| x * x).sum::<f32>().sqrt();
+                if g > 1e-20 {
+                    v.iter_mut().for_each(|x| *x /= g);
+                    g
+                } else {
+                    v.iter_mut().for_each(|x| *x = 0.0);
+                    0.0
+                }
+            })
+            .collect()
+    });
     let (mut cb, report) = lbg(&scaled, dim, params, progress)?;
+    cb.gains = gains;
     cb.codewords
         .par_chunks_mut(dim)
         .for_each(|c| c.iter_mut().zip(scale).for_each(|(x, s)| *x /= s));
-    Ok((cb, report))
-}
-
-/// Gain-shape quantization: each vector's gain `g = |x scale|` (its norm in the weighted
-/// space) is kept per vector (stored as f16) and only its shape `x / g` is quantized
-/// ([`lbg_scaled`]), so the codebook's error is relative to each vector's size: dim pixels
-/// (little sky) get codewords as good, relatively, as bright ones. Vectors of zero norm (no
-/// sky) get gain 0. Measured against plain VQ in docs/vq.md.
-pub fn lbg_gain_shape(
-    data: &[f32],
-    dim: usize,
-    scale: &[f32],
-    params: LbgParams,
-    progress: &(dyn Fn(usize, f64) + Sync),
-) -> Result<(Codebook, LbgReport)> {
-    // (lbg_scaled checks the scale.)
-    let mut shapes = data.to_vec();
-    let gains: Vec<f32> = shapes
-        .par_chunks_mut(dim)
-        .map(|v| {
-            let g = v
-                .iter()
-                .zip(scale)
-                .map(|(x, s)| (x * s) * (x * s))
-                .sum::<f32>()
-                .sqrt();
-            if g > 1e-20 {
-                v.iter_mut().for_each(|x| *x /= g);
-                g
-            } else {
-                v.iter_mut().for_each(|x| *x = 0.0);
-                0.0
-            }
-        })
-        .collect();
-    let (mut cb, report) = lbg_scaled(&shapes, dim, scale, params, progress)?;
-    cb.gains = Some(gains);
     Ok((cb, report))
 }
 
@@ -765,7 +751,7 @@ mod tests {
             })
             .collect();
         let scale = vec![1.0; 12];
-        let (cb, _) = lbg_gain_shape(&x, 12, &scale, LbgParams::new(10), &|_, _| {}).unwrap();
+        let (cb, _) = lbg_scaled(&x, 12, &scale, LbgParams::new(10), true, &|_, _| {}).unwrap();
         assert_eq!(cb.gains.as_ref().unwrap().len(), 30);
         assert!(distortion(&x, &cb) < 1e-8, "{}", distortion(&x, &cb));
     }
