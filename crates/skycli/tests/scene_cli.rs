@@ -510,3 +510,52 @@ fn quantized_bases_render_and_bad_codebooks_are_refused() {
     fails(&u, "only a codebook");
     assert!(!Path::new(&p("x.skyb")).exists());
 }
+
+#[test]
+fn a_killed_precompute_never_leaves_a_file_that_loads() {
+    // Kill a precompute at spread-out moments (during loading, tracing, writing); the target
+    // path either does not exist or holds a complete basis that reads back.
+    let d = scratch("kill");
+    let demo = asset("demo.glb");
+    let out = d.join("k.skyb");
+    let mut outcomes = (0, 0);
+    for (i, delay_ms) in [0u64, 5, 20, 60, 120, 200, 300, 450, 700, 1000]
+        .iter()
+        .enumerate()
+    {
+        let _ = std::fs::remove_file(&out);
+        let mut child = Command::new(env!("CARGO_BIN_EXE_skycli"))
+            .args([
+                "precompute",
+                &demo,
+                "--camera",
+                "overview",
+                "--width",
+                "96",
+                "--height",
+                "80",
+                "--degree",
+                "10",
+                "--quiet",
+                "-o",
+            ])
+            .arg(&out)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("spawn skycli");
+        std::thread::sleep(std::time::Duration::from_millis(*delay_ms));
+        let _ = child.kill();
+        let _ = child.wait();
+        if out.exists() {
+            skycore::io::skyb::BasisFile::read(&out).unwrap_or_else(|e| {
+                panic!("run {i} (killed at {delay_ms} ms) left a bad file: {e}")
+            });
+            outcomes.1 += 1;
+        } else {
+            outcomes.0 += 1;
+        }
+    }
+    // Some runs must have been cut short, or the test proves nothing.
+    assert!(outcomes.0 > 0, "{outcomes:?}");
+}
