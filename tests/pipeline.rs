@@ -557,3 +557,25 @@ fn quantized_files_without_gbuffer_round_trip_and_check_the_view() {
             .contains("checksum")
     );
 }
+
+#[test]
+fn sensors_with_almost_vertical_normals_use_their_own_frames() {
+    // (0, 1, 0) and (1e-7, 1, 0) round alike, but the second's frame has x turned 90 degrees
+    // (normalize(up x n) instead of the east fallback); sharing weights between them read the
+    // second one's basis in the wrong frame under an asymmetric sky.
+    let scene = Scene::load(&assets("demo.glb"), 0.0).unwrap();
+    let tracer = Tracer::new(&scene).unwrap();
+    let sensors: Vec<Sensor> = [Vec3::Y, Vec3::new(1e-7, 1.0, 0.0)]
+        .iter()
+        .map(|&normal| Sensor {
+            pos: Vec3::new(7.0, 0.0, 25.0),
+            normal,
+        })
+        .collect();
+    let sun = Sun::from_degrees(30.0, 100.0).unwrap();
+    let sky = Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap();
+    let r = read(&tracer, scene.ray_offset(), &sensors, &sky, None, basis(16)).unwrap();
+    // Sharing weights gave 2586 lx against 1397 (+85%). What remains is the bands laid out in
+    // a frame turned 90 degrees about the normal (0.28% measured, inside the 2% target).
+    assert!((r[1].sky / r[0].sky - 1.0).abs() < 0.01, "{:?}", r);
+}

@@ -51,6 +51,15 @@ impl LocalFrame {
         Ok(Self { x, y, z })
     }
 
+    /// A hashable key of the frame: its x and z axes rounded to 1e-5. Anything that caches
+    /// weights (which are expressed in a frame) must key them by this, not by the normal
+    /// alone: near-vertical normals that round alike can have x axes turned far apart (the
+    /// east fallback against `normalize(up x n)`), and weights must be in the basis's frame.
+    pub fn key(&self) -> [i64; 6] {
+        let (x, z) = ((self.x * 1e5).round(), (self.z * 1e5).round());
+        [x.x, x.y, x.z, z.x, z.y, z.z].map(|v| v as i64)
+    }
+
     /// World direction of the local angles `(a, d)`.
     #[inline]
     pub fn direction(&self, a: f64, d: f64) -> DVec3 {

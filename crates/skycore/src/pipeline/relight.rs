@@ -134,15 +134,6 @@ struct Pairs {
     ids: Vec<[u32; 12]>,
 }
 
-/// Key of a pixel's local frame: its x and z axes rounded to 1e-5 (normals of one planar face
-/// agree to f32 rounding; the frame of the first one seen is used for all). Keyed by the frame,
-/// not the normal alone: near-vertical normals that round alike can have frames turned far
-/// apart (METHOD.md section 1), and a pixel's weights must be in its basis's frame.
-fn frame_key(f: &LocalFrame) -> [i64; 6] {
-    let (x, z) = ((f.x * 1e5).round(), (f.z * 1e5).round());
-    [x.x, x.y, x.z, z.x, z.y, z.z].map(|v| v as i64)
-}
-
 impl<'a> Relighter<'a> {
     /// Prepares the table cells and interpolation factors of every pixel. `shadings[i]` is the
     /// shading of scene material `i`.
@@ -194,7 +185,8 @@ impl<'a> Relighter<'a> {
                 )));
             };
             let own = LocalFrame::new(s.normal.as_dvec3())?;
-            let key = frame_key(&own);
+            // Normals of one planar face agree to f32 rounding: the first frame seen serves all.
+            let key = own.key();
             let f = match frame_ids.get(&key) {
                 Some(&f) => f,
                 None => {

@@ -81,20 +81,22 @@ pub fn read(
             normal: s.normal.normalize(),
         })
         .collect();
-    // Lambert weights depend on the normal only: one entry per distinct normal.
-    let weights: HashMap<[i64; 3], Vec<f64>> = match method {
+    // Lambert weights depend on the normal only: one entry per distinct frame (keyed by the
+    // frame, as the basis of each sensor is expressed in its own: `LocalFrame::key`).
+    let weights: HashMap<[i64; 6], Vec<f64>> = match method {
         Method::Basis { degree, bands, .. } => {
             BandLayout::uniform(bands)?;
-            let mut keys: Vec<([i64; 3], DVec3)> = sensors
+            let mut frames: Vec<([i64; 6], LocalFrame)> = sensors
                 .iter()
-                .map(|s| (key(s.normal.as_dvec3()), s.normal.as_dvec3()))
-                .collect();
-            keys.sort_by_key(|k| k.0);
-            keys.dedup_by_key(|k| k.0);
-            keys.par_iter()
-                .map(|(k, n)| {
-                    let frame = LocalFrame::new(*n)?;
-                    let w = compute(&Integrand::new(frame, *n, sky, &white), degree, None)?;
+                .map(|s| LocalFrame::new(s.normal.as_dvec3()).map(|f| (f.key(), f)))
+                .collect::<Result<_>>()?;
+            frames.sort_by_key(|k| k.0);
+            frames.dedup_by_key(|k| k.0);
+            frames
+                .par_iter()
+                .map(|(k, frame)| {
+                    let integrand = Integrand::new(*frame, frame.z, sky, &white);
+                    let w = compute(&integrand, degree, None)?;
                     Ok((*k, w.values))
                 })
                 .collect::<Result<_>>()?
@@ -119,7 +121,7 @@ pub fn read(
                     let (vis, _) =
                         point_visibility(tracer, s.pos, s.normal, offset, &layout, visibility)?;
                     let b = basis_vector(&vis, degree)?;
-                    PI * sky_luminance(&weights[&key(n)], &b)
+                    PI * sky_luminance(&weights[&frame.key()], &b)
                 }
                 Method::Reference(p) => {
                     let origin = Vec3A::from(s.pos + s.normal * offset);
@@ -150,8 +152,4 @@ pub fn read(
             })
         })
         .collect()
-}
-
-fn key(n: DVec3) -> [i64; 3] {
-    (n * 1e6).round().as_i64vec3().to_array()
 }
