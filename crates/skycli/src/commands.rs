@@ -288,17 +288,18 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
     let (img, t) = relighter.relight(&light)?;
     image_io::write(&a.output, &img, a.exposure)?;
     if a.timings {
+        let (evaluation, products) = relighter.evaluation();
         eprintln!(
             "render: {}x{}, n = {degree}, {} normals, {} weight entries, {:?} ({} dot products): setup {:.1} ms; relight {:.1} ms (weights{} {:.1} ms, pixels + sun {:.1} ms)",
             img.width,
             img.height,
             relighter.normals(),
             t.entries,
-            relighter.evaluation().0,
-            relighter.evaluation().1,
+            evaluation,
+            products,
             t_setup * 1e3,
             t.total * 1e3,
-            if relighter.evaluation().0 == Evaluation::Pairs {
+            if evaluation == Evaluation::Pairs {
                 " + pair dots"
             } else {
                 ""
@@ -483,13 +484,8 @@ pub fn compare_cmd(a: CompareArgs) -> Result<()> {
                 }
             }
         });
-        let tmp = skycore::io::skyb::temp_sibling(h);
-        img.save_with_format(&tmp, image::ImageFormat::Png)
-            .and_then(|()| std::fs::rename(&tmp, h).map_err(image::ImageError::IoError))
-            .map_err(|e| {
-                let _ = std::fs::remove_file(&tmp);
-                anyhow::anyhow!("cannot write heat map '{}': {e}", h.display())
-            })?;
+        image_io::write_png(h, &img)
+            .map_err(|e| anyhow::anyhow!("cannot write heat map '{}': {e}", h.display()))?;
     }
     Ok(())
 }

@@ -69,33 +69,46 @@ pub fn tone_map(l: f32, ev100: f64) -> u8 {
     (srgb_encode(y.min(1.0)) * 255.0).round() as u8
 }
 
+/// Runs `write` on a temporary sibling of `path`, then renames it over `path`; on failure the
+/// temporary file is removed and `path` is untouched.
+fn via_temp(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let tmp = temp_sibling(path);
+    let result = write(&tmp).and_then(|()| fs::rename(&tmp, path).map_err(|e| anyhow!("{e}")));
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Writes an 8-bit RGB image as PNG through a temporary file.
+pub fn write_png(path: &Path, img: &image::RgbImage) -> Result<()> {
+    via_temp(path, |tmp| {
+        img.save_with_format(tmp, image::ImageFormat::Png)
+            .map_err(|e| anyhow!("{e}"))
+    })
+}
+
 /// Writes `img` as EXR or PNG (by extension) through a temporary file.
 pub fn write(path: &Path, img: &Image, exposure: Option<f64>) -> Result<()> {
-    let format = format_of(path)?;
-    let tmp = temp_sibling(path);
-    let result = match format {
-        Format::Exr => exr::prelude::write_rgba_file(&tmp, img.width, img.height, |x, y| {
-            let i = y * img.width + x;
-            let [r, g, b] = img.rgb[i];
-            (r, g, b, if img.surface[i] { 1.0f32 } else { 0.0 })
-        })
-        .map_err(|e| anyhow!("{e}")),
+    let result = match format_of(path)? {
+        Format::Exr => via_temp(path, |tmp| {
+            exr::prelude::write_rgba_file(tmp, img.width, img.height, |x, y| {
+                let i = y * img.width + x;
+                let [r, g, b] = img.rgb[i];
+                (r, g, b, if img.surface[i] { 1.0f32 } else { 0.0 })
+            })
+            .map_err(|e| anyhow!("{e}"))
+        }),
         Format::Png => {
             let ev = exposure.unwrap_or_else(|| auto_exposure(img));
             let buf = image::RgbImage::from_fn(img.width as u32, img.height as u32, |x, y| {
                 let [r, g, b] = img.rgb[y as usize * img.width + x as usize];
                 image::Rgb([tone_map(r, ev), tone_map(g, ev), tone_map(b, ev)])
             });
-            buf.save_with_format(&tmp, image::ImageFormat::Png)
-                .map_err(|e| anyhow!("{e}"))
+            write_png(path, &buf)
         }
     };
-    let result = result.and_then(|()| fs::rename(&tmp, path).map_err(|e| anyhow!("{e}")));
-    if let Err(e) = result {
-        let _ = fs::remove_file(&tmp);
-        return Err(e).with_context(|| format!("cannot write '{}'", path.display()));
-    }
-    Ok(())
+    result.with_context(|| format!("cannot write '{}'", path.display()))
 }
 
 /// An EXR read back: luminance per pixel and the surface mask (alpha > 0.5; all pixels when

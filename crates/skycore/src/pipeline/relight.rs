@@ -261,7 +261,7 @@ impl<'a> Relighter<'a> {
             }
             pixels.push(px);
         }
-        Ok(Self {
+        let mut relighter = Self {
             gbuffer,
             basis,
             tracer,
@@ -272,20 +272,20 @@ impl<'a> Relighter<'a> {
             entries,
             pixels,
             pairs: None,
-        })
-        .map(|mut r| {
-            if r.basis.data.is_empty() {
-                let _ = r.set_evaluation(Evaluation::Pairs);
-                // Keep pairs only where they save work.
-                if r.pairs
-                    .as_ref()
-                    .is_some_and(|p| p.list.len() * 10 > r.references() * 7)
-                {
-                    r.pairs = None;
-                }
+        };
+        if basis.data.is_empty() {
+            relighter.set_evaluation(Evaluation::Pairs)?;
+            // Keep pairs only where they save work.
+            let references = relighter.references();
+            if relighter
+                .pairs
+                .as_ref()
+                .is_some_and(|p| p.list.len() * 10 > references * 7)
+            {
+                relighter.pairs = None;
             }
-            r
-        })
+        }
+        Ok(relighter)
     }
 
     /// Dot products a per-pixel relight does (pixels x terms x corners).
