@@ -39,6 +39,8 @@ pub enum Error {
     /// Any other invalid input, described in full.
     #[error("{0}")]
     Input(String),
+    #[error("cancelled")]
+    Cancelled,
 }
 
 /// Result alias of the crate.

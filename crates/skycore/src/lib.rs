@@ -37,6 +37,7 @@
 
 pub mod basis;
 pub mod brdf;
+pub mod display;
 pub mod error;
 pub mod frame;
 pub mod io;
@@ -45,6 +46,7 @@ pub mod quadrature;
 pub mod reference;
 pub mod scene;
 pub mod sky;
+pub mod solar;
 pub mod sun;
 pub mod test_util;
 pub mod visibility;

@@ -1,3 +1,4 @@
 //! File formats of the library.
 
+pub mod image;
 pub mod skyb;

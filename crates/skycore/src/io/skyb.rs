@@ -499,11 +499,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::result::Result<(), String
     })
 }
 
-/// `dir/.name.tmp-PID` next to `path`.
+/// `dir/.name.tmp-PID-K` next to `path`, unique within the process (K counts calls), so two
+/// threads writing the same name never share a temporary file.
 pub fn temp_sibling(path: &Path) -> PathBuf {
+    static COUNT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let k = COUNT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
-    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+    path.with_file_name(format!(".{name}.tmp-{}-{k}", std::process::id()))
 }

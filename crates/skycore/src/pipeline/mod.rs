@@ -7,7 +7,7 @@
 //! 4. [`brute`]: the brute-force image every approximation is measured against;
 //! 5. [`sensors`]: illuminance at given points by either route.
 //!
-//! [`shading`] maps materials to weight-table terms.
+//! [`shading`] maps materials to weight-table terms; [`view`] opens a stored view to relight.
 
 pub mod brute;
 pub mod gbuffer;
@@ -15,3 +15,4 @@ pub mod precompute;
 pub mod relight;
 pub mod sensors;
 pub mod shading;
+pub mod view;

@@ -5,7 +5,7 @@
 //! no ray — half the bands of a wall, none of a roof's ([`crate::visibility`] says what they
 //! hold instead).
 
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 
 use glam::{DVec3, Vec3, Vec3A};
 use rayon::prelude::*;
@@ -111,6 +111,15 @@ impl BasisImage {
         match &self.codebook {
             Some(cb) if self.data.is_empty() => (cb.vector(i), cb.gain(i)),
             _ => (self.vector(i), 1.0),
+        }
+    }
+
+    /// The vectors a relight indexes ([`super::relight::PixelRecord::vector`]), `N^2` each:
+    /// the codewords of a codebook-only basis, else the raw vectors.
+    pub fn relight_vectors(&self) -> &[f32] {
+        match &self.codebook {
+            Some(cb) if self.data.is_empty() => &cb.codewords,
+            _ => &self.data,
         }
     }
 
@@ -261,6 +270,19 @@ pub fn precompute(
     params: PrecomputeParams,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<BasisImage> {
+    precompute_cancellable(tracer, gbuffer, offset, params, progress, None)
+}
+
+/// [`precompute`] that stops with [`Error::Cancelled`] soon after `cancel` is set (checked
+/// between chunks of 256 pixels).
+pub fn precompute_cancellable(
+    tracer: &Tracer,
+    gbuffer: &GBuffer,
+    offset: f32,
+    params: PrecomputeParams,
+    progress: &(dyn Fn(usize, usize) + Sync),
+    cancel: Option<&AtomicBool>,
+) -> Result<BasisImage> {
     params.check(gbuffer.surfaces.len())?;
     let layout = BandLayout::uniform(params.bands)?;
     let n = params.degree;
@@ -273,6 +295,9 @@ pub fn precompute(
     data.par_chunks_mut(chunk * k)
         .enumerate()
         .try_for_each(|(c, out)| -> Result<()> {
+            if cancel.is_some_and(|f| f.load(Ordering::Relaxed)) {
+                return Err(Error::Cancelled);
+            }
             for (j, o) in out.chunks_mut(k).enumerate() {
                 let s = &gbuffer.surfaces[c * chunk + j];
                 let (vis, r) =

@@ -356,9 +356,29 @@ impl<'a> Relighter<'a> {
         self.entries.len()
     }
 
-    /// Renders the view under `lighting`.
+    /// Renders the view under `lighting`: [`Relighter::weight_table`], [`Relighter::direct`],
+    /// then [`Relighter::combine`].
     pub fn relight(&self, lighting: &Lighting) -> Result<(Image, Timings)> {
         let t0 = Instant::now();
+        let table = self.weight_table(lighting)?;
+        let t_weights = t0.elapsed().as_secs_f64();
+        let direct = self.direct(lighting);
+        let image = self.combine(&table, &direct)?;
+        let total = t0.elapsed().as_secs_f64();
+        Ok((
+            image,
+            Timings {
+                weights: t_weights,
+                entries: self.entries.len(),
+                pixels: total - t_weights,
+                total,
+            },
+        ))
+    }
+
+    /// The weight of every table entry for the sky of `lighting` at its degree n (the part of
+    /// a relight that depends on the sky and the materials but not on the pixel).
+    pub fn weight_table(&self, lighting: &Lighting) -> Result<WeightTable> {
         let n = lighting.degree;
         let ns = self.basis.degree;
         if n == 0 || n > ns {
@@ -385,7 +405,7 @@ impl<'a> Relighter<'a> {
             .par_iter()
             .map(|&(f, m)| SkyGrid::new(self.frames[f as usize], sky, m))
             .collect();
-        let weights: Vec<Vec<f32>> = self
+        let per_entry: Vec<Vec<f32>> = self
             .entries
             .par_iter()
             .map(|e| {
@@ -400,6 +420,7 @@ impl<'a> Relighter<'a> {
                     .map(|w| w.values.iter().map(|&x| x as f32).collect())
             })
             .collect::<Result<_>>()?;
+        let values = per_entry.concat();
         let pair_dots: Option<Vec<f32>> = self.pairs.as_ref().map(|p| {
             let cb = self
                 .basis
@@ -408,13 +429,80 @@ impl<'a> Relighter<'a> {
                 .expect("pairs come with a codebook");
             p.list
                 .par_iter()
-                .map(|&(k, e)| dot_truncated(&weights[e as usize], cb.codeword(k as usize), n, ns))
+                .map(|&(k, e)| {
+                    let w = &values[e as usize * n * n..(e as usize + 1) * n * n];
+                    dot_truncated(w, cb.codeword(k as usize), n, ns)
+                })
                 .collect()
         });
-        let t_weights = t0.elapsed().as_secs_f64();
+        Ok(WeightTable {
+            degree: n,
+            values,
+            pair_dots,
+        })
+    }
 
+    /// Light that does not go through the basis, per image pixel: the sky's luminance where
+    /// the sky shows, and at surfaces the direct sun per BRDF term (one shadow ray each), 0
+    /// in shadow or without a sun.
+    pub fn direct(&self, lighting: &Lighting) -> Vec<[f32; 3]> {
         let g = self.gbuffer;
+        let sky = &lighting.sky;
         let sun = lighting.sun.filter(|s| s.sun.altitude > 0.0);
+        let mut out = vec![[0f32; 3]; g.width * g.height];
+        out.par_chunks_mut(g.width)
+            .enumerate()
+            .for_each(|(y, row)| {
+                for (x, o) in row.iter_mut().enumerate() {
+                    let i = y * g.width + x;
+                    let si = g.index[i];
+                    if si == SKY {
+                        *o = [sky.luminance(g.ray(i)) as f32; 3];
+                        continue;
+                    }
+                    let Some(s) = sun else { continue };
+                    let si = si as usize;
+                    let px = &self.pixels[si];
+                    let surf = &g.surfaces[si];
+                    let frame = &self.frames[px.frame as usize];
+                    let tids = &self.material_terms[px.material as usize];
+                    let terms = tids.iter().map(|&t| &self.terms[t as usize]);
+                    let e = sun_terms(
+                        self.tracer,
+                        self.offset,
+                        surf,
+                        frame,
+                        g.view(surf),
+                        terms,
+                        &s,
+                    );
+                    *o = e.map(|v| v as f32);
+                }
+            });
+        out
+    }
+
+    /// The image from a weight table and the direct light: per surface pixel and term
+    /// `J_t = Σ_corners c · gain · (w · B) + direct_t`, then `rgb = max(coef · J, 0)`.
+    pub fn combine(&self, table: &WeightTable, direct: &[[f32; 3]]) -> Result<Image> {
+        let g = self.gbuffer;
+        let (n, ns) = (table.degree, self.basis.degree);
+        if n == 0 || n > ns || table.values.len() != self.entries.len() * n * n {
+            return Err(Error::Input(format!(
+                "weight table of degree {n} with {} values does not fit this view ({} entries, N = {ns})",
+                table.values.len(),
+                self.entries.len()
+            )));
+        }
+        if direct.len() != g.width * g.height {
+            return Err(Error::Input(format!(
+                "direct light has {} pixels for a {}x{} view",
+                direct.len(),
+                g.width,
+                g.height
+            )));
+        }
+        let weights = |e: u32| &table.values[e as usize * n * n..(e as usize + 1) * n * n];
         let mut rgb = vec![[0f32; 3]; g.width * g.height];
         let mut surface = vec![false; g.width * g.height];
         rgb.par_chunks_mut(g.width)
@@ -425,69 +513,126 @@ impl<'a> Relighter<'a> {
                     let i = y * g.width + x;
                     let si = g.index[i];
                     if si == SKY {
-                        let l = sky.luminance(g.ray(i)) as f32;
-                        row[x] = [l; 3];
+                        row[x] = direct[i];
                         continue;
                     }
                     mask[x] = true;
                     let si = si as usize;
                     let px = &self.pixels[si];
                     let (b, gain) = self.basis.vector_gain(si);
-                    let tids = &self.material_terms[px.material as usize];
-                    let mut j = [0f32; 3];
-                    for (k, _) in tids.iter().enumerate() {
+                    let terms = self.material_terms[px.material as usize].len();
+                    let mut j = direct[i];
+                    for (k, jk) in j.iter_mut().enumerate().take(terms) {
                         let mut acc = 0f32;
                         for (ci, c) in px.corners[k][..px.count[k] as usize].iter().enumerate() {
                             if c.weight != 0.0 {
                                 acc += c.weight
                                     * gain
-                                    * match (&pair_dots, &self.pairs) {
+                                    * match (&table.pair_dots, &self.pairs) {
                                         (Some(d), Some(p)) => d[p.ids[si][k * 4 + ci] as usize],
-                                        _ => dot_truncated(&weights[c.entry as usize], b, n, ns),
+                                        _ => dot_truncated(weights(c.entry), b, n, ns),
                                     };
                             }
                         }
-                        j[k] = acc;
-                    }
-                    if let Some(s) = sun {
-                        let surf = &g.surfaces[si];
-                        let frame = &self.frames[px.frame as usize];
-                        let terms = tids.iter().map(|&t| &self.terms[t as usize]);
-                        let e = sun_terms(
-                            self.tracer,
-                            self.offset,
-                            surf,
-                            frame,
-                            g.view(surf),
-                            terms,
-                            &s,
-                        );
-                        for (a, b) in j.iter_mut().zip(e).take(tids.len()) {
-                            *a += b as f32;
-                        }
+                        *jk += acc;
                     }
                     row[x] = px.coefs.map(|c| {
-                        let v: f32 = c.iter().zip(&j).take(tids.len()).map(|(a, b)| a * b).sum();
+                        let v: f32 = c.iter().zip(&j).take(terms).map(|(a, b)| a * b).sum();
                         v.max(0.0)
                     });
                 }
             });
-        let total = t0.elapsed().as_secs_f64();
-        Ok((
-            Image {
-                width: g.width,
-                height: g.height,
-                rgb,
-                surface,
-            },
-            Timings {
-                weights: t_weights,
-                entries: self.entries.len(),
-                pixels: total - t_weights,
-                total,
-            },
-        ))
+        Ok(Image {
+            width: g.width,
+            height: g.height,
+            rgb,
+            surface,
+        })
     }
+
+    /// Every surface pixel's relighting recipe, for a GPU (or any other) evaluation of
+    /// [`Relighter::combine`] against [`Relighter::vectors`].
+    pub fn pixel_records(&self) -> Vec<PixelRecord> {
+        let quantized = self.basis.data.is_empty();
+        self.pixels
+            .iter()
+            .enumerate()
+            .map(|(si, px)| {
+                let (vector, gain) = match &self.basis.codebook {
+                    Some(cb) if quantized => (cb.indices[si], cb.gain(si)),
+                    _ => (si as u32, 1.0),
+                };
+                let mut r = PixelRecord {
+                    vector,
+                    gain,
+                    terms: self.material_terms[px.material as usize].len() as u32,
+                    entries: [0; 12],
+                    weights: [0.0; 12],
+                    coefs: px.coefs,
+                };
+                for t in 0..3 {
+                    for c in 0..px.count[t] as usize {
+                        r.entries[t * 4 + c] = px.corners[t][c].entry;
+                        r.weights[t * 4 + c] = px.corners[t][c].weight;
+                    }
+                }
+                r
+            })
+            .collect()
+    }
+
+    /// Under [`Evaluation::Pairs`]: the distinct (codeword, entry) pairs and every surface
+    /// pixel's record with [`PixelRecord::entries`] holding pair ids instead of entry ids (the
+    /// value of a corner is then `pair_dot[id]`, `W[entry] · V[codeword]` of its pair).
+    pub fn pair_records(&self) -> Option<(Vec<[u32; 2]>, Vec<PixelRecord>)> {
+        let p = self.pairs.as_ref()?;
+        let mut records = self.pixel_records();
+        for (r, ids) in records.iter_mut().zip(&p.ids) {
+            for (j, e) in r.entries.iter_mut().enumerate() {
+                *e = if r.weights[j] != 0.0 { ids[j] } else { 0 };
+            }
+        }
+        Some((p.list.iter().map(|&(k, e)| [k, e]).collect(), records))
+    }
+
+    /// The basis vectors [`PixelRecord::vector`] indexes, `N^2` each: the codewords of a
+    /// codebook-only basis, else the raw vectors.
+    pub fn vectors(&self) -> &[f32] {
+        self.basis.relight_vectors()
+    }
+
+    /// The G-buffer this view relights.
+    pub fn gbuffer(&self) -> &GBuffer {
+        self.gbuffer
+    }
+
+    /// Degree N of the basis.
+    pub fn basis_degree(&self) -> usize {
+        self.basis.degree
+    }
+}
+
+/// The weights of every table entry of a view for one sky and degree ([`Relighter::weight_table`]).
+#[derive(Clone, Debug)]
+pub struct WeightTable {
+    pub degree: usize,
+    /// `entries x n^2`, index `(l-1) n + (m-1)` within an entry.
+    pub values: Vec<f32>,
+    /// Products per distinct (codeword, entry) pair under [`Evaluation::Pairs`].
+    pair_dots: Option<Vec<f32>>,
+}
+
+/// How one surface pixel is relit: `J_t = Σ_c weights[4t+c] · gain · (W[entries[4t+c]] ·
+/// V[vector])` for `t < terms`, plus the direct light, then `rgb_ch = max(Σ_t coefs[ch][t]
+/// J_t, 0)`. Unused corners have weight 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PixelRecord {
+    pub vector: u32,
+    pub gain: f32,
+    pub terms: u32,
+    pub entries: [u32; 12],
+    pub weights: [f32; 12],
+    pub coefs: [[f32; 3]; 3],
 }
 
 /// Direct sun per term at a surface: `rho_t(sun, v) E_vn cos` where one shadow ray from the

@@ -30,6 +30,12 @@ pub enum Shading {
         metallic: f64,
         roughness: f64,
     },
+    /// glTF metallic-roughness with a fixed linear RGB base colour (the texture is not used).
+    GltfColor {
+        base: [f64; 3],
+        metallic: f64,
+        roughness: f64,
+    },
     /// Aluminium: Cook–Torrance with aluminium's complex index (Rakić 1998) at
     /// [`RGB_WAVELENGTHS`], Beckmann slope `slope`.
     Aluminium { slope: f64 },
@@ -44,12 +50,12 @@ impl Shading {
         }
     }
 
-    /// Parses a preset: `lambert:A`, `gltf:B,M,R` (base, metallic, roughness) or
-    /// `aluminium[:SLOPE]`.
+    /// Parses a preset: `lambert:A`, `gltf:B,M,R` (grey base, metallic, roughness),
+    /// `gltf:R,G,B,M,R` (linear RGB base colour, metallic, roughness) or `aluminium[:SLOPE]`.
     pub fn parse_preset(s: &str) -> Result<Self> {
         let bad = |why: &str| {
             Error::Input(format!(
-                "material preset '{s}' is invalid: {why} (presets: lambert:ALBEDO, gltf:BASE,METALLIC,ROUGHNESS, aluminium[:SLOPE])"
+                "material preset '{s}' is invalid: {why} (presets: lambert:ALBEDO, gltf:BASE,METALLIC,ROUGHNESS, gltf:R,G,B,METALLIC,ROUGHNESS, aluminium[:SLOPE])"
             ))
         };
         let (kind, rest) = s.split_once(':').unwrap_or((s, ""));
@@ -64,10 +70,22 @@ impl Shading {
             }
             Ok(v)
         };
+        let count = rest.split(',').count();
         let shading = match kind {
             "lambert" => Shading::Lambert {
                 albedo: nums(1)?[0],
             },
+            "gltf" if count == 5 => {
+                let v = nums(5)?;
+                if v[..3].iter().any(|c| !(0.0..=1.0).contains(c)) {
+                    return Err(bad("base colour channels must be between 0 and 1"));
+                }
+                Shading::GltfColor {
+                    base: [v[0], v[1], v[2]],
+                    metallic: v[3],
+                    roughness: v[4],
+                }
+            }
             "gltf" => {
                 let v = nums(3)?;
                 Shading::GltfGrey {
@@ -89,12 +107,37 @@ impl Shading {
         Ok(shading)
     }
 
+    /// The preset string [`Shading::parse_preset`] reads back to this shading; `None` for
+    /// [`Shading::Gltf`] (the scene's own material, which needs no flag).
+    pub fn preset(&self) -> Option<String> {
+        Some(match self {
+            Shading::Gltf { .. } => return None,
+            Shading::Lambert { albedo } => format!("lambert:{albedo}"),
+            Shading::GltfGrey {
+                base,
+                metallic,
+                roughness,
+            } => format!("gltf:{base},{metallic},{roughness}"),
+            Shading::GltfColor {
+                base: [r, g, b],
+                metallic,
+                roughness,
+            } => format!("gltf:{r},{g},{b},{metallic},{roughness}"),
+            Shading::Aluminium { slope } => format!("aluminium:{slope}"),
+        })
+    }
+
     /// The BRDFs whose weights this shading combines.
     pub fn terms(&self) -> Result<Vec<Brdf>> {
         Ok(match *self {
             Shading::Gltf {
                 metallic,
                 roughness,
+            }
+            | Shading::GltfColor {
+                metallic,
+                roughness,
+                ..
             } => vec![
                 Brdf::Gltf(GltfPbr::new(0.0, metallic, roughness)?),
                 Brdf::Gltf(GltfPbr::new(1.0, metallic, roughness)?),
@@ -119,6 +162,12 @@ impl Shading {
             Shading::Gltf { .. } => {
                 for ch in 0..3 {
                     let b = base[ch].clamp(0.0, 1.0);
+                    c[ch] = [1.0 - b, b, 0.0];
+                }
+            }
+            Shading::GltfColor { base, .. } => {
+                for ch in 0..3 {
+                    let b = base[ch].clamp(0.0, 1.0) as f32;
                     c[ch] = [1.0 - b, b, 0.0];
                 }
             }
@@ -191,7 +240,32 @@ mod tests {
         ));
         assert!(Shading::parse_preset("aluminium").is_ok());
         assert!(Shading::parse_preset("gltf:0.5,1,0.3").is_ok());
-        for bad in ["wood", "lambert:x", "lambert:2", "gltf:0.5", "aluminium:-1"] {
+        assert!(matches!(
+            Shading::parse_preset("gltf:0.8,0.2,0.1,0,0.5").unwrap(),
+            Shading::GltfColor { .. }
+        ));
+        for s in [
+            "lambert:0.35",
+            "gltf:0.5,1,0.3",
+            "gltf:0.8,0.2,0.1,0,0.5",
+            "aluminium:0.2",
+        ] {
+            let p = Shading::parse_preset(s).unwrap();
+            assert_eq!(
+                Shading::parse_preset(&p.preset().unwrap()).unwrap(),
+                p,
+                "{s}"
+            );
+        }
+        for bad in [
+            "wood",
+            "lambert:x",
+            "lambert:2",
+            "gltf:0.5",
+            "gltf:1.5,0,0,0,0.5",
+            "gltf:0.5,0.5,0.5,0.5",
+            "aluminium:-1",
+        ] {
             assert!(Shading::parse_preset(bad).is_err(), "{bad}");
         }
     }
