@@ -203,6 +203,10 @@ pub struct RenderArgs {
     /// PNG exposure EV100 (default: automatic, mean surface luminance at 18% grey).
     #[arg(long, allow_hyphen_values = true)]
     pub exposure: Option<f64>,
+    /// Write a false-colour luminance PNG instead: `auto` (whole decades around the image)
+    /// or MIN:MAX in cd/m^2, log scale, with a legend bar below the picture.
+    #[arg(long, conflicts_with = "exposure")]
+    pub false_color: Option<String>,
     /// Output image: .exr (linear RGBA, cd/m^2) or .png (tone mapped sRGB).
     #[arg(short, long)]
     pub output: PathBuf,

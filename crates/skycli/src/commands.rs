@@ -2,18 +2,20 @@
 
 use anyhow::{Context, Result, bail};
 use glam::Vec3;
+use skycore::display::{FalseColor, tick_label};
 use skycore::io::skyb::{BasisFile, gbuffer_hash, write_atomic};
 use skycore::pipeline::brute::{self, BruteParams};
 use skycore::pipeline::gbuffer::GBuffer;
 use skycore::pipeline::precompute::{
     LineMethod, PrecomputeParams, Sampling, VisibilityParams, precompute,
 };
-use skycore::pipeline::relight::{Evaluation, Relighter};
+use skycore::pipeline::relight::Evaluation;
 use skycore::pipeline::sensors::{self, Method, Sensor};
+use skycore::pipeline::view::{Representation, View};
 use skycore::visibility::MarchParams;
 use skycore::vq::{self, LbgParams};
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use crate::args::{
@@ -232,23 +234,26 @@ fn image_io_check_parent(out: &Path) -> Result<()> {
 }
 
 pub fn render_cmd(a: RenderArgs) -> Result<()> {
-    image_io::format_of(&a.output)?;
+    let format = image_io::format_of(&a.output)?;
     image_io_check_parent(&a.output)?;
-    let mut file = BasisFile::read(&a.basis)?;
-    // Whatever the file holds: the codebook when there is one, unless asked for raw vectors.
-    if a.unquantized {
-        if file.basis.data.is_empty() {
-            bail!(
-                "--unquantized: basis file '{}' holds only a codebook (quantize with --keep-raw to keep both)",
-                a.basis.display()
-            );
+    let false_color = match a.false_color.as_deref() {
+        None => None,
+        Some(_) if format != image_io::Format::Png => {
+            bail!("--false-color writes a .png, not '{}'", a.output.display())
         }
-        file.basis.codebook = None;
-    } else if file.basis.codebook.is_some() {
-        file.basis.data = Vec::new();
-    }
+        Some("auto") => Some(None),
+        Some(s) => Some(Some(FalseColor::parse(s)?)),
+    };
+    let repr = if a.unquantized {
+        Representation::Unquantized
+    } else {
+        Representation::Stored
+    };
+    // Light flags first: bad ones fail before the scene loads.
+    let mut light = lighting(&a.light, 1)?;
+    let view = View::open(&a.basis, a.scene.as_deref(), repr)?;
+    let file = &view.file;
     let degree = a.degree.unwrap_or(file.basis.degree);
-    let light = lighting(&a.light, degree)?;
     if degree == 0 || degree > file.basis.degree {
         bail!(
             "--degree {degree} is invalid: the basis '{}' holds N = {}, use 1..={}",
@@ -257,36 +262,27 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
             file.basis.degree
         );
     }
-    let scene_path = a
-        .scene
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(&file.scene_path));
-    let (scene, tracer) = load_scene(&scene_path, file.north_deg)?;
-    if scene.hash() != file.scene_hash {
-        bail!(
-            "basis file '{}' was computed for another scene than '{}' (scene hash differs): precompute it again",
-            a.basis.display(),
-            scene_path.display()
-        );
-    }
-    if !file.has_gbuffer() {
-        // Small quantized files leave the G-buffer out: trace the view again.
-        let mut g = GBuffer::trace(
-            &scene,
-            &tracer,
-            file.gbuffer.camera,
-            file.gbuffer.width,
-            file.gbuffer.height,
-        )?;
-        g.snap_normals(file.normal_tolerance_deg.to_radians())?;
-        file.attach_gbuffer(g)?;
-    }
-    let sh = shadings(&scene, &a.light.materials)?;
+    light.degree = degree;
+    let scene = &view.scene;
+    let sh = shadings(scene, &a.light.materials)?;
     let t0 = Instant::now();
-    let relighter = Relighter::new(&file.gbuffer, &file.basis, &tracer, file.offset, &sh)?;
+    let relighter = view.relighter(&sh)?;
     let t_setup = t0.elapsed().as_secs_f64();
     let (img, t) = relighter.relight(&light)?;
-    image_io::write(&a.output, &img, a.exposure)?;
+    match false_color {
+        None => image_io::write(&a.output, &img, a.exposure)?,
+        Some(scale) => {
+            let scale = scale.unwrap_or_else(|| FalseColor::auto(&img));
+            image_io::write_false_color(&a.output, &img, &scale)?;
+            let ticks: Vec<String> = scale.ticks().iter().map(|&v| tick_label(v)).collect();
+            eprintln!(
+                "false colour: {} .. {} cd/m^2, log scale, legend ticks at {} cd/m^2",
+                tick_label(scale.min),
+                tick_label(scale.max),
+                ticks.join(", ")
+            );
+        }
+    }
     if a.timings {
         let (evaluation, products) = relighter.evaluation();
         eprintln!(
