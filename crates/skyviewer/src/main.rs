@@ -1,14 +1,137 @@
-//! `skyviewer`: the interactive viewer (egui + wgpu, GPU relighting by compute shader).
-//!
-//! Not built yet: it depends on the scene pipeline and the vector-quantised basis files. Until
-//! then this binary says so and exits with status 2, so scripts never mistake it for a viewer.
+//! `skyviewer [SCENE.glb | BASIS.skyb]`: the interactive viewer (the bundled demo scene
+//! without an argument). `--bench` measures a slider move without a window.
 
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
+
+use clap::Parser;
+
+use skyviewer::app::{App, Options};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "skyviewer",
+    version,
+    about = "Interactive sky light: drag the sun, switch skies and materials"
+)]
+struct Args {
+    /// Scene (.glb, .gltf) or basis (.skyb); default: the bundled demo scene.
+    input: Option<PathBuf>,
+    /// Image width of the full stage, pixels.
+    #[arg(long, default_value_t = 512)]
+    width: usize,
+    /// Image height of the full stage, pixels.
+    #[arg(long, default_value_t = 420)]
+    height: usize,
+    /// Codebook size of the full stage (0: raw vectors).
+    #[arg(long, default_value_t = 10_000)]
+    codebook: usize,
+    /// Basis cache directory (default: $XDG_CACHE_HOME/skylight or ~/.cache/skylight).
+    #[arg(long, conflicts_with = "no_cache")]
+    cache: Option<PathBuf>,
+    /// Do not read or write the basis cache.
+    #[arg(long)]
+    no_cache: bool,
+    /// Relight on the CPU even when a GPU adapter is available.
+    #[arg(long)]
+    cpu: bool,
+    /// Measure slider moves (CPU weights + sun, GPU passes, CPU path) without a window and
+    /// print the numbers; repeats each measurement this many times.
+    #[arg(long, value_name = "REPEATS")]
+    bench: Option<usize>,
+}
+
+fn demo_scene() -> PathBuf {
+    // Next to the binary's workspace when run from a checkout, else the working directory.
+    let here = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/demo.glb");
+    if here.is_file() {
+        here
+    } else {
+        PathBuf::from("assets/demo.glb")
+    }
+}
+
+fn options(a: &Args) -> anyhow::Result<Options> {
+    skycore::pipeline::gbuffer::check_size(a.width, a.height)?;
+    if a.codebook == 1 || a.codebook > 65_536 {
+        anyhow::bail!(
+            "--codebook {} is invalid: 0 (raw vectors) or 2..=65536",
+            a.codebook
+        );
+    }
+    Ok(Options {
+        input: Some(a.input.clone().unwrap_or_else(demo_scene)),
+        width: a.width,
+        height: a.height,
+        codebook: (a.codebook > 0).then_some(a.codebook),
+        cache: if a.no_cache {
+            None
+        } else {
+            Some(
+                a.cache
+                    .clone()
+                    .unwrap_or_else(skyviewer::job::default_cache_dir),
+            )
+        },
+        cpu_only: a.cpu,
+    })
+}
 
 fn main() -> ExitCode {
-    eprintln!(
-        "skyviewer: the interactive viewer is not built yet (it needs the scene pipeline and basis files).\n\
-         Use `skycli point --help` to evaluate the method at a point today."
+    let args = match Args::try_parse() {
+        Ok(a) => a,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    let opts = match options(&args) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("skyviewer: {e:#}");
+            return ExitCode::from(2);
+        }
+    };
+    if let Some(repeats) = args.bench {
+        return match skyviewer::bench::run(&opts, repeats.max(1)) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("skyviewer: {e:#}");
+                ExitCode::FAILURE
+            }
+        };
+    }
+    let native = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("skylight")
+            .with_inner_size([1280.0, 760.0]),
+        renderer: eframe::Renderer::Wgpu,
+        wgpu_options: egui_wgpu::WgpuConfiguration {
+            wgpu_setup: egui_wgpu::WgpuSetup::CreateNew(egui_wgpu::WgpuSetupCreateNew {
+                // The adapter's own limits: compute shaders and storage buffers (eframe's
+                // default asks for WebGL2's on the GL backend, which have none).
+                device_descriptor: Arc::new(|adapter| wgpu::DeviceDescriptor {
+                    label: Some("skyviewer"),
+                    required_limits: adapter.limits(),
+                    ..Default::default()
+                }),
+                ..egui_wgpu::WgpuSetupCreateNew::without_display_handle()
+            }),
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let result = eframe::run_native(
+        "skylight",
+        native,
+        Box::new(move |cc| Ok(Box::new(App::new(cc, opts)))),
     );
-    ExitCode::from(2)
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("skyviewer: cannot open a window: {e}");
+            ExitCode::FAILURE
+        }
+    }
 }

@@ -1,0 +1,1198 @@
+//! The egui user interface: the relit view in the middle, the controls on the left, stage
+//! progress and timings on top.
+//!
+//! Frame flow: a control changes [`Settings`] → the [`Worker`] computes the weight table and
+//! the direct sun on the CPU → [`GpuView::relight`] runs the compute shaders into the texture
+//! egui shows (or, without a usable adapter, the worker combines the image on the CPU and the
+//! UI uploads it). Display-only changes (exposure, false colour) skip the worker. Dragging the
+//! picture orbits (left button) or pans (right button) the camera, the wheel dollies; letting
+//! go starts a new background precompute, coarse first, while the old picture stays up.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use glam::DVec3;
+use skycore::display::{FalseColor, LEGEND_HEIGHT, color_at, tick_label};
+use skycore::io::image::tone_mapped;
+use skycore::pipeline::gbuffer::SKY;
+use skycore::pipeline::relight::Image;
+use skycore::pipeline::shading::{ALUMINIUM_SLOPE, Shading};
+use skycore::pipeline::view::{Representation, View};
+use skycore::scene::{Camera, Scene, Tracer};
+use skycore::sky::SkyModel;
+use skycore::solar::{Place, sun_at};
+
+use crate::gpu::{DisplayMode, GpuView};
+use crate::job::{self, Event, Job};
+use crate::settings::{Exposure, Settings, View as Shown};
+use crate::worker::{Frame, Request, Worker};
+
+/// How the viewer starts.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// A scene (`.glb`, `.gltf`) or a basis (`.skyb`); `None`: nothing open.
+    pub input: Option<PathBuf>,
+    pub width: usize,
+    pub height: usize,
+    /// Codebook size of the full stage (`None`: raw vectors).
+    pub codebook: Option<usize>,
+    /// Basis cache directory (`None`: no cache).
+    pub cache: Option<PathBuf>,
+    /// Relight on the CPU even when a GPU adapter is there.
+    pub cpu_only: bool,
+}
+
+impl Options {
+    /// The defaults for `input`: 512x420, 10,000 codewords, the user's cache directory.
+    pub fn new(input: Option<PathBuf>) -> Self {
+        Self {
+            input,
+            width: 512,
+            height: 420,
+            codebook: Some(10_000),
+            cache: Some(job::default_cache_dir()),
+            cpu_only: false,
+        }
+    }
+}
+
+/// The scene a view is made of.
+struct Source {
+    scene: Arc<Scene>,
+    tracer: Arc<Tracer>,
+    path: PathBuf,
+}
+
+/// A camera orbiting a target point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Orbit {
+    target: DVec3,
+    distance: f64,
+    /// Radians: azimuth of the eye around +Y, and elevation.
+    yaw: f64,
+    pitch: f64,
+    yfov: f64,
+}
+
+impl Orbit {
+    fn from_camera(c: &Camera, scene: &Scene) -> Self {
+        let (lo, hi) = scene.bounds();
+        let centre = ((lo + hi) * 0.5).as_dvec3();
+        let distance = (centre - c.eye)
+            .dot(c.forward)
+            .max(0.1 * scene.extent() as f64)
+            .max(1e-3);
+        let back = -c.forward;
+        Self {
+            target: c.eye + c.forward * distance,
+            distance,
+            yaw: back.x.atan2(back.z),
+            pitch: back.y.clamp(-1.0, 1.0).asin(),
+            yfov: c.yfov,
+        }
+    }
+
+    fn eye(&self) -> DVec3 {
+        let (sp, cp) = self.pitch.sin_cos();
+        let (sy, cy) = self.yaw.sin_cos();
+        self.target + DVec3::new(cp * sy, sp, cp * cy) * self.distance
+    }
+
+    fn camera(&self) -> Result<Camera> {
+        Ok(Camera::new(
+            self.eye(),
+            self.target - self.eye(),
+            DVec3::Y,
+            self.yfov,
+        )?)
+    }
+}
+
+/// The date, clock and place driving the sun.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Clock {
+    pub enabled: bool,
+    pub latitude: f64,
+    pub longitude: f64,
+    pub utc_offset: f64,
+    pub date: String,
+    /// Minutes after local midnight.
+    pub minutes: f64,
+    pub playing: bool,
+    /// Simulated minutes per second while playing.
+    pub speed: f64,
+}
+
+impl Default for Clock {
+    fn default() -> Self {
+        // Mid-latitude summer: Vienna, 21 June, 10:00 (UTC+2).
+        Self {
+            enabled: false,
+            latitude: 48.21,
+            longitude: 16.37,
+            utc_offset: 2.0,
+            date: "2026-06-21".into(),
+            minutes: 600.0,
+            playing: false,
+            speed: 60.0,
+        }
+    }
+}
+
+impl Clock {
+    fn time(&self) -> String {
+        let m = self.minutes.rem_euclid(1440.0).floor() as u32;
+        format!("{:02}:{:02}", m / 60, m % 60)
+    }
+
+    /// Sun (altitude, azimuth) in degrees.
+    fn sun(&self) -> Result<(f64, f64)> {
+        let place = Place::new(self.latitude, self.longitude, self.utc_offset)?;
+        let a = sun_at(&place, &self.date, &self.time())?;
+        Ok((a.altitude_deg, a.azimuth_deg))
+    }
+}
+
+struct GpuState {
+    render_state: egui_wgpu::RenderState,
+    view: GpuView,
+    texture: egui::TextureId,
+}
+
+/// Timings and sizes of the last frame (milliseconds, bytes).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stats {
+    pub setup_ms: f64,
+    pub weights_ms: f64,
+    pub direct_ms: f64,
+    /// GPU relight + display passes, upload to finish.
+    pub gpu_ms: f64,
+    /// CPU combine (CPU path).
+    pub combine_ms: f64,
+    /// Request to new pixels.
+    pub frame_ms: f64,
+    pub entries: usize,
+    pub normals: usize,
+    pub gpu_bytes: u64,
+    pub basis_bytes: u64,
+}
+
+/// What the viewer is doing (for the status line and tests).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Status {
+    Idle,
+    Precomputing {
+        stage: usize,
+        of: usize,
+        done: f32,
+    },
+    /// Showing stage `stage` of `of`.
+    Ready {
+        stage: usize,
+        of: usize,
+    },
+}
+
+/// The viewer.
+pub struct App {
+    opts: Options,
+    source: Option<Source>,
+    orbit: Option<Orbit>,
+    camera_name: String,
+    job: Option<Job>,
+    stage: Option<(usize, usize)>,
+    view: Option<Arc<View>>,
+    worker: Option<Worker>,
+    render_state: Option<egui_wgpu::RenderState>,
+    gpu: Option<GpuState>,
+    /// Why the CPU relights (no adapter, limits), if it does.
+    gpu_note: Option<String>,
+    cpu_texture: Option<egui::TextureHandle>,
+    pub settings: Settings,
+    sent: Option<Settings>,
+    in_flight: Option<Instant>,
+    next_id: u64,
+    image: Option<Image>,
+    shown: Option<Shown>,
+    pub stats: Stats,
+    pub clock: Clock,
+    export_path: String,
+    open_path: String,
+    message: Option<String>,
+    error: Option<String>,
+    dragging: bool,
+    /// Screen rectangle of the picture last drawn.
+    picture_rect: Option<egui::Rect>,
+    false_range: (f64, f64),
+    wake: Arc<dyn Fn() + Send + Sync>,
+}
+
+impl App {
+    /// The app for eframe: uses eframe's wgpu device for the compute shaders.
+    pub fn new(cc: &eframe::CreationContext<'_>, opts: Options) -> Self {
+        let ctx = cc.egui_ctx.clone();
+        let mut app = Self::headless(opts, Arc::new(move || ctx.request_repaint()));
+        app.render_state = if app.opts.cpu_only {
+            app.gpu_note = Some("CPU relighting (--cpu)".into());
+            None
+        } else {
+            match cc.wgpu_render_state.clone() {
+                Some(rs) => Some(rs),
+                None => {
+                    app.gpu_note = Some("no wgpu device: CPU relighting".into());
+                    None
+                }
+            }
+        };
+        if let Some(p) = app.opts.input.clone() {
+            app.open(&p);
+        }
+        app
+    }
+
+    /// The app without a window (no GPU until [`App::new`] gives one); `wake` requests a repaint.
+    pub fn headless(opts: Options, wake: Arc<dyn Fn() + Send + Sync>) -> Self {
+        let open_path = opts
+            .input
+            .as_ref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_default();
+        Self {
+            opts,
+            source: None,
+            orbit: None,
+            camera_name: String::new(),
+            job: None,
+            stage: None,
+            view: None,
+            worker: None,
+            render_state: None,
+            gpu: None,
+            gpu_note: None,
+            cpu_texture: None,
+            settings: Settings {
+                sky: SkyModel::Cie(12),
+                sun_altitude_deg: 40.0,
+                sun_azimuth_deg: 225.0,
+                direct_sun: true,
+                degree: 10,
+                view: Shown::Picture(Exposure::Auto),
+                materials: Vec::new(),
+            },
+            sent: None,
+            in_flight: None,
+            next_id: 0,
+            image: None,
+            shown: None,
+            stats: Stats::default(),
+            clock: Clock::default(),
+            export_path: "skylight-export.png".into(),
+            open_path,
+            message: None,
+            error: None,
+            dragging: false,
+            picture_rect: None,
+            false_range: (100.0, 100_000.0),
+            wake,
+        }
+    }
+
+    /// Opens a scene or a basis file; errors go to the error dialog.
+    pub fn open(&mut self, path: &Path) {
+        if let Err(e) = self.try_open(path) {
+            self.error = Some(format!("{e:#}"));
+        }
+    }
+
+    fn try_open(&mut self, path: &Path) -> Result<()> {
+        if !path.is_file() {
+            bail!("'{}': no such file", path.display());
+        }
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .unwrap_or_default();
+        match ext.as_str() {
+            "skyb" => {
+                let view = View::open(path, None, Representation::Stored)?;
+                let source = Source {
+                    scene: view.scene.clone(),
+                    tracer: view.tracer.clone(),
+                    path: PathBuf::from(&view.file.scene_path),
+                };
+                self.job = None;
+                self.orbit = Some(Orbit::from_camera(&view.file.gbuffer.camera, &source.scene));
+                self.camera_name = "stored view".into();
+                self.settings = Settings::new(&source.scene, view.file.basis.degree);
+                self.source = Some(source);
+                self.set_view(Arc::new(view), (0, 1));
+            }
+            "glb" | "gltf" => {
+                let (scene, tracer) = job::load_scene(path)?;
+                // A camera named "overview" (the demo's), else the scene's first.
+                let first = scene
+                    .cameras
+                    .iter()
+                    .find(|c| c.name == "overview")
+                    .or(scene.cameras.first());
+                let (name, camera) = match first {
+                    Some(c) => (c.name.clone(), c.camera),
+                    None => {
+                        let (lo, hi) = scene.bounds();
+                        let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
+                        let c = (lo + hi) * 0.5;
+                        let d = (hi - lo).length().max(1.0);
+                        (
+                            "orbit".to_string(),
+                            Camera::look_at(c + DVec3::new(0.6, 0.5, 0.8) * d, c, 50.0)?,
+                        )
+                    }
+                };
+                self.settings = Settings::new(&scene, 10);
+                self.orbit = Some(Orbit::from_camera(&camera, &scene));
+                self.camera_name = name;
+                self.source = Some(Source {
+                    scene,
+                    tracer,
+                    path: path.to_path_buf(),
+                });
+                self.view = None;
+                self.worker = None;
+                self.drop_gpu_view();
+                self.image = None;
+                self.start_job(camera);
+            }
+            _ => bail!(
+                "'{}': not a scene or basis file (expected .glb, .gltf or .skyb)",
+                path.display()
+            ),
+        }
+        self.open_path = path.display().to_string();
+        Ok(())
+    }
+
+    fn start_job(&mut self, camera: Camera) {
+        let Some(src) = &self.source else { return };
+        let stages = job::stages(self.opts.width, self.opts.height, self.opts.codebook);
+        self.job = Some(Job::start(
+            src.scene.clone(),
+            src.tracer.clone(),
+            src.path.clone(),
+            camera,
+            stages.to_vec(),
+            self.opts.cache.clone(),
+            self.wake.clone(),
+        ));
+    }
+
+    fn set_view(&mut self, view: Arc<View>, stage: (usize, usize)) {
+        let n = view.file.basis.degree;
+        self.settings.degree = self.settings.degree.clamp(1, n);
+        if self.stage.is_none_or(|(s, _)| s < stage.0) || stage.0 == 0 {
+            // A refined basis allows its full degree.
+            self.settings.degree = n;
+        }
+        if self.settings.materials.len() != view.scene.materials.len() {
+            self.settings.materials = vec![None; view.scene.materials.len()];
+        }
+        self.worker = Some(Worker::start(view.clone(), self.wake.clone()));
+        self.drop_gpu_view();
+        self.view = Some(view);
+        self.stage = Some(stage);
+        self.sent = None;
+        self.in_flight = None;
+    }
+
+    /// Frees the GPU view and its egui texture.
+    fn drop_gpu_view(&mut self) {
+        if let Some(g) = self.gpu.take() {
+            g.render_state.renderer.write().free_texture(&g.texture);
+        }
+    }
+
+    /// What the viewer is doing.
+    pub fn status(&self) -> Status {
+        if let Some(j) = &self.job
+            && !j.finished()
+        {
+            let (stage, done) = j.progress();
+            return Status::Precomputing { stage, of: 2, done };
+        }
+        match self.stage {
+            Some((stage, of)) if self.image.is_some() || self.gpu.is_some() => {
+                Status::Ready { stage, of }
+            }
+            _ => Status::Idle,
+        }
+    }
+
+    /// Whether the picture shows the current settings on the final stage.
+    pub fn settled(&self) -> bool {
+        matches!(self.status(), Status::Ready { stage, of } if stage + 1 == of)
+            && self.in_flight.is_none()
+            && self.sent.as_ref() == Some(&self.settings)
+            && self.shown == Some(self.settings.view)
+    }
+
+    /// The last relit image (linear cd/m^2), as the GPU or the CPU made it.
+    pub fn image(&self) -> Option<&Image> {
+        self.image.as_ref()
+    }
+
+    /// The view shown.
+    pub fn view(&self) -> Option<&Arc<View>> {
+        self.view.as_ref()
+    }
+
+    /// The error the dialog shows, if any.
+    pub fn error(&self) -> Option<&str> {
+        self.error.as_deref()
+    }
+
+    /// Whether frames are relit on the GPU.
+    pub fn on_gpu(&self) -> bool {
+        self.gpu.is_some()
+    }
+
+    /// Screen rectangle of the picture last drawn (points).
+    pub fn picture_rect(&self) -> Option<egui::Rect> {
+        self.picture_rect
+    }
+
+    /// Receives finished stages and frames, and sends the next request.
+    fn pump(&mut self, ctx: &egui::Context) {
+        let mut ready = None;
+        if let Some(j) = &self.job {
+            while let Some(e) = j.poll() {
+                match e {
+                    Event::Ready {
+                        stage,
+                        of,
+                        view,
+                        cached,
+                        seconds,
+                    } => {
+                        self.message = Some(format!(
+                            "stage {}/{of}: {}x{}, N = {} {} in {seconds:.1} s",
+                            stage + 1,
+                            view.file.gbuffer.width,
+                            view.file.gbuffer.height,
+                            view.file.basis.degree,
+                            if cached {
+                                "read from the cache"
+                            } else {
+                                "precomputed"
+                            },
+                        ));
+                        ready = Some((view, (stage, of)));
+                    }
+                    Event::Failed(e) => self.error = Some(format!("precompute failed: {e}")),
+                }
+            }
+        }
+        if let Some((v, s)) = ready {
+            self.set_view(v, s);
+        }
+
+        let frame = self.worker.as_ref().and_then(Worker::poll);
+        if let Some(f) = frame {
+            match f {
+                Ok(f) => self.take_frame(ctx, f),
+                Err(e) => {
+                    self.in_flight = None;
+                    self.error = Some(e);
+                }
+            }
+        }
+
+        if self.in_flight.is_none()
+            && self.sent.as_ref() != Some(&self.settings)
+            && let Some(w) = &self.worker
+        {
+            let cpu = self.render_state.is_none() || self.gpu_note.is_some();
+            w.request(Request {
+                id: self.next_id,
+                settings: self.settings.clone(),
+                cpu_image: cpu,
+            });
+            self.next_id += 1;
+            self.sent = Some(self.settings.clone());
+            self.in_flight = Some(Instant::now());
+        } else if self.in_flight.is_none()
+            && self.shown != Some(self.settings.view)
+            && self.sent.as_ref().is_some_and(|s| {
+                let mut a = s.clone();
+                a.view = self.settings.view;
+                a == self.settings
+            })
+        {
+            // Only the display changed.
+            self.redisplay(ctx);
+        }
+    }
+
+    fn take_frame(&mut self, ctx: &egui::Context, f: Frame) {
+        let started = self.in_flight.take();
+        self.stats.setup_ms = f.setup_s * 1e3;
+        self.stats.weights_ms = f.weights_s * 1e3;
+        self.stats.direct_ms = f.direct_s * 1e3;
+        self.stats.entries = f.entries;
+        self.stats.normals = f.normals;
+        let Some(view) = self.view.clone() else {
+            return;
+        };
+        self.stats.basis_bytes = view.file.basis.relight_vectors().len() as u64 * 4
+            + view
+                .file
+                .basis
+                .codebook
+                .as_ref()
+                .map_or(0, |c| c.indices.len() as u64 * 4);
+        match f.image {
+            Some(img) => {
+                self.stats.combine_ms = f.combine_s * 1e3;
+                self.stats.gpu_ms = 0.0;
+                self.image = Some(img);
+                self.redisplay(ctx);
+            }
+            None => {
+                if let Err(e) = self.gpu_frame(&view, &f) {
+                    // Fall back to the CPU for this view and say why.
+                    self.drop_gpu_view();
+                    self.gpu_note = Some(format!("{e:#}"));
+                    self.sent = None;
+                }
+            }
+        }
+        self.settings_shown(f.settings.view);
+        if let Some(t) = started {
+            self.stats.frame_ms = t.elapsed().as_secs_f64() * 1e3;
+        }
+    }
+
+    fn settings_shown(&mut self, v: Shown) {
+        self.shown = Some(v);
+    }
+
+    fn gpu_frame(&mut self, view: &View, f: &Frame) -> Result<()> {
+        let rs = self.render_state.clone().context("no wgpu device")?;
+        match self.gpu.as_mut() {
+            Some(g) => {
+                if let Some(r) = &f.recipe {
+                    g.view.set_recipe(r)?;
+                }
+            }
+            None => {
+                let recipe = f
+                    .recipe
+                    .as_ref()
+                    .context("first frame of a view has its pixel records")?;
+                let gv = GpuView::new(
+                    rs.device.clone(),
+                    rs.queue.clone(),
+                    &view.file.gbuffer,
+                    &view.file.basis,
+                    recipe,
+                )?;
+                let texture = rs.renderer.write().register_native_texture(
+                    &rs.device,
+                    gv.texture_view(),
+                    wgpu::FilterMode::Linear,
+                );
+                self.gpu = Some(GpuState {
+                    render_state: rs,
+                    view: gv,
+                    texture,
+                });
+            }
+        }
+        let g = self.gpu.as_mut().expect("set above");
+        // A first pass with a fixed exposure; the automatic modes need the image back.
+        let mode = match f.settings.view {
+            Shown::Picture(Exposure::Ev100(ev)) => DisplayMode::Tone { ev100: ev },
+            Shown::FalseColor(Some(s)) => DisplayMode::FalseColor(s),
+            _ => DisplayMode::Tone { ev100: 12.0 },
+        };
+        self.stats.gpu_ms = g.view.relight(&f.table, &f.direct, mode)? * 1e3;
+        self.stats.gpu_bytes = g.view.bytes().total();
+        self.stats.combine_ms = 0.0;
+        let linear = g.view.read_linear()?;
+        let (w, h) = g.view.size();
+        self.image = Some(Image {
+            width: w as usize,
+            height: h as usize,
+            rgb: linear.iter().map(|p| [p[0], p[1], p[2]]).collect(),
+            surface: linear.iter().map(|p| p[3] > 0.5).collect(),
+        });
+        if !matches!(
+            f.settings.view,
+            Shown::Picture(Exposure::Ev100(_)) | Shown::FalseColor(Some(_))
+        ) {
+            let m = self.display_mode(f.settings.view);
+            self.gpu.as_ref().expect("set above").view.show(m)?;
+        }
+        Ok(())
+    }
+
+    fn display_mode(&self, v: Shown) -> DisplayMode {
+        let img = self.image.as_ref();
+        let mut s = self.settings.clone();
+        s.view = v;
+        match img {
+            Some(img) => match s.false_color(img) {
+                Some(f) => DisplayMode::FalseColor(f),
+                None => DisplayMode::Tone {
+                    ev100: s.ev100(img).unwrap_or(12.0),
+                },
+            },
+            None => DisplayMode::Tone { ev100: 12.0 },
+        }
+    }
+
+    /// Shows the last image under the current display settings.
+    fn redisplay(&mut self, ctx: &egui::Context) {
+        let v = self.settings.view;
+        let mode = self.display_mode(v);
+        if let Some(g) = &self.gpu {
+            if let Err(e) = g.view.show(mode) {
+                self.error = Some(format!("{e:#}"));
+            }
+        } else if let Some(img) = &self.image {
+            let px: Vec<[u8; 3]> = match mode {
+                DisplayMode::Tone { ev100 } => tone_mapped(img, ev100),
+                DisplayMode::FalseColor(f) => (0..img.rgb.len())
+                    .map(|i| f.color(img.luminance(i)))
+                    .collect(),
+            };
+            let rgba: Vec<u8> = px.iter().flat_map(|p| [p[0], p[1], p[2], 255]).collect();
+            let ci = egui::ColorImage::from_rgba_unmultiplied([img.width, img.height], &rgba);
+            match &mut self.cpu_texture {
+                Some(t) => t.set(ci, egui::TextureOptions::LINEAR),
+                None => {
+                    self.cpu_texture =
+                        Some(ctx.load_texture("relit view", ci, egui::TextureOptions::LINEAR))
+                }
+            }
+        }
+        self.shown = Some(v);
+    }
+
+    /// Exports the current settings as `skycli render` would (CPU relight, same writer);
+    /// returns the equivalent command.
+    pub fn export(&mut self, path: &Path) -> Result<String> {
+        let view = self
+            .view
+            .clone()
+            .context("nothing to export: no view is open")?;
+        crate::export_view(&view, &self.settings, path)
+    }
+
+    fn controls(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Sun");
+        let clock_on = self.clock.enabled;
+        ui.add_enabled_ui(!clock_on, |ui| {
+            ui.add(
+                egui::Slider::new(&mut self.settings.sun_altitude_deg, -10.0..=90.0)
+                    .text("Sun altitude (°)"),
+            );
+            ui.add(
+                egui::Slider::new(&mut self.settings.sun_azimuth_deg, 0.0..=360.0)
+                    .text("Sun azimuth (°)"),
+            );
+        });
+        ui.checkbox(&mut self.settings.direct_sun, "Direct sun");
+        ui.separator();
+        ui.checkbox(&mut self.clock.enabled, "Sun from date, time and place");
+        if self.clock.enabled {
+            ui.add(egui::Slider::new(&mut self.clock.latitude, -90.0..=90.0).text("Latitude (°N)"));
+            ui.add(
+                egui::Slider::new(&mut self.clock.longitude, -180.0..=180.0).text("Longitude (°E)"),
+            );
+            ui.add(
+                egui::Slider::new(&mut self.clock.utc_offset, -12.0..=14.0)
+                    .step_by(0.25)
+                    .text("UTC offset (h)"),
+            );
+            ui.horizontal(|ui| {
+                let label = ui.label("Date");
+                ui.text_edit_singleline(&mut self.clock.date)
+                    .labelled_by(label.id);
+            });
+            let label = format!("Time {}", self.clock.time());
+            ui.add(egui::Slider::new(&mut self.clock.minutes, 0.0..=1439.0).text(label));
+            ui.horizontal(|ui| {
+                let play = if self.clock.playing {
+                    "Pause"
+                } else {
+                    "Play day"
+                };
+                if ui.button(play).clicked() {
+                    self.clock.playing = !self.clock.playing;
+                }
+                ui.add(egui::Slider::new(&mut self.clock.speed, 5.0..=240.0).text("min/s"));
+            });
+        }
+        ui.separator();
+        ui.heading("Sky");
+        egui::ComboBox::from_label("Sky type")
+            .selected_text(sky_name(self.settings.sky))
+            .show_ui(ui, |ui| {
+                for m in (1..=15)
+                    .map(SkyModel::Cie)
+                    .chain([SkyModel::Overcast, SkyModel::Uniform])
+                {
+                    ui.selectable_value(&mut self.settings.sky, m, sky_name(m));
+                }
+            });
+        let max_n = self.view.as_ref().map_or(1, |v| v.file.basis.degree);
+        ui.add(
+            egui::Slider::new(&mut self.settings.degree, 1..=max_n.max(1))
+                .text(format!("Degree n (stored N = {max_n})")),
+        );
+        ui.separator();
+        ui.heading("Display");
+        let mut false_colour = matches!(self.settings.view, Shown::FalseColor(_));
+        ui.horizontal(|ui| {
+            ui.radio_value(&mut false_colour, false, "Picture");
+            ui.radio_value(&mut false_colour, true, "False colour (cd/m²)");
+        });
+        match (&mut self.settings.view, false_colour) {
+            (Shown::Picture(e), false) => {
+                let mut auto = *e == Exposure::Auto;
+                ui.checkbox(&mut auto, "Automatic exposure");
+                let mut ev = match *e {
+                    Exposure::Ev100(ev) => ev,
+                    Exposure::Auto => self
+                        .image
+                        .as_ref()
+                        .map_or(12.0, skycore::display::auto_exposure),
+                };
+                ui.add_enabled(!auto, egui::Slider::new(&mut ev, 0.0..=20.0).text("EV100"));
+                *e = if auto {
+                    Exposure::Auto
+                } else {
+                    Exposure::Ev100(ev)
+                };
+            }
+            (Shown::FalseColor(f), true) => {
+                let mut auto = f.is_none();
+                ui.checkbox(&mut auto, "Automatic range");
+                if let Some(s) = f {
+                    self.false_range = (s.min, s.max);
+                }
+                let (mut lo, mut hi) = self.false_range;
+                ui.add_enabled_ui(!auto, |ui| {
+                    ui.add(
+                        egui::Slider::new(&mut lo, 1.0..=1e5)
+                            .logarithmic(true)
+                            .text("min"),
+                    );
+                    ui.add(
+                        egui::Slider::new(&mut hi, 10.0..=1e6)
+                            .logarithmic(true)
+                            .text("max"),
+                    );
+                });
+                hi = hi.max(lo * 1.01);
+                self.false_range = (lo, hi);
+                *f = if auto {
+                    None
+                } else {
+                    FalseColor::new(lo, hi).ok()
+                };
+            }
+            (v, true) => *v = Shown::FalseColor(None),
+            (v, false) => *v = Shown::Picture(Exposure::Auto),
+        }
+        ui.separator();
+        self.material_controls(ui);
+        ui.separator();
+        self.view_controls(ui);
+    }
+
+    fn material_controls(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Materials");
+        let Some(view) = self.view.clone() else {
+            ui.label("(no scene)");
+            return;
+        };
+        for (i, m) in view.scene.materials.iter().enumerate() {
+            let Some(choice) = self.settings.materials.get_mut(i) else {
+                continue;
+            };
+            ui.push_id(i, |ui| {
+                let kind = match choice {
+                    None => "as authored",
+                    Some(Shading::Lambert { .. }) => "Lambert",
+                    Some(
+                        Shading::GltfColor { .. } | Shading::GltfGrey { .. } | Shading::Gltf { .. },
+                    ) => "glTF colour",
+                    Some(Shading::Aluminium { .. }) => "aluminium",
+                };
+                egui::ComboBox::from_label(m.name.as_str())
+                    .selected_text(kind)
+                    .show_ui(ui, |ui| {
+                        if ui
+                            .selectable_label(choice.is_none(), "as authored")
+                            .clicked()
+                        {
+                            *choice = None;
+                        }
+                        if ui.selectable_label(kind == "Lambert", "Lambert").clicked()
+                            && kind != "Lambert"
+                        {
+                            *choice = Some(Shading::Lambert { albedo: 0.5 });
+                        }
+                        if ui
+                            .selectable_label(kind == "glTF colour", "glTF colour")
+                            .clicked()
+                            && kind != "glTF colour"
+                        {
+                            let b = m.base_color.map(|x| x as f64);
+                            *choice = Some(Shading::GltfColor {
+                                base: [b[0], b[1], b[2]],
+                                metallic: m.metallic as f64,
+                                roughness: m.roughness as f64,
+                            });
+                        }
+                        if ui
+                            .selectable_label(kind == "aluminium", "aluminium")
+                            .clicked()
+                            && kind != "aluminium"
+                        {
+                            *choice = Some(Shading::Aluminium {
+                                slope: ALUMINIUM_SLOPE,
+                            });
+                        }
+                    });
+                match choice {
+                    Some(Shading::Lambert { albedo }) => {
+                        ui.add(egui::Slider::new(albedo, 0.0..=1.0).text("albedo"));
+                    }
+                    Some(Shading::GltfColor {
+                        base,
+                        metallic,
+                        roughness,
+                    }) => {
+                        let mut c = base.map(|x| x as f32);
+                        ui.horizontal(|ui| {
+                            ui.label("base colour (linear)");
+                            egui::color_picker::color_edit_button_rgb(ui, &mut c);
+                        });
+                        *base = c.map(|x| x as f64);
+                        ui.add(egui::Slider::new(metallic, 0.0..=1.0).text("metallic"));
+                        ui.add(egui::Slider::new(roughness, 0.05..=1.0).text("roughness"));
+                    }
+                    Some(Shading::Aluminium { slope }) => {
+                        ui.add(egui::Slider::new(slope, 0.05..=0.5).text("slope"));
+                    }
+                    _ => {}
+                }
+            });
+        }
+    }
+
+    fn view_controls(&mut self, ui: &mut egui::Ui) {
+        ui.heading("View");
+        if let Some(src) = &self.source {
+            let mut pick = None;
+            egui::ComboBox::from_label("Camera")
+                .selected_text(self.camera_name.clone())
+                .show_ui(ui, |ui| {
+                    for c in &src.scene.cameras {
+                        if ui
+                            .selectable_label(self.camera_name == c.name, &c.name)
+                            .clicked()
+                        {
+                            pick = Some((c.name.clone(), c.camera));
+                        }
+                    }
+                });
+            if let Some((name, cam)) = pick {
+                self.orbit = Some(Orbit::from_camera(&cam, &src.scene));
+                self.camera_name = name;
+                self.start_job(cam);
+            }
+            ui.label("Drag the picture: left orbits, right pans, wheel dollies.");
+        }
+        ui.separator();
+        ui.horizontal(|ui| {
+            let label = ui.label("Open");
+            ui.text_edit_singleline(&mut self.open_path)
+                .labelled_by(label.id);
+            if ui.button("Open").clicked() {
+                let p = PathBuf::from(self.open_path.trim());
+                self.open(&p);
+            }
+        });
+        ui.horizontal(|ui| {
+            let label = ui.label("Export");
+            ui.text_edit_singleline(&mut self.export_path)
+                .labelled_by(label.id);
+        });
+        ui.horizontal(|ui| {
+            for (label, ext) in [("Export PNG", "png"), ("Export EXR", "exr")] {
+                if ui.button(label).clicked() {
+                    let p = PathBuf::from(self.export_path.trim()).with_extension(ext);
+                    match self.export(&p) {
+                        Ok(cmd) => {
+                            self.message = Some(format!("wrote {} (same as: {cmd})", p.display()))
+                        }
+                        Err(e) => self.error = Some(format!("export failed: {e:#}")),
+                    }
+                }
+            }
+        });
+    }
+
+    fn top_bar(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            match self.status() {
+                Status::Precomputing { stage, of, done } => {
+                    ui.label(format!("Precomputing stage {}/{of}", stage + 1));
+                    ui.add(egui::ProgressBar::new(done).desired_width(200.0).show_percentage());
+                }
+                Status::Ready { stage, of } => {
+                    ui.label(format!("Stage {}/{of}", stage + 1));
+                }
+                Status::Idle => {
+                    ui.label("No view: open a scene (.glb) or a basis (.skyb)");
+                }
+            }
+            let s = &self.stats;
+            ui.separator();
+            ui.label(format!(
+                "frame {:.1} ms · weights {:.1} ms ({} entries, {} normals) · sun {:.1} ms · {} {:.1} ms",
+                s.frame_ms,
+                s.weights_ms,
+                s.entries,
+                s.normals,
+                s.direct_ms,
+                if self.gpu.is_some() { "GPU" } else { "CPU combine" },
+                if self.gpu.is_some() { s.gpu_ms } else { s.combine_ms },
+            ));
+            ui.separator();
+            ui.label(format!(
+                "basis {:.1} MB · GPU {:.1} MB",
+                s.basis_bytes as f64 / 1e6,
+                s.gpu_bytes as f64 / 1e6
+            ));
+        });
+        if let Some(n) = &self.gpu_note {
+            ui.label(format!("Relighting on the CPU: {n}"));
+        }
+        if let Some(m) = &self.message {
+            ui.label(m);
+        }
+    }
+
+    fn picture(&mut self, ui: &mut egui::Ui) {
+        let tex = match (&self.gpu, &self.cpu_texture) {
+            (Some(g), _) => Some(g.texture),
+            (None, Some(t)) => Some(t.id()),
+            _ => None,
+        };
+        let Some(tex) = tex else {
+            self.picture_rect = None;
+            ui.centered_and_justified(|ui| {
+                ui.label("The picture appears when the first stage is ready.")
+            });
+            return;
+        };
+        let (w, h) = self
+            .image
+            .as_ref()
+            .map_or((self.opts.width, self.opts.height), |i| (i.width, i.height));
+        let legend = matches!(self.settings.view, Shown::FalseColor(_));
+        let avail = ui.available_size() - egui::vec2(0.0, if legend { 48.0 } else { 0.0 });
+        let scale = (avail.x / w as f32).min(avail.y / h as f32).max(0.01);
+        let size = egui::vec2(w as f32 * scale, h as f32 * scale);
+        let resp = ui.add(egui::Image::new((tex, size)).sense(egui::Sense::click_and_drag()));
+        self.picture_rect = Some(resp.rect);
+        if legend && let Some(img) = &self.image {
+            let s = self.settings.false_color(img).unwrap_or(FalseColor {
+                min: 1.0,
+                max: 10.0,
+            });
+            legend_bar(ui, &s, size.x);
+        }
+        self.navigate(ui, &resp);
+    }
+
+    fn navigate(&mut self, ui: &egui::Ui, resp: &egui::Response) {
+        let Some(orbit) = self.orbit.as_mut() else {
+            return;
+        };
+        let before = *orbit;
+        let d = resp.drag_delta();
+        if resp.dragged_by(egui::PointerButton::Primary) {
+            orbit.yaw -= d.x as f64 * 0.01;
+            orbit.pitch = (orbit.pitch + d.y as f64 * 0.01).clamp(-1.45, 1.45);
+        } else if resp.dragged_by(egui::PointerButton::Secondary) {
+            let c = orbit.camera();
+            if let Ok(c) = c {
+                let right = c.forward.cross(c.up);
+                let k = orbit.distance * 0.002;
+                orbit.target += (-right * d.x as f64 + c.up * d.y as f64) * k;
+            }
+        }
+        if resp.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta.y) as f64;
+            if scroll != 0.0 {
+                orbit.distance = (orbit.distance * (-scroll * 0.002).exp()).max(0.05);
+                self.dragging = true;
+            }
+        }
+        if *orbit != before {
+            self.dragging = true;
+            self.camera_name = "orbit".into();
+        }
+        let released = resp.drag_stopped()
+            || (!resp.dragged() && ui.input(|i| i.smooth_scroll_delta.y == 0.0));
+        if self.dragging && released {
+            self.dragging = false;
+            match self.orbit.map(|o| o.camera()) {
+                Some(Ok(c)) => self.start_job(c),
+                Some(Err(e)) => self.error = Some(format!("{e:#}")),
+                None => {}
+            }
+        }
+    }
+
+    fn error_dialog(&mut self, ctx: &egui::Context) {
+        let Some(msg) = self.error.clone() else {
+            return;
+        };
+        egui::Modal::new(egui::Id::unique("skyviewer error dialog")).show(ctx, |ui| {
+            ui.heading("Error");
+            ui.label(msg);
+            if ui.button("OK").clicked() {
+                self.error = None;
+            }
+        });
+    }
+
+    fn advance_clock(&mut self, ctx: &egui::Context) {
+        if !self.clock.enabled {
+            self.clock.playing = false;
+            return;
+        }
+        if self.clock.playing {
+            let dt = ctx.input(|i| i.stable_dt).min(0.1) as f64;
+            self.clock.minutes = (self.clock.minutes + dt * self.clock.speed).rem_euclid(1440.0);
+            ctx.request_repaint();
+        }
+        match self.clock.sun() {
+            Ok((alt, az)) => {
+                self.settings.sun_altitude_deg = alt.max(-10.0);
+                self.settings.sun_azimuth_deg = az;
+            }
+            Err(e) => {
+                self.clock.enabled = false;
+                self.error = Some(format!("{e:#}"));
+            }
+        }
+    }
+}
+
+fn legend_bar(ui: &mut egui::Ui, s: &FalseColor, width: f32) {
+    let (rect, _) = ui.allocate_exact_size(
+        egui::vec2(width, LEGEND_HEIGHT as f32),
+        egui::Sense::hover(),
+    );
+    let painter = ui.painter_at(rect.expand(20.0));
+    let steps = 64;
+    for k in 0..steps {
+        let t0 = k as f32 / steps as f32;
+        let c = color_at((k as f32 + 0.5) / steps as f32);
+        let r = egui::Rect::from_min_max(
+            egui::pos2(rect.left() + t0 * width, rect.top()),
+            egui::pos2(
+                rect.left() + (k + 1) as f32 / steps as f32 * width,
+                rect.top() + 12.0,
+            ),
+        );
+        painter.rect_filled(r, 0.0, egui::Color32::from_rgb(c[0], c[1], c[2]));
+    }
+    for v in s.ticks() {
+        let x = rect.left() + s.position(v as f32) * width;
+        painter.line_segment(
+            [egui::pos2(x, rect.top()), egui::pos2(x, rect.top() + 14.0)],
+            egui::Stroke::new(1.0, ui.visuals().text_color()),
+        );
+        painter.text(
+            egui::pos2(x, rect.top() + 14.0),
+            egui::Align2::CENTER_TOP,
+            tick_label(v),
+            egui::FontId::proportional(11.0),
+            ui.visuals().text_color(),
+        );
+    }
+    ui.label("luminance, cd/m² (log scale)");
+}
+
+fn sky_name(m: SkyModel) -> String {
+    match m {
+        SkyModel::Cie(k) => {
+            let what = match k {
+                1 => "overcast, steep gradation",
+                2 => "overcast, steep, brighter towards the sun",
+                3 => "overcast, moderate gradation",
+                4 => "overcast, moderate, brighter towards the sun",
+                5 => "uniform luminance",
+                6 => "partly cloudy, no sun gradation",
+                7 => "partly cloudy, brighter circumsolar",
+                8 => "partly cloudy, rather uniform, distinct corona",
+                9 => "partly cloudy, obscured sun",
+                10 => "partly cloudy, brighter circumsolar",
+                11 => "white-blue, distinct corona",
+                12 => "clear, low turbidity (CIE standard)",
+                13 => "clear, polluted atmosphere",
+                14 => "cloudless turbid, broad corona",
+                _ => "white-blue turbid, wide corona",
+            };
+            format!("CIE {k}: {what}")
+        }
+        SkyModel::Overcast => "overcast (Moon & Spencer)".into(),
+        SkyModel::Uniform => "uniform".into(),
+    }
+}
+
+impl eframe::App for App {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        if self.render_state.is_none() && self.gpu_note.is_none() {
+            self.render_state = frame.wgpu_render_state().cloned();
+            if self.render_state.is_none() {
+                self.gpu_note = Some("no wgpu device".into());
+            }
+        }
+        let ctx = ui.ctx().clone();
+        self.advance_clock(&ctx);
+        self.pump(&ctx);
+        egui::Panel::top("status").show(ui, |ui| self.top_bar(ui));
+        egui::Panel::left("controls")
+            .resizable(true)
+            .default_size(300.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.controls(ui));
+            });
+        egui::CentralPanel::default_margins().show(ui, |ui| self.picture(ui));
+        self.error_dialog(&ctx);
+        // Keep polling while background work runs.
+        if self.in_flight.is_some() || self.job.as_ref().is_some_and(|j| !j.finished()) {
+            ctx.request_repaint_after(std::time::Duration::from_millis(30));
+        }
+    }
+}
+
+/// Pixels of scene material `m` in a view (tests: a material switch must change only these).
+pub fn material_mask(view: &View, m: u32) -> Vec<bool> {
+    let g = &view.file.gbuffer;
+    g.index
+        .iter()
+        .map(|&s| s != SKY && g.surfaces[s as usize].material == m)
+        .collect()
+}

@@ -1,0 +1,812 @@
+//! GPU relighting: the per-pixel dot products of [`Relighter::combine`] in a WGSL compute
+//! shader, then tone mapping or false colour into a texture egui shows.
+//!
+//! Everything that depends only on the view lives on the GPU once: the basis vectors (the
+//! codebook's codewords, or the raw vectors), each surface pixel's [`PixelRecord`] and the
+//! image's pixel-to-surface map. A slider move uploads only the weight table (entries x n^2
+//! floats: a few kB for a diffuse scene) and the direct light (three floats a pixel: the sun
+//! per BRDF term behind the CPU's shadow rays, and the sky where it shows).
+//!
+//! Storage buffers, not textures, hold the codebook and the indices: a 10,000-codeword N = 10
+//! codebook is 4 MB and a raw N = 10 basis of 200k pixels 80 MB, both within the 128 MiB
+//! `max_storage_buffer_binding_size` that wgpu's default limits guarantee; [`GpuView::new`]
+//! checks the device's limits and says which buffer does not fit (the viewer then relights on
+//! the CPU).
+//!
+//! [`Relighter::combine`]: skycore::pipeline::relight::Relighter::combine
+//! [`Relighter`]: skycore::pipeline::relight::Relighter
+
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use bytemuck::{Pod, Zeroable};
+use skycore::display::FalseColor;
+use skycore::pipeline::gbuffer::GBuffer;
+use skycore::pipeline::precompute::BasisImage;
+use skycore::pipeline::relight::{PixelRecord, WeightTable};
+use wgpu::util::DeviceExt;
+
+/// The relighting shader (`relight` entry point).
+pub const RELIGHT_WGSL: &str = include_str!("shaders/relight.wgsl");
+/// The display shader (`show` entry point).
+pub const DISPLAY_WGSL: &str = include_str!("shaders/display.wgsl");
+
+/// Format of the displayed texture: gamma-encoded values, as egui-wgpu expects.
+pub const TEXTURE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct GpuPixel {
+    vector: u32,
+    gain: f32,
+    terms: u32,
+    pad: u32,
+    entries: [u32; 12],
+    weights: [f32; 12],
+    coefs: [f32; 9],
+    pad2: [f32; 3],
+}
+
+impl From<&PixelRecord> for GpuPixel {
+    fn from(r: &PixelRecord) -> Self {
+        let mut coefs = [0f32; 9];
+        for ch in 0..3 {
+            coefs[ch * 3..ch * 3 + 3].copy_from_slice(&r.coefs[ch]);
+        }
+        Self {
+            vector: r.vector,
+            gain: r.gain,
+            terms: r.terms,
+            pad: 0,
+            entries: r.entries,
+            weights: r.weights,
+            coefs,
+            pad2: [0.0; 3],
+        }
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct RelightParams {
+    width: u32,
+    height: u32,
+    n: u32,
+    ns: u32,
+    use_pairs: u32,
+    pair_count: u32,
+    pad: [u32; 2],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct DisplayParams {
+    width: u32,
+    height: u32,
+    mode: u32,
+    pad: u32,
+    exposure_scale: f32,
+    log_min: f32,
+    log_max: f32,
+    pad2: f32,
+}
+
+/// How a view's pixels are relit: the pixel records, and under pairwise evaluation the
+/// distinct (codeword, entry) pairs the records' `entries` then index
+/// ([`Relighter::pair_records`]).
+///
+/// [`Relighter::pair_records`]: skycore::pipeline::relight::Relighter::pair_records
+#[derive(Clone, Debug, PartialEq)]
+pub struct Recipe {
+    pub records: Vec<PixelRecord>,
+    pub pairs: Option<Vec<[u32; 2]>>,
+}
+
+impl Recipe {
+    /// The recipe of a relighter: pairwise when it evaluates that way.
+    pub fn of(r: &skycore::pipeline::relight::Relighter<'_>) -> Self {
+        match r.pair_records() {
+            Some((pairs, records)) => Self {
+                records,
+                pairs: Some(pairs),
+            },
+            None => Self {
+                records: r.pixel_records(),
+                pairs: None,
+            },
+        }
+    }
+}
+
+/// How linear pixels become display colours (the formulas of [`skycore::display`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DisplayMode {
+    /// Tone mapping at exposure EV100.
+    Tone { ev100: f64 },
+    /// False-colour luminance.
+    FalseColor(FalseColor),
+}
+
+/// A device and queue of an adapter picked for compute, outside any window (tests, the
+/// benchmark, exports). Asks for the adapter's own limits, not WebGL2's.
+pub fn headless_device() -> Result<(wgpu::Device, wgpu::Queue, wgpu::AdapterInfo)> {
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+        power_preference: wgpu::PowerPreference::HighPerformance,
+        ..Default::default()
+    }))
+    .context("no GPU adapter (install Mesa's lavapipe: mesa-vulkan-drivers libvulkan1)")?;
+    let info = adapter.get_info();
+    if !adapter
+        .get_downlevel_capabilities()
+        .flags
+        .contains(wgpu::DownlevelFlags::COMPUTE_SHADERS)
+    {
+        bail!("GPU adapter '{}' has no compute shaders", info.name);
+    }
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        label: Some("skyviewer compute"),
+        required_limits: adapter.limits(),
+        ..Default::default()
+    }))
+    .with_context(|| format!("cannot open GPU adapter '{}'", info.name))?;
+    Ok((device, queue, info))
+}
+
+/// Bytes of the buffers of one view, by role.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GpuBytes {
+    pub vectors: u64,
+    pub pixels: u64,
+    pub per_frame: u64,
+}
+
+impl GpuBytes {
+    pub fn total(&self) -> u64 {
+        self.vectors + self.pixels + self.per_frame
+    }
+}
+
+/// One view on the GPU.
+pub struct GpuView {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    width: u32,
+    height: u32,
+    ns: u32,
+    vector_count: u32,
+    surfaces: usize,
+    vectors: wgpu::Buffer,
+    pixels: wgpu::Buffer,
+    surface_of: wgpu::Buffer,
+    weights: wgpu::Buffer,
+    direct: wgpu::Buffer,
+    linear: wgpu::Buffer,
+    params: wgpu::Buffer,
+    display_params: wgpu::Buffer,
+    texture: wgpu::Texture,
+    texture_view: wgpu::TextureView,
+    pairs: wgpu::Buffer,
+    dots: wgpu::Buffer,
+    pair_count: u32,
+    use_pairs: bool,
+    relight_pipeline: wgpu::ComputePipeline,
+    pair_pipeline: wgpu::ComputePipeline,
+    display_pipeline: wgpu::ComputePipeline,
+    relight_bind: wgpu::BindGroup,
+    display_bind: wgpu::BindGroup,
+}
+
+fn storage(
+    device: &wgpu::Device,
+    label: &str,
+    bytes: &[u8],
+    extra: wgpu::BufferUsages,
+) -> wgpu::Buffer {
+    // Bindings may not be empty.
+    let pad = [0u8; 16];
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents: if bytes.is_empty() { &pad } else { bytes },
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | extra,
+    })
+}
+
+fn check_recipe(recipe: &Recipe, vector_count: u32) -> Result<()> {
+    match &recipe.pairs {
+        None => {
+            if recipe.records.iter().any(|r| r.vector >= vector_count) {
+                bail!("pixel records index basis vectors this view does not hold");
+            }
+        }
+        Some(p) => {
+            if p.iter().any(|&[k, _]| k >= vector_count) {
+                bail!("pairs index codewords this view does not hold");
+            }
+            let n = p.len() as u32;
+            if recipe
+                .records
+                .iter()
+                .any(|r| r.entries.iter().any(|&e| e >= n.max(1)))
+            {
+                bail!("pixel records index pairs that do not exist");
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The pair list and its dot products (16-byte placeholders without pairs).
+fn pair_buffers(
+    device: &wgpu::Device,
+    pairs: Option<&[[u32; 2]]>,
+) -> (wgpu::Buffer, wgpu::Buffer, u32) {
+    let list = pairs.unwrap_or(&[]);
+    let buf = storage(
+        device,
+        "pairs",
+        bytemuck::cast_slice(list),
+        wgpu::BufferUsages::empty(),
+    );
+    let dots = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("pair dots"),
+        size: (list.len() as u64 * 4).max(16),
+        usage: wgpu::BufferUsages::STORAGE,
+        mapped_at_creation: false,
+    });
+    (buf, dots, list.len() as u32)
+}
+
+fn entry(binding: u32, ty: wgpu::BindingType) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty,
+        count: None,
+    }
+}
+
+fn buffer_ty(read_only: bool) -> wgpu::BindingType {
+    wgpu::BindingType::Buffer {
+        ty: wgpu::BufferBindingType::Storage { read_only },
+        has_dynamic_offset: false,
+        min_binding_size: None,
+    }
+}
+
+const UNIFORM: wgpu::BindingType = wgpu::BindingType::Buffer {
+    ty: wgpu::BufferBindingType::Uniform,
+    has_dynamic_offset: false,
+    min_binding_size: None,
+};
+
+impl GpuView {
+    /// Uploads a view: its G-buffer's pixel map, the basis vectors the records index
+    /// ([`BasisImage::relight_vectors`]) and the pixel records of a [`Relighter`] of it.
+    ///
+    /// [`BasisImage::relight_vectors`]: skycore::pipeline::precompute::BasisImage::relight_vectors
+    pub fn new(
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+        g: &GBuffer,
+        basis: &BasisImage,
+        recipe: &Recipe,
+    ) -> Result<Self> {
+        let records = &recipe.records;
+        let (width, height) = (g.width as u32, g.height as u32);
+        let ns = basis.degree as u32;
+        let vectors = basis.relight_vectors();
+        if records.len() != g.surfaces.len() || basis.surfaces() != g.surfaces.len() {
+            bail!(
+                "{} pixel records and {} basis vectors for a view of {} surfaces",
+                records.len(),
+                basis.surfaces(),
+                g.surfaces.len()
+            );
+        }
+        let vector_count = (vectors.len() / (ns * ns) as usize) as u32;
+        check_recipe(recipe, vector_count)?;
+        let records: Vec<GpuPixel> = records.iter().map(GpuPixel::from).collect();
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let limits = device.limits();
+        let max_binding = limits.max_storage_buffer_binding_size;
+        let max_buffer = limits.max_buffer_size;
+        let check = |what: &str, bytes: u64| -> Result<()> {
+            if bytes > max_binding.min(max_buffer) {
+                bail!(
+                    "the {what} ({bytes} bytes) exceed this GPU's storage buffer limit ({} bytes): relighting on the CPU",
+                    max_binding.min(max_buffer)
+                );
+            }
+            Ok(())
+        };
+        let pixels_n = g.width * g.height;
+        check("basis vectors", vectors.len() as u64 * 4)?;
+        check(
+            "pixel records",
+            records.len() as u64 * std::mem::size_of::<GpuPixel>() as u64,
+        )?;
+        check("linear image", pixels_n as u64 * 16)?;
+        let max_side = limits.max_texture_dimension_2d;
+        if width > max_side || height > max_side {
+            bail!(
+                "a {width}x{height} view exceeds this GPU's texture limit of {max_side} pixels a side"
+            );
+        }
+        let vectors_buf = storage(
+            &device,
+            "basis vectors",
+            bytemuck::cast_slice(vectors),
+            wgpu::BufferUsages::empty(),
+        );
+        let pixels = storage(
+            &device,
+            "pixel records",
+            bytemuck::cast_slice(&records),
+            wgpu::BufferUsages::empty(),
+        );
+        let surface_of = storage(
+            &device,
+            "pixel surfaces",
+            bytemuck::cast_slice(&g.index),
+            wgpu::BufferUsages::empty(),
+        );
+        let weights = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("weight table"),
+            size: 16,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let direct = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("direct light"),
+            size: (pixels_n as u64 * 12).max(16),
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let linear = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("linear image"),
+            size: (pixels_n as u64 * 16).max(16),
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let uniform = |label: &str, size: u64| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            })
+        };
+        let params = uniform(
+            "relight params",
+            std::mem::size_of::<RelightParams>() as u64,
+        );
+        let display_params = uniform(
+            "display params",
+            std::mem::size_of::<DisplayParams>() as u64,
+        );
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("relit view"),
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: TEXTURE_FORMAT,
+            usage: wgpu::TextureUsages::STORAGE_BINDING
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let texture_view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+
+        let relight_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("relight"),
+            entries: &[
+                entry(0, UNIFORM),
+                entry(1, buffer_ty(true)),
+                entry(2, buffer_ty(true)),
+                entry(3, buffer_ty(true)),
+                entry(4, buffer_ty(true)),
+                entry(5, buffer_ty(true)),
+                entry(6, buffer_ty(false)),
+                entry(7, buffer_ty(true)),
+                entry(8, buffer_ty(false)),
+            ],
+        });
+        let display_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("display"),
+            entries: &[
+                entry(0, UNIFORM),
+                entry(1, buffer_ty(true)),
+                entry(
+                    2,
+                    wgpu::BindingType::StorageTexture {
+                        access: wgpu::StorageTextureAccess::WriteOnly,
+                        format: TEXTURE_FORMAT,
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                    },
+                ),
+            ],
+        });
+        let pipeline =
+            |label: &str, source: &str, layout: &wgpu::BindGroupLayout, entry_point: &str| {
+                let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some(label),
+                    source: wgpu::ShaderSource::Wgsl(source.into()),
+                });
+                let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some(label),
+                    bind_group_layouts: &[Some(layout)],
+                    immediate_size: 0,
+                });
+                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(&pl),
+                    module: &module,
+                    entry_point: Some(entry_point),
+                    compilation_options: Default::default(),
+                    cache: None,
+                })
+            };
+        let relight_pipeline = pipeline("relight", RELIGHT_WGSL, &relight_layout, "relight");
+        let pair_pipeline = pipeline("pair dots", RELIGHT_WGSL, &relight_layout, "pair_dots");
+        let (pairs, dots, pair_count) = pair_buffers(&device, recipe.pairs.as_deref());
+        let display_pipeline = pipeline("display", DISPLAY_WGSL, &display_layout, "show");
+        let display_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("display"),
+            layout: &display_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: display_params.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: linear.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&texture_view),
+                },
+            ],
+        });
+        let relight_bind = Self::relight_bind(
+            &device,
+            &relight_layout,
+            [
+                &params,
+                &vectors_buf,
+                &weights,
+                &pixels,
+                &surface_of,
+                &direct,
+                &linear,
+                &pairs,
+                &dots,
+            ],
+        );
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            bail!("cannot set up the GPU relighting: {e}");
+        }
+        Ok(Self {
+            device,
+            queue,
+            width,
+            height,
+            ns,
+            vector_count,
+            surfaces: records.len(),
+            vectors: vectors_buf,
+            pixels,
+            surface_of,
+            weights,
+            direct,
+            linear,
+            params,
+            display_params,
+            texture,
+            texture_view,
+            pairs,
+            dots,
+            pair_count,
+            use_pairs: recipe.pairs.is_some(),
+            relight_pipeline,
+            pair_pipeline,
+            display_pipeline,
+            relight_bind,
+            display_bind,
+        })
+    }
+
+    fn relight_bind(
+        device: &wgpu::Device,
+        layout: &wgpu::BindGroupLayout,
+        buffers: [&wgpu::Buffer; 9],
+    ) -> wgpu::BindGroup {
+        let entries: Vec<wgpu::BindGroupEntry> = buffers
+            .iter()
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupEntry {
+                binding: i as u32,
+                resource: b.as_entire_binding(),
+            })
+            .collect();
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("relight"),
+            layout,
+            entries: &entries,
+        })
+    }
+
+    fn rebind(&mut self) {
+        let layout = self.relight_pipeline.get_bind_group_layout(0);
+        self.relight_bind = Self::relight_bind(
+            &self.device,
+            &layout,
+            [
+                &self.params,
+                &self.vectors,
+                &self.weights,
+                &self.pixels,
+                &self.surface_of,
+                &self.direct,
+                &self.linear,
+                &self.pairs,
+                &self.dots,
+            ],
+        );
+    }
+
+    /// Replaces the recipe (after a material change: new terms, corners, colours, pairs).
+    pub fn set_recipe(&mut self, recipe: &Recipe) -> Result<()> {
+        if recipe.records.len() != self.surfaces {
+            bail!(
+                "pixel records of another view ({} surfaces for {})",
+                recipe.records.len(),
+                self.surfaces
+            );
+        }
+        check_recipe(recipe, self.vector_count)?;
+        let records: Vec<GpuPixel> = recipe.records.iter().map(GpuPixel::from).collect();
+        self.queue
+            .write_buffer(&self.pixels, 0, bytemuck::cast_slice(&records));
+        let (pairs, dots, count) = pair_buffers(&self.device, recipe.pairs.as_deref());
+        (self.pairs, self.dots, self.pair_count) = (pairs, dots, count);
+        self.use_pairs = recipe.pairs.is_some();
+        self.rebind();
+        Ok(())
+    }
+
+    /// Width and height of the view.
+    pub fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+
+    /// Bytes the view holds on the GPU.
+    pub fn bytes(&self) -> GpuBytes {
+        GpuBytes {
+            vectors: self.vectors.size(),
+            pixels: self.pixels.size() + self.surface_of.size(),
+            per_frame: self.weights.size()
+                + self.pairs.size()
+                + self.dots.size()
+                + self.direct.size()
+                + self.linear.size()
+                + self.width as u64 * self.height as u64 * 4,
+        }
+    }
+
+    /// The displayed texture (format [`TEXTURE_FORMAT`]).
+    pub fn texture_view(&self) -> &wgpu::TextureView {
+        &self.texture_view
+    }
+
+    /// Uploads a weight table and the direct light, relights every pixel and writes the
+    /// display texture; returns once the GPU has finished, with the seconds from the first
+    /// upload to the end.
+    pub fn relight(
+        &mut self,
+        table: &WeightTable,
+        direct: &[[f32; 3]],
+        mode: DisplayMode,
+    ) -> Result<f64> {
+        let t0 = Instant::now();
+        let n = table.degree as u32;
+        let pixels_n = (self.width * self.height) as usize;
+        if n == 0 || n > self.ns {
+            bail!(
+                "weight table of degree {n} for a basis of degree {}",
+                self.ns
+            );
+        }
+        if direct.len() != pixels_n {
+            bail!(
+                "direct light of {} pixels for a {}x{} view",
+                direct.len(),
+                self.width,
+                self.height
+            );
+        }
+        let bytes: &[u8] = bytemuck::cast_slice(&table.values);
+        if bytes.len() as u64 > self.weights.size() {
+            let limit = self.device.limits().max_storage_buffer_binding_size;
+            if bytes.len() as u64 > limit {
+                bail!(
+                    "weight table of {} bytes exceeds this GPU's storage buffer limit",
+                    bytes.len()
+                );
+            }
+            self.weights = self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("weight table"),
+                size: (bytes.len() as u64).next_power_of_two().min(limit).max(16),
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            self.rebind();
+        }
+        if !bytes.is_empty() {
+            self.queue.write_buffer(&self.weights, 0, bytes);
+        }
+        self.queue
+            .write_buffer(&self.direct, 0, bytemuck::cast_slice(direct));
+        let p = RelightParams {
+            width: self.width,
+            height: self.height,
+            n,
+            ns: self.ns,
+            use_pairs: self.use_pairs as u32,
+            pair_count: self.pair_count,
+            pad: [0; 2],
+        };
+        self.queue
+            .write_buffer(&self.params, 0, bytemuck::bytes_of(&p));
+        self.write_display(mode);
+        let mut enc = self.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("relight"),
+                timestamp_writes: None,
+            });
+            pass.set_bind_group(0, &self.relight_bind, &[]);
+            if self.use_pairs && self.pair_count > 0 {
+                let groups = self.pair_count.div_ceil(64);
+                let (x, y) = (groups.min(65_535), groups.div_ceil(65_535));
+                pass.set_pipeline(&self.pair_pipeline);
+                pass.dispatch_workgroups(x, y, 1);
+            }
+            pass.set_pipeline(&self.relight_pipeline);
+            pass.dispatch_workgroups(self.width.div_ceil(8), self.height.div_ceil(8), 1);
+            pass.set_pipeline(&self.display_pipeline);
+            pass.set_bind_group(0, &self.display_bind, &[]);
+            pass.dispatch_workgroups(self.width.div_ceil(8), self.height.div_ceil(8), 1);
+        }
+        self.queue.submit([enc.finish()]);
+        self.wait()?;
+        Ok(t0.elapsed().as_secs_f64())
+    }
+
+    fn write_display(&self, mode: DisplayMode) {
+        let mut d = DisplayParams {
+            width: self.width,
+            height: self.height,
+            mode: 0,
+            pad: 0,
+            exposure_scale: 1.0,
+            log_min: 0.0,
+            log_max: 1.0,
+            pad2: 0.0,
+        };
+        match mode {
+            DisplayMode::Tone { ev100 } => {
+                d.exposure_scale = (1.0 / (1.2 * 2f64.powf(ev100))) as f32
+            }
+            DisplayMode::FalseColor(f) => {
+                d.mode = 1;
+                d.log_min = f.min.log10() as f32;
+                d.log_max = f.max.log10() as f32;
+            }
+        }
+        self.queue
+            .write_buffer(&self.display_params, 0, bytemuck::bytes_of(&d));
+    }
+
+    /// Rewrites the display texture from the last relit image (exposure or mode changed).
+    pub fn show(&self, mode: DisplayMode) -> Result<()> {
+        self.write_display(mode);
+        let mut enc = self.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = enc.begin_compute_pass(&Default::default());
+            pass.set_pipeline(&self.display_pipeline);
+            pass.set_bind_group(0, &self.display_bind, &[]);
+            pass.dispatch_workgroups(self.width.div_ceil(8), self.height.div_ceil(8), 1);
+        }
+        self.queue.submit([enc.finish()]);
+        self.wait()
+    }
+
+    fn wait(&self) -> Result<()> {
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map(|_| ())
+            .context("GPU did not finish")
+    }
+
+    fn read_buffer(
+        &self,
+        copy: impl FnOnce(&mut wgpu::CommandEncoder, &wgpu::Buffer),
+        size: u64,
+    ) -> Result<Vec<u8>> {
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut enc = self.device.create_command_encoder(&Default::default());
+        copy(&mut enc, &staging);
+        self.queue.submit([enc.finish()]);
+        let slice = staging.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.wait()?;
+        rx.recv()
+            .context("GPU readback was dropped")?
+            .context("cannot map the GPU readback buffer")?;
+        let data = slice
+            .get_mapped_range()
+            .map_err(|e| anyhow::anyhow!("cannot read the GPU readback buffer: {e:?}"))?
+            .to_vec();
+        drop(staging);
+        Ok(data)
+    }
+
+    /// The last relit image: linear RGB (cd/m^2) and alpha (1 on surfaces), per pixel.
+    pub fn read_linear(&self) -> Result<Vec<[f32; 4]>> {
+        let size = self.width as u64 * self.height as u64 * 16;
+        let bytes = self.read_buffer(
+            |enc, dst| enc.copy_buffer_to_buffer(&self.linear, 0, dst, 0, size),
+            size,
+        )?;
+        Ok(bytemuck::cast_slice(&bytes).to_vec())
+    }
+
+    /// The display texture as 8-bit RGBA rows.
+    pub fn read_display(&self) -> Result<Vec<[u8; 4]>> {
+        let row = (self.width * 4).div_ceil(256) * 256;
+        let size = row as u64 * self.height as u64;
+        let bytes = self.read_buffer(
+            |enc, dst| {
+                enc.copy_texture_to_buffer(
+                    self.texture.as_image_copy(),
+                    wgpu::TexelCopyBufferInfo {
+                        buffer: dst,
+                        layout: wgpu::TexelCopyBufferLayout {
+                            offset: 0,
+                            bytes_per_row: Some(row),
+                            rows_per_image: Some(self.height),
+                        },
+                    },
+                    wgpu::Extent3d {
+                        width: self.width,
+                        height: self.height,
+                        depth_or_array_layers: 1,
+                    },
+                )
+            },
+            size,
+        )?;
+        let mut out = Vec::with_capacity((self.width * self.height) as usize);
+        for y in 0..self.height as usize {
+            let r = &bytes[y * row as usize..y * row as usize + self.width as usize * 4];
+            out.extend(r.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]));
+        }
+        Ok(out)
+    }
+}

@@ -1,0 +1,313 @@
+//! Precompute in the background, cached on disk, coarse first and refined after.
+//!
+//! A view is a scene, a camera and an image size. Opening one starts a [`Job`] on its own
+//! thread that runs the [`Stage`]s of [`stages`] in order: a quick coarse basis (a quarter of
+//! the pixels in each direction, N = 6, 16 bands) so a picture appears within a second or
+//! two, then the full one (N = 10, 32 bands, vector-quantized). Each stage's `.skyb` is cached
+//! under a key of the scene hash, the camera, the size and the parameters, so reopening a view
+//! costs only the file read. A job is cancelled when the user moves on; the precompute stops
+//! within one chunk of pixels.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+
+use anyhow::{Context, Result};
+use skycore::io::skyb::{BasisFile, gbuffer_hash};
+use skycore::pipeline::gbuffer::GBuffer;
+use skycore::pipeline::precompute::{LineMethod, Sampling};
+use skycore::pipeline::precompute::{PrecomputeParams, VisibilityParams, precompute_cancellable};
+use skycore::pipeline::view::View;
+use skycore::scene::{Camera, Fnv, Scene, Tracer};
+use skycore::visibility::MarchParams;
+use skycore::vq::{self, LbgParams};
+
+/// Parameters of one precompute.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stage {
+    pub width: usize,
+    pub height: usize,
+    pub degree: usize,
+    pub bands: usize,
+    /// Codebook size (gain-shape LBG, the CLI's default metric), or raw vectors.
+    pub codebook: Option<usize>,
+}
+
+/// The coarse and the full stage of a `width x height` view with codebook `codebook`.
+pub fn stages(width: usize, height: usize, codebook: Option<usize>) -> [Stage; 2] {
+    [
+        Stage {
+            width: width.div_ceil(4).max(1),
+            height: height.div_ceil(4).max(1),
+            degree: 6,
+            bands: 16,
+            codebook: None,
+        },
+        Stage {
+            width,
+            height,
+            degree: 10,
+            bands: 32,
+            codebook,
+        },
+    ]
+}
+
+/// Cache file name of a stage of a view.
+pub fn cache_name(scene: &Scene, camera: &Camera, stage: &Stage) -> String {
+    let mut h = Fnv::new();
+    h.u64(scene.hash());
+    h.f64s(&camera.to_array());
+    for x in [
+        stage.width,
+        stage.height,
+        stage.degree,
+        stage.bands,
+        stage.codebook.unwrap_or(0),
+    ] {
+        h.u64(x as u64);
+    }
+    // The settings behind the stage that are not in it.
+    h.u64(vq::SCALE_POWER.to_bits() as u64);
+    h.u64(1); // layout version of this key
+    format!("{:016x}.skyb", h.finish())
+}
+
+/// Where the viewer caches bases: `$XDG_CACHE_HOME/skylight`, else `~/.cache/skylight`, else
+/// the system's temporary directory.
+pub fn default_cache_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("XDG_CACHE_HOME").filter(|d| !d.is_empty()) {
+        return PathBuf::from(d).join("skylight");
+    }
+    if let Some(h) = std::env::var_os("HOME").filter(|d| !d.is_empty()) {
+        return PathBuf::from(h).join(".cache").join("skylight");
+    }
+    std::env::temp_dir().join("skylight")
+}
+
+/// Computes the basis file of a stage (no cache).
+pub fn compute(
+    scene: &Scene,
+    tracer: &Tracer,
+    scene_path: &Path,
+    camera: Camera,
+    stage: &Stage,
+    cancel: Option<&AtomicBool>,
+    progress: &(dyn Fn(f32) + Sync),
+) -> Result<BasisFile> {
+    // The defaults of `skycli precompute`.
+    let mut params = PrecomputeParams::new(stage.degree, stage.bands);
+    params.visibility = VisibilityParams {
+        lines: LineMethod::auto(scene.triangles.len()),
+        march: MarchParams::default(),
+        sampling: Sampling::from_strips(4),
+    };
+    let g = GBuffer::trace(scene, tracer, camera, stage.width, stage.height)?;
+    let offset = scene.ray_offset();
+    // Precompute to 90% of the bar, the codebook the rest.
+    let share = if stage.codebook.is_some() { 0.9 } else { 1.0 };
+    let basis = precompute_cancellable(
+        tracer,
+        &g,
+        offset,
+        params,
+        &|done, total| progress(share * done as f32 / total.max(1) as f32),
+        cancel,
+    )?;
+    let mut file = BasisFile {
+        scene_path: std::fs::canonicalize(scene_path)
+            .unwrap_or_else(|_| scene_path.to_path_buf())
+            .display()
+            .to_string(),
+        scene_hash: scene.hash(),
+        north_deg: 0.0,
+        normal_tolerance_deg: 0.0,
+        offset,
+        gbuffer_hash: gbuffer_hash(&g),
+        gbuffer: g,
+        store_gbuffer: true,
+        basis,
+    };
+    if let Some(k) = stage.codebook {
+        let b = &mut file.basis;
+        let dim = b.degree * b.degree;
+        let scale = vq::luminance_scale(b.degree, vq::SCALE_POWER);
+        let params = LbgParams::new(k);
+        let iters = params.max_iterations.max(1) as f32;
+        let (mut cb, _) = vq::lbg_scaled(&b.data, dim, &scale, params, true, &|it, _| {
+            progress(share + (1.0 - share) * (it as f32 / iters).min(1.0))
+        })?;
+        cb.round_to_f16();
+        b.codebook = Some(cb);
+        b.data = Vec::new();
+        // Small files: the G-buffer is traced again on load.
+        file.store_gbuffer = false;
+    }
+    progress(1.0);
+    Ok(file)
+}
+
+/// The view of a stage: from the cache when a valid file is there, else computed and cached
+/// (a cache that cannot be written is not an error: the view is still returned).
+#[allow(clippy::too_many_arguments)]
+pub fn load_or_compute(
+    cache: Option<&Path>,
+    scene: &Arc<Scene>,
+    tracer: &Arc<Tracer>,
+    scene_path: &Path,
+    camera: Camera,
+    stage: &Stage,
+    cancel: Option<&AtomicBool>,
+    progress: &(dyn Fn(f32) + Sync),
+) -> Result<(View, bool)> {
+    let path = cache.map(|d| d.join(cache_name(scene, &camera, stage)));
+    if let Some(p) = path.as_ref().filter(|p| p.is_file()) {
+        // A corrupt or stale cache file is recomputed, never trusted.
+        if let Ok(file) = BasisFile::read(p)
+            && file.scene_hash == scene.hash()
+            && file.gbuffer.camera.to_array() == camera.to_array()
+            && let Ok(v) = View::from_parts(scene.clone(), tracer.clone(), file, p.clone())
+        {
+            progress(1.0);
+            return Ok((v, true));
+        }
+    }
+    let file = compute(scene, tracer, scene_path, camera, stage, cancel, progress)?;
+    let mut cached_at = PathBuf::from(scene_path);
+    if let Some(p) = &path {
+        let written = std::fs::create_dir_all(p.parent().expect("cache file has a directory"))
+            .map_err(anyhow::Error::from)
+            .and_then(|()| file.write(p).map_err(anyhow::Error::from));
+        if written.is_ok() {
+            cached_at = p.clone();
+        }
+    }
+    let v = View::from_parts(scene.clone(), tracer.clone(), file, cached_at)?;
+    Ok((v, false))
+}
+
+/// What a job reports.
+pub enum Event {
+    /// Stage `stage` of `of` is ready (`cached`: read from the cache).
+    Ready {
+        stage: usize,
+        of: usize,
+        view: Arc<View>,
+        cached: bool,
+        seconds: f64,
+    },
+    Failed(String),
+}
+
+/// A background precompute of the stages of one view.
+pub struct Job {
+    cancel: Arc<AtomicBool>,
+    progress: Arc<Mutex<(usize, f32)>>,
+    events: Receiver<Event>,
+    handle: Option<JoinHandle<()>>,
+}
+
+impl Job {
+    /// Starts the stages on a new thread; `wake` is called after each event (a repaint).
+    pub fn start(
+        scene: Arc<Scene>,
+        tracer: Arc<Tracer>,
+        scene_path: PathBuf,
+        camera: Camera,
+        stages: Vec<Stage>,
+        cache: Option<PathBuf>,
+        wake: Arc<dyn Fn() + Send + Sync>,
+    ) -> Self {
+        let cancel = Arc::new(AtomicBool::new(false));
+        let progress = Arc::new(Mutex::new((0usize, 0f32)));
+        let (tx, events): (Sender<Event>, Receiver<Event>) = channel();
+        let (c, p) = (cancel.clone(), progress.clone());
+        let handle = std::thread::Builder::new()
+            .name("precompute".into())
+            .spawn(move || {
+                let of = stages.len();
+                for (i, stage) in stages.iter().enumerate() {
+                    if c.load(Ordering::Relaxed) {
+                        return;
+                    }
+                    let t0 = std::time::Instant::now();
+                    let report = |f: f32| {
+                        if let Ok(mut g) = p.lock() {
+                            *g = (i, f);
+                        }
+                        wake();
+                    };
+                    let r = load_or_compute(
+                        cache.as_deref(),
+                        &scene,
+                        &tracer,
+                        &scene_path,
+                        camera,
+                        stage,
+                        Some(&c),
+                        &report,
+                    );
+                    let event = match r {
+                        Ok((view, cached)) => Event::Ready {
+                            stage: i,
+                            of,
+                            view: Arc::new(view),
+                            cached,
+                            seconds: t0.elapsed().as_secs_f64(),
+                        },
+                        Err(_) if c.load(Ordering::Relaxed) => return,
+                        Err(e) => Event::Failed(format!("{e:#}")),
+                    };
+                    let failed = matches!(event, Event::Failed(_));
+                    if tx.send(event).is_err() || failed {
+                        wake();
+                        return;
+                    }
+                    wake();
+                }
+            })
+            .expect("spawn the precompute thread");
+        Self {
+            cancel,
+            progress,
+            events,
+            handle: Some(handle),
+        }
+    }
+
+    /// (stage, fraction done) of the running stage.
+    pub fn progress(&self) -> (usize, f32) {
+        self.progress.lock().map(|g| *g).unwrap_or((0, 0.0))
+    }
+
+    /// The next event, if one is waiting.
+    pub fn poll(&self) -> Option<Event> {
+        self.events.try_recv().ok()
+    }
+
+    /// Waits for the next event (tests, the CLI).
+    pub fn wait(&self) -> Option<Event> {
+        self.events.recv().ok()
+    }
+
+    /// Whether the thread has ended.
+    pub fn finished(&self) -> bool {
+        self.handle.as_ref().is_none_or(|h| h.is_finished())
+    }
+}
+
+impl Drop for Job {
+    fn drop(&mut self) {
+        // Stop soon; the thread ends on its own (no join: the UI never waits for it).
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Loads a scene and its BVH, naming the file in errors.
+pub fn load_scene(path: &Path) -> Result<(Arc<Scene>, Arc<Tracer>)> {
+    let scene = Scene::load(path, 0.0)?;
+    let tracer = Tracer::new(&scene).with_context(|| format!("scene '{}'", path.display()))?;
+    Ok((Arc::new(scene), Arc::new(tracer)))
+}

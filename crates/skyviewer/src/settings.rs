@@ -1,0 +1,143 @@
+//! What the sliders set, turned into the library's lighting and shadings exactly as
+//! `skycli render` turns its flags into them, and back into that command line: an export
+//! from the viewer equals `skycli render` with [`Settings::render_args`].
+
+use anyhow::Result;
+use skycore::display::{FalseColor, auto_exposure};
+use skycore::pipeline::relight::{Image, Lighting};
+use skycore::pipeline::shading::Shading;
+use skycore::scene::Scene;
+use skycore::sky::{Sky, SkyModel, Sun};
+use skycore::sun::SunLight;
+
+/// How the picture is shown.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Exposure {
+    /// Mean surface luminance at 18% grey ([`auto_exposure`]).
+    Auto,
+    /// Fixed EV100.
+    Ev100(f64),
+}
+
+/// Tone-mapped picture or false-colour luminance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum View {
+    Picture(Exposure),
+    /// `None`: whole decades around the image ([`FalseColor::auto`]).
+    FalseColor(Option<FalseColor>),
+}
+
+/// Everything that decides one frame besides the stored basis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    pub sky: SkyModel,
+    /// Degrees above the horizon.
+    pub sun_altitude_deg: f64,
+    /// Degrees clockwise from north.
+    pub sun_azimuth_deg: f64,
+    /// Direct sun on (where the sky has a sun disc and the sun is up).
+    pub direct_sun: bool,
+    /// Degree n used to relight (1..=N of the basis).
+    pub degree: usize,
+    pub view: View,
+    /// Per scene material: `None` keeps the scene's own, else a preset.
+    pub materials: Vec<Option<Shading>>,
+}
+
+impl Settings {
+    /// Defaults for a scene whose basis has degree `n`: CIE clear sky, a 40 deg sun in the
+    /// south-west, the scene's materials, automatic exposure.
+    pub fn new(scene: &Scene, n: usize) -> Self {
+        Self {
+            sky: SkyModel::Cie(12),
+            sun_altitude_deg: 40.0,
+            sun_azimuth_deg: 225.0,
+            direct_sun: true,
+            degree: n,
+            view: View::Picture(Exposure::Auto),
+            materials: vec![None; scene.materials.len()],
+        }
+    }
+
+    /// The sky, sun and degree: the defaults of `skycli render` (default zenith luminance,
+    /// default direct normal illuminance).
+    pub fn lighting(&self) -> Result<Lighting> {
+        let sun = Sun::from_degrees(self.sun_altitude_deg, self.sun_azimuth_deg)?;
+        Ok(Lighting {
+            sky: Sky::with_default_scale(self.sky, sun)?,
+            sun: if self.direct_sun {
+                SunLight::for_sky(self.sky, sun)
+            } else {
+                None
+            },
+            degree: self.degree,
+        })
+    }
+
+    /// Shading of every scene material.
+    pub fn shadings(&self, scene: &Scene) -> Vec<Shading> {
+        scene
+            .materials
+            .iter()
+            .zip(&self.materials)
+            .map(|(m, o)| o.clone().unwrap_or_else(|| Shading::from_material(m)))
+            .collect()
+    }
+
+    /// EV100 of a picture (`None` in false colour).
+    pub fn ev100(&self, img: &Image) -> Option<f64> {
+        match self.view {
+            View::Picture(Exposure::Auto) => Some(auto_exposure(img)),
+            View::Picture(Exposure::Ev100(ev)) => Some(ev),
+            View::FalseColor(_) => None,
+        }
+    }
+
+    /// The false-colour scale of a picture (`None` when tone mapped).
+    pub fn false_color(&self, img: &Image) -> Option<FalseColor> {
+        match self.view {
+            View::FalseColor(Some(f)) => Some(f),
+            View::FalseColor(None) => Some(FalseColor::auto(img)),
+            View::Picture(_) => None,
+        }
+    }
+
+    /// The `skycli render` arguments (after `skycli render BASIS`) that give the same image.
+    pub fn render_args(&self, scene: &Scene) -> Vec<String> {
+        let mut a = vec![
+            "--sky".to_string(),
+            self.sky.to_string(),
+            "--sun-altitude".into(),
+            format!("{}", self.sun_altitude_deg),
+            "--sun-azimuth".into(),
+            format!("{}", self.sun_azimuth_deg),
+            "--degree".into(),
+            self.degree.to_string(),
+        ];
+        if !self.direct_sun {
+            a.push("--no-sun".into());
+        }
+        match self.view {
+            View::Picture(Exposure::Auto) => {}
+            View::Picture(Exposure::Ev100(ev)) => {
+                a.push("--exposure".into());
+                a.push(format!("{ev}"));
+            }
+            View::FalseColor(None) => {
+                a.push("--false-color".into());
+                a.push("auto".into());
+            }
+            View::FalseColor(Some(f)) => {
+                a.push("--false-color".into());
+                a.push(format!("{}:{}", f.min, f.max));
+            }
+        }
+        for (m, o) in scene.materials.iter().zip(&self.materials) {
+            if let Some(p) = o.as_ref().and_then(Shading::preset) {
+                a.push("--material".into());
+                a.push(format!("{}={p}", m.name));
+            }
+        }
+        a
+    }
+}

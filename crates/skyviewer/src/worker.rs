@@ -1,0 +1,145 @@
+//! The CPU half of a slider move, off the UI thread: the weight table for the new sky and the
+//! direct sun with its shadow rays ([`Relighter::weight_table`], [`Relighter::direct`]), plus
+//! the whole image when there is no GPU ([`Relighter::combine`]).
+//!
+//! One worker serves one view. It keeps its [`Relighter`] (the table layout and per-pixel
+//! interpolation) until the materials change, and always answers the newest request: requests
+//! that queued up while it worked are skipped, so a fast drag never builds a backlog.
+
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::time::Instant;
+
+use skycore::pipeline::relight::{Image, Relighter, WeightTable};
+use skycore::pipeline::shading::Shading;
+use skycore::pipeline::view::View;
+
+use crate::gpu::Recipe;
+use crate::settings::Settings;
+
+/// A frame to compute.
+#[derive(Clone, Debug)]
+pub struct Request {
+    pub id: u64,
+    pub settings: Settings,
+    /// Also combine the image on the CPU (no GPU, or an export).
+    pub cpu_image: bool,
+}
+
+/// The CPU results of one request.
+pub struct Frame {
+    pub id: u64,
+    pub settings: Settings,
+    pub table: WeightTable,
+    pub direct: Vec<[f32; 3]>,
+    /// The view's new relighting recipe, when the materials changed since the last frame
+    /// (always on the first).
+    pub recipe: Option<Recipe>,
+    pub image: Option<Image>,
+    /// Weight-table entries and distinct normals of the view.
+    pub entries: usize,
+    pub normals: usize,
+    /// Seconds: relighter setup (material change), weights, direct sun, CPU combine.
+    pub setup_s: f64,
+    pub weights_s: f64,
+    pub direct_s: f64,
+    pub combine_s: f64,
+}
+
+/// A relight worker thread of one view.
+pub struct Worker {
+    requests: Sender<Request>,
+    frames: Receiver<Result<Frame, String>>,
+}
+
+impl Worker {
+    /// Starts the worker of `view`; `wake` runs after each frame (a repaint request).
+    pub fn start(view: Arc<View>, wake: Arc<dyn Fn() + Send + Sync>) -> Self {
+        let (requests, rx) = channel::<Request>();
+        let (tx, frames) = channel();
+        std::thread::Builder::new()
+            .name("relight".into())
+            .spawn(move || {
+                let view = view;
+                let mut current: Option<(Vec<Shading>, Relighter<'_>)> = None;
+                while let Ok(mut req) = rx.recv() {
+                    // Only the newest request matters.
+                    while let Ok(newer) = rx.try_recv() {
+                        req = newer;
+                    }
+                    let r = run(&view, &mut current, req);
+                    if tx.send(r).is_err() {
+                        return;
+                    }
+                    wake();
+                }
+            })
+            .expect("spawn the relight thread");
+        Self { requests, frames }
+    }
+
+    /// Queues a request (the newest one wins).
+    pub fn request(&self, r: Request) {
+        let _ = self.requests.send(r);
+    }
+
+    /// The next finished frame, if any.
+    pub fn poll(&self) -> Option<Result<Frame, String>> {
+        self.frames.try_recv().ok()
+    }
+
+    /// Waits for the next frame (tests, benchmarks, exports).
+    pub fn wait(&self) -> Option<Result<Frame, String>> {
+        self.frames.recv().ok()
+    }
+}
+
+fn run<'v>(
+    view: &'v View,
+    current: &mut Option<(Vec<Shading>, Relighter<'v>)>,
+    req: Request,
+) -> Result<Frame, String> {
+    let t0 = Instant::now();
+    let shadings = req.settings.shadings(&view.scene);
+    let mut recipe = None;
+    if current.as_ref().is_none_or(|(s, _)| *s != shadings) {
+        let r = view.relighter(&shadings).map_err(|e| e.to_string())?;
+        recipe = Some(Recipe::of(&r));
+        *current = Some((shadings, r));
+    }
+    let relighter = &current.as_ref().expect("set above").1;
+    let setup_s = t0.elapsed().as_secs_f64();
+    let lighting = req.settings.lighting().map_err(|e| format!("{e:#}"))?;
+    let t1 = Instant::now();
+    let table = relighter
+        .weight_table(&lighting)
+        .map_err(|e| e.to_string())?;
+    let weights_s = t1.elapsed().as_secs_f64();
+    let t2 = Instant::now();
+    let direct = relighter.direct(&lighting);
+    let direct_s = t2.elapsed().as_secs_f64();
+    let t3 = Instant::now();
+    let image = if req.cpu_image {
+        Some(
+            relighter
+                .combine(&table, &direct)
+                .map_err(|e| e.to_string())?,
+        )
+    } else {
+        None
+    };
+    Ok(Frame {
+        id: req.id,
+        settings: req.settings,
+        table,
+        direct,
+        recipe,
+        image,
+        entries: relighter.entries(),
+        normals: relighter.normals(),
+        setup_s,
+        weights_s,
+        direct_s,
+        combine_s: t3.elapsed().as_secs_f64(),
+    })
+}

@@ -1,0 +1,157 @@
+//! The compute shaders against the CPU path, on whatever adapter wgpu finds (Mesa's lavapipe
+//! in CI: software Vulkan).
+
+mod common;
+
+use std::sync::Arc;
+
+use skycore::display::{FalseColor, tone_map};
+use skycore::pipeline::shading::Shading;
+use skyviewer::gpu::{DisplayMode, GpuView, headless_device};
+use skyviewer::settings::Settings;
+use skyviewer::worker::{Frame, Request, Worker};
+
+fn frame(worker: &Worker, settings: &Settings) -> Frame {
+    worker.request(Request {
+        id: 0,
+        settings: settings.clone(),
+        cpu_image: true,
+    });
+    worker.wait().unwrap().unwrap()
+}
+
+/// Largest relative difference over surface pixels and channels, against the pixel's
+/// luminance (so dark channels of a bright pixel do not dominate).
+fn max_rel(gpu: &[[f32; 4]], cpu: &skycore::pipeline::relight::Image) -> f64 {
+    let mut worst = 0f64;
+    for (i, (g, c)) in gpu.iter().zip(&cpu.rgb).enumerate() {
+        assert_eq!(g[3] > 0.5, cpu.surface[i], "surface mask of pixel {i}");
+        let l = (cpu.luminance(i) as f64).max(1e-3);
+        for ch in 0..3 {
+            worst = worst.max((g[ch] as f64 - c[ch] as f64).abs() / l);
+        }
+    }
+    worst
+}
+
+#[test]
+fn every_wgsl_file_parses_and_validates() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("src/shaders");
+    let mut seen = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "wgsl") {
+            let src = std::fs::read_to_string(&p).unwrap();
+            let module = naga::front::wgsl::parse_str(&src)
+                .unwrap_or_else(|e| panic!("{}: {}", p.display(), e.emit_to_string(&src)));
+            naga::valid::Validator::new(
+                naga::valid::ValidationFlags::all(),
+                naga::valid::Capabilities::empty(),
+            )
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{}: {e:?}", p.display()));
+            seen += 1;
+        }
+    }
+    assert!(seen >= 2, "found {seen} shaders in {}", dir.display());
+}
+
+#[test]
+fn gpu_relighting_equals_the_cpu_path_on_a_real_basis_file() {
+    let cache = common::scratch("gpu-eq");
+    let (device, queue, info) = headless_device().expect("an adapter (lavapipe in CI)");
+    eprintln!("adapter: {} ({:?})", info.name, info.backend);
+    // Quantized (read back from its .skyb) and raw; glTF materials (glossy metal facade,
+    // view-dependent corners) and a Lambert preset; full and truncated degree.
+    for k in [Some(300), None] {
+        let view = common::demo_view(&cache, 96, 80, 8, k);
+        assert!(view.path.starts_with(&cache), "read from the cache file");
+        let worker = Worker::start(view.clone(), Arc::new(|| {}));
+        let mut s = Settings::new(&view.scene, 8);
+        let mut gpu: Option<GpuView> = None;
+        let mut used_pairs = false;
+        for (alt, degree, lambert) in [(35.0, 8, false), (12.0, 5, false), (60.0, 8, true)] {
+            s.sun_altitude_deg = alt;
+            s.degree = degree;
+            s.materials =
+                vec![lambert.then_some(Shading::Lambert { albedo: 0.6 }); s.materials.len()];
+            let f = frame(&worker, &s);
+            let recipe = f.recipe.as_ref();
+            if let Some(r) = recipe {
+                used_pairs |= r.pairs.is_some();
+            }
+            let g = match gpu.as_mut() {
+                None => gpu.insert(
+                    GpuView::new(
+                        device.clone(),
+                        queue.clone(),
+                        &view.file.gbuffer,
+                        &view.file.basis,
+                        recipe.unwrap(),
+                    )
+                    .unwrap(),
+                ),
+                Some(g) => {
+                    if let Some(r) = recipe {
+                        g.set_recipe(r).unwrap();
+                    }
+                    g
+                }
+            };
+            g.relight(&f.table, &f.direct, DisplayMode::Tone { ev100: 12.0 })
+                .unwrap();
+            let cpu = f.image.unwrap();
+            let d = max_rel(&g.read_linear().unwrap(), &cpu);
+            eprintln!("k {k:?} alt {alt} n {degree} lambert {lambert}: max rel {d:.2e}");
+            assert!(d <= 1e-4, "GPU vs CPU: {d:.3e}");
+        }
+        // A codebook-only basis relights pairwise (shared codeword x entry products), on the
+        // GPU as on the CPU; raw vectors per pixel.
+        assert_eq!(
+            used_pairs,
+            k.is_some(),
+            "pairwise evaluation with codebook {k:?}"
+        );
+    }
+}
+
+#[test]
+fn display_shader_matches_the_cpu_tone_map_and_false_colour() {
+    let cache = common::scratch("gpu-display");
+    let (device, queue, _) = headless_device().unwrap();
+    let view = common::demo_view(&cache, 64, 52, 6, None);
+    let worker = Worker::start(view.clone(), Arc::new(|| {}));
+    let s = Settings::new(&view.scene, 6);
+    let f = frame(&worker, &s);
+    let mut g = GpuView::new(
+        device,
+        queue,
+        &view.file.gbuffer,
+        &view.file.basis,
+        f.recipe.as_ref().unwrap(),
+    )
+    .unwrap();
+    let img = f.image.unwrap();
+    let ev = skycore::display::auto_exposure(&img);
+    g.relight(&f.table, &f.direct, DisplayMode::Tone { ev100: ev })
+        .unwrap();
+    let shown = g.read_display().unwrap();
+    let mut worst = 0i32;
+    for (p, c) in shown.iter().zip(&img.rgb) {
+        for ch in 0..3 {
+            worst = worst.max((p[ch] as i32 - tone_map(c[ch], ev) as i32).abs());
+        }
+    }
+    assert!(worst <= 1, "tone map differs by {worst} steps");
+    let scale = FalseColor::auto(&img);
+    g.show(DisplayMode::FalseColor(scale)).unwrap();
+    let shown = g.read_display().unwrap();
+    let mut worst = 0i32;
+    for (i, p) in shown.iter().enumerate() {
+        let c = scale.color(img.luminance(i));
+        for ch in 0..3 {
+            worst = worst.max((p[ch] as i32 - c[ch] as i32).abs());
+        }
+    }
+    assert!(worst <= 1, "false colour differs by {worst} steps");
+}

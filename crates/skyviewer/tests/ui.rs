@@ -1,0 +1,183 @@
+//! The viewer's user interface, rendered headless by egui_kittest on wgpu (Mesa's lavapipe in
+//! CI): it opens on the demo scene, the sun slider changes the picture, a material switch
+//! changes only that material's pixels, and bad files open an error dialog.
+
+mod common;
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use egui::accesskit::Role;
+use egui_kittest::kittest::Queryable;
+use egui_kittest::{Harness, SnapshotOptions};
+use skyviewer::app::{App, Options, material_mask};
+
+fn options(input: PathBuf, cache: PathBuf) -> Options {
+    Options {
+        input: Some(input),
+        // Small enough for CI: a 40x32 coarse stage, then 160x128 with 500 codewords.
+        width: 160,
+        height: 128,
+        codebook: Some(500),
+        cache: Some(cache),
+        cpu_only: false,
+    }
+}
+
+fn harness(opts: Options) -> Harness<'static, App> {
+    Harness::builder()
+        .with_size(egui::vec2(1100.0, 760.0))
+        .wgpu()
+        .build_eframe(move |cc| App::new(cc, opts))
+}
+
+/// Steps the UI until the final stage shows the current settings.
+fn settle(h: &mut Harness<'static, App>) {
+    let t0 = Instant::now();
+    while !h.state().settled() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(300),
+            "viewer did not settle: {:?}, error {:?}",
+            h.state().status(),
+            h.state().error()
+        );
+        assert!(
+            h.state().error().is_none(),
+            "error: {:?}",
+            h.state().error()
+        );
+        h.step();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    // One more pass paints the settled texture.
+    h.step();
+}
+
+fn image(h: &Harness<'static, App>) -> Vec<[f32; 3]> {
+    h.state().image().expect("an image").rgb.clone()
+}
+
+#[test]
+fn opens_on_the_demo_scene_and_relights_on_the_gpu() {
+    let cache = common::scratch("ui-open");
+    let mut h = harness(options(common::demo(), cache));
+    settle(&mut h);
+    let app = h.state();
+    assert!(app.on_gpu(), "lavapipe (or a GPU) relights the frames");
+    let img = app.image().unwrap();
+    assert_eq!((img.width, img.height), (160, 128));
+    let surfaces = img.surface.iter().filter(|&&s| s).count();
+    assert!(surfaces > 10_000, "{surfaces} surface pixels");
+    // The relit picture as the UI draws it, against the stored snapshot.
+    let rect = app.picture_rect().expect("a picture is drawn");
+    let shot = h.render().expect("render the UI");
+    // The whole window, for a look when the snapshot fails.
+    let whole = std::env::temp_dir().join("skyviewer-ui-demo.png");
+    shot.save(&whole).unwrap();
+    eprintln!(
+        "window: {} ({}x{}), picture at {rect:?}",
+        whole.display(),
+        shot.width(),
+        shot.height()
+    );
+    let ppp = shot.width() as f32 / 1100.0;
+    let crop = image::imageops::crop_imm(
+        &shot,
+        (rect.left() * ppp).round() as u32,
+        (rect.top() * ppp).round() as u32,
+        (rect.width() * ppp).round() as u32,
+        (rect.height() * ppp).round() as u32,
+    )
+    .to_image();
+    egui_kittest::image_snapshot_options(
+        &crop,
+        "demo_overview",
+        &SnapshotOptions::default().threshold(2.0),
+    );
+}
+
+#[test]
+fn moving_the_sun_slider_changes_the_picture() {
+    let cache = common::scratch("ui-sun");
+    let mut h = harness(options(common::demo(), cache));
+    settle(&mut h);
+    let before = image(&h);
+    let alt0 = h.state().settings.sun_altitude_deg;
+    h.get_by_role_and_label(Role::Slider, "Sun altitude (°)")
+        .set_value_accesskit(15.0);
+    h.step();
+    assert_eq!(h.state().settings.sun_altitude_deg, 15.0, "from {alt0}");
+    settle(&mut h);
+    let after = image(&h);
+    let changed = before.iter().zip(&after).filter(|(a, b)| a != b).count();
+    assert!(
+        changed > before.len() / 2,
+        "{changed} of {} pixels changed",
+        before.len()
+    );
+}
+
+#[test]
+fn switching_a_material_changes_only_its_pixels() {
+    let cache = common::scratch("ui-material");
+    let mut h = harness(options(common::demo(), cache));
+    settle(&mut h);
+    let before = image(&h);
+    let view = h.state().view().unwrap().clone();
+    let m = view
+        .scene
+        .material_index("brick")
+        .expect("the demo has brick") as u32;
+    let mask = material_mask(&view, m);
+    assert!(
+        mask.iter().filter(|&&x| x).count() > 500,
+        "brick is in view"
+    );
+    h.get_by_role_and_label(Role::ComboBox, "brick").click();
+    h.run_steps(2);
+    h.get_by_label("aluminium").click();
+    h.run_steps(2);
+    assert!(
+        h.state().settings.materials[m as usize].is_some(),
+        "the brick preset was set"
+    );
+    settle(&mut h);
+    let after = image(&h);
+    let (mut inside, mut outside) = (0, 0);
+    for i in 0..before.len() {
+        if before[i] != after[i] {
+            if mask[i] {
+                inside += 1;
+            } else {
+                outside += 1;
+            }
+        }
+    }
+    assert_eq!(outside, 0, "pixels of other materials changed");
+    assert!(inside > 100, "only {inside} brick pixels changed");
+}
+
+#[test]
+fn bad_files_open_an_error_dialog_not_a_crash() {
+    let dir = common::scratch("ui-bad");
+    let corrupt = dir.join("corrupt.skyb");
+    std::fs::write(&corrupt, b"SKYB but not really a basis file").unwrap();
+    let broken_scene = dir.join("broken.glb");
+    std::fs::write(&broken_scene, b"glTF\x02\x00\x00\x00garbage").unwrap();
+    for (path, what) in [
+        (dir.join("missing.glb"), "no such file"),
+        (corrupt, "corrupt.skyb"),
+        (broken_scene, "broken.glb"),
+        (dir.join("notes.txt"), "no such file"),
+    ] {
+        let mut h = harness(options(path.clone(), dir.clone()));
+        h.step();
+        let err = h.state().error().map(str::to_string);
+        let err = err.unwrap_or_else(|| panic!("no error for {}", path.display()));
+        assert!(err.contains(what), "{}: {err}", path.display());
+        h.get_by_label("Error");
+        h.get_by_label("OK").click();
+        h.step();
+        assert!(h.state().error().is_none(), "the dialog closes");
+    }
+}
