@@ -55,6 +55,8 @@ fn viewer_exports_equal_skycli_render_with_the_reported_command() {
         roughness: 0.75,
     });
     s.materials[metal] = Some(Shading::Aluminium { slope: 0.2 });
+    s.zenith_luminance = Some(6500.0);
+    s.sun_illuminance = Some(72_000.0);
     cases.push(("fixed.png", s.clone()));
     cases.push(("linear.exr", s.clone()));
     s.view = View::FalseColor(Some(FalseColor::new(100.0, 100_000.0).unwrap()));

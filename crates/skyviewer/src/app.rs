@@ -42,6 +42,8 @@ pub struct Options {
     pub cache: Option<PathBuf>,
     /// Relight on the CPU even when a GPU adapter is there.
     pub cpu_only: bool,
+    /// Once the final stage shows, save a screenshot of the window here (PNG) and quit.
+    pub screenshot: Option<PathBuf>,
 }
 
 impl Options {
@@ -54,6 +56,7 @@ impl Options {
             codebook: Some(10_000),
             cache: Some(job::default_cache_dir()),
             cpu_only: false,
+            screenshot: None,
         }
     }
 }
@@ -227,6 +230,8 @@ pub struct App {
     picture_rect: Option<egui::Rect>,
     false_range: (f64, f64),
     wake: Arc<dyn Fn() + Send + Sync>,
+    /// 0: no screenshot asked yet, 1: asked, 2: saved, 3: failed.
+    screenshot_state: Arc<std::sync::atomic::AtomicU8>,
 }
 
 impl App {
@@ -277,6 +282,8 @@ impl App {
                 sun_altitude_deg: 40.0,
                 sun_azimuth_deg: 225.0,
                 direct_sun: true,
+                zenith_luminance: None,
+                sun_illuminance: None,
                 degree: 10,
                 view: Shown::Picture(Exposure::Auto),
                 materials: Vec::new(),
@@ -296,6 +303,7 @@ impl App {
             picture_rect: None,
             false_range: (100.0, 100_000.0),
             wake,
+            screenshot_state: Arc::new(std::sync::atomic::AtomicU8::new(0)),
         }
     }
 
@@ -747,6 +755,31 @@ impl App {
                     ui.selectable_value(&mut self.settings.sky, m, sky_name(m));
                 }
             });
+        optional_slider(
+            ui,
+            &mut self.settings.zenith_luminance,
+            "Automatic zenith luminance",
+            "Zenith luminance (cd/m²)",
+            (100.0, 50_000.0),
+            skycore::sky::default_zenith_luminance(
+                self.settings.sky,
+                skycore::sky::Sun::from_degrees(
+                    self.settings.sun_altitude_deg.clamp(-90.0, 90.0),
+                    self.settings.sun_azimuth_deg,
+                )
+                .unwrap_or(skycore::sky::Sun::new(0.7, 3.9).expect("valid")),
+            ),
+        );
+        if self.settings.direct_sun {
+            optional_slider(
+                ui,
+                &mut self.settings.sun_illuminance,
+                "Automatic sun illuminance",
+                "Direct normal illuminance (lux)",
+                (1_000.0, 150_000.0),
+                100_000.0,
+            );
+        }
         let max_n = self.view.as_ref().map_or(1, |v| v.file.basis.degree);
         ui.add(
             egui::Slider::new(&mut self.settings.degree, 1..=max_n.max(1))
@@ -1075,6 +1108,40 @@ impl App {
         });
     }
 
+    /// `--screenshot`: once settled, saves the window and closes it (exit status 1 through
+    /// the error path when it cannot).
+    fn screenshot(&mut self, ctx: &egui::Context) {
+        use std::sync::atomic::Ordering;
+        let Some(path) = self.opts.screenshot.clone() else {
+            return;
+        };
+        match self.screenshot_state.load(Ordering::Relaxed) {
+            0 if self.settled() || self.error.is_some() => {
+                self.screenshot_state.store(1, Ordering::Relaxed);
+                let (state, ctx2) = (self.screenshot_state.clone(), ctx.clone());
+                ctx.request_screenshot(move |img| {
+                    let rgb: Vec<[u8; 3]> =
+                        img.pixels.iter().map(|c| [c.r(), c.g(), c.b()]).collect();
+                    let ok = skycore::io::image::write_png(&path, img.size[0], img.size[1], &rgb);
+                    if let Err(e) = &ok {
+                        eprintln!("skyviewer: screenshot: {e}");
+                    }
+                    state.store(if ok.is_ok() { 2 } else { 3 }, Ordering::Relaxed);
+                    ctx2.request_repaint();
+                });
+            }
+            2 | 3 => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
+            _ => ctx.request_repaint_after(std::time::Duration::from_millis(50)),
+        }
+    }
+
+    /// Whether a `--screenshot` was saved.
+    pub fn screenshot_saved(&self) -> bool {
+        self.screenshot_state
+            .load(std::sync::atomic::Ordering::Relaxed)
+            == 2
+    }
+
     fn advance_clock(&mut self, ctx: &egui::Context) {
         if !self.clock.enabled {
             self.clock.playing = false;
@@ -1095,6 +1162,30 @@ impl App {
                 self.error = Some(format!("{e:#}"));
             }
         }
+    }
+}
+
+/// A checkbox "automatic" and, when off, a logarithmic slider for the value.
+fn optional_slider(
+    ui: &mut egui::Ui,
+    value: &mut Option<f64>,
+    auto_label: &str,
+    label: &str,
+    range: (f64, f64),
+    fallback: f64,
+) {
+    let mut auto = value.is_none();
+    ui.checkbox(&mut auto, auto_label);
+    if auto {
+        *value = None;
+    } else {
+        let mut v = value.unwrap_or(fallback.clamp(range.0, range.1));
+        ui.add(
+            egui::Slider::new(&mut v, range.0..=range.1)
+                .logarithmic(true)
+                .text(label),
+        );
+        *value = Some(v);
     }
 }
 
@@ -1181,6 +1272,7 @@ impl eframe::App for App {
             });
         egui::CentralPanel::default_margins().show(ui, |ui| self.picture(ui));
         self.error_dialog(&ctx);
+        self.screenshot(&ctx);
         // Keep polling while background work runs.
         if self.in_flight.is_some() || self.job.as_ref().is_some_and(|j| !j.finished()) {
             ctx.request_repaint_after(std::time::Duration::from_millis(30));

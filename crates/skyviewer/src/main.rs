@@ -36,6 +36,9 @@ struct Args {
     /// Relight on the CPU even when a GPU adapter is available.
     #[arg(long)]
     cpu: bool,
+    /// Save a screenshot of the window (PNG) once the full-quality view shows, then quit.
+    #[arg(long, value_name = "PNG")]
+    screenshot: Option<PathBuf>,
     /// Measure slider moves (CPU weights + sun, GPU passes, CPU path) without a window and
     /// print the numbers; repeats each measurement this many times.
     #[arg(long, value_name = "REPEATS")]
@@ -75,6 +78,7 @@ fn options(a: &Args) -> anyhow::Result<Options> {
             )
         },
         cpu_only: a.cpu,
+        screenshot: a.screenshot.clone(),
     })
 }
 
@@ -122,12 +126,17 @@ fn main() -> ExitCode {
         },
         ..Default::default()
     };
+    let shot = opts.screenshot.clone();
     let result = eframe::run_native(
         "skylight",
         native,
         Box::new(move |cc| Ok(Box::new(App::new(cc, opts)))),
     );
     match result {
+        Ok(()) if shot.as_ref().is_some_and(|p| !p.is_file()) => {
+            eprintln!("skyviewer: no screenshot was saved");
+            ExitCode::FAILURE
+        }
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("skyviewer: cannot open a window: {e}");

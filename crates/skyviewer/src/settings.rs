@@ -37,6 +37,11 @@ pub struct Settings {
     pub sun_azimuth_deg: f64,
     /// Direct sun on (where the sky has a sun disc and the sun is up).
     pub direct_sun: bool,
+    /// Zenith luminance in cd/m^2 (`None`: [`skycore::sky::default_zenith_luminance`]).
+    pub zenith_luminance: Option<f64>,
+    /// Direct normal illuminance of the sun in lux (`None`: [`skycore::sun`]'s clear
+    /// atmosphere).
+    pub sun_illuminance: Option<f64>,
     /// Degree n used to relight (1..=N of the basis).
     pub degree: usize,
     pub view: View,
@@ -53,23 +58,37 @@ impl Settings {
             sun_altitude_deg: 40.0,
             sun_azimuth_deg: 225.0,
             direct_sun: true,
+            zenith_luminance: None,
+            sun_illuminance: None,
             degree: n,
             view: View::Picture(Exposure::Auto),
             materials: vec![None; scene.materials.len()],
         }
     }
 
-    /// The sky, sun and degree: the defaults of `skycli render` (default zenith luminance,
-    /// default direct normal illuminance).
+    /// The sky, sun and degree, as `skycli render` makes them from the same flags.
     pub fn lighting(&self) -> Result<Lighting> {
         let sun = Sun::from_degrees(self.sun_altitude_deg, self.sun_azimuth_deg)?;
+        let sky = match self.zenith_luminance {
+            Some(lz) => Sky::new(self.sky, sun, lz)?,
+            None => Sky::with_default_scale(self.sky, sun)?,
+        };
+        let sun_light = match (self.direct_sun, self.sun_illuminance) {
+            (false, _) => None,
+            (true, None) => SunLight::for_sky(self.sky, sun),
+            (true, Some(e)) => {
+                if !(e.is_finite() && (0.0..=200_000.0).contains(&e)) {
+                    anyhow::bail!("sun illuminance {e} lux is invalid: between 0 and 200000");
+                }
+                (sun.altitude > 0.0).then_some(SunLight {
+                    sun,
+                    illuminance: e,
+                })
+            }
+        };
         Ok(Lighting {
-            sky: Sky::with_default_scale(self.sky, sun)?,
-            sun: if self.direct_sun {
-                SunLight::for_sky(self.sky, sun)
-            } else {
-                None
-            },
+            sky,
+            sun: sun_light,
             degree: self.degree,
         })
     }
@@ -116,6 +135,14 @@ impl Settings {
         ];
         if !self.direct_sun {
             a.push("--no-sun".into());
+        }
+        if let Some(lz) = self.zenith_luminance {
+            a.push("--zenith-luminance".into());
+            a.push(format!("{lz}"));
+        }
+        if let (true, Some(e)) = (self.direct_sun, self.sun_illuminance) {
+            a.push("--sun-illuminance".into());
+            a.push(format!("{e}"));
         }
         match self.view {
             View::Picture(Exposure::Auto) => {}

@@ -21,6 +21,7 @@ fn options(input: PathBuf, cache: PathBuf) -> Options {
         codebook: Some(500),
         cache: Some(cache),
         cpu_only: false,
+        screenshot: None,
     }
 }
 
