@@ -101,7 +101,7 @@ pub fn run(opts: &Options, repeats: usize) -> Result<()> {
             )?),
             None => None,
         };
-        let (mut w, mut dsun, mut comb, mut g) = (vec![], vec![], vec![], vec![]);
+        let (mut w, mut dsun, mut comb, mut g, mut pass) = (vec![], vec![], vec![], vec![], vec![]);
         for r in 0..repeats {
             for k in 0..10 {
                 s.sun_altitude_deg = 8.0 + 7.0 * k as f64;
@@ -119,6 +119,7 @@ pub fn run(opts: &Options, repeats: usize) -> Result<()> {
                 if let Some(gv) = gv.as_mut() {
                     let ev = skycore::display::auto_exposure(&img);
                     g.push(gv.relight(&table, &direct, DisplayMode::Tone { ev100: ev })?);
+                    pass.extend(gv.last_pass_seconds());
                 }
             }
         }
@@ -147,6 +148,11 @@ pub fn run(opts: &Options, repeats: usize) -> Result<()> {
                 ms(&w) + ms(&dsun) + ms(&g),
                 gv.bytes().total() as f64 / 1e6
             );
+            if pass.is_empty() {
+                println!("  compute pass alone: no timestamp queries on this device");
+            } else {
+                println!("  compute pass alone (GPU timestamps): {:.2} ms", ms(&pass));
+            }
         }
     }
     Ok(())

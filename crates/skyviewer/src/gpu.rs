@@ -145,9 +145,12 @@ pub fn headless_device() -> Result<(wgpu::Device, wgpu::Queue, wgpu::AdapterInfo
     {
         bail!("GPU adapter '{}' has no compute shaders", info.name);
     }
+    // Timestamps (for the benchmark's compute-pass time) where the adapter has them.
+    let required_features = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
     let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
         label: Some("skyviewer compute"),
         required_limits: adapter.limits(),
+        required_features,
         ..Default::default()
     }))
     .with_context(|| format!("cannot open GPU adapter '{}'", info.name))?;
@@ -196,6 +199,47 @@ pub struct GpuView {
     display_pipeline: wgpu::ComputePipeline,
     relight_bind: wgpu::BindGroup,
     display_bind: wgpu::BindGroup,
+    /// Begin/end timestamps of the compute pass, where the device has them.
+    timer: Option<Timer>,
+    last_pass_s: Option<f64>,
+}
+
+struct Timer {
+    queries: wgpu::QuerySet,
+    resolve: wgpu::Buffer,
+    read: wgpu::Buffer,
+}
+
+impl Timer {
+    fn new(device: &wgpu::Device) -> Option<Self> {
+        if !device.features().contains(wgpu::Features::TIMESTAMP_QUERY) {
+            return None;
+        }
+        let queries = device.create_query_set(&wgpu::QuerySetDescriptor {
+            label: Some("relight timestamps"),
+            ty: wgpu::QueryType::Timestamp,
+            count: 2,
+        });
+        let buf = |label: &str, usage| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: 16,
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        Some(Self {
+            queries,
+            resolve: buf(
+                "timestamps",
+                wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+            ),
+            read: buf(
+                "timestamps read",
+                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            ),
+        })
+    }
 }
 
 fn storage(
@@ -493,6 +537,7 @@ impl GpuView {
         if let Some(e) = pollster::block_on(scope.pop()) {
             bail!("cannot set up the GPU relighting: {e}");
         }
+        let timer = Timer::new(&device);
         Ok(Self {
             device,
             queue,
@@ -520,6 +565,8 @@ impl GpuView {
             display_pipeline,
             relight_bind,
             display_bind,
+            timer,
+            last_pass_s: None,
         })
     }
 
@@ -670,7 +717,14 @@ impl GpuView {
         {
             let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("relight"),
-                timestamp_writes: None,
+                timestamp_writes: self
+                    .timer
+                    .as_ref()
+                    .map(|t| wgpu::ComputePassTimestampWrites {
+                        query_set: &t.queries,
+                        beginning_of_pass_write_index: Some(0),
+                        end_of_pass_write_index: Some(1),
+                    }),
             });
             pass.set_bind_group(0, &self.relight_bind, &[]);
             if self.use_pairs && self.pair_count > 0 {
@@ -685,9 +739,40 @@ impl GpuView {
             pass.set_bind_group(0, &self.display_bind, &[]);
             pass.dispatch_workgroups(self.width.div_ceil(8), self.height.div_ceil(8), 1);
         }
+        if let Some(t) = &self.timer {
+            enc.resolve_query_set(&t.queries, 0..2, &t.resolve, 0);
+            enc.copy_buffer_to_buffer(&t.resolve, 0, &t.read, 0, 16);
+        }
         self.queue.submit([enc.finish()]);
         self.wait()?;
-        Ok(t0.elapsed().as_secs_f64())
+        let total = t0.elapsed().as_secs_f64();
+        self.last_pass_s = self.read_timer();
+        Ok(total)
+    }
+
+    fn read_timer(&self) -> Option<f64> {
+        let t = self.timer.as_ref()?;
+        let slice = t.read.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.wait().ok()?;
+        rx.recv().ok()?.ok()?;
+        let ticks: [u64; 2] = {
+            let v = slice.get_mapped_range().ok()?;
+            let b: &[u64] = bytemuck::cast_slice(&v);
+            [b[0], b[1]]
+        };
+        t.read.unmap();
+        let period = self.queue.get_timestamp_period() as f64;
+        Some(ticks[1].saturating_sub(ticks[0]) as f64 * period * 1e-9)
+    }
+
+    /// Seconds the last relight's compute pass (pair products, relight, display) took on the
+    /// GPU by its timestamps; `None` where the device has no timestamp queries.
+    pub fn last_pass_seconds(&self) -> Option<f64> {
+        self.last_pass_s
     }
 
     fn write_display(&self, mode: DisplayMode) {
