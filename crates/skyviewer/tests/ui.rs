@@ -182,3 +182,25 @@ fn bad_files_open_an_error_dialog_not_a_crash() {
         assert!(h.state().error().is_none(), "the dialog closes");
     }
 }
+
+#[test]
+fn the_cpu_path_shows_the_same_picture_as_the_gpu() {
+    let cache = common::scratch("ui-cpu");
+    let mut gpu = harness(options(common::demo(), cache.clone()));
+    settle(&mut gpu);
+    let mut opts = options(common::demo(), cache);
+    opts.cpu_only = true;
+    let mut cpu = harness(opts);
+    settle(&mut cpu);
+    assert!(gpu.state().on_gpu() && !cpu.state().on_gpu());
+    let (a, b) = (gpu.state().image().unwrap(), cpu.state().image().unwrap());
+    assert_eq!(a.surface, b.surface);
+    let mut worst = 0f64;
+    for i in 0..a.rgb.len() {
+        let l = (b.luminance(i) as f64).max(1e-3);
+        for ch in 0..3 {
+            worst = worst.max((a.rgb[i][ch] as f64 - b.rgb[i][ch] as f64).abs() / l);
+        }
+    }
+    assert!(worst <= 1e-4, "GPU vs CPU picture: {worst:.3e}");
+}
