@@ -199,3 +199,104 @@ fn ringing_below_zero_is_clamped() {
         "expected the series to ring below zero at some degree"
     );
 }
+
+/// The extremes sweep: every sky type x sun altitude -10..90 x every material preset's BRDF
+/// terms x roughness 0..1 x degree 1..64, at a roof point under a north wall (partial
+/// visibility) and on open ground, viewed along the normal and at grazing: every weight and
+/// every raw sky-light value is finite, the clamped value is >= 0, and negative raw values
+/// (truncation ringing) stay within the documented bound: 0.19 of the open-sky value for
+/// N >= 4, 0.49 below (numerics.md, "Ringing").
+#[test]
+fn extremes_sweep_skies_suns_presets_roughness_and_degrees() {
+    use rayon::prelude::*;
+    use skycore::pipeline::shading::Shading;
+    let mut shadings = vec![
+        Shading::Lambert { albedo: 0.0 },
+        Shading::Lambert { albedo: 1.0 },
+        Shading::Aluminium { slope: 0.02 },
+        Shading::Aluminium { slope: 0.5 },
+        Shading::GltfColor {
+            base: [1.0, 0.0, 0.5],
+            metallic: 0.5,
+            roughness: 0.3,
+        },
+    ];
+    for r in [0.0, 0.001, 0.1, 0.5, 1.0] {
+        for m in [0.0, 1.0] {
+            shadings.push(Shading::GltfGrey {
+                base: 1.0,
+                metallic: m,
+                roughness: r,
+            });
+        }
+    }
+    let terms: Vec<Brdf> = shadings.iter().flat_map(|s| s.terms().unwrap()).collect();
+    let suns = [
+        -10.0, -6.0, -0.5, 0.0, 0.5, 5.0, 20.0, 45.0, 70.0, 89.9, 90.0,
+    ];
+    let mut cases = Vec::new();
+    for n in [1usize, 2, 3, 4, 8, 16, 32, 64] {
+        let heavy = n >= 32;
+        for m in all_models() {
+            if heavy
+                && !matches!(
+                    m,
+                    SkyModel::Cie(1) | SkyModel::Cie(12) | SkyModel::Cie(15) | SkyModel::Uniform
+                )
+            {
+                continue;
+            }
+            for &alt in &suns {
+                if heavy && ![-10.0, 0.0, 45.0, 90.0].contains(&alt) {
+                    continue;
+                }
+                for t in 0..terms.len() {
+                    cases.push((n, m, alt, t));
+                }
+            }
+        }
+    }
+    let roof = roof_under_north_wall(60.0, 0.0);
+    let ground = Point::open(DVec3::Y, dir_deg(30.0, 10.0));
+    let grazing = Point::open(DVec3::Y, dir_deg(0.01, 250.0));
+    let points = [&roof, &ground, &grazing];
+    let vis: Vec<_> = points.iter().map(|p| p.visibility(32)).collect();
+    let open_vis = Point::open(DVec3::Y, DVec3::Y).visibility(32);
+    let worst = cases
+        .par_iter()
+        .map(|&(n, model, alt, t)| {
+            let s = Sky::with_default_scale(model, Sun::from_degrees(alt, 200.0).unwrap()).unwrap();
+            let brdf = &terms[t];
+            let open_b = basis_vector(&open_vis, n).unwrap();
+            let mut worst_neg = 0f64;
+            for (p, v) in points.iter().zip(&vis) {
+                let w = compute(&Integrand::new(p.frame(), p.view, &s, brdf), n, None)
+                    .unwrap_or_else(|e| panic!("{model} {alt} {brdf:?} N {n}: {e}"));
+                assert!(
+                    w.values.iter().all(|x| x.is_finite()),
+                    "weights: {model} sun {alt} {brdf:?} N {n}"
+                );
+                let b = basis_vector(v, n).unwrap();
+                let raw = dot(&w.values, &b);
+                let open = dot(&w.values, &open_b).abs();
+                assert!(raw.is_finite(), "raw: {model} sun {alt} {brdf:?} N {n}");
+                let clamped = sky_luminance(&w.values, &b);
+                assert!(clamped.is_finite() && clamped >= 0.0);
+                if raw < 0.0 && open > 0.0 {
+                    worst_neg = f64::max(worst_neg, -raw / open);
+                    let bound = if n >= 4 { 0.19 } else { 0.49 };
+                    assert!(
+                        -raw <= bound * open + 1e-9,
+                        "ringing {:.3} of the open-sky value: {model} sun {alt} {brdf:?} N {n}",
+                        -raw / open
+                    );
+                }
+            }
+            worst_neg
+        })
+        .reduce(|| 0.0, f64::max);
+    eprintln!(
+        "{} cases, worst negative raw value {worst:.3} of the open-sky value",
+        cases.len()
+    );
+}

@@ -48,13 +48,13 @@ pub struct ViewArgs {
     #[arg(long, allow_hyphen_values = true, requires = "eye")]
     pub target: Option<String>,
     /// Vertical field of view, degrees (with --eye/--target).
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 60.0, allow_hyphen_values = true)]
     pub fov: f64,
     /// Image width, pixels.
-    #[arg(long, default_value_t = 512)]
+    #[arg(long, default_value_t = 512, allow_hyphen_values = true)]
     pub width: usize,
     /// Image height, pixels.
-    #[arg(long, default_value_t = 420)]
+    #[arg(long, default_value_t = 420, allow_hyphen_values = true)]
     pub height: usize,
     /// Azimuth of true north, degrees clockwise from the model's -Z axis seen from above.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
@@ -70,11 +70,11 @@ pub struct VisibilityArgs {
     pub lines: LineArg,
     /// March samples along each line with --lines rays (features narrower than 180/steps
     /// degrees may be missed).
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = 64, allow_hyphen_values = true)]
     pub march_steps: usize,
     /// Band sampling: sections interpolated between lines at band edges over this many strips
     /// per band; 0 = one line at each band centre (the seed's band sources).
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, allow_hyphen_values = true)]
     pub strips: usize,
 }
 
@@ -119,22 +119,22 @@ pub struct PrecomputeArgs {
     #[command(flatten)]
     pub view: ViewArgs,
     /// Fourier degree N (N^2 basis luminances per pixel).
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, allow_hyphen_values = true)]
     pub degree: usize,
     /// Number of band sources.
-    #[arg(long, default_value_t = 32)]
+    #[arg(long, default_value_t = 32, allow_hyphen_values = true)]
     pub bands: usize,
     #[command(flatten)]
     pub visibility: VisibilityArgs,
     /// Snap normals to a grid of this spacing (degrees) so that curved or decimated meshes
     /// share weight entries (0: exact normals; axis-aligned normals always stay exact).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub normal_tolerance: f64,
     /// Refuse bases larger than this many GiB.
-    #[arg(long, default_value_t = 8.0)]
+    #[arg(long, default_value_t = 8.0, allow_hyphen_values = true)]
     pub max_memory_gb: f64,
     /// Vector-quantize the basis into K codewords (LBG) and store the codebook.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub codebook: Option<usize>,
     #[command(flatten)]
     pub vq: CodebookArgs,
@@ -150,7 +150,7 @@ pub struct PrecomputeArgs {
 #[derive(Args, Debug, Clone)]
 pub struct CodebookArgs {
     /// Exponent p of the quantization metric's weights (l m)^-p (0: the seed's Euclidean).
-    #[arg(long, default_value_t = skycore::vq::SCALE_POWER)]
+    #[arg(long, default_value_t = skycore::vq::SCALE_POWER, allow_hyphen_values = true)]
     pub metric_power: f32,
     /// Keep the raw basis (and the G-buffer) in the file too.
     #[arg(long)]
@@ -166,11 +166,11 @@ pub struct QuantizeArgs {
     /// Basis file with raw vectors.
     pub basis: PathBuf,
     /// Codebook size K.
-    #[arg(long, conflicts_with = "pca")]
+    #[arg(long, conflicts_with = "pca", allow_hyphen_values = true)]
     pub codebook: Option<usize>,
     /// Instead of VQ: project the raw basis on P principal components (kept raw, for
     /// comparing errors at equal memory).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub pca: Option<usize>,
     #[command(flatten)]
     pub vq: CodebookArgs,
@@ -192,7 +192,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub scene: Option<PathBuf>,
     /// Degree n to relight with (at most the basis's N; default N).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub degree: Option<usize>,
     /// Relight from the raw vectors even when the file holds a codebook too.
     #[arg(long)]
@@ -221,13 +221,13 @@ pub struct ReferenceArgs {
     #[command(flatten)]
     pub light: LightArgs,
     /// Polar samples K of the hemisphere grid (2 K^2 rays per pixel).
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = 64, allow_hyphen_values = true)]
     pub samples: usize,
     /// Samples per dimension of narrow glossy lobes.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = 64, allow_hyphen_values = true)]
     pub lobe_samples: usize,
     /// Sub-cells per dimension of grid cells on a visibility or horizon edge.
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = 8, allow_hyphen_values = true)]
     pub refine: usize,
     /// PNG exposure EV100 (default: automatic).
     #[arg(long, allow_hyphen_values = true)]
@@ -250,10 +250,10 @@ pub struct CompareArgs {
     #[arg(long)]
     pub heatmap: Option<PathBuf>,
     /// Relative error (percent) shown as full scale in the heat map.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, allow_hyphen_values = true)]
     pub heatmap_scale: f64,
     /// Lit pixels are those of B at least this fraction of B's mean surface luminance.
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = 0.01, allow_hyphen_values = true)]
     pub floor: f64,
 }
 
@@ -275,19 +275,19 @@ pub struct SensorsArgs {
     /// Azimuth of true north, degrees clockwise from the model's -Z axis.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub north_deg: f64,
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, default_value_t = 16, allow_hyphen_values = true)]
     pub degree: usize,
-    #[arg(long, default_value_t = 32)]
+    #[arg(long, default_value_t = 32, allow_hyphen_values = true)]
     pub bands: usize,
     #[command(flatten)]
     pub visibility: VisibilityArgs,
     #[arg(long, value_enum, default_value_t = SensorMethod::Basis)]
     pub method: SensorMethod,
     /// Polar samples K of the reference's hemisphere grid.
-    #[arg(long, default_value_t = 128)]
+    #[arg(long, default_value_t = 128, allow_hyphen_values = true)]
     pub samples: usize,
     /// Sub-cells per dimension of reference cells on an edge.
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = 8, allow_hyphen_values = true)]
     pub refine: usize,
     /// Output CSV.
     #[arg(short, long)]
@@ -325,19 +325,19 @@ pub struct PointArgs {
     #[arg(long, default_value = "lambert:0.6")]
     pub brdf: String,
     /// Wavelength in nm (used by aluminium's complex index).
-    #[arg(long, default_value_t = 675.0)]
+    #[arg(long, default_value_t = 675.0, allow_hyphen_values = true)]
     pub wavelength: f64,
     /// Degrees N to evaluate, comma separated.
     #[arg(long, default_value = "4,10,16,32")]
     pub degree: String,
     /// Weight grid M (default: the documented rule from N and the lobe width).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub grid: Option<usize>,
     /// Number of band sources.
-    #[arg(long, default_value_t = 32)]
+    #[arg(long, default_value_t = 32, allow_hyphen_values = true)]
     pub bands: usize,
     /// An occluding wall: the horizon is blocked below this elevation (degrees) over the
     /// azimuths facing the normal, as a street canyon would (0: open sky).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub canyon_deg: f64,
 }

@@ -101,7 +101,8 @@ pub fn shadings(scene: &Scene, overrides: &[String]) -> Result<Vec<Shading>> {
                 names.join(", ")
             )
         })?;
-        out[i] = Shading::parse_preset(preset.trim())?;
+        out[i] =
+            Shading::parse_preset(preset.trim()).with_context(|| format!("--material '{o}'"))?;
     }
     Ok(out)
 }

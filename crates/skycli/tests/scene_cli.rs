@@ -513,16 +513,33 @@ fn quantized_bases_render_and_bad_codebooks_are_refused() {
 
 #[test]
 fn a_killed_precompute_never_leaves_a_file_that_loads() {
-    // Kill a precompute at spread-out moments (during loading, tracing, writing); the target
-    // path either does not exist or holds a complete basis that reads back.
+    // Kill a precompute at random moments over its whole run (loading, tracing, the basis,
+    // writing): the target path either does not exist or holds a complete basis that reads
+    // back. The moments come from a seed printed here (set SKYLIGHT_KILL_SEED to replay),
+    // plus the two ends, 0 ms and past the finish.
     let d = scratch("kill");
     let demo = asset("demo.glb");
     let out = d.join("k.skyb");
     let mut outcomes = (0, 0);
-    for (i, delay_ms) in [0u64, 5, 20, 60, 120, 200, 300, 450, 700, 1000]
-        .iter()
-        .enumerate()
-    {
+    let seed: u64 = std::env::var("SKYLIGHT_KILL_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(1, |t| t.as_nanos() as u64)
+        });
+    eprintln!("kill moments from SKYLIGHT_KILL_SEED={seed}");
+    let mut state = seed | 1;
+    let mut delays = vec![0u64, 1500];
+    for _ in 0..10 {
+        // xorshift64*: uniform in 0..1200 ms.
+        state ^= state >> 12;
+        state ^= state << 25;
+        state ^= state >> 27;
+        delays.push(state.wrapping_mul(0x2545_F491_4F6C_DD1D) % 1200);
+    }
+    for (i, delay_ms) in delays.iter().enumerate() {
         let _ = std::fs::remove_file(&out);
         let mut child = Command::new(env!("CARGO_BIN_EXE_skycli"))
             .args([

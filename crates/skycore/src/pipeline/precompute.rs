@@ -284,6 +284,12 @@ pub fn precompute_cancellable(
     cancel: Option<&AtomicBool>,
 ) -> Result<BasisImage> {
     params.check(gbuffer.surfaces.len())?;
+    if gbuffer.surfaces.is_empty() {
+        return Err(Error::Input(format!(
+            "the {}x{} view shows no surface (every pixel sees the sky or nothing): aim the camera at the scene",
+            gbuffer.width, gbuffer.height
+        )));
+    }
     let layout = BandLayout::uniform(params.bands)?;
     let n = params.degree;
     let k = n * n;

@@ -17,6 +17,45 @@ use gltf::image::Format;
 use super::{Camera, Material, NamedCamera, Scene, Texture, north_rotation};
 use crate::{Error, Result};
 
+/// Checks what the `gltf` crate trusts without checking: every mesh primitive's attributes
+/// and indices must name existing accessors (gltf-json 1.4.1's validation panics otherwise;
+/// found by the `fuzz/` target `scene_bytes`), and every accessor's count must be at least 1
+/// (its reader computes `count - 1`; found by the bad-input suite). Unparseable input passes
+/// through, for the crate's own error message.
+fn precheck(bytes: &[u8]) -> std::result::Result<(), String> {
+    let Ok(g) = gltf::Gltf::from_slice_without_validation(bytes) else {
+        return Ok(());
+    };
+    let root = g.as_json();
+    let n = root.accessors.len();
+    // gltf 1.4.1 computes `count - 1` and `stride * (count - 1)` unchecked when reading.
+    for (i, a) in root.accessors.iter().enumerate() {
+        let count = a.count.0;
+        if count == 0 || count > 1 << 31 {
+            return Err(format!(
+                "accessor {i} has count {count} (it must be between 1 and 2^31)"
+            ));
+        }
+    }
+    for (mi, mesh) in root.meshes.iter().enumerate() {
+        for (pi, prim) in mesh.primitives.iter().enumerate() {
+            let refs = prim
+                .attributes
+                .values()
+                .chain(prim.indices.iter())
+                .map(|a| a.value());
+            for a in refs {
+                if a >= n {
+                    return Err(format!(
+                        "mesh {mi} primitive {pi} refers to accessor {a}, but the file has {n}"
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 impl Scene {
     /// Loads a glTF scene and rotates it so that its north (`north_deg` clockwise from its -Z
     /// axis, seen from above) becomes the scene frame's -Z.
@@ -34,9 +73,43 @@ impl Scene {
         if !path.is_file() {
             return Err(fail("no such file".into()));
         }
+        let bytes = std::fs::read(path).map_err(|e| fail(format!("cannot read it: {e}")))?;
+        precheck(&bytes).map_err(|r| fail(format!("cannot read it as glTF: {r}")))?;
         let (doc, buffers, images) =
             gltf::import(path).map_err(|e| fail(format!("cannot read it as glTF: {e}")))?;
+        Self::from_document(&doc, &buffers, &images, &name, north_deg)
+    }
 
+    /// A scene from the bytes of a `.glb` or a `.gltf` with embedded (data URI) buffers;
+    /// `name` names it in errors. External files cannot be resolved from bytes alone.
+    pub fn from_slice(bytes: &[u8], name: &str, north_deg: f64) -> Result<Self> {
+        let fail = |reason: String| Error::Scene {
+            path: name.to_string(),
+            reason,
+        };
+        if !north_deg.is_finite() {
+            return Err(fail(format!(
+                "north angle {north_deg} is not a finite number"
+            )));
+        }
+        precheck(bytes).map_err(|r| fail(format!("cannot read it as glTF: {r}")))?;
+        let (doc, buffers, images) =
+            gltf::import_slice(bytes).map_err(|e| fail(format!("cannot read it as glTF: {e}")))?;
+        Self::from_document(&doc, &buffers, &images, name, north_deg)
+    }
+
+    fn from_document(
+        doc: &gltf::Document,
+        buffers: &[gltf::buffer::Data],
+        images: &[gltf::image::Data],
+        name: &str,
+        north_deg: f64,
+    ) -> Result<Self> {
+        let name = name.to_string();
+        let fail = |reason: String| Error::Scene {
+            path: name.clone(),
+            reason,
+        };
         let rot = north_rotation(north_deg);
         let root = Mat4::from_mat3(DMat3::as_mat3(&rot));
 
@@ -100,7 +173,7 @@ impl Scene {
             let m = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
             if let Some(mesh) = node.mesh() {
                 for prim in mesh.primitives() {
-                    add_primitive(&mut scene, &prim, &buffers, m, default_material).map_err(
+                    add_primitive(&mut scene, &prim, buffers, m, default_material).map_err(
                         |r| {
                             fail(format!(
                                 "mesh {} primitive {}: {r}",

@@ -1,0 +1,46 @@
+//! Inputs the fuzzers (`fuzz/`) found crashing, kept as regression tests: each must now give
+//! an error that names the input, not a panic.
+
+use std::path::Path;
+
+use skycore::scene::Scene;
+
+fn input(name: &str) -> Vec<u8> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fuzz_regressions")
+        .join(name);
+    std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn glb_whose_position_accessor_does_not_exist() {
+    // The JSON's "accessors" key is corrupted, so POSITION names accessor 0 of none: gltf-json
+    // 1.4.1's validation indexed it unchecked and panicked.
+    let bytes = input("scene-accessor-out-of-range.glb");
+    let err = Scene::from_slice(&bytes, "crash.glb", 0.0)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("crash.glb") && err.contains("accessor"),
+        "{err}"
+    );
+    // And from a file, as the CLI loads it.
+    let dir = std::env::temp_dir().join(format!("skycore-fuzz-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("crash.glb");
+    std::fs::write(&path, &bytes).unwrap();
+    let err = Scene::load(&path, 0.0).unwrap_err().to_string();
+    assert!(err.contains("accessor"), "{err}");
+}
+
+#[test]
+fn large_mutated_coordinates_build_a_bvh_without_tripping_its_validation() {
+    // The demo with its vertex bytes mutated: coordinates of ~1e3 and more, where obvhs 0.4's
+    // debug self-validation (absolute tolerance 1e-5) failed on a sound BVH. Debug builds now
+    // skip that validation for obvhs (workspace Cargo.toml); loading must give a scene and a
+    // BVH or an error, never a panic.
+    let bytes = input("scene-bvh-validation-tolerance.glb");
+    if let Ok(scene) = Scene::from_slice(&bytes, "mutated.glb", 0.0) {
+        let _ = skycore::scene::Tracer::new(&scene);
+    }
+}
