@@ -33,6 +33,42 @@ pub enum Command {
     Sensors(SensorsArgs),
     /// Write the bundled demo scene (assets/demo.glb) from its generator.
     MakeDemo(MakeDemoArgs),
+    /// The sun's position for a place, date and local time (NREL SPA).
+    Sun(SunArgs),
+}
+
+/// A place and a local clock time (instead of sun angles).
+#[derive(Args, Debug, Clone)]
+pub struct ClockArgs {
+    /// Latitude, degrees north (-90..90).
+    #[arg(long, allow_hyphen_values = true, requires_all = ["lon", "date", "time"])]
+    pub lat: Option<f64>,
+    /// Longitude, degrees east (-180..180).
+    #[arg(long, allow_hyphen_values = true, requires = "lat")]
+    pub lon: Option<f64>,
+    /// Local date, YYYY-MM-DD.
+    #[arg(long, requires = "lat")]
+    pub date: Option<String>,
+    /// Local clock time, HH:MM (24-hour).
+    #[arg(long, requires = "lat")]
+    pub time: Option<String>,
+    /// Hours the local clock is ahead of UTC (e.g. 2 for CEST, -5 for EST; default 0).
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        default_value_t = 0.0,
+        requires = "lat"
+    )]
+    pub utc_offset: f64,
+}
+
+#[derive(Args, Debug)]
+pub struct SunArgs {
+    #[command(flatten)]
+    pub clock: ClockArgs,
+    /// Print JSON: {"altitude_deg", "apparent_altitude_deg", "azimuth_deg"}.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// The view: a camera of the scene file, or one given by eye, target and field of view.
@@ -92,11 +128,14 @@ pub struct LightArgs {
     #[arg(long, default_value = "cie:12")]
     pub sky: String,
     /// Sun altitude above the horizon, degrees.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "lat")]
     pub sun_altitude: Option<f64>,
     /// Sun azimuth, degrees clockwise from north.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "lat")]
     pub sun_azimuth: Option<f64>,
+    /// Or the sun of a place and time (NREL SPA; geometric altitude).
+    #[command(flatten)]
+    pub clock: ClockArgs,
     /// Leave out the direct sun (sky light only).
     #[arg(long)]
     pub no_sun: bool,

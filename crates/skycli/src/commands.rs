@@ -20,7 +20,7 @@ use std::time::Instant;
 
 use crate::args::{
     CodebookArgs, CompareArgs, LineArg, PrecomputeArgs, QuantizeArgs, ReferenceArgs, RenderArgs,
-    SensorMethod, SensorsArgs, VisibilityArgs,
+    SensorMethod, SensorsArgs, SunArgs, VisibilityArgs,
 };
 use crate::image_io;
 use crate::job::{camera, lighting, load_scene, progress, shadings};
@@ -594,5 +594,28 @@ pub fn sensors_cmd(a: SensorsArgs) -> Result<()> {
     }
     write_atomic(&a.output, csv.as_bytes())
         .map_err(|e| anyhow::anyhow!("output '{}': {e}", a.output.display()))?;
+    Ok(())
+}
+
+pub fn sun_cmd(a: SunArgs) -> Result<()> {
+    if a.clock.lat.is_none() {
+        bail!("give --lat, --lon, --date YYYY-MM-DD and --time HH:MM");
+    }
+    let s = crate::job::sun_of(&a.clock)?;
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "altitude_deg": s.altitude_deg,
+                "apparent_altitude_deg": s.apparent_altitude_deg,
+                "azimuth_deg": s.azimuth_deg,
+            })
+        );
+    } else {
+        println!(
+            "sun altitude {:.4} deg (apparent {:.4} deg with standard refraction), azimuth {:.4} deg clockwise from north",
+            s.altitude_deg, s.apparent_altitude_deg, s.azimuth_deg
+        );
+    }
     Ok(())
 }

@@ -10,8 +10,9 @@ use skycore::sky::{Sky, SkyModel, Sun};
 use skycore::sun::SunLight;
 use std::path::Path;
 
-use crate::args::{LightArgs, ViewArgs};
+use crate::args::{ClockArgs, LightArgs, ViewArgs};
 use crate::point::parse_vec3;
+use skycore::solar::{Place, SolarAngles, sun_at};
 
 /// Loads a scene and builds its BVH.
 pub fn load_scene(path: &Path, north_deg: f64) -> Result<(Scene, Tracer)> {
@@ -54,10 +55,14 @@ pub fn camera(view: &ViewArgs, scene: &Scene) -> Result<Camera> {
 pub fn lighting(light: &LightArgs, degree: usize) -> Result<Lighting> {
     let model = SkyModel::parse(&light.sky)?;
     let (alt, az) = match (light.sun_altitude, light.sun_azimuth) {
+        _ if light.clock.lat.is_some() => {
+            let a = sun_of(&light.clock)?;
+            (a.altitude_deg, a.azimuth_deg)
+        }
         (Some(a), Some(z)) => (a, z),
         (None, None) if model == SkyModel::Uniform => (45.0, 180.0),
         _ => bail!(
-            "--sun-altitude and --sun-azimuth are both required for sky '{}' (its luminance depends on the sun)",
+            "--sun-altitude and --sun-azimuth (or --lat, --lon, --date, --time) are required for sky '{}' (its luminance depends on the sun)",
             light.sky
         ),
     };
@@ -85,6 +90,15 @@ pub fn lighting(light: &LightArgs, degree: usize) -> Result<Lighting> {
         sun: sun_light,
         degree,
     })
+}
+
+/// The sun of a place and local time.
+pub fn sun_of(c: &ClockArgs) -> Result<SolarAngles> {
+    let (Some(lat), Some(lon), Some(date), Some(time)) = (c.lat, c.lon, &c.date, &c.time) else {
+        bail!("give --lat, --lon, --date YYYY-MM-DD and --time HH:MM together");
+    };
+    let place = Place::new(lat, lon, c.utc_offset)?;
+    Ok(sun_at(&place, date, time)?)
 }
 
 /// Shading per scene material, with `NAME=PRESET` overrides.

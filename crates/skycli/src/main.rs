@@ -41,6 +41,7 @@ fn main() -> ExitCode {
         args::Command::Compare(a) => commands::compare_cmd(a),
         args::Command::Sensors(a) => commands::sensors_cmd(a),
         args::Command::MakeDemo(a) => demo::run(&a.output),
+        args::Command::Sun(a) => commands::sun_cmd(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -348,6 +348,8 @@ fn scenes_with_bad_geometry_fail_clearly_or_render_finite() {
     inf.push([[0.0, 1.0, 0.0], [f32::INFINITY, 1.0, 1.0], [1.0, 1.0, 0.0]]);
     let inf = gltf(&d, "inf.gltf", &inf, [0.0, 5.0, 20.0]);
     refuse(pre(&inf, &[]), "non-finite", &out);
+    let absurd = gltf(&d, "absurd.gltf", &ground(1.0e13), [0.0, 5.0, 20.0]);
+    refuse(pre(&absurd, &[]), "units", &out);
     let empty = gltf(&d, "empty.gltf", &[], [0.0, 5.0, 20.0]);
     refuse(pre(&empty, &[]), "", &out);
     // Only zero-area triangles: nothing can be hit.

@@ -576,3 +576,126 @@ fn a_killed_precompute_never_leaves_a_file_that_loads() {
     // Some runs must have been cut short, or the test proves nothing.
     assert!(outcomes.0 > 0, "{outcomes:?}");
 }
+
+#[test]
+fn sun_from_place_and_time_drives_render_and_prints_as_json() {
+    let d = scratch("sun");
+    let json = ok(&[
+        "sun",
+        "--lat",
+        "48.21",
+        "--lon",
+        "16.37",
+        "--date",
+        "2026-06-21",
+        "--time",
+        "15:30",
+        "--utc-offset",
+        "2",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(json.trim()).unwrap();
+    let (alt, app, az) = (
+        v["altitude_deg"].as_f64().unwrap(),
+        v["apparent_altitude_deg"].as_f64().unwrap(),
+        v["azimuth_deg"].as_f64().unwrap(),
+    );
+    // Vienna, midsummer mid-afternoon: sun high in the south-west.
+    assert!(
+        (40.0..55.0).contains(&alt) && app > alt && (230.0..260.0).contains(&az),
+        "{v}"
+    );
+    let demo = asset("demo.glb");
+    let basis = d.join("b.skyb").display().to_string();
+    ok(&[
+        "precompute",
+        &demo,
+        "--width",
+        "24",
+        "--height",
+        "16",
+        "--degree",
+        "4",
+        "--bands",
+        "8",
+        "--quiet",
+        "-o",
+        &basis,
+    ]);
+    let (a, b) = (
+        d.join("clock.png").display().to_string(),
+        d.join("angles.png").display().to_string(),
+    );
+    ok(&[
+        "render",
+        &basis,
+        "--lat",
+        "48.21",
+        "--lon",
+        "16.37",
+        "--date",
+        "2026-06-21",
+        "--time",
+        "15:30",
+        "--utc-offset",
+        "2",
+        "-o",
+        &a,
+    ]);
+    let (alt_s, az_s) = (format!("{alt}"), format!("{az}"));
+    ok(&[
+        "render",
+        &basis,
+        "--sun-altitude",
+        &alt_s,
+        "--sun-azimuth",
+        &az_s,
+        "-o",
+        &b,
+    ]);
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    fails(
+        &[
+            "sun",
+            "--lat",
+            "48",
+            "--lon",
+            "16",
+            "--date",
+            "2026-02-30",
+            "--time",
+            "12:00",
+        ],
+        "date",
+    );
+    fails(
+        &[
+            "sun",
+            "--lat",
+            "48",
+            "--lon",
+            "200",
+            "--date",
+            "2026-02-03",
+            "--time",
+            "12:00",
+        ],
+        "longitude",
+    );
+    fails(
+        &[
+            "sun",
+            "--lat",
+            "48",
+            "--lon",
+            "16",
+            "--date",
+            "2026-02-03",
+            "--time",
+            "12:00",
+            "--utc-offset",
+            "20",
+        ],
+        "UTC offset",
+    );
+}

@@ -44,3 +44,35 @@ fn large_mutated_coordinates_build_a_bvh_without_tripping_its_validation() {
         let _ = skycore::scene::Tracer::new(&scene);
     }
 }
+
+#[test]
+fn coordinates_of_1e37_are_refused_before_the_bvh_build() {
+    // Vertex bytes mutated into values up to 1.3e37: the BVH builder's surface areas overflowed
+    // and obvhs 0.4 indexed out of bounds (a panic in release builds too).
+    let bytes = input("scene-coordinates-1e37.glb");
+    let scene = Scene::from_slice(&bytes, "huge.glb", 0.0).unwrap();
+    let err = skycore::scene::Tracer::new(&scene)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(err.contains("huge.glb") && err.contains("units"), "{err}");
+}
+
+#[test]
+fn image_without_uri_or_buffer_view() {
+    // An image entry whose source fields were mutated away: gltf 1.4.1 unwrapped its URI.
+    let bytes = input("scene-image-without-source.glb");
+    let err = Scene::from_slice(&bytes, "image.glb", 0.0)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("image"), "{err}");
+}
+
+#[test]
+fn glb_declaring_fewer_bytes_than_its_header() {
+    // The GLB header's total length mutated below 12: gltf 1.4.1 subtracted the header size
+    // from it unchecked.
+    let bytes = input("scene-glb-length-below-header.glb");
+    let err = Scene::from_slice(&bytes, "short.glb", 0.0).unwrap_err().to_string();
+    assert!(err.contains("short.glb") && err.contains("header"), "{err}");
+}

@@ -20,9 +20,20 @@ use crate::{Error, Result};
 /// Checks what the `gltf` crate trusts without checking: every mesh primitive's attributes
 /// and indices must name existing accessors (gltf-json 1.4.1's validation panics otherwise;
 /// found by the `fuzz/` target `scene_bytes`), and every accessor's count must be at least 1
-/// (its reader computes `count - 1`; found by the bad-input suite). Unparseable input passes
-/// through, for the crate's own error message.
+/// (its reader computes `count - 1`; found by the bad-input suite), and every image needs a
+/// URI, or a buffer view with a MIME type (`Image::source` unwraps them; found by fuzzing), and
+/// a GLB must declare at least its 12-byte header (found by fuzzing).
+/// Unparseable input passes through, for the crate's own error message.
 fn precheck(bytes: &[u8]) -> std::result::Result<(), String> {
+    // gltf 1.4.1 subtracts the 12-byte header from the GLB's declared length unchecked.
+    if bytes.len() >= 12 && bytes.starts_with(b"glTF") {
+        let length = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+        if length < 12 {
+            return Err(format!(
+                "its GLB header declares {length} bytes, less than the header itself"
+            ));
+        }
+    }
     let Ok(g) = gltf::Gltf::from_slice_without_validation(bytes) else {
         return Ok(());
     };
@@ -35,6 +46,21 @@ fn precheck(bytes: &[u8]) -> std::result::Result<(), String> {
             return Err(format!(
                 "accessor {i} has count {count} (it must be between 1 and 2^31)"
             ));
+        }
+    }
+    // gltf 1.4.1's `Image::source` unwraps the URI when there is no buffer view, and the MIME
+    // type when there is one.
+    for (i, img) in root.images.iter().enumerate() {
+        match (&img.buffer_view, &img.uri, &img.mime_type) {
+            (None, None, _) => {
+                return Err(format!("image {i} has neither a URI nor a buffer view"));
+            }
+            (Some(_), _, None) => {
+                return Err(format!(
+                    "image {i} is in a buffer view but has no MIME type"
+                ));
+            }
+            _ => {}
         }
     }
     for (mi, mesh) in root.meshes.iter().enumerate() {

@@ -36,8 +36,12 @@ pub struct Tracer {
     ids: Vec<u32>,
 }
 
+/// Largest vertex coordinate a scene may have (metres).
+pub const MAX_COORDINATE: f32 = 1.0e12;
+
 impl Tracer {
-    /// Builds the BVH. Fails on a scene without triangles or with non-finite vertices.
+    /// Builds the BVH. Fails on a scene without triangles, with non-finite vertices or with
+    /// vertices beyond [`MAX_COORDINATE`].
     pub fn new(scene: &Scene) -> Result<Self> {
         if scene.triangles.is_empty() {
             return Err(Error::Scene {
@@ -53,6 +57,20 @@ impl Tracer {
             return Err(Error::Scene {
                 path: scene.source.clone(),
                 reason: format!("triangle {i} has a non-finite vertex"),
+            });
+        }
+        // Beyond this the BVH builder's surface areas overflow f32 (obvhs indexed out of bounds
+        // on such a scene: found by fuzzing); no building is that large.
+        if let Some((i, v)) = scene.triangles.iter().enumerate().find_map(|(i, t)| {
+            t.iter()
+                .find(|v| v.abs().max_element() > MAX_COORDINATE)
+                .map(|v| (i, *v))
+        }) {
+            return Err(Error::Scene {
+                path: scene.source.clone(),
+                reason: format!(
+                    "triangle {i} has a vertex at {v}, beyond {MAX_COORDINATE:e} m from the origin (are the model's units right?)"
+                ),
             });
         }
         let tris: Vec<Triangle> = scene
