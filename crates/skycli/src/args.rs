@@ -35,6 +35,41 @@ pub enum Command {
     MakeDemo(MakeDemoArgs),
     /// The sun's position for a place, date and local time (NREL SPA).
     Sun(SunArgs),
+    /// Measure the speed / accuracy / memory trade (tables and plots for docs/tradeoff.md).
+    Bench(BenchArgs),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BenchPart {
+    All,
+    Fig5,
+    Table1,
+    Sweep,
+    Scaling,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Parts to run (default: all).
+    #[arg(value_enum)]
+    pub parts: Vec<BenchPart>,
+    /// Scene for the sweep, scaling and Table 1 (default: the bundled demo; it uses the
+    /// camera `overview`, else the first one).
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Image size of the sweep (each reference image is a brute-force render of it).
+    #[arg(long, default_value_t = 128, allow_hyphen_values = true)]
+    pub width: usize,
+    #[arg(long, default_value_t = 105, allow_hyphen_values = true)]
+    pub height: usize,
+    /// Image size of Table 1 (six brute-force renders).
+    #[arg(long, default_value_t = 256, allow_hyphen_values = true)]
+    pub table_width: usize,
+    #[arg(long, default_value_t = 210, allow_hyphen_values = true)]
+    pub table_height: usize,
+    /// Output directory for the CSV, markdown and SVG files.
+    #[arg(short, long, default_value = "docs/tradeoff")]
+    pub out: PathBuf,
 }
 
 /// A place and a local clock time (instead of sun angles).

@@ -8,6 +8,7 @@
 //! * `make-demo`: the bundled demo scene from its generator.
 
 mod args;
+mod bench;
 mod commands;
 mod demo;
 mod image_io;
@@ -42,6 +43,7 @@ fn main() -> ExitCode {
         args::Command::Sensors(a) => commands::sensors_cmd(a),
         args::Command::MakeDemo(a) => demo::run(&a.output),
         args::Command::Sun(a) => commands::sun_cmd(a),
+        args::Command::Bench(a) => bench::bench_cmd(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

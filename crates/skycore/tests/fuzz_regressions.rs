@@ -73,6 +73,22 @@ fn glb_declaring_fewer_bytes_than_its_header() {
     // The GLB header's total length mutated below 12: gltf 1.4.1 subtracted the header size
     // from it unchecked.
     let bytes = input("scene-glb-length-below-header.glb");
-    let err = Scene::from_slice(&bytes, "short.glb", 0.0).unwrap_err().to_string();
+    let err = Scene::from_slice(&bytes, "short.glb", 0.0)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("short.glb") && err.contains("header"), "{err}");
+}
+
+#[test]
+fn position_accessor_of_the_wrong_type() {
+    // POSITION's accessor type mutated (no longer VEC3 of f32): gltf 1.4.1's reader
+    // debug-asserted the element size and would read misaligned data in release builds.
+    let bytes = input("scene-position-accessor-wrong-type.glb");
+    let err = Scene::from_slice(&bytes, "type.glb", 0.0)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("wrong type") || err.contains("accessor"),
+        "{err}"
+    );
 }

@@ -115,6 +115,8 @@ pub struct Relighter<'a> {
     pixels: Vec<PixelSetup>,
     /// Distinct (codeword, entry) pairs, when relighting from a codebook that way.
     pairs: Option<Pairs>,
+    /// Weight grid M for every entry (`None`: [`quadrature`]'s default for the degree).
+    grid: Option<usize>,
 }
 
 /// How a quantized basis is relit.
@@ -144,6 +146,24 @@ impl<'a> Relighter<'a> {
         offset: f32,
         shadings: &[Shading],
     ) -> Result<Self> {
+        Self::with_view_step(gbuffer, basis, tracer, offset, shadings, 1.0)
+    }
+
+    /// [`Relighter::new`] with the view grid of glossy terms `scale` times as coarse as
+    /// [`Shading::view_step`] (the trade-off benchmark's weight-table resolution; 0.1..10).
+    pub fn with_view_step(
+        gbuffer: &'a GBuffer,
+        basis: &'a BasisImage,
+        tracer: &'a Tracer,
+        offset: f32,
+        shadings: &[Shading],
+        scale: f64,
+    ) -> Result<Self> {
+        if !(scale.is_finite() && (0.1..=10.0).contains(&scale)) {
+            return Err(Error::Input(format!(
+                "view-step scale {scale} is invalid: between 0.1 and 10"
+            )));
+        }
         if basis.surfaces() != gbuffer.surfaces.len() {
             return Err(Error::Input(format!(
                 "basis has {} vectors for {} surfaces",
@@ -156,7 +176,7 @@ impl<'a> Relighter<'a> {
         let mut material_terms = Vec::with_capacity(shadings.len());
         for s in shadings {
             let mut ids = Vec::new();
-            let step = s.view_step()?;
+            let step = s.view_step()?.map(|x| (x * scale).min(FRAC_PI_2));
             for t in s.terms()? {
                 let id = match terms.iter().position(|x| *x == t) {
                     Some(i) => i,
@@ -272,6 +292,7 @@ impl<'a> Relighter<'a> {
             entries,
             pixels,
             pairs: None,
+            grid: None,
         };
         if basis.data.is_empty() {
             relighter.set_evaluation(Evaluation::Pairs)?;
@@ -286,6 +307,12 @@ impl<'a> Relighter<'a> {
             }
         }
         Ok(relighter)
+    }
+
+    /// Sets the weight grid M of every entry (`None`: the default for the degree); checked
+    /// against the degree at [`Relighter::weight_table`].
+    pub fn set_grid(&mut self, m: Option<usize>) {
+        self.grid = m;
     }
 
     /// Dot products a per-pixel relight does (pixels x terms x corners).
@@ -392,7 +419,7 @@ impl<'a> Relighter<'a> {
         let quads: Vec<_> = self
             .terms
             .iter()
-            .map(|b| quadrature(n, b, None))
+            .map(|b| quadrature(n, b, self.grid))
             .collect::<Result<_>>()?;
         let mut grid_keys: Vec<(u32, usize)> = self
             .entries

@@ -22,7 +22,8 @@ use crate::{Error, Result};
 /// found by the `fuzz/` target `scene_bytes`), and every accessor's count must be at least 1
 /// (its reader computes `count - 1`; found by the bad-input suite), and every image needs a
 /// URI, or a buffer view with a MIME type (`Image::source` unwraps them; found by fuzzing), and
-/// a GLB must declare at least its 12-byte header (found by fuzzing).
+/// a GLB must declare at least its 12-byte header (found by fuzzing), and positions,
+/// texture coordinates and indices must have the types the reader assumes (found by fuzzing).
 /// Unparseable input passes through, for the crate's own error message.
 fn precheck(bytes: &[u8]) -> std::result::Result<(), String> {
     // gltf 1.4.1 subtracts the 12-byte header from the GLB's declared length unchecked.
@@ -74,6 +75,47 @@ fn precheck(bytes: &[u8]) -> std::result::Result<(), String> {
                 if a >= n {
                     return Err(format!(
                         "mesh {mi} primitive {pi} refers to accessor {a}, but the file has {n}"
+                    ));
+                }
+            }
+            // The reader debug-asserts that the accessor's layout is what it reads.
+            use gltf::json::accessor::{ComponentType as C, Type as T};
+            use gltf::json::mesh::Semantic;
+            use gltf::json::validation::Checked::Valid;
+            let kind = |a: usize| {
+                let acc = &root.accessors[a];
+                let c = match acc.component_type {
+                    Valid(c) => Some(c.0),
+                    _ => None,
+                };
+                let t = match acc.type_ {
+                    Valid(t) => Some(t),
+                    _ => None,
+                };
+                (t, c)
+            };
+            for (sem, a) in &prim.attributes {
+                let (t, c) = kind(a.value());
+                let ok = match sem {
+                    Valid(Semantic::Positions) => t == Some(T::Vec3) && c == Some(C::F32),
+                    Valid(Semantic::TexCoords(_)) => {
+                        t == Some(T::Vec2) && matches!(c, Some(C::F32 | C::U8 | C::U16))
+                    }
+                    _ => true,
+                };
+                if !ok {
+                    return Err(format!(
+                        "mesh {mi} primitive {pi}: accessor {} has the wrong type for its attribute ({t:?} of {c:?})",
+                        a.value()
+                    ));
+                }
+            }
+            if let Some(a) = &prim.indices {
+                let (t, c) = kind(a.value());
+                if !(t == Some(T::Scalar) && matches!(c, Some(C::U8 | C::U16 | C::U32))) {
+                    return Err(format!(
+                        "mesh {mi} primitive {pi}: index accessor {} is {t:?} of {c:?}, not unsigned scalars",
+                        a.value()
                     ));
                 }
             }
