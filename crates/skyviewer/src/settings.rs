@@ -53,6 +53,11 @@ impl Settings {
     /// Defaults for a scene whose basis has degree `n`: CIE clear sky, a 40 deg sun in the
     /// south-west, the scene's materials, automatic exposure.
     pub fn new(scene: &Scene, n: usize) -> Self {
+        Self::for_materials(scene.materials.len(), n)
+    }
+
+    /// [`Settings::new`] for `materials` scene materials.
+    pub fn for_materials(materials: usize, n: usize) -> Self {
         Self {
             sky: SkyModel::Cie(12),
             sun_altitude_deg: 40.0,
@@ -62,7 +67,7 @@ impl Settings {
             sun_illuminance: None,
             degree: n,
             view: View::Picture(Exposure::Auto),
-            materials: vec![None; scene.materials.len()],
+            materials: vec![None; materials],
         }
     }
 

@@ -124,20 +124,26 @@ fn precheck(bytes: &[u8]) -> std::result::Result<(), String> {
     Ok(())
 }
 
+/// The error maker for scene `name`, after checking the north angle.
+fn failure(name: &str, north_deg: f64) -> Result<impl Fn(String) -> Error + '_> {
+    let fail = move |reason: String| Error::Scene {
+        path: name.to_string(),
+        reason,
+    };
+    if !north_deg.is_finite() {
+        return Err(fail(format!(
+            "north angle {north_deg} is not a finite number"
+        )));
+    }
+    Ok(fail)
+}
+
 impl Scene {
     /// Loads a glTF scene and rotates it so that its north (`north_deg` clockwise from its -Z
     /// axis, seen from above) becomes the scene frame's -Z.
     pub fn load(path: &Path, north_deg: f64) -> Result<Self> {
         let name = path.display().to_string();
-        let fail = |reason: String| Error::Scene {
-            path: name.clone(),
-            reason,
-        };
-        if !north_deg.is_finite() {
-            return Err(fail(format!(
-                "north angle {north_deg} is not a finite number"
-            )));
-        }
+        let fail = failure(&name, north_deg)?;
         if !path.is_file() {
             return Err(fail("no such file".into()));
         }
@@ -151,15 +157,7 @@ impl Scene {
     /// A scene from the bytes of a `.glb` or a `.gltf` with embedded (data URI) buffers;
     /// `name` names it in errors. External files cannot be resolved from bytes alone.
     pub fn from_slice(bytes: &[u8], name: &str, north_deg: f64) -> Result<Self> {
-        let fail = |reason: String| Error::Scene {
-            path: name.to_string(),
-            reason,
-        };
-        if !north_deg.is_finite() {
-            return Err(fail(format!(
-                "north angle {north_deg} is not a finite number"
-            )));
-        }
+        let fail = failure(name, north_deg)?;
         precheck(bytes).map_err(|r| fail(format!("cannot read it as glTF: {r}")))?;
         let (doc, buffers, images) =
             gltf::import_slice(bytes).map_err(|e| fail(format!("cannot read it as glTF: {e}")))?;
