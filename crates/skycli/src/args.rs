@@ -136,7 +136,7 @@ pub struct ViewArgs {
 #[derive(Args, Debug, Clone)]
 pub struct VisibilityArgs {
     /// Visible sections of a line: `rays` (march and bisect), `planes` (exact slicing), or
-    /// `auto` (planes up to 20,000 triangles, else rays: the faster one, as measured).
+    /// `auto` (planes up to 4,000 triangles, else rays: the faster one, as measured).
     #[arg(long, value_enum, default_value_t = LineArg::Auto)]
     pub lines: LineArg,
     /// March samples along each line with --lines rays (features narrower than 180/steps

@@ -447,14 +447,14 @@ fn params(n: usize, bands: usize, triangles: usize) -> PrecomputeParams {
 }
 
 fn basis(v: &View, n: usize, bands: usize) -> Result<(BasisImage, f64)> {
+    basis_with(v, n, bands, LineMethod::auto(v.scene.triangles.len()))
+}
+
+fn basis_with(v: &View, n: usize, bands: usize, lines: LineMethod) -> Result<(BasisImage, f64)> {
     let t0 = Instant::now();
-    let b = precompute(
-        &v.tracer,
-        &v.gbuffer,
-        v.scene.ray_offset(),
-        params(n, bands, v.scene.triangles.len()),
-        &|_, _| {},
-    )?;
+    let mut p = params(n, bands, v.scene.triangles.len());
+    p.visibility.lines = lines;
+    let b = precompute(&v.tracer, &v.gbuffer, v.scene.ray_offset(), p, &|_, _| {})?;
     Ok((b, t0.elapsed().as_secs_f64()))
 }
 
@@ -884,10 +884,11 @@ fn scaling(out: &Path, scene_path: &Path) -> Result<()> {
     )?;
     // Triangles: a generated city seen from above, 96 x 80 pixels.
     let mut tri_series: Vec<(String, Vec<(f64, f64)>)> = vec![
-        ("precompute, auto lines".into(), vec![]),
+        ("precompute, rays".into(), vec![]),
+        ("precompute, planes".into(), vec![]),
         ("BVH build".into(), vec![]),
     ];
-    for (k, s) in [(10usize, 1usize), (10, 3), (10, 10), (10, 32)] {
+    for (k, s) in [(10usize, 1usize), (10, 2), (10, 3), (10, 10), (10, 32)] {
         let scene = city(k, s);
         let t0 = Instant::now();
         let tracer = Tracer::new(&scene)?;
@@ -900,26 +901,31 @@ fn scaling(out: &Path, scene_path: &Path) -> Result<()> {
             tracer,
             gbuffer: g,
         };
-        let (b, pre) = basis(&v, 10, 32)?;
-        let (_, rel, _) = relight(
-            &v,
-            &b,
-            &scene_shadings(&v.scene),
-            &lighting(40.0, 200.0, 10)?,
-            None,
-            1.0,
-        )?;
         let n = v.scene.triangles.len();
-        t.row(vec![
-            "triangles".into(),
-            format!("{k}x{k} boxes, {s}x{s}"),
-            n.to_string(),
-            v.gbuffer.surfaces.len().to_string(),
-            "10".into(),
-            format!("{:?}", LineMethod::auto(n)),
-            format!("{pre:.2}"),
-            format!("{:.1}", rel * 1e3),
-        ]);
+        // Both line methods where plane slicing stays affordable (it is linear in the
+        // triangles a plane cuts).
+        let methods: &[LineMethod] = if n <= 100_000 {
+            &[LineMethod::Rays, LineMethod::Planes]
+        } else {
+            &[LineMethod::Rays]
+        };
+        for &m in methods {
+            let (b, pre) = basis_with(&v, 10, 32, m)?;
+            let light = lighting(40.0, 200.0, 10)?;
+            let (_, rel, _) = relight(&v, &b, &scene_shadings(&v.scene), &light, None, 1.0)?;
+            t.row(vec![
+                "triangles".into(),
+                format!("{k}x{k} boxes, {s}x{s}"),
+                n.to_string(),
+                v.gbuffer.surfaces.len().to_string(),
+                "10".into(),
+                format!("{m:?}"),
+                format!("{pre:.2}"),
+                format!("{:.1}", rel * 1e3),
+            ]);
+            let series = if m == LineMethod::Rays { 0 } else { 1 };
+            tri_series[series].1.push((n as f64, pre));
+        }
         t.row(vec![
             "BVH build".into(),
             format!("{k}x{k} boxes, {s}x{s}"),
@@ -930,14 +936,13 @@ fn scaling(out: &Path, scene_path: &Path) -> Result<()> {
             format!("{bvh:.2}"),
             "-".into(),
         ]);
-        tri_series[0].1.push((n as f64, pre));
-        tri_series[1].1.push((n as f64, bvh));
+        tri_series[2].1.push((n as f64, bvh));
     }
     write_svg(
         out,
         "scaling_triangles",
         &svg_chart(
-            "Cost vs triangles (generated city, 96 x 80, N = 10)",
+            "Precompute vs triangles (generated city, 96 x 80, N = 10)",
             "triangles",
             "seconds",
             (true, true),

@@ -158,8 +158,10 @@ pub enum LineMethod {
 }
 
 /// Scenes up to this many triangles use plane slicing by default, larger ones rays
-/// ([`LineMethod::auto`]).
-pub const PLANES_UP_TO: usize = 20_000;
+/// ([`LineMethod::auto`]). Measured crossover on a generated city (docs/tradeoff.md,
+/// "Scaling"): planes 2.1 s vs rays 4.2 s at 1,002 triangles, 4.5 vs 4.0 s at 4,002, 6.8 vs
+/// 3.6 s at 9,002.
+pub const PLANES_UP_TO: usize = 4_000;
 
 impl LineMethod {
     /// The faster method for a scene of `triangles`, as measured (docs/pipeline.md): a plane
