@@ -567,8 +567,8 @@ fn a_killed_precompute_never_leaves_a_file_that_loads() {
 #[test]
 fn sun_from_place_and_time_drives_render_and_prints_as_json() {
     let d = scratch("sun");
-    let json = ok(&[
-        "sun",
+    // Vienna, midsummer, 15:30 CEST.
+    const PLACE: [&str; 10] = [
         "--lat",
         "48.21",
         "--lon",
@@ -579,8 +579,8 @@ fn sun_from_place_and_time_drives_render_and_prints_as_json() {
         "15:30",
         "--utc-offset",
         "2",
-        "--json",
-    ]);
+    ];
+    let json = ok(&[&["sun", "--json"][..], &PLACE].concat());
     let v: serde_json::Value = serde_json::from_str(json.trim()).unwrap();
     let (alt, app, az) = (
         v["altitude_deg"].as_f64().unwrap(),
@@ -613,22 +613,7 @@ fn sun_from_place_and_time_drives_render_and_prints_as_json() {
         d.join("clock.png").display().to_string(),
         d.join("angles.png").display().to_string(),
     );
-    ok(&[
-        "render",
-        &basis,
-        "--lat",
-        "48.21",
-        "--lon",
-        "16.37",
-        "--date",
-        "2026-06-21",
-        "--time",
-        "15:30",
-        "--utc-offset",
-        "2",
-        "-o",
-        &a,
-    ]);
+    ok(&[&["render", &basis, "-o", &a][..], &PLACE].concat());
     let (alt_s, az_s) = (format!("{alt}"), format!("{az}"));
     ok(&[
         "render",
