@@ -204,3 +204,31 @@ fn the_cpu_path_shows_the_same_picture_as_the_gpu() {
     }
     assert!(worst <= 1e-4, "GPU vs CPU picture: {worst:.3e}");
 }
+
+#[test]
+fn dragging_the_picture_orbits_and_precomputes_the_new_view_without_going_blank() {
+    let cache = common::scratch("ui-orbit");
+    let mut h = harness(options(common::demo(), cache));
+    settle(&mut h);
+    let before = h.state().view().unwrap().file.gbuffer.camera;
+    let rect = h.state().picture_rect().unwrap();
+    let (from, to) = (rect.center(), rect.center() + egui::vec2(60.0, 0.0));
+    h.hover_at(from);
+    h.step();
+    h.drag_at(from);
+    h.step();
+    for k in 1..=6 {
+        h.hover_at(from + (to - from) * (k as f32 / 6.0));
+        h.step();
+        // The old picture stays up while the camera moves.
+        assert!(h.state().image().is_some(), "the picture went blank");
+    }
+    h.drop_at(to);
+    h.step();
+    settle(&mut h);
+    let after = h.state().view().unwrap().file.gbuffer.camera;
+    assert_ne!(
+        before.eye, after.eye,
+        "the drag moved the camera and a new view was precomputed"
+    );
+}
