@@ -25,15 +25,14 @@ use skycore::frame::LocalFrame;
 use skycore::pipeline::brute::{self, BruteParams};
 use skycore::pipeline::gbuffer::GBuffer;
 use skycore::pipeline::precompute::{
-    BasisImage, LineMethod, PrecomputeParams, Sampling, VisibilityParams, precompute,
+    BasisImage, LineMethod, PrecomputeParams, VisibilityParams, precompute,
 };
 use skycore::pipeline::relight::{Image, Lighting, Relighter};
 use skycore::pipeline::shading::{ALUMINIUM_SLOPE, Shading};
 use skycore::scene::{Camera, Material, Scene, Tracer};
 use skycore::sky::{Sky, SkyModel, Sun};
 use skycore::sun::SunLight;
-use skycore::visibility::MarchParams;
-use skycore::vq::{self, LbgParams};
+use skycore::vq;
 use skycore::weights::Integrand;
 
 use crate::args::{BenchArgs, BenchPart};
@@ -436,24 +435,17 @@ fn open_view(scene_path: &Path, w: usize, h: usize) -> Result<View> {
     })
 }
 
-fn params(n: usize, bands: usize, triangles: usize) -> PrecomputeParams {
-    let mut p = PrecomputeParams::new(n, bands);
-    p.visibility = VisibilityParams {
-        lines: LineMethod::auto(triangles),
-        march: MarchParams::default(),
-        sampling: Sampling::from_strips(4),
-    };
-    p
-}
-
 fn basis(v: &View, n: usize, bands: usize) -> Result<(BasisImage, f64)> {
     basis_with(v, n, bands, LineMethod::auto(v.scene.triangles.len()))
 }
 
 fn basis_with(v: &View, n: usize, bands: usize, lines: LineMethod) -> Result<(BasisImage, f64)> {
     let t0 = Instant::now();
-    let mut p = params(n, bands, v.scene.triangles.len());
-    p.visibility.lines = lines;
+    let mut p = PrecomputeParams::new(n, bands);
+    p.visibility = VisibilityParams {
+        lines,
+        ..VisibilityParams::for_scene(v.scene.triangles.len())
+    };
     let b = precompute(&v.tracer, &v.gbuffer, v.scene.ray_offset(), p, &|_, _| {})?;
     Ok((b, t0.elapsed().as_secs_f64()))
 }
@@ -714,10 +706,7 @@ fn sweep(out: &Path, scene_path: &Path, w: usize, h: usize) -> Result<()> {
         }
         let mut q = b10.clone();
         let t0 = Instant::now();
-        let scale = vq::luminance_scale(10, vq::SCALE_POWER);
-        let (mut cb, _) =
-            vq::lbg_scaled(&q.data, 100, &scale, LbgParams::new(k), true, &|_, _| {})?;
-        cb.round_to_f16();
+        let (cb, _) = q.quantize(k, vq::SCALE_POWER, true, &|_, _| {})?;
         let qt = t0.elapsed().as_secs_f64();
         let bytes = cb.bytes() as f64;
         q.codebook = Some(cb);

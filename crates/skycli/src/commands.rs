@@ -3,7 +3,7 @@
 use anyhow::{Context, Result, bail};
 use glam::Vec3;
 use skycore::display::{FalseColor, tick_label};
-use skycore::io::skyb::{BasisFile, gbuffer_hash, write_atomic};
+use skycore::io::skyb::{BasisFile, write_atomic};
 use skycore::pipeline::brute::{self, BruteParams};
 use skycore::pipeline::gbuffer::GBuffer;
 use skycore::pipeline::precompute::{
@@ -80,21 +80,15 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
     let t_basis = t1.elapsed().as_secs_f64();
     let surfaces = g.surfaces.len();
     let rays = basis.rays;
-    let scene_path = std::fs::canonicalize(&a.scene)
-        .unwrap_or_else(|_| a.scene.clone())
-        .display()
-        .to_string();
-    let mut file = BasisFile {
-        scene_path,
-        scene_hash: scene.hash(),
-        north_deg: a.view.north_deg,
-        normal_tolerance_deg: a.normal_tolerance,
+    let mut file = BasisFile::new(
+        &scene,
+        &a.scene,
+        a.view.north_deg,
+        a.normal_tolerance,
         offset,
-        gbuffer_hash: gbuffer_hash(&g),
-        gbuffer: g,
-        store_gbuffer: true,
+        g,
         basis,
-    };
+    );
     if let Some(k) = a.codebook {
         quantize_file(&mut file, k, &a.vq, a.quiet)?;
     }
@@ -129,20 +123,13 @@ fn quantize_file(file: &mut BasisFile, k: usize, opts: &CodebookArgs, quiet: boo
         bail!("--metric-power {power} is invalid: between 0 and 4");
     }
     let b = &mut file.basis;
-    if b.data.is_empty() {
-        bail!("the basis holds no raw vectors to quantize (it is already a codebook only)");
-    }
     let dim = b.degree * b.degree;
     let t0 = Instant::now();
     let bar = progress(LbgParams::new(k).max_iterations, quiet, "quantize");
-    let scale = vq::luminance_scale(b.degree, power);
-    let params = LbgParams::new(k);
-    let (mut cb, report) =
-        vq::lbg_scaled(&b.data, dim, &scale, params, !opts.no_gain, &|it, _| {
-            bar.set_position(it as u64)
-        })?;
+    let (cb, report) = b.quantize(k, power, !opts.no_gain, &|it, _| {
+        bar.set_position(it as u64)
+    })?;
     bar.finish_and_clear();
-    cb.round_to_f16();
     let mse = vq::distortion(&b.data, &cb);
     let energy = b.data.iter().map(|&x| (x as f64) * (x as f64)).sum::<f64>() / b.surfaces() as f64;
     eprintln!(
@@ -286,7 +273,7 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
     if a.timings {
         let (evaluation, products) = relighter.evaluation();
         eprintln!(
-            "render: {}x{}, n = {degree}, {} normals, {} weight entries, {:?} ({} dot products): setup {:.1} ms; relight {:.1} ms (weights{} {:.1} ms, pixels + sun {:.1} ms)",
+            "render: {}x{}, n = {degree}, {} normals, {} weight entries, {:?} ({} dot products): setup {:.1} ms; relight {:.1} ms (weights {:.1} ms, {}pixels + sun {:.1} ms)",
             img.width,
             img.height,
             relighter.normals(),
@@ -295,12 +282,12 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
             products,
             t_setup * 1e3,
             t.total * 1e3,
+            t.weights * 1e3,
             if evaluation == Evaluation::Pairs {
-                " + pair dots"
+                "pair dots + "
             } else {
                 ""
             },
-            t.weights * 1e3,
             t.pixels * 1e3
         );
     }

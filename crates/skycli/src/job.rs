@@ -75,13 +75,8 @@ pub fn lighting(light: &LightArgs, degree: usize) -> Result<Lighting> {
         None
     } else {
         match light.sun_illuminance {
-            Some(e) if !(e.is_finite() && (0.0..=200_000.0).contains(&e)) => {
-                bail!("--sun-illuminance {e} is invalid: it must be between 0 and 200000 lux")
-            }
-            Some(e) => (sun.altitude > 0.0).then_some(SunLight {
-                sun,
-                illuminance: e,
-            }),
+            Some(e) => SunLight::with_illuminance(sun, e)
+                .with_context(|| format!("--sun-illuminance {e}"))?,
             None => SunLight::for_sky(model, sun),
         }
     };

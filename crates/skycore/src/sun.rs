@@ -14,6 +14,7 @@
 //! eccentricity of the Earth's orbit (±3.4% over the year) is not modelled until dates are.
 
 use crate::sky::{DEFAULT_TURBIDITY, SkyModel, Sun};
+use crate::{Error, Result};
 
 /// Solar luminous constant `E_v0` (lux).
 pub const SOLAR_LUMINOUS_CONSTANT: f64 = 133_800.0;
@@ -58,7 +59,24 @@ impl SunLight {
             illuminance: e,
         })
     }
+
+    /// A sun of direct normal illuminance `lux` (0..=200,000, finite), or `None` when the sun
+    /// is below the horizon.
+    pub fn with_illuminance(sun: Sun, lux: f64) -> Result<Option<Self>> {
+        if !(lux.is_finite() && (0.0..=MAX_ILLUMINANCE).contains(&lux)) {
+            return Err(Error::Input(format!(
+                "sun illuminance {lux} lux is invalid: it must be between 0 and {MAX_ILLUMINANCE}"
+            )));
+        }
+        Ok((sun.altitude > 0.0).then_some(Self {
+            sun,
+            illuminance: lux,
+        }))
+    }
 }
+
+/// Largest direct normal illuminance accepted (lux; the solar constant is 133.8 klx).
+pub const MAX_ILLUMINANCE: f64 = 200_000.0;
 
 #[cfg(test)]
 mod tests {
@@ -80,5 +98,21 @@ mod tests {
         assert_eq!(direct_normal_illuminance(-0.1, 2.75), 0.0);
         assert!(SunLight::for_sky(SkyModel::Overcast, Sun::new(1.0, 0.0).unwrap()).is_none());
         assert!(SunLight::for_sky(SkyModel::Cie(12), Sun::new(1.0, 0.0).unwrap()).is_some());
+    }
+
+    #[test]
+    fn a_given_illuminance_is_checked_and_dropped_below_the_horizon() {
+        let up = Sun::new(0.5, 0.0).unwrap();
+        let down = Sun::new(-0.1, 0.0).unwrap();
+        let s = SunLight::with_illuminance(up, 72_000.0).unwrap().unwrap();
+        assert_eq!(s.illuminance, 72_000.0);
+        assert!(
+            SunLight::with_illuminance(down, 72_000.0)
+                .unwrap()
+                .is_none()
+        );
+        for bad in [-1.0, 200_001.0, f64::NAN, f64::INFINITY] {
+            assert!(SunLight::with_illuminance(up, bad).is_err(), "{bad}");
+        }
     }
 }

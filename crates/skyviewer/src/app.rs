@@ -417,7 +417,11 @@ impl App {
             && !j.finished()
         {
             let (stage, done) = j.progress();
-            return Status::Precomputing { stage, of: 2, done };
+            return Status::Precomputing {
+                stage,
+                of: j.stages(),
+                done,
+            };
         }
         match self.stage {
             Some((stage, of)) if self.image.is_some() || self.gpu.is_some() => {
@@ -565,14 +569,10 @@ impl App {
                 }
             }
         }
-        self.settings_shown(f.settings.view);
+        self.shown = Some(f.settings.view);
         if let Some(t) = started {
             self.stats.frame_ms = t.elapsed().as_secs_f64() * 1e3;
         }
-    }
-
-    fn settings_shown(&mut self, v: Shown) {
-        self.shown = Some(v);
     }
 
     fn gpu_frame(&mut self, view: &View, f: &Frame) -> Result<()> {
@@ -636,14 +636,11 @@ impl App {
     }
 
     fn display_mode(&self, v: Shown) -> DisplayMode {
-        let img = self.image.as_ref();
-        let mut s = self.settings.clone();
-        s.view = v;
-        match img {
-            Some(img) => match s.false_color(img) {
+        match &self.image {
+            Some(img) => match v.false_color(img) {
                 Some(f) => DisplayMode::FalseColor(f),
                 None => DisplayMode::Tone {
-                    ev100: s.ev100(img).unwrap_or(12.0),
+                    ev100: v.ev100(img).unwrap_or(12.0),
                 },
             },
             None => DisplayMode::Tone { ev100: 12.0 },

@@ -752,21 +752,29 @@ impl GpuView {
 
     fn read_timer(&self) -> Option<f64> {
         let t = self.timer.as_ref()?;
-        let slice = t.read.slice(..);
+        let bytes = self.map_read(&t.read).ok()?;
+        let ticks: &[u64] = bytemuck::cast_slice(&bytes);
+        let period = self.queue.get_timestamp_period() as f64;
+        Some(ticks[1].saturating_sub(ticks[0]) as f64 * period * 1e-9)
+    }
+
+    /// Maps a `MAP_READ` buffer, copies its bytes out and unmaps it.
+    fn map_read(&self, buffer: &wgpu::Buffer) -> Result<Vec<u8>> {
+        let slice = buffer.slice(..);
         let (tx, rx) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
             let _ = tx.send(r);
         });
-        self.wait().ok()?;
-        rx.recv().ok()?.ok()?;
-        let ticks: [u64; 2] = {
-            let v = slice.get_mapped_range().ok()?;
-            let b: &[u64] = bytemuck::cast_slice(&v);
-            [b[0], b[1]]
-        };
-        t.read.unmap();
-        let period = self.queue.get_timestamp_period() as f64;
-        Some(ticks[1].saturating_sub(ticks[0]) as f64 * period * 1e-9)
+        self.wait()?;
+        rx.recv()
+            .context("GPU readback was dropped")?
+            .context("cannot map the GPU readback buffer")?;
+        let data = slice
+            .get_mapped_range()
+            .map_err(|e| anyhow::anyhow!("cannot read the GPU readback buffer: {e:?}"))?
+            .to_vec();
+        buffer.unmap();
+        Ok(data)
     }
 
     /// Seconds the last relight's compute pass (pair products, relight, display) took on the
@@ -835,21 +843,7 @@ impl GpuView {
         let mut enc = self.device.create_command_encoder(&Default::default());
         copy(&mut enc, &staging);
         self.queue.submit([enc.finish()]);
-        let slice = staging.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
-        });
-        self.wait()?;
-        rx.recv()
-            .context("GPU readback was dropped")?
-            .context("cannot map the GPU readback buffer")?;
-        let data = slice
-            .get_mapped_range()
-            .map_err(|e| anyhow::anyhow!("cannot read the GPU readback buffer: {e:?}"))?
-            .to_vec();
-        drop(staging);
-        Ok(data)
+        self.map_read(&staging)
     }
 
     /// The last relit image: linear RGB (cd/m^2) and alpha (1 on surfaces), per pixel.

@@ -15,13 +15,11 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
 use anyhow::{Context, Result};
-use skycore::io::skyb::{BasisFile, gbuffer_hash};
+use skycore::io::skyb::BasisFile;
 use skycore::pipeline::gbuffer::GBuffer;
-use skycore::pipeline::precompute::{LineMethod, Sampling};
 use skycore::pipeline::precompute::{PrecomputeParams, VisibilityParams, precompute_cancellable};
 use skycore::pipeline::view::View;
 use skycore::scene::{Camera, Fnv, Scene, Tracer};
-use skycore::visibility::MarchParams;
 use skycore::vq::{self, LbgParams};
 
 /// Parameters of one precompute.
@@ -99,11 +97,7 @@ pub fn compute(
 ) -> Result<BasisFile> {
     // The defaults of `skycli precompute`.
     let mut params = PrecomputeParams::new(stage.degree, stage.bands);
-    params.visibility = VisibilityParams {
-        lines: LineMethod::auto(scene.triangles.len()),
-        march: MarchParams::default(),
-        sampling: Sampling::from_strips(4),
-    };
+    params.visibility = VisibilityParams::for_scene(scene.triangles.len());
     let g = GBuffer::trace(scene, tracer, camera, stage.width, stage.height)?;
     let offset = scene.ray_offset();
     // Precompute to 90% of the bar, the codebook the rest.
@@ -116,30 +110,13 @@ pub fn compute(
         &|done, total| progress(share * done as f32 / total.max(1) as f32),
         cancel,
     )?;
-    let mut file = BasisFile {
-        scene_path: std::fs::canonicalize(scene_path)
-            .unwrap_or_else(|_| scene_path.to_path_buf())
-            .display()
-            .to_string(),
-        scene_hash: scene.hash(),
-        north_deg: 0.0,
-        normal_tolerance_deg: 0.0,
-        offset,
-        gbuffer_hash: gbuffer_hash(&g),
-        gbuffer: g,
-        store_gbuffer: true,
-        basis,
-    };
+    let mut file = BasisFile::new(scene, scene_path, 0.0, 0.0, offset, g, basis);
     if let Some(k) = stage.codebook {
         let b = &mut file.basis;
-        let dim = b.degree * b.degree;
-        let scale = vq::luminance_scale(b.degree, vq::SCALE_POWER);
-        let params = LbgParams::new(k);
-        let iters = params.max_iterations.max(1) as f32;
-        let (mut cb, _) = vq::lbg_scaled(&b.data, dim, &scale, params, true, &|it, _| {
+        let iters = LbgParams::new(k).max_iterations.max(1) as f32;
+        let (cb, _) = b.quantize(k, vq::SCALE_POWER, true, &|it, _| {
             progress(share + (1.0 - share) * (it as f32 / iters).min(1.0))
         })?;
-        cb.round_to_f16();
         b.codebook = Some(cb);
         b.data = Vec::new();
         // Small files: the G-buffer is traced again on load.
@@ -164,9 +141,9 @@ pub fn load_or_compute(
 ) -> Result<(View, bool)> {
     let path = cache.map(|d| d.join(cache_name(scene, &camera, stage)));
     if let Some(p) = path.as_ref().filter(|p| p.is_file()) {
-        // A corrupt or stale cache file is recomputed, never trusted.
+        // A corrupt or stale cache file is recomputed, never trusted (`from_parts` checks the
+        // scene hash).
         if let Ok(file) = BasisFile::read(p)
-            && file.scene_hash == scene.hash()
             && file.gbuffer.camera.to_array() == camera.to_array()
             && let Ok(v) = View::from_parts(scene.clone(), tracer.clone(), file, p.clone())
         {
@@ -203,6 +180,8 @@ pub enum Event {
 
 /// A background precompute of the stages of one view.
 pub struct Job {
+    /// Number of stages.
+    stages: usize,
     cancel: Arc<AtomicBool>,
     progress: Arc<Mutex<(usize, f32)>>,
     events: Receiver<Event>,
@@ -224,6 +203,7 @@ impl Job {
         let progress = Arc::new(Mutex::new((0usize, 0f32)));
         let (tx, events): (Sender<Event>, Receiver<Event>) = channel();
         let (c, p) = (cancel.clone(), progress.clone());
+        let count = stages.len();
         let handle = std::thread::Builder::new()
             .name("precompute".into())
             .spawn(move || {
@@ -270,6 +250,7 @@ impl Job {
             })
             .expect("spawn the precompute thread");
         Self {
+            stages: count,
             cancel,
             progress,
             events,
@@ -280,6 +261,11 @@ impl Job {
     /// (stage, fraction done) of the running stage.
     pub fn progress(&self) -> (usize, f32) {
         self.progress.lock().map(|g| *g).unwrap_or((0, 0.0))
+    }
+
+    /// Number of stages the job runs.
+    pub fn stages(&self) -> usize {
+        self.stages
     }
 
     /// The next event, if one is waiting.

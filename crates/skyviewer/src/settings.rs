@@ -27,6 +27,26 @@ pub enum View {
     FalseColor(Option<FalseColor>),
 }
 
+impl View {
+    /// EV100 of a picture (`None` in false colour).
+    pub fn ev100(&self, img: &Image) -> Option<f64> {
+        match *self {
+            View::Picture(Exposure::Auto) => Some(auto_exposure(img)),
+            View::Picture(Exposure::Ev100(ev)) => Some(ev),
+            View::FalseColor(_) => None,
+        }
+    }
+
+    /// The false-colour scale of a picture (`None` when tone mapped).
+    pub fn false_color(&self, img: &Image) -> Option<FalseColor> {
+        match *self {
+            View::FalseColor(Some(f)) => Some(f),
+            View::FalseColor(None) => Some(FalseColor::auto(img)),
+            View::Picture(_) => None,
+        }
+    }
+}
+
 /// Everything that decides one frame besides the stored basis.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
@@ -81,15 +101,7 @@ impl Settings {
         let sun_light = match (self.direct_sun, self.sun_illuminance) {
             (false, _) => None,
             (true, None) => SunLight::for_sky(self.sky, sun),
-            (true, Some(e)) => {
-                if !(e.is_finite() && (0.0..=200_000.0).contains(&e)) {
-                    anyhow::bail!("sun illuminance {e} lux is invalid: between 0 and 200000");
-                }
-                (sun.altitude > 0.0).then_some(SunLight {
-                    sun,
-                    illuminance: e,
-                })
-            }
+            (true, Some(e)) => SunLight::with_illuminance(sun, e)?,
         };
         Ok(Lighting {
             sky,
@@ -110,20 +122,12 @@ impl Settings {
 
     /// EV100 of a picture (`None` in false colour).
     pub fn ev100(&self, img: &Image) -> Option<f64> {
-        match self.view {
-            View::Picture(Exposure::Auto) => Some(auto_exposure(img)),
-            View::Picture(Exposure::Ev100(ev)) => Some(ev),
-            View::FalseColor(_) => None,
-        }
+        self.view.ev100(img)
     }
 
     /// The false-colour scale of a picture (`None` when tone mapped).
     pub fn false_color(&self, img: &Image) -> Option<FalseColor> {
-        match self.view {
-            View::FalseColor(Some(f)) => Some(f),
-            View::FalseColor(None) => Some(FalseColor::auto(img)),
-            View::Picture(_) => None,
-        }
+        self.view.false_color(img)
     }
 
     /// The `skycli render` arguments (after `skycli render BASIS`) that give the same image.

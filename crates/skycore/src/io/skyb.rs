@@ -107,6 +107,34 @@ fn put_f32(b: &mut Vec<u8>, x: f32) {
 }
 
 impl BasisFile {
+    /// A file for the basis of `gbuffer`'s view of `scene` (loaded from `scene_path`, made
+    /// absolute here, with north `north_deg` and normals snapped to `normal_tolerance_deg`;
+    /// `offset` the ray offset used), storing the G-buffer.
+    pub fn new(
+        scene: &crate::scene::Scene,
+        scene_path: &Path,
+        north_deg: f64,
+        normal_tolerance_deg: f64,
+        offset: f32,
+        gbuffer: GBuffer,
+        basis: BasisImage,
+    ) -> Self {
+        Self {
+            scene_path: fs::canonicalize(scene_path)
+                .unwrap_or_else(|_| scene_path.to_path_buf())
+                .display()
+                .to_string(),
+            scene_hash: scene.hash(),
+            north_deg,
+            normal_tolerance_deg,
+            offset,
+            gbuffer_hash: gbuffer_hash(&gbuffer),
+            gbuffer,
+            store_gbuffer: true,
+            basis,
+        }
+    }
+
     /// Serialises to bytes.
     pub fn to_bytes(&self) -> Vec<u8> {
         let g = &self.gbuffer;

@@ -123,6 +123,34 @@ impl BasisImage {
         }
     }
 
+    /// Vector-quantizes the raw vectors into `k` codewords (LBG in the space weighted by
+    /// [`crate::vq::luminance_scale`] with exponent `power`, gain-shape when `gain_shape`) and
+    /// rounds the codebook to f16 as the file stores it; `progress(iteration, distortion)`.
+    pub fn quantize(
+        &self,
+        k: usize,
+        power: f32,
+        gain_shape: bool,
+        progress: &(dyn Fn(usize, f64) + Sync),
+    ) -> Result<(crate::vq::Codebook, crate::vq::LbgReport)> {
+        if self.data.is_empty() {
+            return Err(Error::Input(
+                "the basis holds no raw vectors to quantize (it is already a codebook only)".into(),
+            ));
+        }
+        let scale = crate::vq::luminance_scale(self.degree, power);
+        let (mut cb, report) = crate::vq::lbg_scaled(
+            &self.data,
+            self.degree * self.degree,
+            &scale,
+            crate::vq::LbgParams::new(k),
+            gain_shape,
+            progress,
+        )?;
+        cb.round_to_f16();
+        Ok((cb, report))
+    }
+
     /// The raw basis vector of surface `i` when kept, else its codeword (without its gain:
     /// see [`BasisImage::vector_gain`]).
     pub fn vector(&self, i: usize) -> &[f32] {
@@ -221,6 +249,17 @@ pub struct VisibilityParams {
     pub lines: LineMethod,
     pub march: MarchParams,
     pub sampling: Sampling,
+}
+
+impl VisibilityParams {
+    /// The defaults with the line method [`LineMethod::auto`] picks for `triangles` (what
+    /// `skycli precompute` and the viewer use without flags).
+    pub fn for_scene(triangles: usize) -> Self {
+        Self {
+            lines: LineMethod::auto(triangles),
+            ..Self::default()
+        }
+    }
 }
 
 impl Default for VisibilityParams {

@@ -71,7 +71,7 @@ pub struct Timings {
     pub weights: f64,
     /// Weight entries computed.
     pub entries: usize,
-    /// Per-pixel dot products, sun and sky pixels.
+    /// Pair products (under [`Evaluation::Pairs`]), per-pixel dot products, sun and sky pixels.
     pub pixels: f64,
     pub total: f64,
 }
@@ -447,25 +447,9 @@ impl<'a> Relighter<'a> {
                     .map(|w| w.values.iter().map(|&x| x as f32).collect())
             })
             .collect::<Result<_>>()?;
-        let values = per_entry.concat();
-        let pair_dots: Option<Vec<f32>> = self.pairs.as_ref().map(|p| {
-            let cb = self
-                .basis
-                .codebook
-                .as_ref()
-                .expect("pairs come with a codebook");
-            p.list
-                .par_iter()
-                .map(|&(k, e)| {
-                    let w = &values[e as usize * n * n..(e as usize + 1) * n * n];
-                    dot_truncated(w, cb.codeword(k as usize), n, ns)
-                })
-                .collect()
-        });
         Ok(WeightTable {
             degree: n,
-            values,
-            pair_dots,
+            values: per_entry.concat(),
         })
     }
 
@@ -530,6 +514,18 @@ impl<'a> Relighter<'a> {
             )));
         }
         let weights = |e: u32| &table.values[e as usize * n * n..(e as usize + 1) * n * n];
+        // Under pairwise evaluation, one product per distinct (codeword, entry) pair first.
+        let pair_dots: Option<Vec<f32>> = self.pairs.as_ref().map(|p| {
+            let cb = self
+                .basis
+                .codebook
+                .as_ref()
+                .expect("pairs come with a codebook");
+            p.list
+                .par_iter()
+                .map(|&(k, e)| dot_truncated(weights(e), cb.codeword(k as usize), n, ns))
+                .collect()
+        });
         let mut rgb = vec![[0f32; 3]; g.width * g.height];
         let mut surface = vec![false; g.width * g.height];
         rgb.par_chunks_mut(g.width)
@@ -555,7 +551,7 @@ impl<'a> Relighter<'a> {
                             if c.weight != 0.0 {
                                 acc += c.weight
                                     * gain
-                                    * match (&table.pair_dots, &self.pairs) {
+                                    * match (&pair_dots, &self.pairs) {
                                         (Some(d), Some(p)) => d[p.ids[si][k * 4 + ci] as usize],
                                         _ => dot_truncated(weights(c.entry), b, n, ns),
                                     };
@@ -578,7 +574,7 @@ impl<'a> Relighter<'a> {
     }
 
     /// Every surface pixel's relighting recipe, for a GPU (or any other) evaluation of
-    /// [`Relighter::combine`] against [`Relighter::vectors`].
+    /// [`Relighter::combine`] against [`BasisImage::relight_vectors`].
     pub fn pixel_records(&self) -> Vec<PixelRecord> {
         let quantized = self.basis.data.is_empty();
         self.pixels
@@ -621,22 +617,6 @@ impl<'a> Relighter<'a> {
         }
         Some((p.list.iter().map(|&(k, e)| [k, e]).collect(), records))
     }
-
-    /// The basis vectors [`PixelRecord::vector`] indexes, `N^2` each: the codewords of a
-    /// codebook-only basis, else the raw vectors.
-    pub fn vectors(&self) -> &[f32] {
-        self.basis.relight_vectors()
-    }
-
-    /// The G-buffer this view relights.
-    pub fn gbuffer(&self) -> &GBuffer {
-        self.gbuffer
-    }
-
-    /// Degree N of the basis.
-    pub fn basis_degree(&self) -> usize {
-        self.basis.degree
-    }
 }
 
 /// The weights of every table entry of a view for one sky and degree ([`Relighter::weight_table`]).
@@ -645,8 +625,6 @@ pub struct WeightTable {
     pub degree: usize,
     /// `entries x n^2`, index `(l-1) n + (m-1)` within an entry.
     pub values: Vec<f32>,
-    /// Products per distinct (codeword, entry) pair under [`Evaluation::Pairs`].
-    pair_dots: Option<Vec<f32>>,
 }
 
 /// How one surface pixel is relit: `J_t = Σ_c weights[4t+c] · gain · (W[entries[4t+c]] ·

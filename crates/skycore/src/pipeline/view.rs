@@ -54,13 +54,6 @@ impl View {
             .map(Path::to_path_buf)
             .unwrap_or_else(|| PathBuf::from(&file.scene_path));
         let scene = Scene::load(&scene_path, file.north_deg)?;
-        if scene.hash() != file.scene_hash {
-            return Err(Error::Input(format!(
-                "basis file '{}' was computed for another scene than '{}' (scene hash differs): precompute it again",
-                basis.display(),
-                scene_path.display()
-            )));
-        }
         let tracer = Tracer::new(&scene)?;
         Self::from_parts(Arc::new(scene), Arc::new(tracer), file, basis.to_path_buf())
     }
@@ -74,7 +67,7 @@ impl View {
     ) -> Result<Self> {
         if scene.hash() != file.scene_hash {
             return Err(Error::Input(format!(
-                "basis '{}' was computed for another scene than '{}'",
+                "basis file '{}' was computed for another scene than '{}' (scene hash differs): precompute it again",
                 path.display(),
                 scene.source
             )));
