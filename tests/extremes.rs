@@ -230,7 +230,19 @@ fn extremes_sweep_skies_suns_presets_roughness_and_degrees() {
             });
         }
     }
-    let terms: Vec<Brdf> = shadings.iter().flat_map(|s| s.terms().unwrap()).collect();
+    // Spectral terms at the seed's three wavelengths (the extremes of the visible range
+    // that the presets use) and at their reference wavelength.
+    let terms: Vec<Brdf> = shadings
+        .iter()
+        .flat_map(|s| s.terms().unwrap())
+        .flat_map(|t| {
+            let mut v = vec![t.reference().unwrap()];
+            if matches!(t, skycore::pipeline::shading::Term::Spectral(_)) {
+                v.extend([675.0, 460.0].map(|l| t.at(l).unwrap()));
+            }
+            v
+        })
+        .collect();
     let suns = [
         -10.0, -6.0, -0.5, 0.0, 0.5, 5.0, 20.0, 45.0, 70.0, 89.9, 90.0,
     ];

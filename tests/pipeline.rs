@@ -289,11 +289,11 @@ fn demo_image_matches_the_brute_force_reference() {
     let b = precompute(&tracer, &g, scene.ray_offset(), params, &|_, _| {}).unwrap();
     let shadings = diffuse(&scene);
     let sun = Sun::from_degrees(40.0, 200.0).unwrap();
-    let light = Lighting {
-        sky: Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
-        sun: None,
-        degree: 16,
-    };
+    let light = Lighting::new(
+        Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
+        None,
+        16,
+    );
     let relighter = Relighter::new(&g, &b, &tracer, scene.ray_offset(), &shadings).unwrap();
     let (img, _) = relighter.relight(&light).unwrap();
     let (reference, _) = skycore::pipeline::brute::render(
@@ -414,11 +414,11 @@ fn sponza_runs_end_to_end() {
     .unwrap();
     let shadings: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
     let sun = Sun::from_degrees(60.0, 150.0).unwrap();
-    let light = Lighting {
-        sky: Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
-        sun: SunLight::for_sky(SkyModel::Cie(12), sun),
-        degree: 10,
-    };
+    let light = Lighting::new(
+        Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
+        SunLight::for_sky(SkyModel::Cie(12), sun),
+        10,
+    );
     let r = Relighter::new(&g, &b, &tracer, scene.ray_offset(), &shadings).unwrap();
     let (img, _) = r.relight(&light).unwrap();
     assert!(img.rgb.iter().flatten().all(|x| x.is_finite() && *x >= 0.0));
@@ -508,11 +508,11 @@ fn codebook_relighting_equals_per_pixel_relighting_of_the_codewords() {
     let (scene, tracer, g, b) = quantized_demo(48, 40, 6, 16, 60);
     let shadings: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
     let sun = Sun::from_degrees(30.0, 120.0).unwrap();
-    let light = Lighting {
-        sky: Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
-        sun: SunLight::for_sky(SkyModel::Cie(12), sun),
-        degree: 6,
-    };
+    let light = Lighting::new(
+        Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
+        SunLight::for_sky(SkyModel::Cie(12), sun),
+        6,
+    );
     let mut r = Relighter::new(&g, &b, &tracer, scene.ray_offset(), &shadings).unwrap();
     r.set_evaluation(Evaluation::Pairs).unwrap();
     let (pairs, count) = r.evaluation();

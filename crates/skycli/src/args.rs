@@ -159,7 +159,8 @@ pub enum LineArg {
 /// Sky, sun and materials.
 #[derive(Args, Debug, Clone)]
 pub struct LightArgs {
-    /// Sky: cie:1 .. cie:15, overcast, uniform.
+    /// Sky: cie:1 .. cie:15, overcast, uniform, physical (spectral clear sky), or
+    /// hdr:PATH.exr[,map=equirect|fisheye][,scale=S][,rotate=DEG] (a measured sky).
     #[arg(long, default_value = "cie:12")]
     pub sky: String,
     /// Sun altitude above the horizon, degrees.
@@ -180,10 +181,27 @@ pub struct LightArgs {
     /// Direct normal illuminance of the sun in lux (default: skycore::sun, clear atmosphere).
     #[arg(long, allow_hyphen_values = true)]
     pub sun_illuminance: Option<f64>,
-    /// Replace a scene material: NAME=PRESET with PRESET lambert:A, gltf:B,M,R or
-    /// aluminium[:SLOPE]; repeatable. NAME `default` is glTF's default material.
+    /// Replace a scene material: NAME=PRESET with PRESET lambert:A, gltf:B,M,R,
+    /// gltf:R,G,B,M,R, aluminium[:SLOPE], glass[:ROUGHNESS], brick, concrete or tile;
+    /// repeatable. NAME `default` is glTF's default material.
     #[arg(long = "material")]
     pub materials: Vec<String>,
+    /// Physical sky: aerosol optical depth at 550 nm (0.05 very clear .. 1 polluted).
+    #[arg(long, default_value_t = 0.1, allow_hyphen_values = true)]
+    pub aod: f64,
+    /// Physical sky: ground albedo.
+    #[arg(long, default_value_t = 0.2, allow_hyphen_values = true)]
+    pub albedo: f64,
+    /// Physical sky: observer altitude above the ground, metres.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub site_altitude: f64,
+    /// Physical sky: total ozone, Dobson units.
+    #[arg(long, default_value_t = 300.0, allow_hyphen_values = true)]
+    pub ozone: f64,
+    /// Wavelength samples: a count K (3..81, equally spaced over 380..780 nm) or `seed`
+    /// (675/520/460 nm as R, G, B, the seed paper's choice).
+    #[arg(long, default_value = "9")]
+    pub spectral_samples: String,
 }
 
 #[derive(Args, Debug)]
@@ -383,7 +401,8 @@ pub struct PointArgs {
     /// Direction from the point towards the eye, scene frame: X,Y,Z (default: the normal).
     #[arg(long, allow_hyphen_values = true)]
     pub view: Option<String>,
-    /// Sky: cie:1 .. cie:15, overcast, uniform.
+    /// Sky: cie:1 .. cie:15, overcast, uniform, physical (spectral clear sky), or
+    /// hdr:PATH.exr[,map=equirect|fisheye][,scale=S][,rotate=DEG] (a measured sky).
     #[arg(long, default_value = "cie:12")]
     pub sky: String,
     /// Sun altitude above the horizon, degrees.

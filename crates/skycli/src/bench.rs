@@ -452,11 +452,11 @@ fn basis_with(v: &View, n: usize, bands: usize, lines: LineMethod) -> Result<(Ba
 
 fn lighting(alt: f64, az: f64, degree: usize) -> Result<Lighting> {
     let sun = Sun::from_degrees(alt, az)?;
-    Ok(Lighting {
-        sky: Sky::with_default_scale(SkyModel::Cie(12), sun)?,
-        sun: SunLight::for_sky(SkyModel::Cie(12), sun),
+    Ok(Lighting::new(
+        Sky::with_default_scale(SkyModel::Cie(12), sun)?,
+        SunLight::for_sky(SkyModel::Cie(12), sun),
         degree,
-    })
+    ))
 }
 
 fn luminance(img: &Image) -> Luminance {

@@ -3,10 +3,12 @@
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
+use skycore::pipeline::light::LightSpec;
 use skycore::pipeline::relight::Lighting;
 use skycore::pipeline::shading::Shading;
 use skycore::scene::{Camera, Scene, Tracer};
-use skycore::sky::{Sky, SkyModel, Sun};
+use skycore::sky::{Atmosphere, Sky, SkyModel, SkySpec, Sun};
+use skycore::spectrum::SamplingMode;
 use skycore::sun::SunLight;
 use std::path::Path;
 
@@ -53,36 +55,50 @@ pub fn camera(view: &ViewArgs, scene: &Scene) -> Result<Camera> {
 
 /// Sky, sun and degree from the light flags.
 pub fn lighting(light: &LightArgs, degree: usize) -> Result<Lighting> {
-    let model = SkyModel::parse(&light.sky)?;
+    let spec = light_spec(light, degree)?;
+    Ok(spec.lighting()?)
+}
+
+/// The checked lighting settings of the light flags.
+pub fn light_spec(light: &LightArgs, degree: usize) -> Result<LightSpec> {
+    let sky = SkySpec::parse(&light.sky)?;
+    let sun_free = matches!(sky, SkySpec::Model(SkyModel::Uniform) | SkySpec::Hdr(_));
     let (alt, az) = match (light.sun_altitude, light.sun_azimuth) {
         _ if light.clock.lat.is_some() => {
             let a = sun_of(&light.clock)?;
             (a.altitude_deg, a.azimuth_deg)
         }
         (Some(a), Some(z)) => (a, z),
-        (None, None) if model == SkyModel::Uniform => (45.0, 180.0),
+        (None, None) if sun_free && light.sun_illuminance.is_none() => (45.0, 180.0),
         _ => bail!(
-            "--sun-altitude and --sun-azimuth (or --lat, --lon, --date, --time) are required for sky '{}' (its luminance depends on the sun)",
+            "--sun-altitude and --sun-azimuth (or --lat, --lon, --date, --time) are required for sky '{}' (its luminance or its sun depends on the sun's position)",
             light.sky
         ),
     };
     let sun = Sun::from_degrees(alt, az)?;
-    let sky = match light.zenith_luminance {
-        Some(lz) => Sky::new(model, sun, lz)?,
-        None => Sky::with_default_scale(model, sun)?,
+    if let Some(e) = light.sun_illuminance {
+        SunLight::with_illuminance(sun, e).with_context(|| format!("--sun-illuminance {e}"))?;
+    }
+    if let Some(lz) = light.zenith_luminance {
+        Sky::new(SkyModel::Uniform, sun, lz).with_context(|| format!("--zenith-luminance {lz}"))?;
+    }
+    let atmosphere = Atmosphere {
+        aod: light.aod,
+        albedo: light.albedo,
+        altitude: light.site_altitude,
+        ozone: light.ozone,
     };
-    let sun_light = if light.no_sun {
-        None
-    } else {
-        match light.sun_illuminance {
-            Some(e) => SunLight::with_illuminance(sun, e)
-                .with_context(|| format!("--sun-illuminance {e}"))?,
-            None => SunLight::for_sky(model, sun),
-        }
-    };
-    Ok(Lighting {
+    atmosphere
+        .check()
+        .context("--aod, --albedo, --site-altitude or --ozone")?;
+    Ok(LightSpec {
         sky,
-        sun: sun_light,
+        sun,
+        direct_sun: !light.no_sun,
+        zenith_luminance: light.zenith_luminance,
+        sun_illuminance: light.sun_illuminance,
+        atmosphere,
+        sampling: SamplingMode::parse(&light.spectral_samples).context("--spectral-samples")?,
         degree,
     })
 }

@@ -61,11 +61,11 @@ fn bench(c: &mut Criterion) {
             // A new sun position every iteration, as a slider drag gives.
             az = if az > 250.0 { 150.0 } else { az + 1.0 };
             let sun = Sun::from_degrees(40.0, az).unwrap();
-            let light = Lighting {
-                sky: Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
-                sun: SunLight::for_sky(SkyModel::Cie(12), sun),
-                degree: 10,
-            };
+            let light = Lighting::new(
+                Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
+                SunLight::for_sky(SkyModel::Cie(12), sun),
+                10,
+            );
             relighter.relight(black_box(&light)).unwrap()
         })
     });

@@ -25,7 +25,9 @@ pub enum Error {
         default: usize,
     },
     /// A sky description could not be understood.
-    #[error("unknown sky '{0}': expected cie:1 .. cie:15, overcast or uniform")]
+    #[error(
+        "unknown sky '{0}': expected cie:1 .. cie:15, overcast, uniform, physical or hdr:PATH.exr"
+    )]
     UnknownSky(String),
     /// A visibility description is malformed (sections out of order, outside [0, pi], ...).
     #[error("invalid visibility: {0}")]

@@ -47,6 +47,7 @@ pub mod reference;
 pub mod scene;
 pub mod sky;
 pub mod solar;
+pub mod spectrum;
 pub mod sun;
 pub mod test_util;
 pub mod visibility;

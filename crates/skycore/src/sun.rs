@@ -13,7 +13,8 @@
 //! disc is visible); types 1..6, the traditional overcast and the uniform sky have none. The
 //! eccentricity of the Earth's orbit (±3.4% over the year) is not modelled until dates are.
 
-use crate::sky::{DEFAULT_TURBIDITY, SkyModel, Sun};
+use crate::sky::{Atmosphere, DEFAULT_TURBIDITY, SkyModel, Sun, SunPath};
+use crate::spectrum::Sampling;
 use crate::{Error, Result};
 
 /// Solar luminous constant `E_v0` (lux).
@@ -38,26 +39,77 @@ pub fn direct_normal_illuminance(alt: f64, turbidity: f64) -> f64 {
 
 /// Whether a sky model has a visible sun disc (module docs).
 pub fn has_sun(model: SkyModel) -> bool {
-    matches!(model, SkyModel::Cie(k) if k >= 7)
+    matches!(model, SkyModel::Cie(k) if k >= 7) || model == SkyModel::Physical
 }
 
-/// The direct sun of a sky: its direction and direct normal illuminance.
+/// The direct sun of a sky: its direction, direct normal illuminance and spectrum.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SunLight {
     pub sun: Sun,
     /// Direct normal illuminance, lux.
     pub illuminance: f64,
+    /// The path through a physical atmosphere that gives the spectrum (the extraterrestrial
+    /// spectrum attenuated, scaled to `illuminance`); `None`: D65's spectrum (white).
+    pub path: Option<SunPath>,
 }
 
 impl SunLight {
     /// The documented default for `model` and `sun`, or `None` when that sky has no sun disc
-    /// or the sun is below the horizon.
+    /// or the sun is below the horizon. A physical sky's sun comes from
+    /// [`SunLight::physical`] with the default atmosphere.
     pub fn for_sky(model: SkyModel, sun: Sun) -> Option<Self> {
+        if model == SkyModel::Physical {
+            return Self::physical(Atmosphere::default(), sun).ok().flatten();
+        }
         let e = direct_normal_illuminance(sun.altitude, DEFAULT_TURBIDITY);
         (has_sun(model) && e > 0.0).then_some(Self {
             sun,
             illuminance: e,
+            path: None,
         })
+    }
+
+    /// The sun through `atmosphere`: the extraterrestrial spectrum (ASTM G173, 1 AU)
+    /// attenuated along its path; `None` below the horizon.
+    pub fn physical(atmosphere: Atmosphere, sun: Sun) -> Result<Option<Self>> {
+        Ok(SunPath::new(atmosphere, sun)?.and_then(|path| {
+            let e = path.illuminance();
+            (e > 0.0).then_some(Self {
+                sun,
+                illuminance: e,
+                path: Some(path),
+            })
+        }))
+    }
+
+    /// Spectral direct normal irradiance at `sampling`'s wavelengths (W m^-2 nm^-1; for a
+    /// white sun, D65 scaled to the illuminance).
+    pub fn samples(&self, sampling: &Sampling) -> Vec<f64> {
+        match &self.path {
+            Some(p) => {
+                let e = p.illuminance();
+                let k = if e > 0.0 { self.illuminance / e } else { 0.0 };
+                sampling
+                    .lambdas
+                    .iter()
+                    .map(|&l| k * p.irradiance(l))
+                    .collect()
+            }
+            None => sampling
+                .white
+                .iter()
+                .map(|w| w * self.illuminance)
+                .collect(),
+        }
+    }
+
+    /// Linear sRGB (lux per channel) of the samples; exactly `illuminance` in each channel
+    /// for a white sun.
+    pub fn rgb(&self, sampling: &Sampling, samples: &[f64]) -> [f64; 3] {
+        match &self.path {
+            Some(_) => sampling.rgb(samples),
+            None => [self.illuminance; 3],
+        }
     }
 
     /// A sun of direct normal illuminance `lux` (0..=200,000, finite), or `None` when the sun
@@ -71,6 +123,7 @@ impl SunLight {
         Ok((sun.altitude > 0.0).then_some(Self {
             sun,
             illuminance: lux,
+            path: None,
         }))
     }
 }

@@ -27,7 +27,9 @@ use std::f64::consts::PI;
 
 use crate::brdf::Brdf;
 use crate::frame::LocalFrame;
+use crate::pipeline::shading::Resolved;
 use crate::sky::Sky;
+use crate::spectrum::Sampling;
 use crate::{Error, MAX_DEGREE, Result};
 
 /// Grid size below which the default rule never goes.
@@ -262,17 +264,6 @@ pub fn compute_on(
     }
     let h = PI / m as f64;
     let full = q.lobe_q.is_none();
-
-    // Sine tables S[l][j] = sin((l+1) x_j).
-    let mut sines = vec![0.0; n * m]; // [l * m + j]
-    let mut tmp = vec![0.0; n];
-    for j in 0..m {
-        sin_multiples((j as f64 + 0.5) * h, n, &mut tmp);
-        for l in 0..n {
-            sines[l * m + j] = tmp[l];
-        }
-    }
-
     let v = integrand.view;
     // Lobe core sampled when the grid cannot resolve it; the grid keeps the tail outside it.
     let theta_core = core_angle(integrand.brdf.lobe_width().unwrap_or(PI), h);
@@ -281,15 +272,17 @@ pub fn compute_on(
         Brdf::Lambert { albedo } => Some(albedo / PI),
         _ => None,
     };
-    let mut t = vec![0.0; n * m]; // T[l][k] = Σ_j S[l][j] f(a_j, d_k)
-    let mut row = vec![0.0; m];
-    for (k, &(sd, cd)) in grid.trig.iter().enumerate() {
+    let fill = |k: usize, row: &mut [[f64; 1]]| {
+        let (sd, cd) = grid.trig[k];
         let sky_row = &grid.values[k * m..(k + 1) * m];
         match lambert {
-            Some(rho) => row.iter_mut().zip(sky_row).for_each(|(r, s)| *r = rho * s),
+            Some(rho) => row
+                .iter_mut()
+                .zip(sky_row)
+                .for_each(|(r, s)| r[0] = rho * s),
             None => {
                 for (j, &(sa, ca)) in grid.trig.iter().enumerate() {
-                    row[j] = if sky_row[j] == 0.0 {
+                    row[j][0] = if sky_row[j] == 0.0 {
                         0.0
                     } else {
                         let l = DVec3::new(ca, sa * cd, sa * sd);
@@ -303,46 +296,310 @@ pub fn compute_on(
                 }
             }
         }
-        for l in 0..n {
-            let s = &sines[l * m..(l + 1) * m];
-            t[l * m + k] = s.iter().zip(&row).map(|(a, b)| a * b).sum();
-        }
-    }
-    let mut values = vec![0.0; n * n];
-    for l in 0..n {
-        let tl = &t[l * m..(l + 1) * m];
-        for mm in 0..n {
-            let s = &sines[mm * m..(mm + 1) * m];
-            values[l * n + mm] = tl.iter().zip(s).map(|(a, b)| a * b).sum::<f64>() * h * h;
-        }
-    }
-
-    if let Some(qn) = q.lobe_q {
-        let mut sa = vec![0.0; n];
-        let mut sd = vec![0.0; n];
-        for (a, d, val) in integrand.lobe_samples(qn, theta_core) {
-            sin_multiples(a, n, &mut sa);
-            sin_multiples(d, n, &mut sd);
-            for l in 0..n {
-                let c = val * sa[l];
-                let out = &mut values[l * n..(l + 1) * n];
-                for mm in 0..n {
-                    out[mm] += c * sd[mm];
-                }
-            }
-        }
-    }
-
-    for l in 0..n {
-        for mm in 0..n {
-            values[l * n + mm] *= 4.0 / (PI * PI * ((l + 1) * (mm + 1)) as f64);
-        }
-    }
+    };
+    let samples: Vec<(f64, f64, [f64; 1])> = match q.lobe_q {
+        Some(qn) => integrand
+            .lobe_samples(qn, theta_core)
+            .into_iter()
+            .map(|(a, d, x)| (a, d, [x]))
+            .collect(),
+        None => Vec::new(),
+    };
+    let [values] = transform(m, n, fill, &samples);
     Ok(Weights {
         n,
         values,
         quadrature: q,
     })
+}
+
+/// The sine transform that turns integrand values into weights (module docs), for `C`
+/// channels at once: `fill(k, row)` writes `f_c(a_j, d_k)` into `row[j][c]` on the `M x M`
+/// midpoints, and `samples` holds the lobe-core samples `(a, d, value_c)`. Returns the `N^2`
+/// weights of each channel.
+pub fn transform<const C: usize>(
+    m: usize,
+    n: usize,
+    mut fill: impl FnMut(usize, &mut [[f64; C]]),
+    samples: &[(f64, f64, [f64; C])],
+) -> [Vec<f64>; C] {
+    let h = PI / m as f64;
+    // Sine tables S[l][j] = sin((l+1) x_j).
+    let mut sines = vec![0.0; n * m]; // [l * m + j]
+    let mut tmp = vec![0.0; n];
+    for j in 0..m {
+        sin_multiples((j as f64 + 0.5) * h, n, &mut tmp);
+        for l in 0..n {
+            sines[l * m + j] = tmp[l];
+        }
+    }
+    let mut t: [Vec<f64>; C] = std::array::from_fn(|_| vec![0.0; n * m]); // T[l][k] = Σ_j S[l][j] f(a_j, d_k)
+    let mut row = vec![[0.0; C]; m];
+    for k in 0..m {
+        fill(k, &mut row);
+        for l in 0..n {
+            let s = &sines[l * m..(l + 1) * m];
+            for c in 0..C {
+                t[c][l * m + k] = s.iter().zip(&row).map(|(a, b)| a * b[c]).sum();
+            }
+        }
+    }
+    let mut out: [Vec<f64>; C] = std::array::from_fn(|_| vec![0.0; n * n]);
+    for c in 0..C {
+        let values = &mut out[c];
+        for l in 0..n {
+            let tl = &t[c][l * m..(l + 1) * m];
+            for mm in 0..n {
+                let s = &sines[mm * m..(mm + 1) * m];
+                values[l * n + mm] = tl.iter().zip(s).map(|(a, b)| a * b).sum::<f64>() * h * h;
+            }
+        }
+    }
+    if !samples.is_empty() {
+        let mut sa = vec![0.0; n];
+        let mut sd = vec![0.0; n];
+        for (a, d, val) in samples {
+            sin_multiples(*a, n, &mut sa);
+            sin_multiples(*d, n, &mut sd);
+            for c in 0..C {
+                let values = &mut out[c];
+                for l in 0..n {
+                    let x = val[c] * sa[l];
+                    let o = &mut values[l * n..(l + 1) * n];
+                    for mm in 0..n {
+                        o[mm] += x * sd[mm];
+                    }
+                }
+            }
+        }
+    }
+    for values in &mut out {
+        for l in 0..n {
+            for mm in 0..n {
+                values[l * n + mm] *= 4.0 / (PI * PI * ((l + 1) * (mm + 1)) as f64);
+            }
+        }
+    }
+    out
+}
+
+/// The sky side of a colour weight grid (the colour counterpart of [`SkyGrid`]): at the
+/// `M x M` midpoints of one normal's frame, the sky's linear sRGB — or only its luminance
+/// when the sky is achromatic — and, when a spectral term needs them, its spectral samples,
+/// each times `sin^2 a sin d`.
+#[derive(Clone, Debug)]
+pub struct ColourGrid {
+    pub m: usize,
+    pub frame: LocalFrame,
+    trig: Vec<(f64, f64)>,
+    /// `Some`: achromatic sky, luminance per point (`rgb` then empty).
+    luminance: Option<Vec<f64>>,
+    rgb: Vec<[f64; 3]>,
+    /// `K` per point, or empty.
+    samples: Vec<f64>,
+}
+
+impl ColourGrid {
+    pub fn new(
+        frame: LocalFrame,
+        sky: &Sky,
+        sampling: &Sampling,
+        m: usize,
+        spectral: bool,
+    ) -> Self {
+        let h = PI / m as f64;
+        let trig: Vec<(f64, f64)> = (0..m).map(|j| ((j as f64 + 0.5) * h).sin_cos()).collect();
+        let achromatic = sky.is_achromatic();
+        let kk = sampling.len();
+        let mut luminance = achromatic.then(|| vec![0.0; m * m]);
+        let mut rgb = if achromatic {
+            Vec::new()
+        } else {
+            vec![[0.0; 3]; m * m]
+        };
+        let mut samples = if spectral {
+            vec![0.0; m * m * kk]
+        } else {
+            Vec::new()
+        };
+        for (k, &(sd, cd)) in trig.iter().enumerate() {
+            let yz = frame.y * cd + frame.z * sd;
+            for (j, &(sa, ca)) in trig.iter().enumerate() {
+                let dir = frame.x * ca + yz * sa;
+                let f = sa * sa * sd;
+                let i = k * m + j;
+                let y = match &mut luminance {
+                    Some(lum) => {
+                        let y = sky.luminance(dir);
+                        lum[i] = y * f;
+                        y
+                    }
+                    None => {
+                        let c = sky.rgb(dir, sampling);
+                        rgb[i] = c.map(|x| x * f);
+                        c[0] + c[1] + c[2]
+                    }
+                };
+                if spectral && y != 0.0 {
+                    let out = &mut samples[i * kk..(i + 1) * kk];
+                    sky.samples(dir, sampling, out);
+                    out.iter_mut().for_each(|x| *x *= f);
+                }
+            }
+        }
+        Self {
+            m,
+            frame,
+            trig,
+            luminance,
+            rgb,
+            samples,
+        }
+    }
+
+    /// Light (times the grid factor) at point `i`: linear sRGB and spectral samples.
+    #[inline]
+    fn light(&self, i: usize, kk: usize) -> ([f64; 3], &[f64]) {
+        let rgb = match &self.luminance {
+            Some(l) => [l[i]; 3],
+            None => self.rgb[i],
+        };
+        let s = if self.samples.is_empty() {
+            &[][..]
+        } else {
+            &self.samples[i * kk..(i + 1) * kk]
+        };
+        (rgb, s)
+    }
+}
+
+/// The colour weights of one entry: `N^2` weights per channel, and whether the three channels
+/// are equal (an achromatic sky and a grey term: computed once).
+pub fn compute_colour(
+    grid: &ColourGrid,
+    sky: &Sky,
+    sampling: &Sampling,
+    term: &Resolved,
+    view: DVec3,
+    n: usize,
+    q: Quadrature,
+) -> Result<([Vec<f64>; 3], bool)> {
+    if n == 0 || n > MAX_DEGREE {
+        return Err(Error::Degree(n));
+    }
+    let m = q.m;
+    if grid.m != m {
+        return Err(Error::Parameter {
+            name: "sky grid size",
+            value: grid.m as f64,
+            reason: "differs from the quadrature's M",
+        });
+    }
+    if !term.is_grey() && grid.samples.is_empty() {
+        return Err(Error::Input(
+            "a spectral term needs a sky grid with spectral samples".into(),
+        ));
+    }
+    let h = PI / m as f64;
+    let full = q.lobe_q.is_none();
+    let reference = term.reference();
+    let theta_core = core_angle(reference.lobe_width().unwrap_or(PI), h);
+    let cos_core = theta_core.cos();
+    let kk = sampling.len();
+    let frame = grid.frame;
+    if let (Some(lum), Resolved::Grey(brdf)) = (&grid.luminance, term) {
+        // Achromatic sky, grey term: one channel serves all three.
+        let fill = |k: usize, row: &mut [[f64; 1]]| {
+            let (sd, cd) = grid.trig[k];
+            for (j, &(sa, ca)) in grid.trig.iter().enumerate() {
+                let s = lum[k * m + j];
+                row[j][0] = if s == 0.0 {
+                    0.0
+                } else {
+                    let l = DVec3::new(ca, sa * cd, sa * sd);
+                    let rho = if full {
+                        brdf.eval(l, view)
+                    } else {
+                        brdf.smooth(l, view) + brdf.lobe_tail(l, view, cos_core)
+                    };
+                    rho * s
+                };
+            }
+        };
+        let samples: Vec<(f64, f64, [f64; 1])> = match q.lobe_q {
+            Some(qn) => lobe_points(brdf, view, qn, theta_core)
+                .filter_map(|(a, d, dir, w)| {
+                    let y = sky.luminance(frame.to_world(dir));
+                    (y != 0.0).then_some((a, d, [w * y]))
+                })
+                .collect(),
+            None => Vec::new(),
+        };
+        let [w] = transform(m, n, fill, &samples);
+        return Ok(([w.clone(), w.clone(), w], true));
+    }
+    let fill = |k: usize, row: &mut [[f64; 3]]| {
+        let (sd, cd) = grid.trig[k];
+        for (j, &(sa, ca)) in grid.trig.iter().enumerate() {
+            let (rgb, samples) = grid.light(k * m + j, kk);
+            row[j] = if rgb == [0.0; 3] {
+                [0.0; 3]
+            } else {
+                let l = DVec3::new(ca, sa * cd, sa * sd);
+                term.channels(rgb, samples, sampling, |b| {
+                    if full {
+                        b.eval(l, view)
+                    } else {
+                        b.smooth(l, view) + b.lobe_tail(l, view, cos_core)
+                    }
+                })
+            };
+        }
+    };
+    let mut buf = vec![0.0; kk];
+    let samples: Vec<(f64, f64, [f64; 3])> = match q.lobe_q {
+        Some(qn) => lobe_points(reference, view, qn, theta_core)
+            .filter_map(|(a, d, dir, w)| {
+                let world = frame.to_world(dir);
+                let rgb = sky.rgb(world, sampling);
+                if rgb == [0.0; 3] {
+                    return None;
+                }
+                if !term.is_grey() {
+                    sky.samples(world, sampling, &mut buf);
+                }
+                // The sample stands for the reference lobe; other BRDFs scale by their ratio.
+                let lobe_ref = reference.lobe(dir, view);
+                let c = term.channels(rgb, &buf, sampling, |b| {
+                    if lobe_ref > 0.0 {
+                        w * b.lobe(dir, view) / lobe_ref
+                    } else {
+                        0.0
+                    }
+                });
+                Some((a, d, c))
+            })
+            .collect(),
+        None => Vec::new(),
+    };
+    Ok((transform(m, n, fill, &samples), false))
+}
+
+/// The lobe-core samples of `brdf` as `(a, d, local direction, weight)`.
+fn lobe_points(
+    brdf: &Brdf,
+    view: DVec3,
+    q: usize,
+    theta_core: f64,
+) -> impl Iterator<Item = (f64, f64, DVec3, f64)> {
+    brdf.sample_lobe(view, q, theta_core)
+        .into_iter()
+        .filter(|s| s.weight != 0.0)
+        .map(|s| {
+            let a = s.dir.x.clamp(-1.0, 1.0).acos();
+            let d = s.dir.z.atan2(s.dir.y).clamp(0.0, PI);
+            (a, d, s.dir, s.weight)
+        })
 }
 
 #[cfg(test)]

@@ -735,27 +735,61 @@ impl App {
         egui::ComboBox::from_label("Sky type")
             .selected_text(sky_name(self.settings.sky))
             .show_ui(ui, |ui| {
-                for m in (1..=15)
-                    .map(SkyModel::Cie)
-                    .chain([SkyModel::Overcast, SkyModel::Uniform])
-                {
+                for m in (1..=15).map(SkyModel::Cie).chain([
+                    SkyModel::Overcast,
+                    SkyModel::Uniform,
+                    SkyModel::Physical,
+                ]) {
                     ui.selectable_value(&mut self.settings.sky, m, sky_name(m));
                 }
             });
+        if self.settings.sky == SkyModel::Physical {
+            let at = &mut self.settings.atmosphere;
+            ui.add(
+                egui::Slider::new(&mut at.aod, 0.0..=1.5).text("aerosol optical depth (550 nm)"),
+            );
+            ui.add(egui::Slider::new(&mut at.albedo, 0.0..=1.0).text("ground albedo"));
+            ui.add(egui::Slider::new(&mut at.altitude, 0.0..=5000.0).text("site altitude (m)"));
+        }
+        let mut k = match self.settings.sampling {
+            skycore::spectrum::SamplingMode::Seed => 0,
+            skycore::spectrum::SamplingMode::Uniform(k) => k,
+        };
+        egui::ComboBox::from_label("Wavelengths")
+            .selected_text(if k == 0 {
+                "seed 675/520/460 nm".to_string()
+            } else {
+                format!("{k} samples")
+            })
+            .show_ui(ui, |ui| {
+                ui.selectable_value(&mut k, 0, "seed 675/520/460 nm");
+                for n in [5, 9, 17, 41, 81] {
+                    ui.selectable_value(&mut k, n, format!("{n} samples"));
+                }
+            });
+        self.settings.sampling = if k == 0 {
+            skycore::spectrum::SamplingMode::Seed
+        } else {
+            skycore::spectrum::SamplingMode::Uniform(k)
+        };
         optional_slider(
             ui,
             &mut self.settings.zenith_luminance,
             "Automatic zenith luminance",
             "Zenith luminance (cd/m²)",
             (100.0, 50_000.0),
-            skycore::sky::default_zenith_luminance(
-                self.settings.sky,
-                skycore::sky::Sun::from_degrees(
-                    self.settings.sun_altitude_deg.clamp(-90.0, 90.0),
-                    self.settings.sun_azimuth_deg,
+            if self.settings.sky == SkyModel::Physical {
+                5_000.0
+            } else {
+                skycore::sky::default_zenith_luminance(
+                    self.settings.sky,
+                    skycore::sky::Sun::from_degrees(
+                        self.settings.sun_altitude_deg.clamp(-90.0, 90.0),
+                        self.settings.sun_azimuth_deg,
+                    )
+                    .unwrap_or(skycore::sky::Sun::new(0.7, 3.9).expect("valid")),
                 )
-                .unwrap_or(skycore::sky::Sun::new(0.7, 3.9).expect("valid")),
-            ),
+            },
         );
         if self.settings.direct_sun {
             optional_slider(
@@ -851,6 +885,10 @@ impl App {
                         Shading::GltfColor { .. } | Shading::GltfGrey { .. } | Shading::Gltf { .. },
                     ) => "glTF colour",
                     Some(Shading::Aluminium { .. }) => "aluminium",
+                    Some(Shading::Glass { .. }) => "glass",
+                    Some(Shading::Measured { index }) => {
+                        skycore::pipeline::shading::REFLECTANCES[(*index).min(2)].0
+                    }
                 };
                 egui::ComboBox::from_label(m.name.as_str())
                     .selected_text(kind)
@@ -887,6 +925,21 @@ impl App {
                                 slope: ALUMINIUM_SLOPE,
                             });
                         }
+                        if ui.selectable_label(kind == "glass", "glass").clicked()
+                            && kind != "glass"
+                        {
+                            *choice = Some(Shading::Glass {
+                                roughness: skycore::pipeline::shading::GLASS_ROUGHNESS,
+                            });
+                        }
+                        for (index, (name, _)) in
+                            skycore::pipeline::shading::REFLECTANCES.iter().enumerate()
+                        {
+                            if ui.selectable_label(kind == *name, *name).clicked() && kind != *name
+                            {
+                                *choice = Some(Shading::Measured { index });
+                            }
+                        }
                     });
                 match choice {
                     Some(Shading::Lambert { albedo }) => {
@@ -908,6 +961,9 @@ impl App {
                     }
                     Some(Shading::Aluminium { slope }) => {
                         ui.add(egui::Slider::new(slope, 0.05..=0.5).text("slope"));
+                    }
+                    Some(Shading::Glass { roughness }) => {
+                        ui.add(egui::Slider::new(roughness, 0.001..=0.3).text("roughness"));
                     }
                     _ => {}
                 }
@@ -1214,6 +1270,7 @@ fn legend_bar(ui: &mut egui::Ui, s: &FalseColor, width: f32) {
 
 fn sky_name(m: SkyModel) -> String {
     match m {
+        SkyModel::Physical => "physical: spectral clear sky".into(),
         SkyModel::Cie(k) => {
             let what = match k {
                 1 => "overcast, steep gradation",

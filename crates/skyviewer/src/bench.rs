@@ -111,7 +111,7 @@ pub fn run(opts: &Options, repeats: usize) -> Result<()> {
                 let table = relighter.weight_table(&lighting)?;
                 w.push(t.elapsed().as_secs_f64());
                 let t = Instant::now();
-                let direct = relighter.direct(&lighting);
+                let direct = relighter.direct(&lighting)?;
                 dsun.push(t.elapsed().as_secs_f64());
                 let t = Instant::now();
                 let img = relighter.combine(&table, &direct)?;

@@ -295,7 +295,7 @@ fn pair_buffers(
     );
     let dots = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("pair dots"),
-        size: (list.len() as u64 * 4).max(16),
+        size: (list.len() as u64 * 12).max(16),
         usage: wgpu::BufferUsages::STORAGE,
         mapped_at_creation: false,
     });

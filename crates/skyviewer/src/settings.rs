@@ -4,11 +4,12 @@
 
 use anyhow::Result;
 use skycore::display::{FalseColor, auto_exposure};
+use skycore::pipeline::light::LightSpec;
 use skycore::pipeline::relight::{Image, Lighting};
 use skycore::pipeline::shading::Shading;
 use skycore::scene::Scene;
-use skycore::sky::{Sky, SkyModel, Sun};
-use skycore::sun::SunLight;
+use skycore::sky::{Atmosphere, SkyModel, SkySpec, Sun};
+use skycore::spectrum::SamplingMode;
 
 /// How the picture is shown.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -67,6 +68,10 @@ pub struct Settings {
     pub view: View,
     /// Per scene material: `None` keeps the scene's own, else a preset.
     pub materials: Vec<Option<Shading>>,
+    /// Parameters of the physical sky.
+    pub atmosphere: Atmosphere,
+    /// Wavelength sampling.
+    pub sampling: SamplingMode,
 }
 
 impl Settings {
@@ -88,26 +93,24 @@ impl Settings {
             degree: n,
             view: View::Picture(Exposure::Auto),
             materials: vec![None; materials],
+            atmosphere: Atmosphere::default(),
+            sampling: SamplingMode::default(),
         }
     }
 
     /// The sky, sun and degree, as `skycli render` makes them from the same flags.
     pub fn lighting(&self) -> Result<Lighting> {
-        let sun = Sun::from_degrees(self.sun_altitude_deg, self.sun_azimuth_deg)?;
-        let sky = match self.zenith_luminance {
-            Some(lz) => Sky::new(self.sky, sun, lz)?,
-            None => Sky::with_default_scale(self.sky, sun)?,
-        };
-        let sun_light = match (self.direct_sun, self.sun_illuminance) {
-            (false, _) => None,
-            (true, None) => SunLight::for_sky(self.sky, sun),
-            (true, Some(e)) => SunLight::with_illuminance(sun, e)?,
-        };
-        Ok(Lighting {
-            sky,
-            sun: sun_light,
+        let spec = LightSpec {
+            sky: SkySpec::Model(self.sky),
+            sun: Sun::from_degrees(self.sun_altitude_deg, self.sun_azimuth_deg)?,
+            direct_sun: self.direct_sun,
+            zenith_luminance: self.zenith_luminance,
+            sun_illuminance: self.sun_illuminance,
+            atmosphere: self.atmosphere,
+            sampling: self.sampling,
             degree: self.degree,
-        })
+        };
+        Ok(spec.lighting()?)
     }
 
     /// Shading of every scene material.
@@ -152,6 +155,22 @@ impl Settings {
         if let (true, Some(e)) = (self.direct_sun, self.sun_illuminance) {
             a.push("--sun-illuminance".into());
             a.push(format!("{e}"));
+        }
+        if self.sky == SkyModel::Physical {
+            let at = self.atmosphere;
+            for (flag, v) in [
+                ("--aod", at.aod),
+                ("--albedo", at.albedo),
+                ("--site-altitude", at.altitude),
+                ("--ozone", at.ozone),
+            ] {
+                a.push(flag.into());
+                a.push(format!("{v}"));
+            }
+        }
+        if self.sampling != SamplingMode::default() {
+            a.push("--spectral-samples".into());
+            a.push(self.sampling.to_string());
         }
         match self.view {
             View::Picture(Exposure::Auto) => {}

@@ -116,7 +116,7 @@ fn run<'v>(
         .map_err(|e| e.to_string())?;
     let weights_s = t1.elapsed().as_secs_f64();
     let t2 = Instant::now();
-    let direct = relighter.direct(&lighting);
+    let direct = relighter.direct(&lighting).map_err(|e| e.to_string())?;
     let direct_s = t2.elapsed().as_secs_f64();
     let t3 = Instant::now();
     let image = if req.cpu_image {

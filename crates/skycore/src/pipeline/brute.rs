@@ -20,12 +20,12 @@ use glam::{DVec3, Vec3A};
 use rayon::prelude::*;
 
 use super::gbuffer::{GBuffer, SKY};
-use super::relight::{Image, Lighting, sun_terms};
-use super::shading::Shading;
-use crate::brdf::Brdf;
+use super::relight::{Image, Lighting, SunColour, mix, sun_terms};
+use super::shading::{Resolved, Shading};
 use crate::frame::LocalFrame;
 use crate::scene::Tracer;
 use crate::sky::Sky;
+use crate::spectrum::Sampling;
 use crate::weights::core_angle;
 use crate::{Error, Result};
 
@@ -70,56 +70,67 @@ impl BruteParams {
     }
 }
 
-/// Sky light of each term (`∫ rho_t L cos V dω`, cd/m^2) at `origin` (already offset off
-/// the surface) with frame `frame` and local view `view`; also the number of rays.
+/// Sky light of each term per colour channel (`∫ rho_t L_c cos V dω`, cd/m^2) at `origin`
+/// (already offset off the surface) with frame `frame` and local view `view`, under
+/// `sampling`; also the number of rays.
+#[allow(clippy::too_many_arguments)]
 pub fn point_terms(
     tracer: &Tracer,
     origin: Vec3A,
     frame: &LocalFrame,
     view: DVec3,
     sky: &Sky,
-    terms: &[&Brdf],
+    sampling: &Sampling,
+    terms: &[&Resolved],
     params: BruteParams,
-) -> (Vec<f64>, u64) {
+) -> (Vec<[f64; 3]>, u64) {
     let k = params.k;
     let (dt, dp) = (0.5 * PI / k as f64, PI / k as f64);
     let sampled: Vec<Option<f64>> = terms
         .iter()
-        .map(|b| {
-            b.lobe_width()
+        .map(|t| {
+            t.reference()
+                .lobe_width()
                 .filter(|&w| w < 4.0 * dt)
                 .map(|w| core_angle(w, dt))
         })
         .collect();
+    let spectral = terms.iter().any(|t| !t.is_grey());
     let nt = terms.len();
     let mut rays = 0u64;
     let visible = |dir: DVec3| tracer.sees_sky(origin, Vec3A::from(dir.as_vec3()));
+    let mut buf = vec![0.0; sampling.len()];
     // One sample: its state (0 dark, 1 blocked, 2 visible) and its contribution per term.
-    let mut sample = |theta: f64, phi: f64, dw: f64, out: &mut [f64]| -> u8 {
+    let mut sample = |theta: f64, phi: f64, dw: f64, out: &mut [[f64; 3]]| -> u8 {
         let (st, ct) = theta.sin_cos();
         let (sp, cp) = phi.sin_cos();
         let l = DVec3::new(st * cp, st * sp, ct);
         let world = frame.to_world(l);
-        let lum = sky.luminance(world);
-        if lum == 0.0 {
+        let rgb = sky.rgb(world, sampling);
+        if rgb == [0.0; 3] {
             return 0;
         }
         rays += 1;
         if !visible(world) {
             return 1;
         }
-        for (t, b) in terms.iter().enumerate() {
-            let rho = match sampled[t] {
+        if spectral {
+            sky.samples(world, sampling, &mut buf);
+        }
+        for (t, term) in terms.iter().enumerate() {
+            let c = term.channels(rgb, &buf, sampling, |b| match sampled[t] {
                 None => b.eval(l, view),
                 Some(core) => b.smooth(l, view) + b.lobe_tail(l, view, core.cos()),
-            };
-            out[t] += rho * lum * ct * dw;
+            });
+            for ch in 0..3 {
+                out[t][ch] += c[ch] * ct * dw;
+            }
         }
         2
     };
     let cells = 2 * k;
     let mut state = vec![0u8; k * cells];
-    let mut contrib = vec![0.0; k * cells * nt];
+    let mut contrib = vec![[0.0; 3]; k * cells * nt];
     for i in 0..k {
         let theta = (i as f64 + 0.5) * dt;
         let dw = theta.sin() * dt * dp;
@@ -133,9 +144,16 @@ pub fn point_terms(
             );
         }
     }
-    let mut acc = vec![0.0; nt];
+    let mut acc = vec![[0.0; 3]; nt];
+    let add = |acc: &mut [[f64; 3]], x: &[[f64; 3]]| {
+        for (a, b) in acc.iter_mut().zip(x) {
+            for ch in 0..3 {
+                a[ch] += b[ch];
+            }
+        }
+    };
     let r = params.refine;
-    let mut sub = vec![0.0; nt];
+    let mut sub = vec![[0.0; 3]; nt];
     for i in 0..k {
         for j in 0..cells {
             let c = i * cells + j;
@@ -147,12 +165,10 @@ pub fn point_terms(
             ];
             let edge = r > 1 && neighbours.iter().flatten().any(|&n| state[n] != state[c]);
             if !edge {
-                for t in 0..nt {
-                    acc[t] += contrib[c * nt + t];
-                }
+                add(&mut acc, &contrib[c * nt..(c + 1) * nt]);
                 continue;
             }
-            sub.iter_mut().for_each(|x| *x = 0.0);
+            sub.iter_mut().for_each(|x| *x = [0.0; 3]);
             let (sdt, sdp) = (dt / r as f64, dp / r as f64);
             for u in 0..r {
                 let theta = i as f64 * dt + (u as f64 + 0.5) * sdt;
@@ -162,22 +178,35 @@ pub fn point_terms(
                     sample(theta, phi, dw, &mut sub);
                 }
             }
-            for t in 0..nt {
-                acc[t] += sub[t];
-            }
+            add(&mut acc, &sub);
         }
     }
-    for (t, b) in terms.iter().enumerate() {
+    let mut buf = vec![0.0; sampling.len()];
+    for (t, term) in terms.iter().enumerate() {
         if let Some(core) = sampled[t] {
-            for s in b.sample_lobe(view, params.lobe_q, core) {
+            let reference = term.reference();
+            for s in reference.sample_lobe(view, params.lobe_q, core) {
                 let world = frame.to_world(s.dir);
-                let lum = sky.luminance(world);
-                if lum == 0.0 {
+                let rgb = sky.rgb(world, sampling);
+                if rgb == [0.0; 3] {
                     continue;
                 }
                 rays += 1;
                 if visible(world) {
-                    acc[t] += s.weight * lum;
+                    if !term.is_grey() {
+                        sky.samples(world, sampling, &mut buf);
+                    }
+                    let lobe_ref = reference.lobe(s.dir, view);
+                    let c = term.channels(rgb, &buf, sampling, |b| {
+                        if lobe_ref > 0.0 {
+                            s.weight * b.lobe(s.dir, view) / lobe_ref
+                        } else {
+                            0.0
+                        }
+                    });
+                    for ch in 0..3 {
+                        acc[t][ch] += c[ch];
+                    }
                 }
             }
         }
@@ -197,7 +226,15 @@ pub fn render(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<(Image, u64)> {
     params.check()?;
-    let terms: Vec<Vec<Brdf>> = shadings.iter().map(|s| s.terms()).collect::<Result<_>>()?;
+    let sampling = &*lighting.sampling;
+    let terms: Vec<Vec<Resolved>> = shadings
+        .iter()
+        .map(|s| s.terms()?.iter().map(|t| t.resolve(sampling)).collect())
+        .collect::<Result<_>>()?;
+    let sun = lighting
+        .sun
+        .filter(|s| s.sun.altitude > 0.0)
+        .map(|s| SunColour::new(s, sampling));
     if let Some(s) = gbuffer
         .surfaces
         .iter()
@@ -222,7 +259,7 @@ pub fn render(
                 let i = y * w + x;
                 let si = gbuffer.index[i];
                 if si == SKY {
-                    row[x] = [sky.luminance(gbuffer.ray(i)) as f32; 3];
+                    row[x] = sky.rgb(gbuffer.ray(i), sampling).map(|v| v as f32);
                     continue;
                 }
                 mask[x] = true;
@@ -230,7 +267,7 @@ pub fn render(
                 let m = s.material as usize;
                 let frame = LocalFrame::new(s.normal.as_dvec3())?;
                 let view_world = gbuffer.view(s);
-                let refs: Vec<&Brdf> = terms[m].iter().collect();
+                let refs: Vec<&Resolved> = terms[m].iter().collect();
                 let origin = Vec3A::from(s.pos + s.normal * offset);
                 let (mut j, r) = point_terms(
                     tracer,
@@ -238,21 +275,24 @@ pub fn render(
                     &frame,
                     frame.to_local(view_world),
                     sky,
+                    sampling,
                     &refs,
                     params,
                 );
                 rays.fetch_add(r, Ordering::Relaxed);
-                if let Some(sun) = &lighting.sun {
+                if let Some(sun) = &sun {
                     let e = sun_terms(tracer, offset, s, &frame, view_world, refs.into_iter(), sun);
                     for (a, b) in j.iter_mut().zip(e) {
-                        *a += b;
+                        for ch in 0..3 {
+                            a[ch] += b[ch];
+                        }
                     }
                 }
                 let c = shadings[m].coefs(s.base);
-                for ch in 0..3 {
-                    let v: f64 = j.iter().enumerate().map(|(k, x)| c[ch][k] as f64 * x).sum();
-                    row[x][ch] = v.max(0.0) as f32;
-                }
+                let mut e = [[0.0; 3]; 3];
+                e[..j.len().min(3)].copy_from_slice(&j[..j.len().min(3)]);
+                let v = mix(&c, &e, j.len().min(3));
+                row[x] = v.map(|v| v.max(0.0) as f32);
             }
             progress(done.fetch_add(1, Ordering::Relaxed) + 1, h);
             Ok(())

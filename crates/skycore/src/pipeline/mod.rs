@@ -7,10 +7,12 @@
 //! 4. [`brute`]: the brute-force image every approximation is measured against;
 //! 5. [`sensors`]: illuminance at given points by either route.
 //!
-//! [`shading`] maps materials to weight-table terms; [`view`] opens a stored view to relight.
+//! [`shading`] maps materials to weight-table terms; [`light`] turns user settings into the
+//! lighting; [`view`] opens a stored view to relight.
 
 pub mod brute;
 pub mod gbuffer;
+pub mod light;
 pub mod precompute;
 pub mod relight;
 pub mod sensors;

@@ -15,6 +15,7 @@
 
 use std::collections::HashMap;
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use std::sync::Arc;
 use std::time::Instant;
 
 use glam::{DVec3, Vec3A};
@@ -22,13 +23,13 @@ use rayon::prelude::*;
 
 use super::gbuffer::{GBuffer, SKY, Surface};
 use super::precompute::BasisImage;
-use super::shading::Shading;
-use crate::brdf::Brdf;
+use super::shading::{Resolved, Shading, Term};
 use crate::frame::LocalFrame;
 use crate::scene::Tracer;
 use crate::sky::Sky;
+use crate::spectrum::Sampling;
 use crate::sun::SunLight;
-use crate::weights::{Integrand, SkyGrid, compute_on, quadrature};
+use crate::weights::{ColourGrid, compute_colour, quadrature};
 use crate::{Error, Result};
 
 /// Largest view polar angle a table corner uses (radians): grazing views are clamped here,
@@ -43,11 +44,31 @@ pub struct Lighting {
     pub sun: Option<SunLight>,
     /// Degree n used (at most the basis's N).
     pub degree: usize,
+    /// Wavelengths of the spectral terms and skies (a physical sky's own).
+    pub sampling: Arc<Sampling>,
 }
 
-/// A linear image: RGB in cd/m^2 (photometric: luminance `Y = 0.2126 R + 0.7152 G +
-/// 0.0722 B` of linear sRGB primaries under an achromatic sky), and a mask of the pixels that
-/// show a surface (the others show the sky).
+impl Lighting {
+    /// Lighting with the sky's own sampling, or the default one.
+    pub fn new(sky: Sky, sun: Option<SunLight>, degree: usize) -> Self {
+        let sampling = sky.sampling().cloned().unwrap_or_else(default_sampling);
+        Self {
+            sky,
+            sun,
+            degree,
+            sampling,
+        }
+    }
+}
+
+/// The default [`Sampling`], shared.
+pub fn default_sampling() -> Arc<Sampling> {
+    super::light::sampling(Default::default()).expect("the default sampling exists")
+}
+
+/// A linear image: linear sRGB in cd/m^2 (photometric: the luminance of a pixel is `Y =
+/// 0.2126 R + 0.7152 G + 0.0722 B`, [`crate::spectrum`]), and a mask of the pixels that show
+/// a surface (the others show the sky).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
     pub width: usize,
@@ -106,8 +127,8 @@ pub struct Relighter<'a> {
     basis: &'a BasisImage,
     tracer: &'a Tracer,
     offset: f32,
-    /// Distinct BRDF terms.
-    terms: Vec<Brdf>,
+    /// Distinct terms.
+    terms: Vec<Term>,
     /// Term ids per scene material.
     material_terms: Vec<Vec<u32>>,
     frames: Vec<LocalFrame>,
@@ -171,7 +192,7 @@ impl<'a> Relighter<'a> {
                 gbuffer.surfaces.len()
             )));
         }
-        let mut terms: Vec<Brdf> = Vec::new();
+        let mut terms: Vec<Term> = Vec::new();
         let mut steps: Vec<Option<f64>> = Vec::new();
         let mut material_terms = Vec::with_capacity(shadings.len());
         for s in shadings {
@@ -181,7 +202,8 @@ impl<'a> Relighter<'a> {
                 let id = match terms.iter().position(|x| *x == t) {
                     Some(i) => i,
                     None => {
-                        steps.push(step.filter(|_| t.depends_on_view()));
+                        let view = t.reference()?.depends_on_view();
+                        steps.push(step.filter(|_| view));
                         terms.push(t);
                         terms.len() - 1
                     }
@@ -389,7 +411,7 @@ impl<'a> Relighter<'a> {
         let t0 = Instant::now();
         let table = self.weight_table(lighting)?;
         let t_weights = t0.elapsed().as_secs_f64();
-        let direct = self.direct(lighting);
+        let direct = self.direct(lighting)?;
         let image = self.combine(&table, &direct)?;
         let total = t0.elapsed().as_secs_f64();
         Ok((
@@ -414,52 +436,87 @@ impl<'a> Relighter<'a> {
             )));
         }
         let sky = &lighting.sky;
-
-        // Sky grids per (normal, M), then every entry.
-        let quads: Vec<_> = self
+        let sampling = &*lighting.sampling;
+        if let Some(own) = sky.sampling()
+            && **own != *sampling
+        {
+            return Err(Error::Input(format!(
+                "the sky was built for spectral sampling {} but the lighting uses {}",
+                own.mode, sampling.mode
+            )));
+        }
+        let resolved: Vec<Resolved> = self
             .terms
             .iter()
-            .map(|b| quadrature(n, b, self.grid))
+            .map(|t| t.resolve(sampling))
             .collect::<Result<_>>()?;
-        let mut grid_keys: Vec<(u32, usize)> = self
-            .entries
+        let quads: Vec<_> = resolved
             .iter()
-            .map(|e| (e.frame, quads[e.term as usize].m))
-            .collect();
-        grid_keys.sort_unstable();
-        grid_keys.dedup();
-        let grids: Vec<SkyGrid> = grid_keys
+            .map(|t| quadrature(n, t.reference(), self.grid))
+            .collect::<Result<_>>()?;
+
+        // Entries grouped by (normal, M): one sky grid per group, built and dropped in turn.
+        let mut order: Vec<u32> = (0..self.entries.len() as u32).collect();
+        let key = |e: u32| {
+            let e = &self.entries[e as usize];
+            (e.frame, quads[e.term as usize].m)
+        };
+        order.sort_by_key(|&e| key(e));
+        let groups: Vec<&[u32]> = order.chunk_by(|&a, &b| key(a) == key(b)).collect();
+        let nn = n * n;
+        let per_group: Vec<Vec<(u32, [Vec<f64>; 3], bool)>> = groups
             .par_iter()
-            .map(|&(f, m)| SkyGrid::new(self.frames[f as usize], sky, m))
-            .collect();
-        let per_entry: Vec<Vec<f32>> = self
-            .entries
-            .par_iter()
-            .map(|e| {
-                let q = quads[e.term as usize];
-                let g = grid_keys
-                    .binary_search(&(e.frame, q.m))
-                    .expect("grid exists for every entry");
-                let frame = self.frames[e.frame as usize];
-                let brdf = &self.terms[e.term as usize];
-                let integrand = Integrand::new(frame, frame.to_world(e.view), sky, brdf);
-                compute_on(&grids[g], &integrand, n, q)
-                    .map(|w| w.values.iter().map(|&x| x as f32).collect())
+            .map(|ids| {
+                let (f, m) = key(ids[0]);
+                let spectral = ids
+                    .iter()
+                    .any(|&e| !resolved[self.entries[e as usize].term as usize].is_grey());
+                let grid = ColourGrid::new(self.frames[f as usize], sky, sampling, m, spectral);
+                ids.par_iter()
+                    .map(|&e| {
+                        let entry = &self.entries[e as usize];
+                        let t = entry.term as usize;
+                        compute_colour(&grid, sky, sampling, &resolved[t], entry.view, n, quads[t])
+                            .map(|(w, mono)| (e, w, mono))
+                    })
+                    .collect::<Result<Vec<_>>>()
             })
             .collect::<Result<_>>()?;
+        let mut values = vec![0f32; self.entries.len() * 3 * nn];
+        let mut mono = vec![false; self.entries.len()];
+        for (e, w, is_mono) in per_group.into_iter().flatten() {
+            let e = e as usize;
+            mono[e] = is_mono;
+            for (c, wc) in w.iter().enumerate() {
+                let out = &mut values[(e * 3 + c) * nn..(e * 3 + c + 1) * nn];
+                for (o, x) in out.iter_mut().zip(wc) {
+                    *o = *x as f32;
+                }
+            }
+        }
         Ok(WeightTable {
             degree: n,
-            values: per_entry.concat(),
+            values,
+            mono,
         })
     }
 
-    /// Light that does not go through the basis, per image pixel: the sky's luminance where
-    /// the sky shows, and at surfaces the direct sun per BRDF term (one shadow ray each), 0
-    /// in shadow or without a sun.
-    pub fn direct(&self, lighting: &Lighting) -> Vec<[f32; 3]> {
+    /// Light that does not go through the basis, per image pixel, in linear sRGB: the sky
+    /// where the sky shows, and at surfaces the direct sun (one shadow ray) mixed by the
+    /// pixel's colour coefficients; 0 in shadow or without a sun.
+    pub fn direct(&self, lighting: &Lighting) -> Result<Vec<[f32; 3]>> {
         let g = self.gbuffer;
         let sky = &lighting.sky;
-        let sun = lighting.sun.filter(|s| s.sun.altitude > 0.0);
+        let sampling = &*lighting.sampling;
+        let resolved: Vec<Resolved> = self
+            .terms
+            .iter()
+            .map(|t| t.resolve(sampling))
+            .collect::<Result<_>>()?;
+        let sun = lighting
+            .sun
+            .filter(|s| s.sun.altitude > 0.0)
+            .map(|s| SunColour::new(s, sampling));
         let mut out = vec![[0f32; 3]; g.width * g.height];
         out.par_chunks_mut(g.width)
             .enumerate()
@@ -468,16 +525,16 @@ impl<'a> Relighter<'a> {
                     let i = y * g.width + x;
                     let si = g.index[i];
                     if si == SKY {
-                        *o = [sky.luminance(g.ray(i)) as f32; 3];
+                        *o = sky.rgb(g.ray(i), sampling).map(|v| v as f32);
                         continue;
                     }
-                    let Some(s) = sun else { continue };
+                    let Some(s) = &sun else { continue };
                     let si = si as usize;
                     let px = &self.pixels[si];
                     let surf = &g.surfaces[si];
                     let frame = &self.frames[px.frame as usize];
                     let tids = &self.material_terms[px.material as usize];
-                    let terms = tids.iter().map(|&t| &self.terms[t as usize]);
+                    let terms = tids.iter().map(|&t| &resolved[t as usize]);
                     let e = sun_terms(
                         self.tracer,
                         self.offset,
@@ -485,22 +542,27 @@ impl<'a> Relighter<'a> {
                         frame,
                         g.view(surf),
                         terms,
-                        &s,
+                        s,
                     );
-                    *o = e.map(|v| v as f32);
+                    *o = mix(&px.coefs, &e, tids.len()).map(|v| v as f32);
                 }
             });
-        out
+        Ok(out)
     }
 
-    /// The image from a weight table and the direct light: per surface pixel and term
-    /// `J_t = Σ_corners c · gain · (w · B) + direct_t`, then `rgb = max(coef · J, 0)`.
+    /// The image from a weight table and the direct light: per surface pixel, term and
+    /// channel `J_tc = Σ_corners c · gain · (w_c · B)`, then `rgb_c = max(Σ_t coef_ct J_tc +
+    /// direct_c, 0)`.
     pub fn combine(&self, table: &WeightTable, direct: &[[f32; 3]]) -> Result<Image> {
         let g = self.gbuffer;
         let (n, ns) = (table.degree, self.basis.degree);
-        if n == 0 || n > ns || table.values.len() != self.entries.len() * n * n {
+        if n == 0
+            || n > ns
+            || table.values.len() != self.entries.len() * 3 * n * n
+            || table.mono.len() != self.entries.len()
+        {
             return Err(Error::Input(format!(
-                "weight table of degree {n} with {} values does not fit this view ({} entries, N = {ns})",
+                "weight table of degree {n} with {} values does not fit this view ({} entries, 3 channels, N = {ns})",
                 table.values.len(),
                 self.entries.len()
             )));
@@ -513,9 +575,25 @@ impl<'a> Relighter<'a> {
                 g.height
             )));
         }
-        let weights = |e: u32| &table.values[e as usize * n * n..(e as usize + 1) * n * n];
+        let nn = n * n;
+        let weights = |e: u32, c: usize| {
+            let i = e as usize * 3 + c;
+            &table.values[i * nn..(i + 1) * nn]
+        };
+        let dots = |e: u32, b: &[f32]| -> [f32; 3] {
+            let d0 = dot_truncated(weights(e, 0), b, n, ns);
+            if table.mono[e as usize] {
+                [d0; 3]
+            } else {
+                [
+                    d0,
+                    dot_truncated(weights(e, 1), b, n, ns),
+                    dot_truncated(weights(e, 2), b, n, ns),
+                ]
+            }
+        };
         // Under pairwise evaluation, one product per distinct (codeword, entry) pair first.
-        let pair_dots: Option<Vec<f32>> = self.pairs.as_ref().map(|p| {
+        let pair_dots: Option<Vec<[f32; 3]>> = self.pairs.as_ref().map(|p| {
             let cb = self
                 .basis
                 .codebook
@@ -523,7 +601,7 @@ impl<'a> Relighter<'a> {
                 .expect("pairs come with a codebook");
             p.list
                 .par_iter()
-                .map(|&(k, e)| dot_truncated(weights(e), cb.codeword(k as usize), n, ns))
+                .map(|&(k, e)| dots(e, cb.codeword(k as usize)))
                 .collect()
         });
         let mut rgb = vec![[0f32; 3]; g.width * g.height];
@@ -544,24 +622,23 @@ impl<'a> Relighter<'a> {
                     let px = &self.pixels[si];
                     let (b, gain) = self.basis.vector_gain(si);
                     let terms = self.material_terms[px.material as usize].len();
-                    let mut j = direct[i];
+                    let mut j = [[0f32; 3]; 3];
                     for (k, jk) in j.iter_mut().enumerate().take(terms) {
-                        let mut acc = 0f32;
                         for (ci, c) in px.corners[k][..px.count[k] as usize].iter().enumerate() {
                             if c.weight != 0.0 {
-                                acc += c.weight
-                                    * gain
-                                    * match (&pair_dots, &self.pairs) {
-                                        (Some(d), Some(p)) => d[p.ids[si][k * 4 + ci] as usize],
-                                        _ => dot_truncated(weights(c.entry), b, n, ns),
-                                    };
+                                let d = match (&pair_dots, &self.pairs) {
+                                    (Some(d), Some(p)) => d[p.ids[si][k * 4 + ci] as usize],
+                                    _ => dots(c.entry, b),
+                                };
+                                for ch in 0..3 {
+                                    jk[ch] += c.weight * gain * d[ch];
+                                }
                             }
                         }
-                        *jk += acc;
                     }
-                    row[x] = px.coefs.map(|c| {
-                        let v: f32 = c.iter().zip(&j).take(terms).map(|(a, b)| a * b).sum();
-                        v.max(0.0)
+                    row[x] = std::array::from_fn(|ch| {
+                        let v: f32 = (0..terms).map(|t| px.coefs[ch][t] * j[t][ch]).sum();
+                        (v + direct[i][ch]).max(0.0)
                     });
                 }
             });
@@ -623,13 +700,16 @@ impl<'a> Relighter<'a> {
 #[derive(Clone, Debug)]
 pub struct WeightTable {
     pub degree: usize,
-    /// `entries x n^2`, index `(l-1) n + (m-1)` within an entry.
+    /// `entries x 3 channels x n^2`: entry `e`, channel `c` at `(3 e + c) n^2`, index
+    /// `(l-1) n + (m-1)` within.
     pub values: Vec<f32>,
+    /// Per entry: its three channels are equal (achromatic sky, grey term).
+    pub mono: Vec<bool>,
 }
 
-/// How one surface pixel is relit: `J_t = Σ_c weights[4t+c] · gain · (W[entries[4t+c]] ·
-/// V[vector])` for `t < terms`, plus the direct light, then `rgb_ch = max(Σ_t coefs[ch][t]
-/// J_t, 0)`. Unused corners have weight 0.
+/// How one surface pixel is relit: per term `t < terms` and channel `c`, `J_tc = Σ_k
+/// weights[4t+k] · gain · (W[entries[4t+k], c] · V[vector])`, then `rgb_c = max(Σ_t
+/// coefs[c][t] J_tc + direct_c, 0)`. Unused corners have weight 0.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PixelRecord {
     pub vector: u32,
@@ -640,21 +720,50 @@ pub struct PixelRecord {
     pub coefs: [[f32; 3]; 3],
 }
 
-/// Direct sun per term at a surface: `rho_t(sun, v) E_vn cos` where one shadow ray from the
-/// offset surface point sees the sun, else 0 (METHOD.md section 7).
+/// The direct sun in one sampling: its light and colour.
+#[derive(Clone, Debug)]
+pub struct SunColour<'s> {
+    pub light: SunLight,
+    /// Linear sRGB of the direct normal illuminance (lux per channel).
+    pub rgb: [f64; 3],
+    /// Spectral irradiance samples (W m^-2 nm^-1).
+    pub samples: Vec<f64>,
+    pub sampling: &'s Sampling,
+}
+
+impl<'s> SunColour<'s> {
+    pub fn new(light: SunLight, sampling: &'s Sampling) -> Self {
+        let samples = light.samples(sampling);
+        Self {
+            light,
+            rgb: light.rgb(sampling, &samples),
+            samples,
+            sampling,
+        }
+    }
+}
+
+/// `Σ_t coefs[c][t] e_t[c]` for the first `terms` terms.
+#[inline]
+pub fn mix(coefs: &[[f32; 3]; 3], e: &[[f64; 3]; 3], terms: usize) -> [f64; 3] {
+    std::array::from_fn(|c| (0..terms).map(|t| coefs[c][t] as f64 * e[t][c]).sum())
+}
+
+/// Direct sun per term and channel at a surface: `rho_t(sun, v) E_vn cos` where one shadow
+/// ray from the offset surface point sees the sun, else 0 (METHOD.md section 7).
 pub fn sun_terms<'b>(
     tracer: &Tracer,
     offset: f32,
     surf: &Surface,
     frame: &LocalFrame,
     view_world: DVec3,
-    terms: impl Iterator<Item = &'b Brdf>,
-    sun: &SunLight,
-) -> [f64; 3] {
-    let mut out = [0.0; 3];
-    let l = sun.sun.direction();
+    terms: impl Iterator<Item = &'b Resolved>,
+    sun: &SunColour<'_>,
+) -> [[f64; 3]; 3] {
+    let mut out = [[0.0; 3]; 3];
+    let l = sun.light.sun.direction();
     let cos = surf.normal.as_dvec3().dot(l);
-    if sun.sun.altitude <= 0.0 || cos <= 0.0 {
+    if sun.light.sun.altitude <= 0.0 || cos <= 0.0 {
         return out;
     }
     let origin = Vec3A::from(surf.pos + surf.normal * offset);
@@ -663,7 +772,9 @@ pub fn sun_terms<'b>(
     }
     let (ll, vl) = (frame.to_local(l), frame.to_local(view_world));
     for (o, t) in out.iter_mut().zip(terms) {
-        *o = t.eval(ll, vl) * sun.illuminance * cos;
+        *o = t
+            .channels(sun.rgb, &sun.samples, sun.sampling, |b| b.eval(ll, vl))
+            .map(|x| x * cos);
     }
     out
 }

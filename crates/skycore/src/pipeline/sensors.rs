@@ -11,7 +11,8 @@ use rayon::prelude::*;
 use super::brute::{BruteParams, point_terms};
 use super::gbuffer::Surface;
 use super::precompute::{VisibilityParams, point_visibility};
-use super::relight::sun_terms;
+use super::relight::{SunColour, default_sampling, sun_terms};
+use super::shading::Resolved;
 use crate::basis::{BandLayout, basis_vector, sky_luminance};
 use crate::brdf::Brdf;
 use crate::frame::LocalFrame;
@@ -63,6 +64,8 @@ pub fn read(
     method: Method,
 ) -> Result<Vec<Reading>> {
     let white = Brdf::lambert(1.0)?;
+    let sampling = sky.sampling().cloned().unwrap_or_else(default_sampling);
+    let luminance = |c: [f64; 3]| 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
     for (i, s) in sensors.iter().enumerate() {
         if !s.pos.is_finite() || !s.normal.is_finite() || s.normal.length() < 1e-6 {
             return Err(Error::Input(format!(
@@ -125,26 +128,40 @@ pub fn read(
                 }
                 Method::Reference(p) => {
                     let origin = Vec3A::from(s.pos + s.normal * offset);
-                    let (j, _) = point_terms(tracer, origin, &frame, DVec3::Z, sky, &[&white], p);
-                    PI * j[0]
+                    let grey = Resolved::Grey(white.clone());
+                    let (j, _) = point_terms(
+                        tracer,
+                        origin,
+                        &frame,
+                        DVec3::Z,
+                        sky,
+                        &sampling,
+                        &[&grey],
+                        p,
+                    );
+                    PI * luminance(j[0])
                 }
             };
             let sun_e = sun.map_or(0.0, |sun| {
+                let colour = SunColour::new(*sun, &sampling);
+                let grey = Resolved::Grey(white.clone());
                 let surf = Surface {
                     pos: s.pos,
                     normal: s.normal,
                     material: 0,
                     base: [1.0; 3],
                 };
-                PI * sun_terms(
-                    tracer,
-                    offset,
-                    &surf,
-                    &frame,
-                    n,
-                    std::iter::once(&white),
-                    sun,
-                )[0]
+                PI * luminance(
+                    sun_terms(
+                        tracer,
+                        offset,
+                        &surf,
+                        &frame,
+                        n,
+                        std::iter::once(&grey),
+                        &colour,
+                    )[0],
+                )
             });
             Ok(Reading {
                 sky: sky_e,

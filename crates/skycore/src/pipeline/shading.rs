@@ -1,18 +1,269 @@
 //! How a material becomes weight-table terms and per-pixel colour coefficients.
 //!
-//! The pixel value of channel `c` is `Σ_t coef[c][t] J_t` with `J_t = w_t · B` (plus the sun),
-//! where the terms `t` are BRDFs whose weights do not depend on the pixel. This keeps textures
-//! exact: the glTF BRDF of Appendix B is affine in the base colour `c` of each channel,
-//! `rho(c) = (1 - c) rho(0) + c rho(1)`, so two terms serve every texel colour.
+//! The pixel value of channel `c` is `Σ_t coef[c][t] J_tc` with `J_tc = w_tc · B` (plus the
+//! sun), where the terms `t` are reflectances whose weights do not depend on the pixel and
+//! `w_tc` are the term's weights for colour channel `c` (the sky's channel `c` for a grey
+//! term, the spectral product projected to channel `c` for a spectral one). This keeps
+//! textures exact: the glTF BRDF of Appendix B is affine in the base colour `b` of each
+//! channel, `rho(b) = (1 - b) rho(0) + b rho(1)`, so two terms serve every texel colour.
+//!
+//! ## Spectral presets
+//!
+//! | preset | model | data |
+//! |---|---|---|
+//! | `aluminium[:SLOPE]` | Cook–Torrance, exact conductor Fresnel of `n + ik` at every sampled wavelength, Beckmann slope (default 0.15) | Rakić 1998 ([`crate::brdf::ALUMINIUM_NK`]) |
+//! | `glass[:ROUGHNESS]` | glTF metal lobe with `F0(λ) = ((n - 1) / (n + 1))^2` (Schlick), roughness default 0.02; front-surface reflection only (light through the pane is not modelled) | BK7 Sellmeier coefficients, Schott datasheet |
+//! | `brick`, `concrete`, `tile` | glTF dielectric (F0 0.04 lobe) with a spectral base colour, roughness 0.9 / 0.85 / 0.7 | [`REFLECTANCES`] |
+//!
+//! Terms are resolved per [`Sampling`] ([`Term::resolve`]).
 
 use std::f64::consts::PI;
 
 use crate::brdf::{Brdf, CookTorrance, GltfPbr};
 use crate::scene::Material;
+use crate::spectrum::Sampling;
 use crate::{Error, Result};
 
-/// Wavelengths (nm) that stand for R, G, B for spectral presets (the seed's choice).
-pub const RGB_WAVELENGTHS: [f64; 3] = [675.0, 520.0, 460.0];
+/// Wavelength (nm) at which a spectral term stands for all of them where one BRDF must
+/// decide (quadrature grid, view grid, lobe sampling).
+pub const REFERENCE_WAVELENGTH: f64 = 550.0;
+
+/// Spectral reflectance tables, `(nm, reflectance)` at 50 nm, linearly interpolated and
+/// held constant outside. Representative curves of the material classes, transcribed from
+/// the shapes of the JPL ASTER / ECOSTRESS spectral library's man-made spectra (Baldridge et
+/// al. 2009; Meerdink et al. 2019: red brick, grey construction concrete, red clay roofing
+/// tile) to ±0.03; the library files themselves were not available to this build, so these
+/// are not a substitute for a measurement of a specific product.
+pub const REFLECTANCES: [(&str, [(f64, f64); 8]); 3] = [
+    (
+        "brick",
+        [
+            (400.0, 0.07),
+            (450.0, 0.08),
+            (500.0, 0.10),
+            (550.0, 0.15),
+            (600.0, 0.25),
+            (650.0, 0.30),
+            (700.0, 0.33),
+            (750.0, 0.35),
+        ],
+    ),
+    (
+        "concrete",
+        [
+            (400.0, 0.20),
+            (450.0, 0.23),
+            (500.0, 0.25),
+            (550.0, 0.27),
+            (600.0, 0.28),
+            (650.0, 0.29),
+            (700.0, 0.30),
+            (750.0, 0.31),
+        ],
+    ),
+    (
+        "tile",
+        [
+            (400.0, 0.06),
+            (450.0, 0.07),
+            (500.0, 0.09),
+            (550.0, 0.14),
+            (600.0, 0.28),
+            (650.0, 0.37),
+            (700.0, 0.42),
+            (750.0, 0.45),
+        ],
+    ),
+];
+
+/// Roughness of the diffuse spectral presets, in [`REFLECTANCES`] order.
+const DIFFUSE_ROUGHNESS: [f64; 3] = [0.9, 0.85, 0.7];
+
+/// Default roughness of the glass preset (float glass: a near mirror).
+pub const GLASS_ROUGHNESS: f64 = 0.02;
+
+/// Refractive index of BK7 glass at `lambda` nm (Sellmeier, Schott datasheet).
+pub fn glass_index(lambda: f64) -> f64 {
+    let l2 = (lambda / 1000.0).powi(2);
+    let b = [1.039_612_12, 0.231_792_344, 1.010_469_45];
+    let c = [0.006_000_698_67, 0.020_017_914_4, 103.560_653];
+    (1.0 + (0..3).map(|i| b[i] * l2 / (l2 - c[i])).sum::<f64>()).sqrt()
+}
+
+/// How a spectral reflectance curve is given.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Curve {
+    /// Index into [`REFLECTANCES`].
+    Table(usize),
+    /// Glass's normal-incidence Fresnel reflectance.
+    GlassF0,
+}
+
+impl Curve {
+    pub fn at(&self, lambda: f64) -> f64 {
+        match *self {
+            Curve::Table(i) => {
+                let t = &REFLECTANCES[i].1;
+                if lambda <= t[0].0 {
+                    return t[0].1;
+                }
+                for w in t.windows(2) {
+                    if lambda <= w[1].0 {
+                        let f = (lambda - w[0].0) / (w[1].0 - w[0].0);
+                        return w[0].1 + f * (w[1].1 - w[0].1);
+                    }
+                }
+                t[t.len() - 1].1
+            }
+            Curve::GlassF0 => {
+                let n = glass_index(lambda);
+                ((n - 1.0) / (n + 1.0)).powi(2)
+            }
+        }
+    }
+}
+
+/// A reflectance whose weights a weight-table entry holds.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Term {
+    /// The same BRDF at every wavelength.
+    Grey(Brdf),
+    /// A BRDF that varies with wavelength.
+    Spectral(Spectral),
+}
+
+/// Wavelength-dependent reflectances.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Spectral {
+    /// Cook–Torrance aluminium of Beckmann slope `slope`.
+    Aluminium { slope: f64 },
+    /// glTF metallic-roughness with a spectral base colour.
+    Gltf {
+        base: Curve,
+        metallic: f64,
+        roughness: f64,
+    },
+}
+
+impl Term {
+    /// The BRDF that stands for the term where one must decide (at [`REFERENCE_WAVELENGTH`]).
+    pub fn reference(&self) -> Result<Brdf> {
+        self.at(REFERENCE_WAVELENGTH)
+    }
+
+    /// The term's BRDF at `lambda` nm.
+    pub fn at(&self, lambda: f64) -> Result<Brdf> {
+        Ok(match self {
+            Term::Grey(b) => b.clone(),
+            Term::Spectral(Spectral::Aluminium { slope }) => {
+                Brdf::CookTorrance(CookTorrance::aluminium(lambda, *slope)?)
+            }
+            Term::Spectral(Spectral::Gltf {
+                base,
+                metallic,
+                roughness,
+            }) => Brdf::Gltf(GltfPbr::new(base.at(lambda), *metallic, *roughness)?),
+        })
+    }
+
+    /// The term ready to evaluate under `sampling`.
+    pub fn resolve(&self, sampling: &Sampling) -> Result<Resolved> {
+        let reference = self.reference()?;
+        Ok(match self {
+            Term::Grey(b) => Resolved::Grey(b.clone()),
+            Term::Spectral(Spectral::Aluminium { .. }) => Resolved::PerSample {
+                brdfs: sampling
+                    .lambdas
+                    .iter()
+                    .map(|&l| self.at(l))
+                    .collect::<Result<_>>()?,
+                reference,
+            },
+            Term::Spectral(Spectral::Gltf {
+                base,
+                metallic,
+                roughness,
+            }) => Resolved::Affine {
+                zero: Brdf::Gltf(GltfPbr::new(0.0, *metallic, *roughness)?),
+                one: Brdf::Gltf(GltfPbr::new(1.0, *metallic, *roughness)?),
+                t: sampling.lambdas.iter().map(|&l| base.at(l)).collect(),
+                reference,
+            },
+        })
+    }
+}
+
+/// A term resolved for one sampling.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Resolved {
+    Grey(Brdf),
+    /// One BRDF per sample.
+    PerSample {
+        reference: Brdf,
+        brdfs: Vec<Brdf>,
+    },
+    /// `rho_k = (1 - t_k) zero + t_k one` (glTF with a spectral base colour).
+    Affine {
+        reference: Brdf,
+        zero: Brdf,
+        one: Brdf,
+        t: Vec<f64>,
+    },
+}
+
+impl Resolved {
+    /// The BRDF that decides quadrature, view grid and lobe sampling.
+    pub fn reference(&self) -> &Brdf {
+        match self {
+            Resolved::Grey(b) => b,
+            Resolved::PerSample { reference, .. } | Resolved::Affine { reference, .. } => reference,
+        }
+    }
+
+    pub fn is_grey(&self) -> bool {
+        matches!(self, Resolved::Grey(_))
+    }
+
+    /// Light reflected per colour channel: `Σ_k to_rgb_k rho_k L_k` for light of linear sRGB
+    /// `rgb` and spectral samples `samples` (the same light), where `rho(brdf)` evaluates the
+    /// wanted part of a BRDF (whole, smooth, lobe ...). A grey term uses `rgb` only.
+    #[inline]
+    pub fn channels(
+        &self,
+        rgb: [f64; 3],
+        samples: &[f64],
+        sampling: &Sampling,
+        rho: impl Fn(&Brdf) -> f64,
+    ) -> [f64; 3] {
+        match self {
+            Resolved::Grey(b) => {
+                let r = rho(b);
+                rgb.map(|c| r * c)
+            }
+            Resolved::PerSample { brdfs, .. } => {
+                let mut o = [0.0; 3];
+                for ((b, l), p) in brdfs.iter().zip(samples).zip(&sampling.to_rgb) {
+                    let v = rho(b) * l;
+                    for c in 0..3 {
+                        o[c] += p[c] * v;
+                    }
+                }
+                o
+            }
+            Resolved::Affine { zero, one, t, .. } => {
+                let (r0, r1) = (rho(zero), rho(one));
+                let mut o = [0.0; 3];
+                for ((tk, l), p) in t.iter().zip(samples).zip(&sampling.to_rgb) {
+                    let v = ((1.0 - tk) * r0 + tk * r1) * l;
+                    for c in 0..3 {
+                        o[c] += p[c] * v;
+                    }
+                }
+                o
+            }
+        }
+    }
+}
 
 /// Default Beckmann slope of the aluminium preset (a lightly brushed panel).
 pub const ALUMINIUM_SLOPE: f64 = 0.15;
@@ -36,9 +287,13 @@ pub enum Shading {
         metallic: f64,
         roughness: f64,
     },
-    /// Aluminium: Cook–Torrance with aluminium's complex index (Rakić 1998) at
-    /// [`RGB_WAVELENGTHS`], Beckmann slope `slope`.
+    /// Aluminium: Cook–Torrance with aluminium's complex index (Rakić 1998) at every sampled
+    /// wavelength, Beckmann slope `slope`.
     Aluminium { slope: f64 },
+    /// Float glass (front-surface reflection), glTF roughness `roughness`.
+    Glass { roughness: f64 },
+    /// A diffuse spectral preset: index into [`REFLECTANCES`].
+    Measured { index: usize },
 }
 
 impl Shading {
@@ -51,11 +306,12 @@ impl Shading {
     }
 
     /// Parses a preset: `lambert:A`, `gltf:B,M,R` (grey base, metallic, roughness),
-    /// `gltf:R,G,B,M,R` (linear RGB base colour, metallic, roughness) or `aluminium[:SLOPE]`.
+    /// `gltf:R,G,B,M,R` (linear RGB base colour, metallic, roughness), `aluminium[:SLOPE]`,
+    /// `glass[:ROUGHNESS]`, `brick`, `concrete` or `tile`.
     pub fn parse_preset(s: &str) -> Result<Self> {
         let bad = |why: &str| {
             Error::Input(format!(
-                "material preset '{s}' is invalid: {why} (presets: lambert:ALBEDO, gltf:BASE,METALLIC,ROUGHNESS, gltf:R,G,B,METALLIC,ROUGHNESS, aluminium[:SLOPE])"
+                "material preset '{s}' is invalid: {why} (presets: lambert:ALBEDO, gltf:BASE,METALLIC,ROUGHNESS, gltf:R,G,B,METALLIC,ROUGHNESS, aluminium[:SLOPE], glass[:ROUGHNESS], brick, concrete, tile)"
             ))
         };
         let (kind, rest) = s.split_once(':').unwrap_or((s, ""));
@@ -101,6 +357,21 @@ impl Shading {
                     nums(1)?[0]
                 },
             },
+            "glass" => Shading::Glass {
+                roughness: if rest.is_empty() {
+                    GLASS_ROUGHNESS
+                } else {
+                    nums(1)?[0]
+                },
+            },
+            name if rest.is_empty() && REFLECTANCES.iter().any(|r| r.0 == name) => {
+                Shading::Measured {
+                    index: REFLECTANCES
+                        .iter()
+                        .position(|r| r.0 == name)
+                        .unwrap_or_default(),
+                }
+            }
             _ => return Err(bad("unknown preset")),
         };
         shading.terms()?;
@@ -124,11 +395,13 @@ impl Shading {
                 roughness,
             } => format!("gltf:{r},{g},{b},{metallic},{roughness}"),
             Shading::Aluminium { slope } => format!("aluminium:{slope}"),
+            Shading::Glass { roughness } => format!("glass:{roughness}"),
+            Shading::Measured { index } => REFLECTANCES[*index.min(&2)].0.to_string(),
         })
     }
 
-    /// The BRDFs whose weights this shading combines.
-    pub fn terms(&self) -> Result<Vec<Brdf>> {
+    /// The terms whose weights this shading combines.
+    pub fn terms(&self) -> Result<Vec<Term>> {
         Ok(match *self {
             Shading::Gltf {
                 metallic,
@@ -139,19 +412,41 @@ impl Shading {
                 roughness,
                 ..
             } => vec![
-                Brdf::Gltf(GltfPbr::new(0.0, metallic, roughness)?),
-                Brdf::Gltf(GltfPbr::new(1.0, metallic, roughness)?),
+                Term::Grey(Brdf::Gltf(GltfPbr::new(0.0, metallic, roughness)?)),
+                Term::Grey(Brdf::Gltf(GltfPbr::new(1.0, metallic, roughness)?)),
             ],
-            Shading::Lambert { albedo } => vec![Brdf::lambert(albedo)?],
+            Shading::Lambert { albedo } => vec![Term::Grey(Brdf::lambert(albedo)?)],
             Shading::GltfGrey {
                 base,
                 metallic,
                 roughness,
-            } => vec![Brdf::Gltf(GltfPbr::new(base, metallic, roughness)?)],
-            Shading::Aluminium { slope } => RGB_WAVELENGTHS
-                .iter()
-                .map(|&l| CookTorrance::aluminium(l, slope).map(Brdf::CookTorrance))
-                .collect::<Result<_>>()?,
+            } => vec![Term::Grey(Brdf::Gltf(GltfPbr::new(
+                base, metallic, roughness,
+            )?))],
+            Shading::Aluminium { slope } => {
+                CookTorrance::aluminium(REFERENCE_WAVELENGTH, slope)?;
+                vec![Term::Spectral(Spectral::Aluminium { slope })]
+            }
+            Shading::Glass { roughness } => {
+                GltfPbr::new(0.04, 1.0, roughness)?;
+                vec![Term::Spectral(Spectral::Gltf {
+                    base: Curve::GlassF0,
+                    metallic: 1.0,
+                    roughness,
+                })]
+            }
+            Shading::Measured { index } => {
+                if index >= REFLECTANCES.len() {
+                    return Err(Error::Input(format!(
+                        "measured material {index} does not exist"
+                    )));
+                }
+                vec![Term::Spectral(Spectral::Gltf {
+                    base: Curve::Table(index),
+                    metallic: 0.0,
+                    roughness: DIFFUSE_ROUGHNESS[index],
+                })]
+            }
         })
     }
 
@@ -171,14 +466,13 @@ impl Shading {
                     c[ch] = [1.0 - b, b, 0.0];
                 }
             }
-            Shading::Lambert { .. } | Shading::GltfGrey { .. } => {
+            Shading::Lambert { .. }
+            | Shading::GltfGrey { .. }
+            | Shading::Aluminium { .. }
+            | Shading::Glass { .. }
+            | Shading::Measured { .. } => {
                 for row in &mut c {
                     row[0] = 1.0;
-                }
-            }
-            Shading::Aluminium { .. } => {
-                for (ch, row) in c.iter_mut().enumerate() {
-                    row[ch] = 1.0;
                 }
             }
         }
@@ -192,6 +486,9 @@ impl Shading {
     pub fn view_step(&self) -> Result<Option<f64>> {
         let widths: Vec<f64> = self
             .terms()?
+            .iter()
+            .map(|t| t.reference())
+            .collect::<Result<Vec<_>>>()?
             .iter()
             .filter_map(|b| b.lobe_width())
             .collect();
@@ -213,7 +510,12 @@ mod tests {
             metallic: 0.3,
             roughness: 0.4,
         };
-        let t = s.terms().unwrap();
+        let t: Vec<Brdf> = s
+            .terms()
+            .unwrap()
+            .iter()
+            .map(|t| t.reference().unwrap())
+            .collect();
         let (l, v) = (
             DVec3::new(0.3, 0.1, 0.9).normalize(),
             DVec3::new(-0.5, 0.2, 0.8).normalize(),
@@ -249,6 +551,10 @@ mod tests {
             "gltf:0.5,1,0.3",
             "gltf:0.8,0.2,0.1,0,0.5",
             "aluminium:0.2",
+            "glass:0.05",
+            "brick",
+            "concrete",
+            "tile",
         ] {
             let p = Shading::parse_preset(s).unwrap();
             assert_eq!(

@@ -5,20 +5,36 @@
 //! | CIE general sky, types 1..15 | `cie:1` .. `cie:15` | CIE S 011/E:2003 = ISO 15469:2004, Table 1 |
 //! | traditional overcast | `overcast` | Moon and Spencer 1942, CIE 1955 |
 //! | uniform | `uniform` | constant luminance |
+//! | physical clear sky, spectral | `physical` | Rayleigh + Mie + ozone, single and multiple scattering ([`physical`]) |
+//! | measured | `hdr:PATH.exr` | an HDR image ([`hdr`]) |
 //!
 //! Frame: world +Y up, sun given by [`Sun`] (altitude above the horizon, azimuth clockwise
 //! from north, radians). All models are zero below the horizon (no ground light: the method
 //! neglects inter-reflection, seed section 1). Absolute scale: the zenith luminance `Lz` in
 //! cd/m^2 is an explicit input; [`default_zenith_luminance`] documents the default used when a
-//! user gives none.
+//! user gives none; the physical sky has an absolute scale of its own (the solar spectrum).
+//!
+//! ## Colour
+//!
+//! The CIE, overcast and uniform skies define luminance only and take the spectrum of D65
+//! (sRGB's white): they are achromatic, grey in every sampling. The physical sky is spectral;
+//! an HDR sky is linear sRGB ([`crate::spectrum`] turns either into the other).
 
 mod cie;
+pub mod hdr;
 mod overcast;
+pub mod physical;
 mod uniform;
 
 pub use cie::{CIE_TYPES, CieParams, CieSky};
+pub use hdr::HdrSky;
 pub use overcast::OvercastSky;
+pub use physical::{Atmosphere, PhysicalSky, SunPath};
 pub use uniform::UniformSky;
+
+use std::sync::Arc;
+
+use crate::spectrum::Sampling;
 
 use glam::DVec3;
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -73,6 +89,8 @@ pub enum SkyModel {
     Overcast,
     /// Uniform luminance `Lz` over the upper hemisphere.
     Uniform,
+    /// The physically based spectral clear sky ([`physical`]).
+    Physical,
 }
 
 impl SkyModel {
@@ -82,6 +100,7 @@ impl SkyModel {
         match t.as_str() {
             "overcast" => Ok(Self::Overcast),
             "uniform" => Ok(Self::Uniform),
+            "physical" => Ok(Self::Physical),
             _ => match t.strip_prefix("cie:").map(str::parse::<u8>) {
                 Some(Ok(k)) if (1..=15).contains(&k) => Ok(Self::Cie(k)),
                 _ => Err(Error::UnknownSky(s.to_string())),
@@ -94,6 +113,7 @@ impl SkyModel {
         match self {
             Self::Cie(k) => k <= 5,
             Self::Overcast | Self::Uniform => true,
+            Self::Physical => false,
         }
     }
 }
@@ -104,6 +124,7 @@ impl std::fmt::Display for SkyModel {
             Self::Cie(k) => write!(f, "cie:{k}"),
             Self::Overcast => write!(f, "overcast"),
             Self::Uniform => write!(f, "uniform"),
+            Self::Physical => write!(f, "physical"),
         }
     }
 }
@@ -123,6 +144,14 @@ pub const DEFAULT_TURBIDITY: f64 = 2.75;
 ///   twilight (`h = -6 deg`), and 0 below. The physically based sky of a later issue models
 ///   twilight properly; here it only has to be finite and monotone.
 pub fn default_zenith_luminance(model: SkyModel, sun: Sun) -> f64 {
+    if model == SkyModel::Physical {
+        return PhysicalSky::new(
+            Atmosphere::default(),
+            sun,
+            Arc::new(Sampling::new(Default::default()).expect("the default sampling exists")),
+        )
+        .map_or(0.0, |s| s.zenith_luminance());
+    }
     let h = sun.altitude;
     let at = |h: f64| {
         if model.is_overcast_family() {
@@ -150,6 +179,26 @@ pub enum Sky {
     Cie(CieSky),
     Overcast(OvercastSky),
     Uniform(UniformSky),
+    Physical(PhysicalSky),
+    Hdr(HdrSky),
+}
+
+/// A sky as a user writes it: a model or an HDR image.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SkySpec {
+    Model(SkyModel),
+    /// `hdr:` and what follows (path and options, [`hdr`]).
+    Hdr(String),
+}
+
+impl SkySpec {
+    pub fn parse(s: &str) -> Result<Self> {
+        match s.trim().strip_prefix("hdr:") {
+            Some(rest) if !rest.is_empty() => Ok(Self::Hdr(rest.to_string())),
+            Some(_) => Err(Error::UnknownSky(s.to_string())),
+            None => SkyModel::parse(s).map(Self::Model),
+        }
+    }
 }
 
 impl Sky {
@@ -162,12 +211,33 @@ impl Sky {
             }
             SkyModel::Overcast => Sky::Overcast(OvercastSky::new(zenith_luminance)),
             SkyModel::Uniform => Sky::Uniform(UniformSky::new(zenith_luminance)),
+            SkyModel::Physical => {
+                let mut s = PhysicalSky::new(
+                    Atmosphere::default(),
+                    sun,
+                    Arc::new(Sampling::new(Default::default())?),
+                )?;
+                s.scale_to_zenith(zenith_luminance);
+                Sky::Physical(s)
+            }
         })
     }
 
     /// Builds a sky with [`default_zenith_luminance`].
     pub fn with_default_scale(model: SkyModel, sun: Sun) -> Result<Self> {
+        if model == SkyModel::Physical {
+            return Self::physical(
+                Atmosphere::default(),
+                sun,
+                Sampling::new(Default::default())?,
+            );
+        }
         Self::new(model, sun, default_zenith_luminance(model, sun))
+    }
+
+    /// The physical sky of `atmosphere` at its absolute scale.
+    pub fn physical(atmosphere: Atmosphere, sun: Sun, sampling: Sampling) -> Result<Self> {
+        PhysicalSky::new(atmosphere, sun, Arc::new(sampling)).map(Sky::Physical)
     }
 
     /// Luminance (cd/m^2) seen looking along the unit world direction `dir`; 0 below the horizon.
@@ -177,6 +247,52 @@ impl Sky {
             Sky::Cie(s) => s.luminance(dir),
             Sky::Overcast(s) => s.luminance(dir),
             Sky::Uniform(s) => s.luminance(dir),
+            Sky::Physical(s) => s.luminance(dir),
+            Sky::Hdr(s) => s.luminance(dir),
+        }
+    }
+
+    /// Whether the sky's spectrum is the same (D65) in every direction.
+    pub fn is_achromatic(&self) -> bool {
+        !matches!(self, Sky::Physical(_) | Sky::Hdr(_))
+    }
+
+    /// The sampling a spectral sky was built for.
+    pub fn sampling(&self) -> Option<&Arc<Sampling>> {
+        match self {
+            Sky::Physical(s) => Some(&s.sampling),
+            _ => None,
+        }
+    }
+
+    /// Linear sRGB (cd/m^2) seen along a unit world direction under `sampling`.
+    #[inline]
+    pub fn rgb(&self, dir: DVec3, sampling: &Sampling) -> [f64; 3] {
+        match self {
+            Sky::Physical(s) => {
+                let [r, g, b, _] = s.rgby(dir);
+                [r, g, b]
+            }
+            Sky::Hdr(s) => s.rgb(dir),
+            _ => {
+                let _ = sampling;
+                [self.luminance(dir); 3]
+            }
+        }
+    }
+
+    /// Spectral radiance (W m^-2 sr^-1 nm^-1) at `sampling`'s wavelengths along a unit world
+    /// direction, into `out` (`sampling.len()` values).
+    pub fn samples(&self, dir: DVec3, sampling: &Sampling, out: &mut [f64]) {
+        match self {
+            Sky::Physical(s) => s.samples(dir, out),
+            Sky::Hdr(s) => sampling.from_rgb(s.rgb(dir), out),
+            _ => {
+                let y = self.luminance(dir);
+                for (o, w) in out.iter_mut().zip(&sampling.white) {
+                    *o = y * w;
+                }
+            }
         }
     }
 
@@ -186,6 +302,8 @@ impl Sky {
             Sky::Cie(s) => s.zenith_luminance,
             Sky::Overcast(s) => s.zenith_luminance,
             Sky::Uniform(s) => s.zenith_luminance,
+            Sky::Physical(s) => s.zenith_luminance(),
+            Sky::Hdr(s) => s.luminance(UP),
         }
     }
 

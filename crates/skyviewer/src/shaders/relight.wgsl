@@ -1,9 +1,10 @@
 // Sky light per pixel as the dot product of weights and basis luminances (METHOD.md 4 and 6).
 //
-// Mirrors `skycore::pipeline::relight::Relighter::combine`: for a surface pixel and each of
-// its BRDF terms t, J_t = sum over four view corners c of weight_c * gain * (W[entry_c] . V),
-// truncated to degree n of a basis of degree ns, plus the direct light (sun) of that term;
-// then rgb = max(coefs * J, 0). Sky pixels take their direct value (the sky's luminance).
+// Mirrors `skycore::pipeline::relight::Relighter::combine`: for a surface pixel, each of its
+// terms t and each colour channel ch, J[t][ch] = sum over four view corners c of weight_c *
+// gain * (W[entry_c, ch] . V), truncated to degree n of a basis of degree ns; then
+// rgb[ch] = max(sum_t coefs[ch][t] J[t][ch] + direct[ch], 0), where direct is the sun already
+// mixed to linear sRGB. Sky pixels take their direct value (the sky's colour).
 //
 // With a codebook, pixels that share a codeword and a weight entry share the product: the
 // `pair_dots` pass computes one dot product per distinct (codeword, entry) pair, and
@@ -39,23 +40,23 @@ const SKY: u32 = 0xffffffffu;
 @group(0) @binding(0) var<uniform> params: Params;
 // Basis vectors (codewords, or raw vectors), ns * ns each.
 @group(0) @binding(1) var<storage, read> vectors: array<f32>;
-// Weight table, n * n per entry.
+// Weight table, three channels of n * n per entry: entry e, channel ch at (3 e + ch) n^2.
 @group(0) @binding(2) var<storage, read> weights: array<f32>;
 @group(0) @binding(3) var<storage, read> pixels: array<Pixel>;
 // Per image pixel: its surface, or SKY.
 @group(0) @binding(4) var<storage, read> surface_of: array<u32>;
-// Per image pixel, three values: sun per term at surfaces, sky luminance elsewhere.
+// Per image pixel, linear sRGB: the sun at surfaces, the sky elsewhere.
 @group(0) @binding(5) var<storage, read> direct: array<f32>;
 // Linear rgb (cd/m^2) and alpha 1 on surfaces, 0 on the sky.
 @group(0) @binding(6) var<storage, read_write> linear: array<vec4<f32>>;
-// Distinct (codeword, entry) pairs and their dot products.
+// Distinct (codeword, entry) pairs and their dot products, three channels each.
 @group(0) @binding(7) var<storage, read> pairs: array<vec2<u32>>;
 @group(0) @binding(8) var<storage, read_write> dots: array<f32>;
 
-fn dot_entry(entry: u32, vector: u32) -> f32 {
+fn dot_entry(entry: u32, ch: u32, vector: u32) -> f32 {
     let n = params.n;
     let ns = params.ns;
-    let w0 = entry * n * n;
+    let w0 = (3u * entry + ch) * n * n;
     let v0 = vector * ns * ns;
     var acc = 0.0;
     for (var l = 0u; l < n; l = l + 1u) {
@@ -74,7 +75,9 @@ fn pair_dots(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgrou
         return;
     }
     let kv = pairs[p];
-    dots[p] = dot_entry(kv.y, kv.x);
+    for (var ch = 0u; ch < 3u; ch = ch + 1u) {
+        dots[3u * p + ch] = dot_entry(kv.y, ch, kv.x);
+    }
 }
 
 @compute @workgroup_size(8, 8, 1)
@@ -83,39 +86,40 @@ fn relight(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let i = id.y * params.width + id.x;
-    var j = array<f32, 3>(direct[3u * i], direct[3u * i + 1u], direct[3u * i + 2u]);
+    let d = vec3<f32>(direct[3u * i], direct[3u * i + 1u], direct[3u * i + 2u]);
     let s = surface_of[i];
     if (s == SKY) {
-        linear[i] = vec4<f32>(j[0], j[1], j[2], 0.0);
+        linear[i] = vec4<f32>(d, 0.0);
         return;
     }
     let gain = pixels[s].gain;
     let vector = pixels[s].vector;
     let terms = min(pixels[s].terms, 3u);
+    var j = array<vec3<f32>, 3>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
     for (var t = 0u; t < terms; t = t + 1u) {
-        var acc = 0.0;
+        var acc = vec3<f32>(0.0);
         for (var c = 0u; c < 4u; c = c + 1u) {
             let w = pixels[s].weights[t * 4u + c];
             if (w != 0.0) {
                 let e = pixels[s].entries[t * 4u + c];
-                var d: f32;
+                var v: vec3<f32>;
                 if (params.use_pairs == 1u) {
-                    d = dots[e];
+                    v = vec3<f32>(dots[3u * e], dots[3u * e + 1u], dots[3u * e + 2u]);
                 } else {
-                    d = dot_entry(e, vector);
+                    v = vec3<f32>(dot_entry(e, 0u, vector), dot_entry(e, 1u, vector), dot_entry(e, 2u, vector));
                 }
-                acc = acc + w * gain * d;
+                acc = acc + w * gain * v;
             }
         }
-        j[t] = j[t] + acc;
+        j[t] = acc;
     }
     var rgb = vec3<f32>(0.0, 0.0, 0.0);
     for (var ch = 0u; ch < 3u; ch = ch + 1u) {
         var v = 0.0;
         for (var t = 0u; t < terms; t = t + 1u) {
-            v = v + pixels[s].coefs[ch * 3u + t] * j[t];
+            v = v + pixels[s].coefs[ch * 3u + t] * j[t][ch];
         }
-        rgb[ch] = max(v, 0.0);
+        rgb[ch] = max(v + d[ch], 0.0);
     }
     linear[i] = vec4<f32>(rgb, 1.0);
 }

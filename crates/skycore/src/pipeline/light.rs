@@ -1,0 +1,135 @@
+//! The lighting of an image as a user sets it — sky, sun, scales, atmosphere, spectral
+//! sampling — turned into a [`Lighting`]. `skycli`'s flags and the viewer's sliders both fill a
+//! [`LightSpec`], so the same settings give the same image.
+//!
+//! Defaults:
+//! * zenith luminance: [`crate::sky::default_zenith_luminance`] (CIE family); the physical
+//!   sky's own absolute scale (the solar spectrum); an HDR image's calibration;
+//! * sun: [`SunLight::for_sky`] — the CIE clear-sky formula for CIE types 7..15, the
+//!   attenuated solar spectrum for the physical sky, none for the overcast family and for an
+//!   HDR sky (a photographed sun is clipped; give `sun_illuminance` to add one, white);
+//! * a given sun illuminance keeps the physical sun's colour and sets its level.
+
+use std::sync::{Arc, Mutex, OnceLock};
+
+use super::relight::Lighting;
+use crate::sky::{Atmosphere, HdrSky, PhysicalSky, Sky, SkyModel, SkySpec, Sun};
+use crate::spectrum::{Sampling, SamplingMode};
+use crate::sun::SunLight;
+use crate::{Error, Result};
+
+/// Everything that decides the lighting of one image.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LightSpec {
+    pub sky: SkySpec,
+    pub sun: Sun,
+    /// Direct sun on (where the sky has one and the sun is up).
+    pub direct_sun: bool,
+    /// cd/m^2 (`None`: the default of the model).
+    pub zenith_luminance: Option<f64>,
+    /// Direct normal illuminance, lux (`None`: the default of the model).
+    pub sun_illuminance: Option<f64>,
+    /// Parameters of the physical sky (ignored by the others).
+    pub atmosphere: Atmosphere,
+    pub sampling: SamplingMode,
+    pub degree: usize,
+}
+
+impl LightSpec {
+    /// A spec with the defaults for `sky` under `sun`.
+    pub fn new(sky: SkySpec, sun: Sun, degree: usize) -> Self {
+        Self {
+            sky,
+            sun,
+            direct_sun: true,
+            zenith_luminance: None,
+            sun_illuminance: None,
+            atmosphere: Atmosphere::default(),
+            sampling: SamplingMode::default(),
+            degree,
+        }
+    }
+
+    /// The lighting (module docs).
+    pub fn lighting(&self) -> Result<Lighting> {
+        let sampling = sampling(self.sampling)?;
+        let sun = self.sun;
+        let sky = match &self.sky {
+            SkySpec::Model(SkyModel::Physical) => {
+                let mut s = PhysicalSky::new(self.atmosphere, sun, sampling.clone())?;
+                if let Some(lz) = self.zenith_luminance {
+                    crate::error::check_range("zenith luminance (cd/m^2)", lz, 0.0, 1e9)?;
+                    s.scale_to_zenith(lz);
+                }
+                Sky::Physical(s)
+            }
+            SkySpec::Model(m) => match self.zenith_luminance {
+                Some(lz) => Sky::new(*m, sun, lz)?,
+                None => Sky::with_default_scale(*m, sun)?,
+            },
+            SkySpec::Hdr(spec) => {
+                if self.zenith_luminance.is_some() {
+                    return Err(Error::Input(
+                        "an HDR sky takes its scale from the image (hdr:PATH,scale=S), not a zenith luminance".into(),
+                    ));
+                }
+                Sky::Hdr(hdr(spec)?)
+            }
+        };
+        let sun_light = if !self.direct_sun {
+            None
+        } else {
+            match (&self.sky, self.sun_illuminance) {
+                (SkySpec::Model(SkyModel::Physical), e) => {
+                    let s = SunLight::physical(self.atmosphere, sun)?;
+                    match (s, e) {
+                        (Some(s), Some(e)) => SunLight::with_illuminance(sun, e)?
+                            .map(|w| SunLight { path: s.path, ..w }),
+                        (s, None) => s,
+                        (None, Some(e)) => SunLight::with_illuminance(sun, e)?,
+                    }
+                }
+                (_, Some(e)) => SunLight::with_illuminance(sun, e)?,
+                (SkySpec::Model(m), None) => SunLight::for_sky(*m, sun),
+                (SkySpec::Hdr(_), None) => None,
+            }
+        };
+        Ok(Lighting {
+            sky,
+            sun: sun_light,
+            degree: self.degree,
+            sampling,
+        })
+    }
+}
+
+/// The shared sampling of a mode (built once per mode).
+pub fn sampling(mode: SamplingMode) -> Result<Arc<Sampling>> {
+    static CACHE: OnceLock<Mutex<Vec<(SamplingMode, Arc<Sampling>)>>> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
+    let mut c = cache.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((_, s)) = c.iter().find(|(m, _)| *m == mode) {
+        return Ok(s.clone());
+    }
+    let s = Arc::new(Sampling::new(mode)?);
+    c.push((mode, s.clone()));
+    Ok(s)
+}
+
+/// The HDR sky of a spec, read once per spec while the file is unchanged.
+fn hdr(spec: &str) -> Result<HdrSky> {
+    type Key = (String, Option<std::time::SystemTime>);
+    static LAST: OnceLock<Mutex<Option<(Key, HdrSky)>>> = OnceLock::new();
+    let path = spec.split(',').next().unwrap_or(spec);
+    let modified = std::fs::metadata(path).and_then(|m| m.modified()).ok();
+    let key = (spec.to_string(), modified);
+    let last = LAST.get_or_init(|| Mutex::new(None));
+    if let Some((k, s)) = &*last.lock().unwrap_or_else(|e| e.into_inner())
+        && *k == key
+    {
+        return Ok(s.clone());
+    }
+    let s = HdrSky::open(spec)?;
+    *last.lock().unwrap_or_else(|e| e.into_inner()) = Some((key, s.clone()));
+    Ok(s)
+}
