@@ -27,6 +27,8 @@ fn max_rel(gpu: &[[f32; 4]], cpu: &skycore::pipeline::relight::Image) -> f64 {
     for (i, (g, c)) in gpu.iter().zip(&cpu.rgb).enumerate() {
         assert_eq!(g[3] > 0.5, cpu.surface[i], "surface mask of pixel {i}");
         let l = (cpu.luminance(i) as f64).max(1e-3);
+        // A saturated pixel (channels clamped at 0) is measured against its largest channel.
+        let l = c.iter().fold(l, |a, &x| a.max(x as f64));
         for ch in 0..3 {
             worst = worst.max((g[ch] as f64 - c[ch] as f64).abs() / l);
         }
@@ -62,7 +64,8 @@ fn gpu_relighting_equals_the_cpu_path_on_a_real_basis_file() {
     let (device, queue, info) = headless_device().expect("an adapter (lavapipe in CI)");
     eprintln!("adapter: {} ({:?})", info.name, info.backend);
     // Quantized (read back from its .skyb) and raw; glTF materials (glossy metal facade,
-    // view-dependent corners) and a Lambert preset; full and truncated degree.
+    // view-dependent corners), a Lambert preset, and spectral presets under the physical sky
+    // (three distinct channel weights per entry); full and truncated degree.
     for k in [Some(300), None] {
         let view = common::demo_view(&cache, 96, 80, 8, k);
         assert!(view.path.starts_with(&cache), "read from the cache file");
@@ -70,11 +73,23 @@ fn gpu_relighting_equals_the_cpu_path_on_a_real_basis_file() {
         let mut s = Settings::new(&view.scene, 8);
         let mut gpu: Option<GpuView> = None;
         let mut used_pairs = false;
-        for (alt, degree, lambert) in [(35.0, 8, false), (12.0, 5, false), (60.0, 8, true)] {
+        for (alt, degree, preset) in [(35.0, 8, 0), (12.0, 5, 0), (60.0, 8, 1), (20.0, 7, 2)] {
             s.sun_altitude_deg = alt;
             s.degree = degree;
-            s.materials =
-                vec![lambert.then_some(Shading::Lambert { albedo: 0.6 }); s.materials.len()];
+            let lambert = preset == 1;
+            s.sky = if preset == 2 {
+                skycore::sky::SkyModel::Physical
+            } else {
+                skycore::sky::SkyModel::Cie(12)
+            };
+            s.materials = (0..s.materials.len())
+                .map(|i| match preset {
+                    1 => Some(Shading::Lambert { albedo: 0.6 }),
+                    2 if i % 2 == 0 => Some(Shading::Aluminium { slope: 0.2 }),
+                    2 => Some(Shading::Measured { index: i % 3 }),
+                    _ => None,
+                })
+                .collect();
             let f = frame(&worker, &s);
             let recipe = f.recipe.as_ref();
             if let Some(r) = recipe {
