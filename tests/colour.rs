@@ -59,7 +59,12 @@ fn conservative_rayleigh_atmosphere_sends_about_half_the_scattered_light_down() 
         ozone: 0.0,
     };
     let sky = physical(90.0, atm, 81);
-    let k = sky.sampling.lambdas.iter().position(|&l| l == 550.0).unwrap();
+    let k = sky
+        .sampling
+        .lambdas
+        .iter()
+        .position(|&l| l == 550.0)
+        .unwrap();
     let mut buf = vec![0.0; 81];
     let diffuse = horizontal(|d| {
         sky.samples(d, &mut buf);
@@ -124,7 +129,10 @@ fn clear_sky_illuminances_match_published_figures() {
         // IESNA Lighting Handbook clear sky: E_d = 0.8 + 15.5 sqrt(sin h) klx.
         let ies = 1000.0 * (0.8 + 15.5 * alt.to_radians().sin().sqrt());
         let r = diffuse / ies - 1.0;
-        assert!(r.abs() < 0.35, "{alt} deg: diffuse {diffuse:.0} lx vs IES {ies:.0}");
+        assert!(
+            r.abs() < 0.35,
+            "{alt} deg: diffuse {diffuse:.0} lx vs IES {ies:.0}"
+        );
         // Direct normal illuminance against the CIE 110 / Darula et al. clear-sky formula.
         let dni = SunPath::new(atm, Sun::from_degrees(alt, 0.0).unwrap())
             .unwrap()
@@ -156,7 +164,10 @@ fn noon_zenith_is_darker_and_bluer_than_the_horizon() {
     let (zen, hor) = (UP, dir(3.0, 90.0));
     assert!(sky.luminance(zen) < sky.luminance(hor));
     let ((xz, yz), (xh, yh)) = (xy(&sky, zen), xy(&sky, hor));
-    assert!(xz < xh && yz < yh, "zenith ({xz:.3}, {yz:.3}) horizon ({xh:.3}, {yh:.3})");
+    assert!(
+        xz < xh && yz < yh,
+        "zenith ({xz:.3}, {yz:.3}) horizon ({xh:.3}, {yh:.3})"
+    );
     // The zenith of a clear sky is far bluer than D65 (CCT well above 6504 K).
     assert!(cct_mccamy(xz, yz) > 9000.0);
 }
@@ -183,7 +194,12 @@ fn low_sun_reddens_the_beam_and_the_solar_horizon_and_brightens_it_against_the_z
     let solar_horizon = dir(2.0, 180.0);
     assert!(xy(&lo, solar_horizon).0 > xy(&hi, solar_horizon).0 + 0.03);
     let ratio = |s: &PhysicalSky| s.luminance(solar_horizon) / s.luminance(UP);
-    assert!(ratio(&lo) > 2.0 * ratio(&hi), "{} {}", ratio(&lo), ratio(&hi));
+    assert!(
+        ratio(&lo) > 2.0 * ratio(&hi),
+        "{} {}",
+        ratio(&lo),
+        ratio(&hi)
+    );
     assert!(lo.zenith_luminance() < 0.5 * hi.zenith_luminance());
 }
 
@@ -200,7 +216,10 @@ fn physical_sky_is_finite_and_non_negative_from_minus_10_to_90_degrees() {
                 for z in (0..360).step_by(30) {
                     let d = dir(a, z as f64);
                     let v = sky.rgby(d);
-                    assert!(v.iter().all(|x| x.is_finite() && *x >= 0.0), "{alt} {a} {z} {v:?}");
+                    assert!(
+                        v.iter().all(|x| x.is_finite() && *x >= 0.0),
+                        "{alt} {a} {z} {v:?}"
+                    );
                     sky.samples(d, &mut buf);
                     assert!(buf.iter().all(|x| x.is_finite() && *x >= 0.0));
                     if a <= 0.0 {
@@ -244,8 +263,12 @@ fn hdr_of(w: usize, h: usize, mapping: Mapping, f: impl Fn(DVec3) -> f64) -> Hdr
 
 #[test]
 fn constant_hdr_sky_equals_the_uniform_sky() {
-    let uniform = Sky::new(SkyModel::Uniform, Sun::from_degrees(30.0, 0.0).unwrap(), 2500.0)
-        .unwrap();
+    let uniform = Sky::new(
+        SkyModel::Uniform,
+        Sun::from_degrees(30.0, 0.0).unwrap(),
+        2500.0,
+    )
+    .unwrap();
     for mapping in [Mapping::Equirect, Mapping::Fisheye] {
         let (w, h) = match mapping {
             Mapping::Equirect => (64, 32),
@@ -258,7 +281,10 @@ fn constant_hdr_sky_equals_the_uniform_sky() {
             let a = compute(&Integrand::new(frame, n, &uniform, &brdf), 12, None).unwrap();
             let b = compute(&Integrand::new(frame, n, &hdr, &brdf), 12, None).unwrap();
             for (x, y) in a.values.iter().zip(&b.values) {
-                assert!((x - y).abs() <= 1e-9 * a.values[0].abs(), "{mapping:?} {x} {y}");
+                assert!(
+                    (x - y).abs() <= 1e-9 * a.values[0].abs(),
+                    "{mapping:?} {x} {y}"
+                );
             }
         }
     }
@@ -311,7 +337,10 @@ fn hdr_files_are_read_and_bad_ones_are_refused_by_name() {
     skycore::io::image::write(&good, &img, None).unwrap();
     let spec = format!("{},scale=2,rotate=10", good.display());
     let s = HdrSky::open(&spec).unwrap();
-    assert_eq!((s.width, s.height, s.mapping, s.scale), (8, 4, Mapping::Equirect, 2.0));
+    assert_eq!(
+        (s.width, s.height, s.mapping, s.scale),
+        (8, 4, Mapping::Equirect, 2.0)
+    );
     let want = 2.0 * (0.2126 * 100.0 + 0.7152 * 200.0 + 0.0722 * 300.0);
     assert!((s.luminance(UP) - want).abs() < 1e-3);
     let odd = dir.join("odd.exr");

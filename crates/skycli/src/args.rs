@@ -25,6 +25,9 @@ pub enum Command {
     Quantize(QuantizeArgs),
     /// Relight a stored basis under a sky (and sun) to EXR (cd/m^2) or PNG.
     Render(RenderArgs),
+    /// A day's sequence from one basis: a frame per step of the clock, the sun and sky
+    /// following it (PNG frames plus an animated PNG).
+    Timelapse(TimelapseArgs),
     /// Brute-force image of a view (dense hemisphere quadrature, one ray per direction).
     Reference(ReferenceArgs),
     /// Relative luminance error of image A against reference B (EXR).
@@ -46,6 +49,8 @@ pub enum BenchPart {
     Table1,
     Sweep,
     Scaling,
+    /// Spectral sampling: the seed's 3 wavelengths and K samples against K = 81.
+    Colour,
 }
 
 #[derive(Args, Debug)]
@@ -76,7 +81,7 @@ pub struct BenchArgs {
 #[derive(Args, Debug, Clone)]
 pub struct ClockArgs {
     /// Latitude, degrees north (-90..90).
-    #[arg(long, allow_hyphen_values = true, requires_all = ["lon", "date", "time"])]
+    #[arg(long, allow_hyphen_values = true, requires_all = ["lon", "date"])]
     pub lat: Option<f64>,
     /// Longitude, degrees east (-180..180).
     #[arg(long, allow_hyphen_values = true, requires = "lat")]
@@ -200,7 +205,7 @@ pub struct LightArgs {
     pub ozone: f64,
     /// Wavelength samples: a count K (3..81, equally spaced over 380..780 nm) or `seed`
     /// (675/520/460 nm as R, G, B, the seed paper's choice).
-    #[arg(long, default_value = "9")]
+    #[arg(long, default_value = "17")]
     pub spectral_samples: String,
 }
 
@@ -300,6 +305,40 @@ pub struct RenderArgs {
     #[arg(long, conflicts_with = "exposure")]
     pub false_color: Option<String>,
     /// Output image: .exr (linear RGBA, cd/m^2) or .png (tone mapped sRGB).
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct TimelapseArgs {
+    /// Basis file from `skycli precompute`.
+    pub basis: PathBuf,
+    /// Sky, materials and the place (--lat, --lon, --date, --utc-offset; not --time).
+    #[command(flatten)]
+    pub light: LightArgs,
+    /// First frame, local clock time HH:MM.
+    #[arg(long)]
+    pub from: String,
+    /// Last frame (at most), local clock time HH:MM.
+    #[arg(long)]
+    pub to: String,
+    /// Minutes between frames.
+    #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
+    pub step: f64,
+    /// Scene file (default: the one recorded in the basis).
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Degree n to relight with (default: the basis's N).
+    #[arg(long, allow_hyphen_values = true)]
+    pub degree: Option<usize>,
+    /// EV100 of every frame (default: the automatic exposure of the brightest frame, so
+    /// that the sequence darkens towards dusk as the eye would see it).
+    #[arg(long, allow_hyphen_values = true)]
+    pub exposure: Option<f64>,
+    /// Frames per second of the animated PNG.
+    #[arg(long, default_value_t = 6.0, allow_hyphen_values = true)]
+    pub fps: f64,
+    /// Output folder: frame_0000.png ... and timelapse.png (animated).
     #[arg(short, long)]
     pub output: PathBuf,
 }

@@ -14,6 +14,7 @@ mod demo;
 mod image_io;
 mod job;
 mod point;
+mod timelapse;
 
 use clap::Parser;
 use std::process::ExitCode;
@@ -38,6 +39,7 @@ fn main() -> ExitCode {
         args::Command::Precompute(a) => commands::precompute_cmd(a),
         args::Command::Quantize(a) => commands::quantize_cmd(a),
         args::Command::Render(a) => commands::render_cmd(a),
+        args::Command::Timelapse(a) => crate::timelapse::run(a),
         args::Command::Reference(a) => commands::reference_cmd(a),
         args::Command::Compare(a) => commands::compare_cmd(a),
         args::Command::Sensors(a) => commands::sensors_cmd(a),

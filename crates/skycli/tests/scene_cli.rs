@@ -671,3 +671,165 @@ fn sun_from_place_and_time_drives_render_and_prints_as_json() {
         "UTC offset",
     );
 }
+
+#[test]
+fn timelapse_writes_a_frame_per_step_and_an_animated_png_under_the_physical_sky() {
+    let d = scratch("timelapse");
+    let demo = asset("demo.glb");
+    let basis = d.join("b.skyb").display().to_string();
+    ok(&[
+        "precompute",
+        &demo,
+        "--width",
+        "48",
+        "--height",
+        "40",
+        "--degree",
+        "6",
+        "--quiet",
+        "-o",
+        &basis,
+    ]);
+    let out = d.join("seq");
+    let place = [
+        "--lat",
+        "48.21",
+        "--lon",
+        "16.37",
+        "--date",
+        "2026-06-21",
+        "--utc-offset",
+        "2",
+    ];
+    let (code, _, err) = skycli(
+        &[
+            &[
+                "timelapse",
+                &basis,
+                "--sky",
+                "physical",
+                "--material",
+                "brick=brick",
+            ][..],
+            &place,
+            &["--from", "19:00", "--to", "22:00", "--step", "60"],
+            &["-o", &out.display().to_string()],
+        ]
+        .concat(),
+    );
+    assert_eq!(code, 0, "{err}");
+    for i in 0..4 {
+        assert!(out.join(format!("frame_{i:04}.png")).is_file(), "frame {i}");
+    }
+    assert!(!out.join("frame_0004.png").exists());
+    let apng = std::fs::read(out.join("timelapse.png")).unwrap();
+    let actl = apng
+        .windows(4)
+        .position(|w| w == b"acTL")
+        .expect("animated");
+    assert_eq!(&apng[actl + 4..actl + 8], &4u32.to_be_bytes(), "4 frames");
+    // The last frame (22:00, sun below the horizon) is darker than the first (19:00).
+    let mean = |i: usize| {
+        let img = image::open(out.join(format!("frame_{i:04}.png")))
+            .unwrap()
+            .to_rgb8();
+        img.pixels()
+            .map(|p| p.0.iter().map(|&c| c as f64).sum::<f64>())
+            .sum::<f64>()
+    };
+    assert!(mean(3) < 0.5 * mean(0));
+    let seq = out.display().to_string();
+    let base = [&["timelapse", &basis][..], &place, &["-o", &seq]].concat();
+    fails(
+        &[&base[..], &["--from", "10:00", "--to", "09:00"]].concat(),
+        "before --from",
+    );
+    fails(
+        &[&base[..], &["--from", "10:00", "--to", "25:00"]].concat(),
+        "--to '25:00'",
+    );
+    fails(
+        &[
+            &base[..],
+            &["--from", "1:00", "--to", "2:00", "--step", "0"],
+        ]
+        .concat(),
+        "--step",
+    );
+    fails(
+        &[
+            &base[..],
+            &["--from", "1:00", "--to", "2:00", "--time", "12:00"],
+        ]
+        .concat(),
+        "not --time",
+    );
+    fails(
+        &[
+            "timelapse",
+            &basis,
+            "--from",
+            "1:00",
+            "--to",
+            "2:00",
+            "-o",
+            &seq,
+        ],
+        "needs the place",
+    );
+    // Render with the physical sky in the seed's three-wavelength mode, and bad spectral flags.
+    let png = d.join("p.png").display().to_string();
+    let sun = ["--sun-altitude", "20", "--sun-azimuth", "250"];
+    ok(&[
+        &[
+            "render",
+            &basis,
+            "--sky",
+            "physical",
+            "--spectral-samples",
+            "seed",
+            "-o",
+            &png,
+        ][..],
+        &sun,
+    ]
+    .concat());
+    fails(
+        &[
+            &[
+                "render",
+                &basis,
+                "--sky",
+                "physical",
+                "--spectral-samples",
+                "2",
+                "-o",
+                &png,
+            ][..],
+            &sun,
+        ]
+        .concat(),
+        "--spectral-samples",
+    );
+    fails(
+        &[
+            &[
+                "render", &basis, "--sky", "physical", "--aod", "9", "-o", &png,
+            ][..],
+            &sun,
+        ]
+        .concat(),
+        "aerosol",
+    );
+    fails(
+        &[
+            "render",
+            &basis,
+            "--sky",
+            "hdr:/nonexistent.exr",
+            "-o",
+            &png,
+        ],
+        "no such file",
+    );
+}

@@ -39,8 +39,8 @@ pub const LUMINOUS_EFFICACY: f64 = 683.0;
 pub const VISIBLE: (f64, f64) = (380.0, 780.0);
 /// Largest `K` of a uniform sampling (5 nm steps, the data's own resolution).
 pub const MAX_SAMPLES: usize = 81;
-/// Default `K` (50 nm steps; `docs/colour.md` measures it against `K = 81`).
-pub const DEFAULT_SAMPLES: usize = 9;
+/// Default `K` (25 nm steps; `docs/colour.md` measures the choice against `K = 81`).
+pub const DEFAULT_SAMPLES: usize = 17;
 /// The seed's wavelengths for R, G, B (nm).
 pub const SEED_WAVELENGTHS: [f64; 3] = [675.0, 520.0, 460.0];
 
@@ -369,15 +369,13 @@ fn invert3(m: [[f64; 3]; 3]) -> [[f64; 3]; 3] {
     let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
         - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
-    let mut r = [[0.0; 3]; 3];
-    for i in 0..3 {
-        for j in 0..3 {
+    std::array::from_fn(|i| {
+        std::array::from_fn(|j| {
             let (a, b) = ((j + 1) % 3, (j + 2) % 3);
             let (c, d) = ((i + 1) % 3, (i + 2) % 3);
-            r[i][j] = (m[a][c] * m[b][d] - m[a][d] * m[b][c]) / det;
-        }
-    }
-    r
+            (m[a][c] * m[b][d] - m[a][d] * m[b][c]) / det
+        })
+    })
 }
 
 #[cfg(test)]

@@ -105,7 +105,8 @@ impl LightSpec {
 
 /// The shared sampling of a mode (built once per mode).
 pub fn sampling(mode: SamplingMode) -> Result<Arc<Sampling>> {
-    static CACHE: OnceLock<Mutex<Vec<(SamplingMode, Arc<Sampling>)>>> = OnceLock::new();
+    type Cache = Mutex<Vec<(SamplingMode, Arc<Sampling>)>>;
+    static CACHE: OnceLock<Cache> = OnceLock::new();
     let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
     let mut c = cache.lock().unwrap_or_else(|e| e.into_inner());
     if let Some((_, s)) = c.iter().find(|(m, _)| *m == mode) {

@@ -464,7 +464,8 @@ impl<'a> Relighter<'a> {
         order.sort_by_key(|&e| key(e));
         let groups: Vec<&[u32]> = order.chunk_by(|&a, &b| key(a) == key(b)).collect();
         let nn = n * n;
-        let per_group: Vec<Vec<(u32, [Vec<f64>; 3], bool)>> = groups
+        type Computed = (u32, [Vec<f64>; 3], bool);
+        let per_group: Vec<Vec<Computed>> = groups
             .par_iter()
             .map(|ids| {
                 let (f, m) = key(ids[0]);

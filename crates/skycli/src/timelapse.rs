@@ -1,0 +1,156 @@
+//! `skycli timelapse`: one stored basis, a frame per clock step, the sun (NREL SPA) and the
+//! sky following the clock — what the method is for: every frame is a weight table and a dot
+//! product per pixel, no new visibility.
+//!
+//! Output: `frame_0000.png` ... (one per step) and `timelapse.png`, an animated PNG (APNG,
+//! full colour, looping) of the same frames. All frames share one exposure (by default the
+//! automatic exposure of the brightest frame), so dusk darkens as it does to the eye.
+
+use anyhow::{Context, Result, bail};
+use skycore::display::auto_exposure;
+use skycore::io::image::{png_bytes, tone_mapped};
+use skycore::io::skyb::write_atomic;
+use skycore::pipeline::view::{Representation, View};
+use std::time::Instant;
+
+use crate::args::TimelapseArgs;
+use crate::job::{light_spec, shadings, sun_of};
+
+/// Minutes after midnight of `HH:MM`.
+fn minutes(flag: &str, s: &str) -> Result<u32> {
+    let bad = || format!("--{flag} '{s}': expected HH:MM (00:00 .. 23:59)");
+    let (h, m) = s.trim().split_once(':').with_context(bad)?;
+    let (h, m): (u32, u32) = (
+        h.parse().ok().with_context(bad)?,
+        m.parse().ok().with_context(bad)?,
+    );
+    if h > 23 || m > 59 {
+        bail!(bad());
+    }
+    Ok(h * 60 + m)
+}
+
+/// The clock times of the frames.
+fn clock_times(a: &TimelapseArgs) -> Result<Vec<String>> {
+    let (from, to) = (minutes("from", &a.from)?, minutes("to", &a.to)?);
+    if to < from {
+        bail!(
+            "--to {} is before --from {} (a sequence runs within one day)",
+            a.to,
+            a.from
+        );
+    }
+    if !(a.step.is_finite() && a.step >= 1.0 && a.step <= 1440.0) {
+        bail!(
+            "--step {} is invalid: minutes between frames, 1 to 1440",
+            a.step
+        );
+    }
+    let n = ((to - from) as f64 / a.step).floor() as usize + 1;
+    if n > 1000 {
+        bail!("{n} frames is too many (at most 1000): raise --step");
+    }
+    Ok((0..n)
+        .map(|i| {
+            let t = from as f64 + a.step * i as f64;
+            let t = t.round() as u32;
+            format!("{:02}:{:02}", t / 60, t % 60)
+        })
+        .collect())
+}
+
+pub fn run(a: TimelapseArgs) -> Result<()> {
+    if a.light.clock.lat.is_none() {
+        bail!("timelapse needs the place: --lat, --lon, --date (and --utc-offset)");
+    }
+    if a.light.clock.time.is_some() {
+        bail!("timelapse takes --from, --to and --step, not --time");
+    }
+    if a.light.sun_altitude.is_some() || a.light.sun_azimuth.is_some() {
+        bail!("timelapse follows the clock: give no --sun-altitude / --sun-azimuth");
+    }
+    if !(a.fps.is_finite() && a.fps > 0.0 && a.fps <= 60.0) {
+        bail!("--fps {} is invalid: between 0 and 60", a.fps);
+    }
+    if let Some(ev) = a.exposure
+        && !(ev.is_finite() && (-10.0..=30.0).contains(&ev))
+    {
+        bail!("--exposure {ev} is invalid: EV100 between -10 and 30");
+    }
+    let times = clock_times(&a)?;
+    // Every frame's light flags first: bad ones fail before the scene loads.
+    let mut specs = Vec::with_capacity(times.len());
+    for t in &times {
+        let mut light = a.light.clone();
+        light.clock.time = Some(t.clone());
+        let angles = sun_of(&light.clock)?;
+        specs.push((t.clone(), angles, light_spec(&light, 1)?));
+    }
+    std::fs::create_dir_all(&a.output)
+        .with_context(|| format!("output folder '{}'", a.output.display()))?;
+    let view = View::open(&a.basis, a.scene.as_deref(), Representation::Stored)?;
+    let degree = a.degree.unwrap_or(view.file.basis.degree);
+    if degree == 0 || degree > view.file.basis.degree {
+        bail!(
+            "--degree {degree} is invalid: the basis '{}' holds N = {}",
+            a.basis.display(),
+            view.file.basis.degree
+        );
+    }
+    let sh = shadings(&view.scene, &a.light.materials)?;
+    let relighter = view.relighter(&sh)?;
+    let t0 = Instant::now();
+    let mut frames = Vec::with_capacity(specs.len());
+    for (t, angles, mut spec) in specs {
+        spec.degree = degree;
+        let (img, _) = relighter.relight(&spec.lighting()?)?;
+        let surfaces = img.surface.iter().filter(|&&s| s).count().max(1);
+        let mean: f64 = (0..img.rgb.len())
+            .filter(|&i| img.surface[i])
+            .map(|i| img.luminance(i) as f64)
+            .sum::<f64>()
+            / surfaces as f64;
+        eprintln!(
+            "{t}  sun {:6.2} deg alt {:6.2} deg az  mean surface {:9.1} cd/m^2",
+            angles.altitude_deg, angles.azimuth_deg, mean
+        );
+        frames.push(img);
+    }
+    let relight_s = t0.elapsed().as_secs_f64();
+    let ev = a.exposure.unwrap_or_else(|| {
+        frames
+            .iter()
+            .map(auto_exposure)
+            .fold(f64::NEG_INFINITY, f64::max)
+    });
+    let (w, h) = (frames[0].width, frames[0].height);
+    let mut animation = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut animation, w as u32, h as u32);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_animated(frames.len() as u32, 0)?;
+        enc.set_frame_delay(1000, (a.fps * 1000.0).round().clamp(1.0, 60_000.0) as u16)?;
+        let mut writer = enc.write_header()?;
+        for (i, img) in frames.iter().enumerate() {
+            let px = tone_mapped(img, ev);
+            let path = a.output.join(format!("frame_{i:04}.png"));
+            write_atomic(&path, &png_bytes(w, h, &px)?)
+                .map_err(|e| anyhow::anyhow!("output '{}': {e}", path.display()))?;
+            let flat: Vec<u8> = px.iter().flatten().copied().collect();
+            writer.write_image_data(&flat)?;
+        }
+        writer.finish()?;
+    }
+    let anim = a.output.join("timelapse.png");
+    write_atomic(&anim, &animation)
+        .map_err(|e| anyhow::anyhow!("output '{}': {e}", anim.display()))?;
+    eprintln!(
+        "{} frames {w}x{h} at EV100 {ev:.2}, relit in {:.2} s ({:.0} ms a frame) from one basis: {}",
+        frames.len(),
+        relight_s,
+        1e3 * relight_s / frames.len() as f64,
+        anim.display()
+    );
+    Ok(())
+}
