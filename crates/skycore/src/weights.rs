@@ -268,35 +268,7 @@ pub fn compute_on(
     // Lobe core sampled when the grid cannot resolve it; the grid keeps the tail outside it.
     let theta_core = core_angle(integrand.brdf.lobe_width().unwrap_or(PI), h);
     let cos_core = theta_core.cos();
-    let lambert = match integrand.brdf {
-        Brdf::Lambert { albedo } => Some(albedo / PI),
-        _ => None,
-    };
-    let fill = |k: usize, row: &mut [[f64; 1]]| {
-        let (sd, cd) = grid.trig[k];
-        let sky_row = &grid.values[k * m..(k + 1) * m];
-        match lambert {
-            Some(rho) => row
-                .iter_mut()
-                .zip(sky_row)
-                .for_each(|(r, s)| r[0] = rho * s),
-            None => {
-                for (j, &(sa, ca)) in grid.trig.iter().enumerate() {
-                    row[j][0] = if sky_row[j] == 0.0 {
-                        0.0
-                    } else {
-                        let l = DVec3::new(ca, sa * cd, sa * sd);
-                        let rho = if full {
-                            integrand.brdf.eval(l, v)
-                        } else {
-                            integrand.brdf.smooth(l, v) + integrand.brdf.lobe_tail(l, v, cos_core)
-                        };
-                        rho * sky_row[j]
-                    };
-                }
-            }
-        }
-    };
+    let fill = grey_fill(&grid.trig, &grid.values, integrand.brdf, v, full, cos_core);
     let samples: Vec<(f64, f64, [f64; 1])> = match q.lobe_q {
         Some(qn) => integrand
             .lobe_samples(qn, theta_core)
@@ -311,6 +283,48 @@ pub fn compute_on(
         values,
         quadrature: q,
     })
+}
+
+/// The grid rows of a grey BRDF on sky values `values` (`[k * m + j]`, already times
+/// `sin^2 a sin d`): the whole BRDF, or without the lobe core when that is sampled.
+fn grey_fill<'a>(
+    trig: &'a [(f64, f64)],
+    values: &'a [f64],
+    brdf: &'a Brdf,
+    v: DVec3,
+    full: bool,
+    cos_core: f64,
+) -> impl FnMut(usize, &mut [[f64; 1]]) + 'a {
+    let m = trig.len();
+    let lambert = match brdf {
+        Brdf::Lambert { albedo } => Some(albedo / PI),
+        _ => None,
+    };
+    move |k: usize, row: &mut [[f64; 1]]| {
+        let (sd, cd) = trig[k];
+        let sky_row = &values[k * m..(k + 1) * m];
+        match lambert {
+            Some(rho) => row
+                .iter_mut()
+                .zip(sky_row)
+                .for_each(|(r, s)| r[0] = rho * s),
+            None => {
+                for (j, &(sa, ca)) in trig.iter().enumerate() {
+                    row[j][0] = if sky_row[j] == 0.0 {
+                        0.0
+                    } else {
+                        let l = DVec3::new(ca, sa * cd, sa * sd);
+                        let rho = if full {
+                            brdf.eval(l, v)
+                        } else {
+                            brdf.smooth(l, v) + brdf.lobe_tail(l, v, cos_core)
+                        };
+                        rho * sky_row[j]
+                    };
+                }
+            }
+        }
+    }
 }
 
 /// The sine transform that turns integrand values into weights (module docs), for `C`
@@ -509,23 +523,7 @@ pub fn compute_colour(
     let frame = grid.frame;
     if let (Some(lum), Resolved::Grey(brdf)) = (&grid.luminance, term) {
         // Achromatic sky, grey term: one channel serves all three.
-        let fill = |k: usize, row: &mut [[f64; 1]]| {
-            let (sd, cd) = grid.trig[k];
-            for (j, &(sa, ca)) in grid.trig.iter().enumerate() {
-                let s = lum[k * m + j];
-                row[j][0] = if s == 0.0 {
-                    0.0
-                } else {
-                    let l = DVec3::new(ca, sa * cd, sa * sd);
-                    let rho = if full {
-                        brdf.eval(l, view)
-                    } else {
-                        brdf.smooth(l, view) + brdf.lobe_tail(l, view, cos_core)
-                    };
-                    rho * s
-                };
-            }
-        };
+        let fill = grey_fill(&grid.trig, lum, brdf, view, full, cos_core);
         let samples: Vec<(f64, f64, [f64; 1])> = match q.lobe_q {
             Some(qn) => lobe_points(brdf, view, qn, theta_core)
                 .filter_map(|(a, d, dir, w)| {
