@@ -566,16 +566,7 @@ pub fn compute_colour(
                 if !term.is_grey() {
                     sky.samples(world, sampling, &mut buf);
                 }
-                // The sample stands for the reference lobe; other BRDFs scale by their ratio.
-                let lobe_ref = reference.lobe(dir, view);
-                let c = term.channels(rgb, &buf, sampling, |b| {
-                    if lobe_ref > 0.0 {
-                        w * b.lobe(dir, view) / lobe_ref
-                    } else {
-                        0.0
-                    }
-                });
-                Some((a, d, c))
+                Some((a, d, term.lobe_channels(rgb, &buf, sampling, dir, view, w)))
             })
             .collect(),
         None => Vec::new(),

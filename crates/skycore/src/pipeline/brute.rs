@@ -196,14 +196,7 @@ pub fn point_terms(
                     if !term.is_grey() {
                         sky.samples(world, sampling, &mut buf);
                     }
-                    let lobe_ref = reference.lobe(s.dir, view);
-                    let c = term.channels(rgb, &buf, sampling, |b| {
-                        if lobe_ref > 0.0 {
-                            s.weight * b.lobe(s.dir, view) / lobe_ref
-                        } else {
-                            0.0
-                        }
-                    });
+                    let c = term.lobe_channels(rgb, &buf, sampling, s.dir, view, s.weight);
                     for ch in 0..3 {
                         acc[t][ch] += c[ch];
                     }

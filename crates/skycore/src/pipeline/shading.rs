@@ -19,6 +19,8 @@
 
 use std::f64::consts::PI;
 
+use glam::DVec3;
+
 use crate::brdf::{Brdf, CookTorrance, GltfPbr};
 use crate::scene::Material;
 use crate::spectrum::Sampling;
@@ -222,6 +224,29 @@ impl Resolved {
 
     pub fn is_grey(&self) -> bool {
         matches!(self, Resolved::Grey(_))
+    }
+
+    /// [`Resolved::channels`] of one sample of the reference BRDF's lobe (local direction
+    /// `l`, estimator weight `weight`, [`Brdf::sample_lobe`]): the sample stands for the
+    /// reference lobe, so every other BRDF scales it by its lobe's ratio to the reference's.
+    #[inline]
+    pub fn lobe_channels(
+        &self,
+        rgb: [f64; 3],
+        samples: &[f64],
+        sampling: &Sampling,
+        l: DVec3,
+        v: DVec3,
+        weight: f64,
+    ) -> [f64; 3] {
+        let lobe_ref = self.reference().lobe(l, v);
+        self.channels(rgb, samples, sampling, |b| {
+            if lobe_ref > 0.0 {
+                weight * b.lobe(l, v) / lobe_ref
+            } else {
+                0.0
+            }
+        })
     }
 
     /// Light reflected per colour channel: `Σ_k to_rgb_k rho_k L_k` for light of linear sRGB
@@ -502,7 +527,6 @@ impl Shading {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::DVec3;
 
     #[test]
     fn gltf_terms_reproduce_the_brdf_of_any_base_colour() {
