@@ -7,7 +7,7 @@ use skycore::pipeline::light::LightSpec;
 use skycore::pipeline::relight::Lighting;
 use skycore::pipeline::shading::Shading;
 use skycore::scene::{Camera, Scene, Tracer};
-use skycore::sky::{Atmosphere, Sky, SkyModel, SkySpec, Sun};
+use skycore::sky::{Atmosphere, SkyModel, SkySpec, Sun, check_zenith_luminance};
 use skycore::spectrum::SamplingMode;
 use skycore::sun::SunLight;
 use std::path::Path;
@@ -80,7 +80,7 @@ pub fn light_spec(light: &LightArgs, degree: usize) -> Result<LightSpec> {
         SunLight::with_illuminance(sun, e).with_context(|| format!("--sun-illuminance {e}"))?;
     }
     if let Some(lz) = light.zenith_luminance {
-        Sky::new(SkyModel::Uniform, sun, lz).with_context(|| format!("--zenith-luminance {lz}"))?;
+        check_zenith_luminance(lz).with_context(|| format!("--zenith-luminance {lz}"))?;
     }
     let atmosphere = Atmosphere {
         aod: light.aod,

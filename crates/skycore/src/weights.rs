@@ -236,6 +236,21 @@ pub fn compute(integrand: &Integrand<'_>, n: usize, m_override: Option<usize>) -
     compute_on(&grid, integrand, n, q)
 }
 
+/// The degree is in range and a sky grid of size `grid_m` fits the quadrature.
+fn check_degree_and_grid(n: usize, grid_m: usize, q: Quadrature) -> Result<()> {
+    if n == 0 || n > MAX_DEGREE {
+        return Err(Error::Degree(n));
+    }
+    if grid_m != q.m {
+        return Err(Error::Parameter {
+            name: "sky grid size",
+            value: grid_m as f64,
+            reason: "differs from the quadrature's M",
+        });
+    }
+    Ok(())
+}
+
 /// Computes one weight entry on a precomputed [`SkyGrid`] (of the integrand's normal and sky,
 /// with `grid.m == q.m`).
 pub fn compute_on(
@@ -244,17 +259,8 @@ pub fn compute_on(
     n: usize,
     q: Quadrature,
 ) -> Result<Weights> {
-    if n == 0 || n > MAX_DEGREE {
-        return Err(Error::Degree(n));
-    }
+    check_degree_and_grid(n, grid.m, q)?;
     let m = q.m;
-    if grid.m != m {
-        return Err(Error::Parameter {
-            name: "sky grid size",
-            value: grid.m as f64,
-            reason: "differs from the quadrature's M",
-        });
-    }
     if grid.frame != integrand.frame {
         return Err(Error::Parameter {
             name: "sky grid normal (z)",
@@ -498,17 +504,8 @@ pub fn compute_colour(
     n: usize,
     q: Quadrature,
 ) -> Result<([Vec<f64>; 3], bool)> {
-    if n == 0 || n > MAX_DEGREE {
-        return Err(Error::Degree(n));
-    }
+    check_degree_and_grid(n, grid.m, q)?;
     let m = q.m;
-    if grid.m != m {
-        return Err(Error::Parameter {
-            name: "sky grid size",
-            value: grid.m as f64,
-            reason: "differs from the quadrature's M",
-        });
-    }
     if !term.is_grey() && grid.samples.is_empty() {
         return Err(Error::Input(
             "a spectral term needs a sky grid with spectral samples".into(),

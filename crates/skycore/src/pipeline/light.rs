@@ -58,7 +58,7 @@ impl LightSpec {
             SkySpec::Model(SkyModel::Physical) => {
                 let mut s = PhysicalSky::new(self.atmosphere, sun, sampling.clone())?;
                 if let Some(lz) = self.zenith_luminance {
-                    crate::error::check_range("zenith luminance (cd/m^2)", lz, 0.0, 1e9)?;
+                    crate::sky::check_zenith_luminance(lz)?;
                     s.scale_to_zenith(lz);
                 }
                 Sky::Physical(s)

@@ -173,6 +173,11 @@ pub fn default_zenith_luminance(model: SkyModel, sun: Sun) -> f64 {
     }
 }
 
+/// Checks a zenith luminance (cd/m^2): finite, 0..=1e9.
+pub fn check_zenith_luminance(lz: f64) -> Result<f64> {
+    check_range("zenith luminance (cd/m^2)", lz, 0.0, 1e9)
+}
+
 /// A sky: model, sun and absolute scale, ready to evaluate.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Sky {
@@ -204,7 +209,7 @@ impl SkySpec {
 impl Sky {
     /// Builds a sky with zenith luminance `zenith_luminance` (cd/m^2, finite, >= 0).
     pub fn new(model: SkyModel, sun: Sun, zenith_luminance: f64) -> Result<Self> {
-        check_range("zenith luminance (cd/m^2)", zenith_luminance, 0.0, 1e9)?;
+        check_zenith_luminance(zenith_luminance)?;
         Ok(match model {
             SkyModel::Cie(k) => {
                 Sky::Cie(CieSky::new(CieParams::standard(k)?, sun, zenith_luminance))
