@@ -2,7 +2,7 @@
 //! slot's sky fraction, exact box edges, the brute-force reference, and the demo scene and
 //! Sponza end to end.
 
-use glam::{DVec3, Vec3};
+use glam::{DVec3, Vec3, Vec3A};
 use skycore::basis::BandLayout;
 use skycore::io::skyb::BasisFile;
 use skycore::pipeline::brute::BruteParams;
@@ -437,13 +437,11 @@ fn sponza_runs_end_to_end() {
         normal: Vec3::from_array(*n),
     })
     .collect();
+    // The defaults a user gets: exact lines, balanced adaptive bands.
     let method = Method::Basis {
         degree: 16,
         bands: 32,
-        visibility: VisibilityParams {
-            lines: LineMethod::Planes,
-            ..VisibilityParams::default()
-        },
+        visibility: VisibilityParams::for_scene(scene.triangles.len()),
     };
     let m = read(
         &tracer,
@@ -468,6 +466,47 @@ fn sponza_runs_end_to_end() {
     )
     .unwrap();
     assert_agree(&m, &r, 0.03, "sponza");
+}
+
+#[test]
+fn sponza_culled_lines_equal_every_cut_triangle() {
+    // The exact line query on a real model: with occlusion culling and occluder hints carried
+    // from line to line (as the precompute runs it), every section equals what slicing every
+    // triangle the plane cuts gives, at points all over the atrium.
+    let scene = Scene::load(&assets("sponza_lod4.glb"), 0.0).unwrap();
+    let tracer = Tracer::new(&scene).unwrap();
+    let camera = Camera::look_at(
+        DVec3::new(7.0, 1.7, 0.05),
+        DVec3::new(-2.396926, 5.120201, 0.05),
+        60.0,
+    )
+    .unwrap();
+    let g = GBuffer::trace(&scene, &tracer, camera, 16, 13).unwrap();
+    let offset = scene.ray_offset();
+    let (mut lines, mut open, mut blocked) = (0, 0, 0);
+    for s in g.surfaces.iter().step_by(3) {
+        let frame = skycore::frame::LocalFrame::new(s.normal.as_dvec3()).unwrap();
+        let origin = Vec3A::from(s.pos + s.normal * offset);
+        let x = Vec3A::from(frame.x.as_vec3());
+        let mut hint = Vec::new();
+        for k in 0..12 {
+            let d = (k as f64 + 0.5) * std::f64::consts::PI / 12.0;
+            let u = Vec3A::from((frame.y * d.cos() + frame.z * d.sin()).as_vec3());
+            let (culled, _) = tracer.slice_sections_hinted(origin, x, u, &mut hint);
+            let all = tracer.slice_sections_unculled(origin, x, u);
+            assert_eq!(culled.len(), all.len(), "{origin} d {d}: {culled:?} vs {all:?}");
+            for (a, b) in culled.iter().zip(&all) {
+                assert!(
+                    (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12,
+                    "{origin} d {d}: {culled:?} vs {all:?}"
+                );
+            }
+            lines += 1;
+            open += !all.is_empty() as usize;
+            blocked += (all.len() != 1 || all[0] != (0.0, std::f64::consts::PI)) as usize;
+        }
+    }
+    assert!(lines > 500 && open > 50 && blocked > 400, "{lines} {open} {blocked}");
 }
 
 /// A demo view's basis held as a gain-shape codebook only (weighted metric, f16 codewords

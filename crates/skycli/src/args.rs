@@ -140,18 +140,34 @@ pub struct ViewArgs {
 /// How band visibility is computed.
 #[derive(Args, Debug, Clone)]
 pub struct VisibilityArgs {
-    /// Visible sections of a line: `rays` (march and bisect), `planes` (exact slicing), or
-    /// `auto` (planes up to 4,000 triangles, else rays: the faster one, as measured).
+    /// What the precompute aims for: `draft`, `balanced` or `final` (exact lines; bands that
+    /// split where visibility changes, to a tolerance each preset states: docs/visibility.md).
+    #[arg(long, value_enum, default_value_t = AccuracyArg::Balanced)]
+    pub accuracy: AccuracyArg,
+    /// Initial number of bands (default: the accuracy's, 16 / 32 / 64).
+    #[arg(long, allow_hyphen_values = true)]
+    pub bands: Option<usize>,
+    /// Visible sections of a line: `planes` (exact slicing with occlusion culling), `rays`
+    /// (march and bisect: misses features narrower than the march step; for comparison), or
+    /// `auto` (planes).
     #[arg(long, value_enum, default_value_t = LineArg::Auto)]
     pub lines: LineArg,
     /// March samples along each line with --lines rays (features narrower than 180/steps
     /// degrees may be missed).
     #[arg(long, default_value_t = 64, allow_hyphen_values = true)]
     pub march_steps: usize,
-    /// Band sampling: sections interpolated between lines at band edges over this many strips
-    /// per band; 0 = one line at each band centre (the seed's band sources).
-    #[arg(long, default_value_t = 4, allow_hyphen_values = true)]
-    pub strips: usize,
+    /// Uniform bands instead of adaptive ones: sections interpolated between lines at band
+    /// edges over this many strips per band; 0 = one line at each band centre (the seed's
+    /// band sources). Default: adaptive bands.
+    #[arg(long, allow_hyphen_values = true)]
+    pub strips: Option<usize>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum AccuracyArg {
+    Draft,
+    Balanced,
+    Final,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -218,9 +234,6 @@ pub struct PrecomputeArgs {
     /// Fourier degree N (N^2 basis luminances per pixel).
     #[arg(long, default_value_t = 10, allow_hyphen_values = true)]
     pub degree: usize,
-    /// Number of band sources.
-    #[arg(long, default_value_t = 32, allow_hyphen_values = true)]
-    pub bands: usize,
     #[command(flatten)]
     pub visibility: VisibilityArgs,
     /// Snap normals to a grid of this spacing (degrees) so that curved or decimated meshes
@@ -408,8 +421,6 @@ pub struct SensorsArgs {
     pub north_deg: f64,
     #[arg(long, default_value_t = 16, allow_hyphen_values = true)]
     pub degree: usize,
-    #[arg(long, default_value_t = 32, allow_hyphen_values = true)]
-    pub bands: usize,
     #[command(flatten)]
     pub visibility: VisibilityArgs,
     #[arg(long, value_enum, default_value_t = SensorMethod::Basis)]

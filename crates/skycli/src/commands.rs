@@ -7,7 +7,7 @@ use skycore::io::skyb::{BasisFile, write_atomic};
 use skycore::pipeline::brute::{self, BruteParams};
 use skycore::pipeline::gbuffer::GBuffer;
 use skycore::pipeline::precompute::{
-    LineMethod, PrecomputeParams, Sampling, VisibilityParams, precompute,
+    Accuracy, LineMethod, PrecomputeParams, Sampling, VisibilityParams, precompute,
 };
 use skycore::pipeline::relight::Evaluation;
 use skycore::pipeline::sensors::{self, Method, Sensor};
@@ -19,15 +19,31 @@ use std::path::Path;
 use std::time::Instant;
 
 use crate::args::{
-    CodebookArgs, CompareArgs, LineArg, PrecomputeArgs, QuantizeArgs, ReferenceArgs, RenderArgs,
+    AccuracyArg, CodebookArgs, CompareArgs, LineArg, PrecomputeArgs, QuantizeArgs, ReferenceArgs, RenderArgs,
     SensorMethod, SensorsArgs, SunArgs, VisibilityArgs,
 };
 use crate::image_io;
 use crate::job::{camera, lighting, load_scene, progress, shadings};
 
+/// The accuracy preset of the flags.
+pub fn accuracy(v: &VisibilityArgs) -> Accuracy {
+    match v.accuracy {
+        AccuracyArg::Draft => Accuracy::Draft,
+        AccuracyArg::Balanced => Accuracy::Balanced,
+        AccuracyArg::Final => Accuracy::Final,
+    }
+}
+
+/// Initial band count from the flags: `--bands`, else the accuracy's.
+pub fn bands(v: &VisibilityArgs) -> usize {
+    v.bands.unwrap_or_else(|| accuracy(v).bands())
+}
+
 /// Visibility settings from the flags for a scene of `triangles` (checked with the
-/// precompute parameters).
-fn visibility(v: &VisibilityArgs, triangles: usize) -> VisibilityParams {
+/// precompute parameters): the accuracy preset, with `--lines`, `--march-steps` and `--strips`
+/// (uniform bands) overriding its parts.
+pub fn visibility(v: &VisibilityArgs, triangles: usize) -> VisibilityParams {
+    let preset = accuracy(v).visibility();
     VisibilityParams {
         lines: match v.lines {
             LineArg::Auto => LineMethod::auto(triangles),
@@ -38,13 +54,16 @@ fn visibility(v: &VisibilityArgs, triangles: usize) -> VisibilityParams {
             steps: v.march_steps,
             ..MarchParams::default()
         },
-        sampling: Sampling::from_strips(v.strips),
+        sampling: match v.strips {
+            Some(s) => Sampling::from_strips(s),
+            None => preset.sampling,
+        },
     }
 }
 
 pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
     let t0 = Instant::now();
-    let mut params = PrecomputeParams::new(a.degree, a.bands);
+    let mut params = PrecomputeParams::new(a.degree, bands(&a.visibility));
     params.visibility = visibility(&a.visibility, 0);
     if !(a.normal_tolerance.is_finite() && (0.0..=10.0).contains(&a.normal_tolerance)) {
         bail!(
@@ -100,7 +119,7 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
         surfaces,
         scene.triangles.len(),
         a.degree,
-        a.bands,
+        params.bands,
         params.visibility.lines,
         params.visibility.sampling,
         t_setup,
@@ -348,6 +367,23 @@ pub struct Stats {
     pub worst: (usize, usize),
     /// `max |A - B| / mean(B)` over all surface pixels.
     pub abs_max: f64,
+    /// The floored metric over every surface pixel: `|A - B| / max(B, judge x mean(B))`
+    /// with `judge` = [`JUDGE_FLOOR`] (a dim pixel is judged against that floor, not its own
+    /// value): median, p99, RMS.
+    pub floored: Floored,
+}
+
+/// Fraction of the reference's mean surface luminance below which a pixel is judged against
+/// that floor in [`Floored`] (the real-scene targets are stated in this metric).
+pub const JUDGE_FLOOR: f64 = 0.05;
+
+/// The floored relative error ([`Stats::floored`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Floored {
+    pub median: f64,
+    pub p99: f64,
+    pub rms: f64,
+    pub max: f64,
 }
 
 /// Relative luminance error `|A - B| / B` over the lit surface pixels of B: those at least
@@ -402,6 +438,19 @@ pub fn stats(
     if v.is_empty() {
         bail!("no lit surface pixels to compare");
     }
+    let floor_lum = JUDGE_FLOOR * mean;
+    let mut fl: Vec<f64> = surface
+        .iter()
+        .map(|&i| diff(i) / (b.y[i] as f64).max(floor_lum))
+        .collect();
+    fl.sort_by(f64::total_cmp);
+    let nf = fl.len();
+    let floored = Floored {
+        median: fl[nf / 2],
+        p99: fl[((0.99 * nf as f64).ceil() as usize).clamp(1, nf) - 1],
+        rms: (fl.iter().map(|x| x * x).sum::<f64>() / nf as f64).sqrt(),
+        max: fl[nf - 1],
+    };
     v.sort_by(|x, y| x.0.total_cmp(&y.0));
     let n = v.len();
     let (max, wi) = v[n - 1];
@@ -416,6 +465,7 @@ pub fn stats(
             p99,
             worst: (wi % a.width, wi / a.width),
             abs_max,
+            floored,
         },
         rel,
     ))
@@ -453,6 +503,15 @@ pub fn compare_cmd(a: CompareArgs) -> Result<()> {
         s.worst.1,
         s.dark,
         100.0 * s.abs_max
+    );
+    println!(
+        "floored (pixels below {:.0}% of the mean judged against that floor, all {} surface pixels): median {:.4}%  p99 {:.4}%  rms {:.4}%  max {:.4}%",
+        100.0 * JUDGE_FLOOR,
+        s.pixels + s.dark,
+        100.0 * s.floored.median,
+        100.0 * s.floored.p99,
+        100.0 * s.floored.rms,
+        100.0 * s.floored.max
     );
     if let Some(h) = &a.heatmap {
         let scale = a.heatmap_scale / 100.0;
@@ -535,7 +594,7 @@ pub fn sensors_cmd(a: SensorsArgs) -> Result<()> {
     }
     let light = lighting(&a.light, a.degree)?;
     if a.method == SensorMethod::Basis {
-        let mut p = PrecomputeParams::new(a.degree, a.bands);
+        let mut p = PrecomputeParams::new(a.degree, bands(&a.visibility));
         p.visibility = visibility(&a.visibility, 0);
         p.check(0)?;
     }
@@ -545,7 +604,7 @@ pub fn sensors_cmd(a: SensorsArgs) -> Result<()> {
     let method = match a.method {
         SensorMethod::Basis => Method::Basis {
             degree: a.degree,
-            bands: a.bands,
+            bands: bands(&a.visibility),
             visibility: visibility(&a.visibility, scene.triangles.len()),
         },
         SensorMethod::Reference => Method::Reference(BruteParams {

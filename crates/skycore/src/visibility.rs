@@ -277,7 +277,7 @@ pub const EXTRA_DEPTH: u32 = 3;
 /// sections, and every end moving by at most `4 dd` (an edge at least 14 degrees from the
 /// band lines; closer to parallel, or a section that ends and another that begins, is
 /// refined instead).
-fn compatible(s0: &[(f64, f64)], s1: &[(f64, f64)], dd: f64) -> bool {
+pub fn compatible(s0: &[(f64, f64)], s1: &[(f64, f64)], dd: f64) -> bool {
     s0.len() == s1.len()
         && s0
             .iter()
@@ -332,9 +332,234 @@ fn refine(
     }
 }
 
+/// Adaptive band refinement ([`adaptive_lines`]): how finely bands split where visibility
+/// changes between lines.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Adaptive {
+    /// Allowed visibility error per radian of tilt `d` (steradians of sky, each weighted by
+    /// `sin a`, the solid angle): a band of width `w` is accepted when its estimated error is at
+    /// most `tolerance w`, so a whole line fan errs by at most about `pi tolerance` sr.
+    pub tolerance: f64,
+    /// Bands narrower than this (radians) are not split further: an occluder edge parallel to
+    /// the lines is located to within it.
+    pub min_width: f64,
+    /// Interpolated strips of a band whose edge lines are compatible.
+    pub strips: usize,
+}
+
+/// `∫ |1_A - 1_B| sin a da` over `[0, pi]`: the solid angle per radian of `d` where two lines'
+/// sections disagree.
+pub fn disagreement(a: &[(f64, f64)], b: &[(f64, f64)]) -> f64 {
+    let mut ev: Vec<f64> = Vec::with_capacity(2 * (a.len() + b.len()));
+    for &(lo, hi) in a.iter().chain(b) {
+        ev.push(lo);
+        ev.push(hi);
+    }
+    ev.sort_by(f64::total_cmp);
+    let inside = |s: &[(f64, f64)], x: f64| s.iter().any(|&(lo, hi)| x > lo && x < hi);
+    let mut total = 0.0;
+    for w in ev.windows(2) {
+        let (x0, x1) = (w[0], w[1]);
+        if x1 <= x0 {
+            continue;
+        }
+        let mid = 0.5 * (x0 + x1);
+        if inside(a, mid) != inside(b, mid) {
+            total += x0.cos() - x1.cos();
+        }
+    }
+    total
+}
+
+/// Sections interpolated a fraction `t` of the way from `s0` to `s1` (same count).
+fn lerp_sections(s0: &[(f64, f64)], s1: &[(f64, f64)], t: f64) -> Vec<(f64, f64)> {
+    s0.iter()
+        .zip(s1)
+        .map(|(x, y)| (x.0 + t * (y.0 - x.0), x.1 + t * (y.1 - x.1)))
+        .filter(|x| x.1 > x.0)
+        .collect()
+}
+
+/// Visibility with bands that split where it changes (the pipeline's default): lines at the
+/// edges of `layout`'s bands, then each band `[d0, d1]` is tested with its centre line. The
+/// centre line is predicted from the edge lines (interpolated where they are
+/// [compatible](compatible), else held from the nearer edge) and the band's error is estimated
+/// as a quarter of the prediction's [`disagreement`] times its width (the error of the halves
+/// that the centre line then bounds: second order where interpolated, a single transition per
+/// half where held). A band whose estimate exceeds `tolerance x width` is halved and each half
+/// tested again, down to `min_width`. Accepted halves are interpolated over `strips` strips
+/// where their lines are compatible and held from their nearer line otherwise.
+///
+/// Stated bound: the visible solid angle of the whole dome errs by at most `pi tolerance` sr
+/// plus `2 min_width` sr for each occluder edge that runs parallel to the lines (located only
+/// to `min_width`), under the assumption that visibility between two accepted lines changes
+/// monotonically; a feature narrower than the initial line spacing that touches no line at all
+/// can be missed (`docs/visibility.md` measures how often on Sponza).
+pub fn adaptive_lines(
+    frame: &LocalFrame,
+    layout: &BandLayout,
+    params: Adaptive,
+    line: &mut LineFn<'_>,
+) -> (Visibility, usize) {
+    let mut lt = LineTracer::new(frame, line);
+    let nudge = 1e-3;
+    let edges: Vec<f64> = (0..=layout.len())
+        .map(|i| {
+            let d = if i < layout.len() {
+                layout.band(i).0
+            } else {
+                PI
+            };
+            d.clamp(nudge, PI - nudge)
+        })
+        .collect();
+    let traced: Vec<Option<Vec<(f64, f64)>>> = edges.iter().map(|&d| lt.trace(d)).collect();
+    let lines: Vec<Vec<(f64, f64)>> = traced
+        .into_iter()
+        .zip(&edges)
+        .map(|(s, &d)| s.unwrap_or_else(|| lt.mirror(d)))
+        .collect();
+    let mut bands = Vec::new();
+    for i in 0..layout.len() {
+        let (lo, _, hi) = layout.band(i);
+        adapt(lo, &lines[i], hi, &lines[i + 1], params, &mut lt, &mut bands);
+    }
+    (Visibility { bands }, lt.calls)
+}
+
+/// One band of [`adaptive_lines`].
+fn adapt(
+    d0: f64,
+    s0: &[(f64, f64)],
+    d1: f64,
+    s1: &[(f64, f64)],
+    p: Adaptive,
+    lt: &mut LineTracer<'_, '_>,
+    out: &mut Vec<BandVisibility>,
+) {
+    let w = d1 - d0;
+    if w <= p.min_width * (1.0 + 1e-9) {
+        emit(d0, s0, d1, s1, p.strips, out);
+        return;
+    }
+    let dm = 0.5 * (d0 + d1);
+    let sm = lt.get(dm);
+    let miss = if compatible(s0, s1, w) {
+        disagreement(&sm, &lerp_sections(s0, s1, 0.5))
+    } else {
+        disagreement(s0, &sm) + disagreement(&sm, s1)
+    };
+    if 0.25 * miss * w <= p.tolerance * w {
+        emit(d0, s0, dm, &sm, p.strips, out);
+        emit(dm, &sm, d1, s1, p.strips, out);
+    } else {
+        adapt(d0, s0, dm, &sm, p, lt, out);
+        adapt(dm, &sm, d1, s1, p, lt, out);
+    }
+}
+
+/// An accepted band between two lines: interpolated strips where they are compatible, else
+/// each half held from its line.
+fn emit(
+    d0: f64,
+    s0: &[(f64, f64)],
+    d1: f64,
+    s1: &[(f64, f64)],
+    strips: usize,
+    out: &mut Vec<BandVisibility>,
+) {
+    if compatible(s0, s1, d1 - d0) {
+        let strips = strips.max(1);
+        for k in 0..strips {
+            let (u0, u1) = (k as f64 / strips as f64, (k + 1) as f64 / strips as f64);
+            out.push(BandVisibility {
+                d_lo: d0 + u0 * (d1 - d0),
+                d_hi: d0 + u1 * (d1 - d0),
+                sections: lerp_sections(s0, s1, 0.5 * (u0 + u1)),
+            });
+        }
+    } else {
+        let dm = 0.5 * (d0 + d1);
+        out.push(BandVisibility {
+            d_lo: d0,
+            d_hi: dm,
+            sections: s0.to_vec(),
+        });
+        out.push(BandVisibility {
+            d_lo: dm,
+            d_hi: d1,
+            sections: s1.to_vec(),
+        });
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Visible solid angle `Σ (d_hi - d_lo) Σ (cos a0 - cos a1)` of a visibility.
+    fn solid_angle(v: &Visibility) -> f64 {
+        v.bands
+            .iter()
+            .map(|b| {
+                (b.d_hi - b.d_lo) * b.sections.iter().map(|s| s.0.cos() - s.1.cos()).sum::<f64>()
+            })
+            .sum()
+    }
+
+    #[test]
+    fn adaptive_bands_locate_edges_parallel_and_oblique_to_the_lines() {
+        // A roof (every line above the horizon). Sky visible through a gap between two edges
+        // parallel to the lines (d in [1.0, 1.15]) for a > 0.3, and above an oblique edge
+        // a > 0.5 + 0.6 d for d in [2.0, 2.6].
+        let frame = LocalFrame::new(DVec3::Y).unwrap();
+        let layout = BandLayout::uniform(32).unwrap();
+        let exact = 0.15 * (0.3f64.cos() + 1.0)
+            + {
+                // ∫_{2}^{2.6} (cos(0.5 + 0.6 d) + 1) dd
+                let f = |d: f64| (0.5 + 0.6 * d).sin() / 0.6 + d;
+                f(2.6) - f(2.0)
+            };
+        for (tol, min_width) in [(1e-2, PI / 256.0), (1e-3, PI / 1024.0), (1e-4, PI / 4096.0)] {
+            let p = Adaptive {
+                tolerance: tol,
+                min_width,
+                strips: 4,
+            };
+            let mut line = |d: f64| {
+                let mut s = Vec::new();
+                if (1.0..=1.15).contains(&d) {
+                    s.push((0.3, PI));
+                }
+                if (2.0..=2.6).contains(&d) {
+                    s.push((0.5 + 0.6 * d, PI));
+                }
+                (s, 1)
+            };
+            let (v, lines) = adaptive_lines(&frame, &layout, p, &mut line);
+            v.validate().unwrap();
+            let err = (solid_angle(&v) - exact).abs();
+            // The stated bound: pi tolerance, plus 2 min_width per parallel edge (four here:
+            // the gap's two and the oblique patch's ends at d = 2.0 and 2.6).
+            let bound = PI * tol + 4.0 * 2.0 * min_width;
+            assert!(err <= bound, "tol {tol}: error {err:.2e} sr > bound {bound:.2e}");
+            // And it is not achieved by brute force: far fewer lines than uniform bands at
+            // min_width would need.
+            assert!(lines < (PI / min_width) as usize / 4, "tol {tol}: {lines} lines");
+        }
+    }
+
+    #[test]
+    fn disagreement_measures_the_symmetric_difference() {
+        let a = [(0.0, 1.0), (2.0, 3.0)];
+        let b = [(0.5, 2.5)];
+        // Differ on [0, 0.5], [1, 2], [2.5, 3].
+        let want = (1.0 - 0.5f64.cos())
+            + (1.0f64.cos() - 2.0f64.cos())
+            + (2.5f64.cos() - 3.0f64.cos());
+        assert!((disagreement(&a, &b) - want).abs() < 1e-12);
+        assert_eq!(disagreement(&a, &a), 0.0);
+    }
 
     #[test]
     fn bisection_finds_a_cone_edge() {

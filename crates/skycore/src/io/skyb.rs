@@ -5,13 +5,15 @@
 //! ```text
 //! offset  size  field
 //! 0       8     magic "SKYB\r\n\x1a\n" (catches text-mode and truncating transfers)
-//! 8       4     version (u32) = 2
+//! 8       4     version (u32) = 3
 //! 12      4     header length H (u32)
 //! 16      H     header: scene hash u64, camera hash u64, north (deg) f64,
 //!               normal snapping tolerance (deg, 0 = none) f64, ray offset f32,
 //!               width u32, height u32, degree N u32, bands u32, march steps u32,
 //!               strips per band u32 (0: band-centre lines), line method u32 (0 rays, 1 planes),
-//!               bisection tolerance f64, camera [eye, forward, up, yfov] 10 x f64,
+//!               bisection tolerance f64, band sampling u32 (0 centre lines,
+//!               1 interpolated strips, 2 adaptive), adaptive tolerance (sr/rad) f64,
+//!               narrowest adaptive band (rad) f64, camera [eye, forward, up, yfov] 10 x f64,
 //!               surface count S u32, flags u32 (1: G-buffer stored, 2: raw basis stored,
 //!               4: codebook stored, 8: gain-shape gains stored), G-buffer hash u64,
 //!               codebook size K u32,
@@ -51,7 +53,7 @@ use crate::{Error, MAX_DEGREE, Result};
 /// File magic.
 pub const MAGIC: [u8; 8] = *b"SKYB\r\n\x1a\n";
 /// Format version written and read.
-pub const VERSION: u32 = 2;
+pub const VERSION: u32 = 3;
 
 /// A basis with its view and provenance.
 #[derive(Clone, Debug, PartialEq)]
@@ -164,6 +166,10 @@ impl BasisFile {
             put_u32(&mut head, x as u32);
         }
         head.extend_from_slice(&b.visibility.march.tolerance.to_le_bytes());
+        let (kind, _, refine_tol, min_width) = b.visibility.sampling.to_code();
+        put_u32(&mut head, kind);
+        head.extend_from_slice(&refine_tol.to_le_bytes());
+        head.extend_from_slice(&min_width.to_le_bytes());
         for x in g.camera.to_array() {
             head.extend_from_slice(&x.to_le_bytes());
         }
@@ -294,6 +300,11 @@ impl BasisFile {
         let lines = r.u32()?;
         let lines = LineMethod::from_code(lines).ok_or(format!("unknown line method {lines}"))?;
         let tolerance = r.f64()?;
+        let kind = r.u32()?;
+        let refine_tol = r.f64()?;
+        let min_width = r.f64()?;
+        let sampling = Sampling::from_code(kind, strips, refine_tol, min_width)
+            .ok_or(format!("unknown band sampling {kind}"))?;
         let mut cam = [0.0; 10];
         for c in &mut cam {
             *c = r.f64()?;
@@ -473,7 +484,7 @@ impl BasisFile {
                 visibility: VisibilityParams {
                     lines,
                     march: MarchParams { steps, tolerance },
-                    sampling: Sampling::from_strips(strips),
+                    sampling,
                 },
                 count,
                 data,

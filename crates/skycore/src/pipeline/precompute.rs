@@ -1,5 +1,7 @@
-//! Basis precompute: band-source visibility at every visible surface point by BVH rays
-//! (march + bisection, [`crate::visibility`]), then its basis vector (METHOD.md sections 2–3).
+//! Basis precompute: band-source visibility at every visible surface point (exact band lines by
+//! plane slicing with occlusion culling, [`crate::scene::fan`], in bands that split where
+//! visibility changes, [`crate::visibility::adaptive_lines`]; or, for comparison, lines marched
+//! with BVH rays), then its basis vector (METHOD.md sections 2–3).
 //!
 //! Only what the scene requires is traced: lines below the horizon (where the sky is dark) get
 //! no ray — half the bands of a wall, none of a roof's ([`crate::visibility`] says what they
@@ -14,7 +16,9 @@ use super::gbuffer::GBuffer;
 use crate::basis::{BandLayout, Visibility, basis_vector};
 use crate::frame::LocalFrame;
 use crate::scene::Tracer;
-use crate::visibility::{LineFn, MarchParams, band_sections, from_lines, interpolated_lines};
+use crate::visibility::{
+    Adaptive, LineFn, MarchParams, adaptive_lines, band_sections, from_lines, interpolated_lines,
+};
 use crate::{Error, MAX_DEGREE, Result};
 
 /// Precompute settings.
@@ -51,11 +55,23 @@ impl PrecomputeParams {
                 self.visibility.march.steps
             )));
         }
-        if let Sampling::Interpolated(s) = self.visibility.sampling
-            && !(1..=64).contains(&s)
+        let strips = self.visibility.sampling.strips();
+        if !matches!(self.visibility.sampling, Sampling::Centre) && !(1..=64).contains(&strips) {
+            return Err(Error::Input(format!(
+                "strips per band {strips} is invalid: between 1 and 64"
+            )));
+        }
+        if let Sampling::Adaptive(a) = self.visibility.sampling
+            && !(a.tolerance.is_finite()
+                && a.tolerance > 0.0
+                && a.tolerance <= 1.0
+                && a.min_width.is_finite()
+                && a.min_width >= 1e-6
+                && a.min_width <= 0.5)
         {
             return Err(Error::Input(format!(
-                "strips per band {s} is invalid: between 1 and 64"
+                "adaptive bands (tolerance {} sr/rad, narrowest band {} rad) are invalid: the tolerance must be in (0, 1] and the narrowest band in [1e-6, 0.5] rad",
+                a.tolerance, a.min_width
             )));
         }
         if !(self.visibility.march.tolerance > 0.0 && self.visibility.march.tolerance < 0.1) {
@@ -167,12 +183,15 @@ impl BasisImage {
 }
 
 /// How band visibility is sampled ([`crate::visibility`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Sampling {
     /// One line per band centre (the seed's band sources).
     Centre,
     /// Lines at the band edges, sections interpolated over this many strips per band.
     Interpolated(usize),
+    /// Bands split where visibility changes ([`crate::visibility::adaptive_lines`]): the
+    /// default, with the tolerance of the accuracy preset.
+    Adaptive(Adaptive),
 }
 
 /// How the visible sections of one line are found ([`crate::visibility`]).
@@ -181,27 +200,18 @@ pub enum LineMethod {
     /// March with rays and bisect every change ([`MarchParams`]): misses features narrower
     /// than the march step.
     Rays,
-    /// Slice the scene with the line's plane ([`Tracer::slice_sections`]): exact.
+    /// Slice the scene with the line's plane ([`Tracer::slice_sections`]): exact, with
+    /// occlusion culling.
     Planes,
 }
 
-/// Scenes up to this many triangles use plane slicing by default, larger ones rays
-/// ([`LineMethod::auto`]). Measured crossover on a generated city (docs/tradeoff.md,
-/// "Scaling"): planes 2.1 s vs rays 4.2 s at 1,002 triangles, 4.5 vs 4.0 s at 4,002, 6.8 vs
-/// 3.6 s at 9,002.
-pub const PLANES_UP_TO: usize = 4_000;
-
 impl LineMethod {
-    /// The faster method for a scene of `triangles`, as measured (docs/pipeline.md): a plane
-    /// cuts few triangles of a small scene (the 64-triangle demo: 527 cuts per pixel, 2.5x
-    /// faster than 3179 rays) and very many of a large one (Sponza's 187k: 13,900 cuts per
-    /// pixel, 8x slower than rays).
-    pub fn auto(triangles: usize) -> Self {
-        if triangles <= PLANES_UP_TO {
-            LineMethod::Planes
-        } else {
-            LineMethod::Rays
-        }
+    /// The default for a scene of any size: exact plane slicing. With occlusion culling
+    /// ([`crate::scene::fan`]) its cost follows what a line sees, not what its plane cuts, so
+    /// the old crossover to rays on large scenes (4,000 triangles, when every cut triangle was
+    /// sliced) is gone; rays stay for comparison (docs/visibility.md).
+    pub fn auto(_triangles: usize) -> Self {
+        LineMethod::Planes
     }
 
     /// 0 rays, 1 planes (file code).
@@ -239,6 +249,85 @@ impl Sampling {
         match self {
             Sampling::Centre => 0,
             Sampling::Interpolated(s) => *s,
+            Sampling::Adaptive(a) => a.strips,
+        }
+    }
+
+    /// `(kind, strips, tolerance, min width)` as the basis file stores them (kind 0 centre,
+    /// 1 interpolated, 2 adaptive).
+    pub fn to_code(&self) -> (u32, usize, f64, f64) {
+        match self {
+            Sampling::Centre => (0, 0, 0.0, 0.0),
+            Sampling::Interpolated(s) => (1, *s, 0.0, 0.0),
+            Sampling::Adaptive(a) => (2, a.strips, a.tolerance, a.min_width),
+        }
+    }
+
+    /// Inverse of [`Sampling::to_code`].
+    pub fn from_code(kind: u32, strips: usize, tolerance: f64, min_width: f64) -> Option<Self> {
+        match kind {
+            0 => Some(Sampling::Centre),
+            1 => Some(Sampling::Interpolated(strips)),
+            2 => Some(Sampling::Adaptive(Adaptive {
+                tolerance,
+                min_width,
+                strips,
+            })),
+            _ => None,
+        }
+    }
+}
+
+/// What the user asks of the precompute: an accuracy, mapped to visibility settings with a
+/// stated error target (docs/visibility.md measures each on the demo and Sponza).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Accuracy {
+    /// 16 initial bands, tolerance 1e-2 sr/rad, bands down to pi/256.
+    Draft,
+    /// 32 initial bands, tolerance 1e-3 sr/rad, bands down to pi/1024 (the default).
+    Balanced,
+    /// 64 initial bands, tolerance 2e-4 sr/rad, bands down to pi/4096.
+    Final,
+}
+
+impl Accuracy {
+    /// Initial (uniform) band count.
+    pub fn bands(&self) -> usize {
+        match self {
+            Accuracy::Draft => 16,
+            Accuracy::Balanced => 32,
+            Accuracy::Final => 64,
+        }
+    }
+
+    /// The adaptive refinement of this accuracy.
+    pub fn adaptive(&self) -> Adaptive {
+        let (tolerance, div) = match self {
+            Accuracy::Draft => (1e-2, 256.0),
+            Accuracy::Balanced => (1e-3, 1024.0),
+            Accuracy::Final => (2e-4, 4096.0),
+        };
+        Adaptive {
+            tolerance,
+            min_width: std::f64::consts::PI / div,
+            strips: DEFAULT_STRIPS,
+        }
+    }
+
+    /// Exact lines (plane slicing) with this accuracy's adaptive bands.
+    pub fn visibility(&self) -> VisibilityParams {
+        VisibilityParams {
+            lines: LineMethod::Planes,
+            march: MarchParams::default(),
+            sampling: Sampling::Adaptive(self.adaptive()),
+        }
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Accuracy::Draft => "draft",
+            Accuracy::Balanced => "balanced",
+            Accuracy::Final => "final",
         }
     }
 }
@@ -252,13 +341,11 @@ pub struct VisibilityParams {
 }
 
 impl VisibilityParams {
-    /// The defaults with the line method [`LineMethod::auto`] picks for `triangles` (what
-    /// `skycli precompute` and the viewer use without flags).
-    pub fn for_scene(triangles: usize) -> Self {
-        Self {
-            lines: LineMethod::auto(triangles),
-            ..Self::default()
-        }
+    /// The defaults for a scene (what `skycli precompute` and the viewer use without flags):
+    /// exact lines and the balanced accuracy's adaptive bands, whatever the triangle count
+    /// (the culled plane query's cost follows what is visible, not the mesh size).
+    pub fn for_scene(_triangles: usize) -> Self {
+        Accuracy::Balanced.visibility()
     }
 }
 
@@ -287,9 +374,12 @@ pub fn point_visibility(
     let visible = |dir: DVec3| tracer.sees_sky(origin, Vec3A::from(dir.as_vec3()));
     let x = Vec3A::from(frame.x.as_vec3());
     let mut rays = |d: f64| band_sections(&frame, d, params.march, &visible);
+    // Occluders found by one line are tried first on the next (they hide most of it).
+    let mut hint = Vec::new();
     let mut planes = |d: f64| {
         let u = frame.y * d.cos() + frame.z * d.sin();
-        tracer.slice_sections(origin, x, Vec3A::from(u.as_vec3()))
+        let (s, w) = tracer.slice_sections_hinted(origin, x, Vec3A::from(u.as_vec3()), &mut hint);
+        (s, w.nodes as usize)
     };
     let line: &mut LineFn<'_> = match params.lines {
         LineMethod::Rays => &mut rays,
@@ -298,6 +388,7 @@ pub fn point_visibility(
     let (vis, calls) = match params.sampling {
         Sampling::Centre => from_lines(&frame, layout, line),
         Sampling::Interpolated(s) => interpolated_lines(&frame, layout, s, line),
+        Sampling::Adaptive(a) => adaptive_lines(&frame, layout, a, line),
     };
     Ok((vis, calls as u64))
 }

@@ -4,9 +4,10 @@
 
 use std::time::Duration;
 
-use std::f64::consts::PI;
 
 use glam::{Vec2, Vec3, Vec3A};
+#[cfg(test)]
+use std::f64::consts::PI;
 use obvhs::BvhBuildParams;
 use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::builder::build_cwbvh_from_tris;
@@ -14,6 +15,7 @@ use obvhs::ray::{Ray, RayHit};
 use obvhs::triangle::Triangle;
 
 use super::Scene;
+use super::fan::{Blocked, Fan, FanBvh, FanWork};
 use crate::{Error, Result};
 
 /// A closest hit.
@@ -34,6 +36,8 @@ pub struct Tracer {
     tris: Vec<Triangle>,
     /// Scene triangle index of each entry of `tris`.
     ids: Vec<u32>,
+    /// Binary BVH for exact fan (band line) queries with occlusion culling.
+    fan: FanBvh,
 }
 
 /// Largest vertex coordinate a scene may have (metres).
@@ -89,10 +93,12 @@ impl Tracer {
         );
         let ids: Vec<u32> = bvh.primitive_indices.clone();
         let ordered = ids.iter().map(|&i| tris[i as usize]).collect();
+        let fan = FanBvh::new(&tris);
         Ok(Self {
             bvh,
             tris: ordered,
             ids,
+            fan,
         })
     }
 
@@ -133,124 +139,43 @@ impl Tracer {
     }
 }
 
-/// Hit mask of the children of `node` whose boxes the plane `m · (q - o) = 0` crosses (the
-/// node test of a plane query, in the form the `traverse!` macro expects).
-#[inline(always)]
-fn plane_hitmask(node: &obvhs::cwbvh::node::CwBvhNode, o: Vec3A, m: Vec3A, oct_inv4: u32) -> u32 {
-    let (child_bits8, bit_index8) = node.get_child_and_index_bits(oct_inv4);
-    let mut hit_mask = 0;
-    let am = m.abs();
-    for child in 0..8 {
-        let b = node.child_aabb(child);
-        let c = 0.5 * (b.min + b.max) - o;
-        let e = 0.5 * (b.max - b.min);
-        if m.dot(c).abs() <= am.dot(e) {
-            let child_bits = obvhs::cwbvh::node::extract_byte64(child_bits8, child);
-            let bit_index = obvhs::cwbvh::node::extract_byte64(bit_index8, child);
-            hit_mask |= child_bits << bit_index;
-        }
-    }
-    hit_mask
-}
-
 impl Tracer {
     /// Exact visibility of the half-plane fan `s(a) = cos a x + sin a u`, `a ∈ [0, pi]`, from
-    /// `origin` (Nishita's plane slicing, METHOD.md section 3): every triangle the plane
-    /// through `origin` spanned by the unit, orthogonal `x` and `u` crosses is cut to a
-    /// segment, each segment blocks the angles it subtends, and the visible sections are what
-    /// the union of those leaves. Returns the sections and the number of triangles cut.
-    pub fn slice_sections(&self, origin: Vec3A, x: Vec3A, u: Vec3A) -> (Vec<(f64, f64)>, usize) {
-        use glam::UVec2;
-        let m = x.cross(u);
-        let mut blocked: Vec<(f64, f64)> = Vec::new();
-        let mut cut = 0usize;
-        let mut state = self.bvh.new_traversal(m);
-        let mut node;
-        obvhs::traverse!(
-            self.bvh,
-            node,
-            state,
-            plane_hitmask(node, origin, m, state.oct_inv4),
-            {
-                let t = &self.tris[state.primitive_id as usize];
-                if let Some(iv) = subtended(t, origin, x, u, m) {
-                    blocked.push(iv);
-                    cut += 1;
-                }
-            }
-        );
-        (complement(blocked), cut)
+    /// `origin` (Nishita's plane slicing with occlusion culling, [`super::fan`]): `x` and `u`
+    /// unit and orthogonal. Returns the visible sections and the work.
+    pub fn slice_sections(&self, origin: Vec3A, x: Vec3A, u: Vec3A) -> (Vec<(f64, f64)>, FanWork) {
+        let fan = Fan::new(origin.as_dvec3(), x.as_dvec3(), u.as_dvec3());
+        self.fan.sections(&fan)
     }
-}
 
-/// The angles `[a0, a1] ⊂ [0, pi]` that triangle `t` blocks in the half-plane fan, if any.
-fn subtended(t: &Triangle, o: Vec3A, x: Vec3A, u: Vec3A, m: Vec3A) -> Option<(f64, f64)> {
-    let v = [t.v0 - o, t.v1 - o, t.v2 - o];
-    let s = v.map(|p| m.dot(p) as f64);
-    if (s[0] > 0.0 && s[1] > 0.0 && s[2] > 0.0) || (s[0] < 0.0 && s[1] < 0.0 && s[2] < 0.0) {
-        return None;
+    /// The angles of `fan` that the scene hides, added to `blocked` (diamond angles,
+    /// [`super::fan`]); angles blocked beforehand (the part of the fan behind the surface's
+    /// tangent plane) cull the query.
+    pub fn fan_block(&self, fan: &Fan, blocked: &mut Blocked) -> FanWork {
+        self.fan.block(fan, blocked)
     }
-    if s.iter().all(|&x| x == 0.0) {
-        return None; // in the plane: no area to block
-    }
-    // Points where the triangle meets the plane, in plane coordinates (alpha, beta).
-    let coords = |p: Vec3A| (p.dot(x) as f64, p.dot(u) as f64);
-    let mut pts: [(f64, f64); 3] = [(0.0, 0.0); 3];
-    let mut n = 0;
-    for i in 0..3 {
-        let j = (i + 1) % 3;
-        if s[i] == 0.0 {
-            if n < 3 {
-                pts[n] = coords(v[i]);
-                n += 1;
-            }
-        } else if s[i] * s[j] < 0.0 {
-            let f = (s[i] / (s[i] - s[j])) as f32;
-            if n < 3 {
-                pts[n] = coords(v[i] + (v[j] - v[i]) * f);
-                n += 1;
-            }
-        }
-    }
-    if n < 2 {
-        return None;
-    }
-    let (mut p0, mut p1) = (pts[0], pts[1]);
-    // Keep the part with beta >= 0 (the fan's side).
-    if p0.1 < 0.0 && p1.1 < 0.0 {
-        return None;
-    }
-    if p0.1 < 0.0 || p1.1 < 0.0 {
-        if p0.1 < 0.0 {
-            std::mem::swap(&mut p0, &mut p1);
-        }
-        let f = p0.1 / (p0.1 - p1.1);
-        p1 = (p0.0 + f * (p1.0 - p0.0), 0.0);
-    }
-    let a0 = p0.1.atan2(p0.0).clamp(0.0, PI);
-    let a1 = p1.1.atan2(p1.0).clamp(0.0, PI);
-    let (lo, hi) = if a0 <= a1 { (a0, a1) } else { (a1, a0) };
-    // A segment through the origin itself blocks nothing we can see past.
-    let through = (p0.0 * p1.1 - p0.1 * p1.0).abs() < 1e-12 && p0.0 * p1.0 < 0.0;
-    (!through && hi > lo).then_some((lo, hi))
-}
 
-/// `[0, pi]` minus the union of `blocked`; sections shorter than 1e-7 rad (cracks between
-/// triangles that share an edge, from rounding) are dropped.
-fn complement(mut blocked: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
-    blocked.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut out = Vec::new();
-    let mut at = 0.0;
-    for (lo, hi) in blocked {
-        if lo > at + 1e-7 {
-            out.push((at, lo));
-        }
-        at = f64::max(at, hi);
+    /// [`Tracer::slice_sections`] with occluder hints carried from line to line
+    /// ([`FanBvh::block_hinted`]).
+    pub fn slice_sections_hinted(
+        &self,
+        origin: Vec3A,
+        x: Vec3A,
+        u: Vec3A,
+        hint: &mut Vec<u32>,
+    ) -> (Vec<(f64, f64)>, FanWork) {
+        let fan = Fan::new(origin.as_dvec3(), x.as_dvec3(), u.as_dvec3());
+        let mut b = Blocked::new();
+        let w = self.fan.block_hinted(&fan, &mut b, hint);
+        (b.sections(), w)
     }
-    if at < PI - 1e-7 {
-        out.push((at, PI));
+
+    /// Every triangle the plane cuts, without culling: the brute force the culled query is
+    /// tested against.
+    pub fn slice_sections_unculled(&self, origin: Vec3A, x: Vec3A, u: Vec3A) -> Vec<(f64, f64)> {
+        let fan = Fan::new(origin.as_dvec3(), x.as_dvec3(), u.as_dvec3());
+        self.fan.sections_unculled(&fan)
     }
-    out
 }
 
 /// Barycentric coordinates `(b1, b2)` of `p` (on the triangle's plane) for vertices 1 and 2.
@@ -295,6 +220,7 @@ mod tests {
 
     #[test]
     fn plane_slices_agree_with_rays() {
+
         // A box east of the origin and a floating slab overhead: slice a few fans and
         // check every section end against rays either side of it.
         let mut tris = Vec::new();
@@ -324,6 +250,73 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    #[test]
+    fn culled_fans_equal_every_cut_triangle() {
+        // A soup of random triangles of every size, fans from points among them: culling
+        // (front to back, skipping hidden nodes) must not change a single section.
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f32 / (1u64 << 53) as f32
+        };
+        let mut tris = Vec::new();
+        for _ in 0..3000 {
+            let c = Vec3::new(rnd() * 40.0 - 20.0, rnd() * 20.0, rnd() * 40.0 - 20.0);
+            let size = 0.05 + 3.0 * rnd() * rnd();
+            let mut v = || c + (Vec3::new(rnd(), rnd(), rnd()) - 0.5) * size;
+            tris.push([v(), v(), v()]);
+        }
+        let scene = Scene::from_triangles(tris, Material::gltf_default());
+        let t = Tracer::new(&scene).unwrap();
+        let mut lines = 0;
+        for _ in 0..300 {
+            let o = Vec3A::new(rnd() * 30.0 - 15.0, rnd() * 15.0, rnd() * 30.0 - 15.0);
+            let x = Vec3A::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+            let w = Vec3A::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5);
+            let u = (w - x * w.dot(x)).normalize();
+            let (culled, work) = t.slice_sections(o, x, u);
+            let all = t.slice_sections_unculled(o, x, u);
+            assert_eq!(culled.len(), all.len(), "{o} {x} {u}: {culled:?} vs {all:?}");
+            for (a, b) in culled.iter().zip(&all) {
+                assert!((a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12);
+            }
+            lines += (!all.is_empty() && work.cuts > 0) as usize;
+        }
+        assert!(lines > 100, "too few lines saw both sky and triangles: {lines}");
+    }
+
+    #[test]
+    fn fan_sections_are_exact_for_a_thin_slit() {
+        // Two walls 1 mm apart, 10 m away: the slit subtends 1e-4 rad, far below any march
+        // step, and the plane query finds it exactly.
+        let mut tris = Vec::new();
+        for (lo, hi) in [
+            (Vec3::new(10.0, -5.0, -5.0), Vec3::new(10.5, 5.0, -0.0005)),
+            (Vec3::new(10.0, -5.0, 0.0005), Vec3::new(10.5, 5.0, 5.0)),
+        ] {
+            tris.extend(crate::test_util::box_triangles(
+                &crate::test_util::Aabb::new(lo.as_dvec3(), hi.as_dvec3()),
+            ));
+        }
+        let scene = Scene::from_triangles(tris, Material::gltf_default());
+        let t = Tracer::new(&scene).unwrap();
+        // Fan in the horizontal plane from the origin, x = +Z, u = +X: the slit is at a = pi/2.
+        let (s, _) = t.slice_sections(Vec3A::ZERO, Vec3A::Z, Vec3A::X);
+        let edge = 10.0f64.atan2(5.0); // the walls' near top corners
+        let half = (0.0005f64).atan2(10.5); // the slit's far corners bound it
+        let want = [
+            (0.0, edge),
+            (0.5 * PI - half, 0.5 * PI + half),
+            (PI - edge, PI),
+        ];
+        assert_eq!(s.len(), 3, "{s:?}");
+        for (g, w) in s.iter().zip(want) {
+            assert!((g.0 - w.0).abs() < 1e-9 && (g.1 - w.1).abs() < 1e-9, "{s:?} vs {want:?}");
         }
     }
 
