@@ -494,7 +494,11 @@ fn sponza_culled_lines_equal_every_cut_triangle() {
             let u = Vec3A::from((frame.y * d.cos() + frame.z * d.sin()).as_vec3());
             let (culled, _) = tracer.slice_sections_hinted(origin, x, u, &mut hint);
             let all = tracer.slice_sections_unculled(origin, x, u);
-            assert_eq!(culled.len(), all.len(), "{origin} d {d}: {culled:?} vs {all:?}");
+            assert_eq!(
+                culled.len(),
+                all.len(),
+                "{origin} d {d}: {culled:?} vs {all:?}"
+            );
             for (a, b) in culled.iter().zip(&all) {
                 assert!(
                     (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12,
@@ -506,7 +510,10 @@ fn sponza_culled_lines_equal_every_cut_triangle() {
             blocked += (all.len() != 1 || all[0] != (0.0, std::f64::consts::PI)) as usize;
         }
     }
-    assert!(lines > 500 && open > 50 && blocked > 400, "{lines} {open} {blocked}");
+    assert!(
+        lines > 500 && open > 50 && blocked > 400,
+        "{lines} {open} {blocked}"
+    );
 }
 
 /// A demo view's basis held as a gain-shape codebook only (weighted metric, f16 codewords

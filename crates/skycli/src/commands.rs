@@ -19,8 +19,8 @@ use std::path::Path;
 use std::time::Instant;
 
 use crate::args::{
-    AccuracyArg, CodebookArgs, CompareArgs, LineArg, PrecomputeArgs, QuantizeArgs, ReferenceArgs, RenderArgs,
-    SensorMethod, SensorsArgs, SunArgs, VisibilityArgs,
+    AccuracyArg, CodebookArgs, CompareArgs, LineArg, PrecomputeArgs, QuantizeArgs, ReferenceArgs,
+    RenderArgs, SensorMethod, SensorsArgs, SunArgs, VisibilityArgs,
 };
 use crate::image_io;
 use crate::job::{camera, lighting, load_scene, progress, shadings};

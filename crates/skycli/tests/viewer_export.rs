@@ -27,6 +27,7 @@ fn viewer_exports_equal_skycli_render_with_the_reported_command() {
         height: 80,
         degree: 8,
         bands: 16,
+        accuracy: skycore::pipeline::precompute::Accuracy::Balanced,
         codebook: Some(400),
     };
     let (view, _) = job::load_or_compute(

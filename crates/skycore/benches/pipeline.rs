@@ -4,9 +4,11 @@
 //!   the weight table for a new sun and the per-pixel dot products and shadow rays.
 //! * `precompute/128x105_N10_{planes,rays}` — band visibility and basis (the 512x420 figure,
 //!   30 s target, is measured by `skycli precompute`, see docs/benchmarks.md).
+//! * `precompute/sponza_32x26_N10_{draft,balanced}` — the real model (187,364 triangles) at
+//!   the atrium camera with exact lines and adaptive bands (docs/visibility.md).
 use criterion::{Criterion, criterion_group, criterion_main};
 use skycore::pipeline::gbuffer::GBuffer;
-use skycore::pipeline::precompute::{LineMethod, PrecomputeParams, precompute};
+use skycore::pipeline::precompute::{Accuracy, LineMethod, PrecomputeParams, precompute};
 use skycore::pipeline::relight::{Lighting, Relighter};
 use skycore::pipeline::shading::Shading;
 use skycore::scene::{Scene, Tracer};
@@ -38,6 +40,33 @@ fn bench(c: &mut Criterion) {
                     &tracer,
                     black_box(&small),
                     scene.ray_offset(),
+                    p,
+                    &|_, _| {},
+                )
+                .unwrap()
+            })
+        });
+    }
+    // Sponza atrium (187,364 triangles) at the defaults: exact lines, balanced adaptive bands.
+    let sponza_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/sponza_lod4.glb");
+    let sponza = Scene::load(&sponza_path, 0.0).expect("assets/sponza_lod4.glb");
+    let sponza_tracer = Tracer::new(&sponza).unwrap();
+    let atrium = skycore::scene::Camera::look_at(
+        glam::DVec3::new(7.0, 1.7, 0.05),
+        glam::DVec3::new(-2.396926, 5.120201, 0.05),
+        60.0,
+    )
+    .unwrap();
+    let sg = GBuffer::trace(&sponza, &sponza_tracer, atrium, 32, 26).unwrap();
+    for acc in [Accuracy::Draft, Accuracy::Balanced] {
+        let mut p = PrecomputeParams::new(10, acc.bands());
+        p.visibility = acc.visibility();
+        g.bench_function(format!("sponza_32x26_N10_{}", acc.name()), |b| {
+            b.iter(|| {
+                precompute(
+                    &sponza_tracer,
+                    black_box(&sg),
+                    sponza.ray_offset(),
                     p,
                     &|_, _| {},
                 )

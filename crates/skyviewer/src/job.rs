@@ -17,7 +17,7 @@ use std::thread::JoinHandle;
 use anyhow::{Context, Result};
 use skycore::io::skyb::BasisFile;
 use skycore::pipeline::gbuffer::GBuffer;
-use skycore::pipeline::precompute::{PrecomputeParams, VisibilityParams, precompute_cancellable};
+use skycore::pipeline::precompute::{Accuracy, PrecomputeParams, precompute_cancellable};
 use skycore::pipeline::view::View;
 use skycore::scene::{Camera, Fnv, Scene, Tracer};
 use skycore::vq::{self, LbgParams};
@@ -29,6 +29,8 @@ pub struct Stage {
     pub height: usize,
     pub degree: usize,
     pub bands: usize,
+    /// Visibility accuracy (the coarse stage drafts, the full one is the CLI's default).
+    pub accuracy: Accuracy,
     /// Codebook size (gain-shape LBG, the CLI's default metric), or raw vectors.
     pub codebook: Option<usize>,
 }
@@ -41,6 +43,7 @@ pub fn stages(width: usize, height: usize, codebook: Option<usize>) -> [Stage; 2
             height: height.div_ceil(4).max(1),
             degree: 6,
             bands: 16,
+            accuracy: Accuracy::Draft,
             codebook: None,
         },
         Stage {
@@ -48,6 +51,7 @@ pub fn stages(width: usize, height: usize, codebook: Option<usize>) -> [Stage; 2
             height,
             degree: 10,
             bands: 32,
+            accuracy: Accuracy::Balanced,
             codebook,
         },
     ]
@@ -64,12 +68,13 @@ pub fn cache_name(scene: &Scene, camera: &Camera, stage: &Stage) -> String {
         stage.degree,
         stage.bands,
         stage.codebook.unwrap_or(0),
+        stage.accuracy as usize,
     ] {
         h.u64(x as u64);
     }
     // The settings behind the stage that are not in it.
     h.u64(vq::SCALE_POWER.to_bits() as u64);
-    h.u64(1); // layout version of this key
+    h.u64(2); // layout version of this key (2: exact lines, adaptive bands, skyb version 3)
     format!("{:016x}.skyb", h.finish())
 }
 
@@ -95,9 +100,9 @@ pub fn compute(
     cancel: Option<&AtomicBool>,
     progress: &(dyn Fn(f32) + Sync),
 ) -> Result<BasisFile> {
-    // The defaults of `skycli precompute`.
+    // The defaults of `skycli precompute` at the stage's accuracy.
     let mut params = PrecomputeParams::new(stage.degree, stage.bands);
-    params.visibility = VisibilityParams::for_scene(scene.triangles.len());
+    params.visibility = stage.accuracy.visibility();
     let g = GBuffer::trace(scene, tracer, camera, stage.width, stage.height)?;
     let offset = scene.ray_offset();
     // Precompute to 90% of the bar, the codebook the rest.

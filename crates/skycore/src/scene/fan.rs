@@ -386,10 +386,7 @@ impl FanBvh {
                 [t.v0, t.v1, t.v2].map(|v| v.as_dvec3())
             })
             .collect();
-        Self {
-            bvh,
-            tris: ordered,
-        }
+        Self { bvh, tris: ordered }
     }
 
     /// Blocks on `blocked` every angle of `fan` that a triangle hides (module docs), front to

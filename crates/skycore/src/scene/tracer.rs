@@ -4,15 +4,14 @@
 
 use std::time::Duration;
 
-
 use glam::{Vec2, Vec3, Vec3A};
-#[cfg(test)]
-use std::f64::consts::PI;
 use obvhs::BvhBuildParams;
 use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::builder::build_cwbvh_from_tris;
 use obvhs::ray::{Ray, RayHit};
 use obvhs::triangle::Triangle;
+#[cfg(test)]
+use std::f64::consts::PI;
 
 use super::Scene;
 use super::fan::{Blocked, Fan, FanBvh, FanWork};
@@ -220,7 +219,6 @@ mod tests {
 
     #[test]
     fn plane_slices_agree_with_rays() {
-
         // A box east of the origin and a floating slab overhead: slice a few fans and
         // check every section end against rays either side of it.
         let mut tris = Vec::new();
@@ -281,13 +279,20 @@ mod tests {
             let u = (w - x * w.dot(x)).normalize();
             let (culled, work) = t.slice_sections(o, x, u);
             let all = t.slice_sections_unculled(o, x, u);
-            assert_eq!(culled.len(), all.len(), "{o} {x} {u}: {culled:?} vs {all:?}");
+            assert_eq!(
+                culled.len(),
+                all.len(),
+                "{o} {x} {u}: {culled:?} vs {all:?}"
+            );
             for (a, b) in culled.iter().zip(&all) {
                 assert!((a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12);
             }
             lines += (!all.is_empty() && work.cuts > 0) as usize;
         }
-        assert!(lines > 100, "too few lines saw both sky and triangles: {lines}");
+        assert!(
+            lines > 100,
+            "too few lines saw both sky and triangles: {lines}"
+        );
     }
 
     #[test]
@@ -316,7 +321,10 @@ mod tests {
         ];
         assert_eq!(s.len(), 3, "{s:?}");
         for (g, w) in s.iter().zip(want) {
-            assert!((g.0 - w.0).abs() < 1e-9 && (g.1 - w.1).abs() < 1e-9, "{s:?} vs {want:?}");
+            assert!(
+                (g.0 - w.0).abs() < 1e-9 && (g.1 - w.1).abs() < 1e-9,
+                "{s:?} vs {want:?}"
+            );
         }
     }
 

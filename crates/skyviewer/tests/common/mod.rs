@@ -41,6 +41,7 @@ pub fn demo_view(
         height,
         degree: n,
         bands: 16,
+        accuracy: skycore::pipeline::precompute::Accuracy::Draft,
         codebook: k,
     };
     let (v, _) = job::load_or_compute(
