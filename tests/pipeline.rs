@@ -441,7 +441,7 @@ fn sponza_runs_end_to_end() {
     let method = Method::Basis {
         degree: 16,
         bands: 32,
-        visibility: VisibilityParams::for_scene(scene.triangles.len()),
+        visibility: VisibilityParams::standard(),
     };
     let m = read(
         &tracer,
@@ -494,17 +494,12 @@ fn sponza_culled_lines_equal_every_cut_triangle() {
             let u = Vec3A::from((frame.y * d.cos() + frame.z * d.sin()).as_vec3());
             let (culled, _) = tracer.slice_sections_hinted(origin, x, u, &mut hint);
             let all = tracer.slice_sections_unculled(origin, x, u);
-            assert_eq!(
-                culled.len(),
-                all.len(),
-                "{origin} d {d}: {culled:?} vs {all:?}"
+            skycore::test_util::assert_same_sections(
+                &culled,
+                &all,
+                1e-12,
+                &format!("{origin} d {d}"),
             );
-            for (a, b) in culled.iter().zip(&all) {
-                assert!(
-                    (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12,
-                    "{origin} d {d}: {culled:?} vs {all:?}"
-                );
-            }
             lines += 1;
             open += !all.is_empty() as usize;
             blocked += (all.len() != 1 || all[0] != (0.0, std::f64::consts::PI)) as usize;

@@ -438,7 +438,7 @@ fn open_view(scene_path: &Path, w: usize, h: usize) -> Result<View> {
 }
 
 fn basis(v: &View, n: usize, bands: usize) -> Result<(BasisImage, f64)> {
-    basis_with(v, n, bands, LineMethod::auto(v.scene.triangles.len()))
+    basis_with(v, n, bands, LineMethod::auto())
 }
 
 fn basis_with(v: &View, n: usize, bands: usize, lines: LineMethod) -> Result<(BasisImage, f64)> {
@@ -446,7 +446,7 @@ fn basis_with(v: &View, n: usize, bands: usize, lines: LineMethod) -> Result<(Ba
     let mut p = PrecomputeParams::new(n, bands);
     p.visibility = VisibilityParams {
         lines,
-        ..VisibilityParams::for_scene(v.scene.triangles.len())
+        ..VisibilityParams::standard()
     };
     let b = precompute(&v.tracer, &v.gbuffer, v.scene.ray_offset(), p, &|_, _| {})?;
     Ok((b, t0.elapsed().as_secs_f64()))
@@ -852,7 +852,7 @@ fn scaling(out: &Path, scene_path: &Path) -> Result<()> {
             v.scene.triangles.len().to_string(),
             s.to_string(),
             "10".into(),
-            format!("{:?}", LineMethod::auto(v.scene.triangles.len())),
+            format!("{:?}", LineMethod::auto()),
             format!("{pre:.2}"),
             format!("{:.1}", rel * 1e3),
         ]);

@@ -39,14 +39,14 @@ pub fn bands(v: &VisibilityArgs) -> usize {
     v.bands.unwrap_or_else(|| accuracy(v).bands())
 }
 
-/// Visibility settings from the flags for a scene of `triangles` (checked with the
-/// precompute parameters): the accuracy preset, with `--lines`, `--march-steps` and `--strips`
+/// Visibility settings from the flags (checked with the precompute parameters): the accuracy
+/// preset, with `--lines`, `--march-steps` and `--strips`
 /// (uniform bands) overriding its parts.
-pub fn visibility(v: &VisibilityArgs, triangles: usize) -> VisibilityParams {
+pub fn visibility(v: &VisibilityArgs) -> VisibilityParams {
     let preset = accuracy(v).visibility();
     VisibilityParams {
         lines: match v.lines {
-            LineArg::Auto => LineMethod::auto(triangles),
+            LineArg::Auto => LineMethod::auto(),
             LineArg::Rays => LineMethod::Rays,
             LineArg::Planes => LineMethod::Planes,
         },
@@ -64,7 +64,7 @@ pub fn visibility(v: &VisibilityArgs, triangles: usize) -> VisibilityParams {
 pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
     let t0 = Instant::now();
     let mut params = PrecomputeParams::new(a.degree, bands(&a.visibility));
-    params.visibility = visibility(&a.visibility, 0);
+    params.visibility = visibility(&a.visibility);
     if !(a.normal_tolerance.is_finite() && (0.0..=10.0).contains(&a.normal_tolerance)) {
         bail!(
             "--normal-tolerance {} is invalid: between 0 and 10 degrees",
@@ -84,7 +84,6 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
     image_io_check_parent(&a.output)?;
 
     let (scene, tracer) = load_scene(&a.scene, a.view.north_deg)?;
-    params.visibility = visibility(&a.visibility, scene.triangles.len());
     let cam = camera(&a.view, &scene)?;
     let mut g = GBuffer::trace(&scene, &tracer, cam, a.view.width, a.view.height)?;
     g.snap_normals(a.normal_tolerance.to_radians())?;
@@ -595,7 +594,7 @@ pub fn sensors_cmd(a: SensorsArgs) -> Result<()> {
     let light = lighting(&a.light, a.degree)?;
     if a.method == SensorMethod::Basis {
         let mut p = PrecomputeParams::new(a.degree, bands(&a.visibility));
-        p.visibility = visibility(&a.visibility, 0);
+        p.visibility = visibility(&a.visibility);
         p.check(0)?;
     }
     image_io_check_parent(&a.output)?;
@@ -605,7 +604,7 @@ pub fn sensors_cmd(a: SensorsArgs) -> Result<()> {
         SensorMethod::Basis => Method::Basis {
             degree: a.degree,
             bands: bands(&a.visibility),
-            visibility: visibility(&a.visibility, scene.triangles.len()),
+            visibility: visibility(&a.visibility),
         },
         SensorMethod::Reference => Method::Reference(BruteParams {
             k: a.samples,

@@ -78,6 +78,18 @@ pub fn box_triangles(b: &Aabb) -> Vec<[glam::Vec3; 3]> {
         .collect()
 }
 
+/// Panics unless two lists of visible sections have the same count and every end agrees within
+/// `tol` radians; `what` names the line in the message.
+pub fn assert_same_sections(got: &[(f64, f64)], want: &[(f64, f64)], tol: f64, what: &str) {
+    assert_eq!(got.len(), want.len(), "{what}: {got:?} vs {want:?}");
+    for (a, b) in got.iter().zip(want) {
+        assert!(
+            (a.0 - b.0).abs() < tol && (a.1 - b.1).abs() < tol,
+            "{what}: {got:?} vs {want:?}"
+        );
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

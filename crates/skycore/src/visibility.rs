@@ -163,6 +163,28 @@ impl<'a, 'b> LineTracer<'a, 'b> {
         self.trace(d).unwrap_or_else(|| self.mirror(d))
     }
 
+    /// The sections at every band edge of `layout` (traced, or mirrored below the horizon),
+    /// the edges at 0 and pi nudged off the tangent plane, where rays would graze the surface.
+    fn edge_lines(&mut self, layout: &BandLayout) -> Vec<Vec<(f64, f64)>> {
+        let nudge = 1e-3;
+        let edges: Vec<f64> = (0..=layout.len())
+            .map(|i| {
+                let d = if i < layout.len() {
+                    layout.band(i).0
+                } else {
+                    PI
+                };
+                d.clamp(nudge, PI - nudge)
+            })
+            .collect();
+        let traced: Vec<Option<Vec<(f64, f64)>>> = edges.iter().map(|&d| self.trace(d)).collect();
+        traced
+            .into_iter()
+            .zip(&edges)
+            .map(|(s, &d)| s.unwrap_or_else(|| self.mirror(d)))
+            .collect()
+    }
+
     fn mirror(&self, d: f64) -> Vec<(f64, f64)> {
         let m = 2.0 * self.horizon.d_h - d;
         self.traced
@@ -234,24 +256,7 @@ pub fn interpolated_lines(
 ) -> (Visibility, usize) {
     let strips = strips.max(1);
     let mut lt = LineTracer::new(frame, line);
-    // Edge lines, nudged off the tangent plane (d = 0, pi), where rays would graze the surface.
-    let nudge = 1e-3;
-    let edges: Vec<f64> = (0..=layout.len())
-        .map(|i| {
-            let d = if i < layout.len() {
-                layout.band(i).0
-            } else {
-                PI
-            };
-            d.clamp(nudge, PI - nudge)
-        })
-        .collect();
-    let traced: Vec<Option<Vec<(f64, f64)>>> = edges.iter().map(|&d| lt.trace(d)).collect();
-    let lines: Vec<Vec<(f64, f64)>> = traced
-        .into_iter()
-        .zip(&edges)
-        .map(|(s, &d)| s.unwrap_or_else(|| lt.mirror(d)))
-        .collect();
+    let lines = lt.edge_lines(layout);
     let mut bands = Vec::with_capacity(layout.len() * strips);
     for i in 0..layout.len() {
         let (lo, _, hi) = layout.band(i);
@@ -300,21 +305,7 @@ fn refine(
     out: &mut Vec<BandVisibility>,
 ) {
     if compatible(s0, s1, d1 - d0) {
-        for k in 0..strips {
-            let (u0, u1) = (k as f64 / strips as f64, (k + 1) as f64 / strips as f64);
-            let t = 0.5 * (u0 + u1);
-            let sections = s0
-                .iter()
-                .zip(s1)
-                .map(|(x, y)| (x.0 + t * (y.0 - x.0), x.1 + t * (y.1 - x.1)))
-                .filter(|x| x.1 > x.0)
-                .collect();
-            out.push(BandVisibility {
-                d_lo: d0 + u0 * (d1 - d0),
-                d_hi: d0 + u1 * (d1 - d0),
-                sections,
-            });
-        }
+        push_strips(d0, s0, d1, s1, strips, out);
     } else if depth > 0 {
         let dm = 0.5 * (d0 + d1);
         let sm = lt.get(dm);
@@ -380,6 +371,26 @@ fn lerp_sections(s0: &[(f64, f64)], s1: &[(f64, f64)], t: f64) -> Vec<(f64, f64)
         .collect()
 }
 
+/// `strips` strips of `[d0, d1]` whose sections are interpolated at each strip's centre from
+/// the compatible edge sections `s0` and `s1`.
+fn push_strips(
+    d0: f64,
+    s0: &[(f64, f64)],
+    d1: f64,
+    s1: &[(f64, f64)],
+    strips: usize,
+    out: &mut Vec<BandVisibility>,
+) {
+    for k in 0..strips {
+        let (u0, u1) = (k as f64 / strips as f64, (k + 1) as f64 / strips as f64);
+        out.push(BandVisibility {
+            d_lo: d0 + u0 * (d1 - d0),
+            d_hi: d0 + u1 * (d1 - d0),
+            sections: lerp_sections(s0, s1, 0.5 * (u0 + u1)),
+        });
+    }
+}
+
 /// Visibility with bands that split where it changes (the pipeline's default): lines at the
 /// edges of `layout`'s bands, then each band `[d0, d1]` is tested with its centre line. The
 /// centre line is predicted from the edge lines (interpolated where they are
@@ -394,7 +405,7 @@ fn lerp_sections(s0: &[(f64, f64)], s1: &[(f64, f64)], t: f64) -> Vec<(f64, f64)
 /// plus `2 min_width` sr for each occluder edge that runs parallel to the lines (located only
 /// to `min_width`), under the assumption that visibility between two accepted lines changes
 /// monotonically; a feature narrower than the initial line spacing that touches no line at all
-/// can be missed (`docs/visibility.md` measures how often on Sponza).
+/// can be missed (`docs/visibility.md`).
 pub fn adaptive_lines(
     frame: &LocalFrame,
     layout: &BandLayout,
@@ -402,23 +413,7 @@ pub fn adaptive_lines(
     line: &mut LineFn<'_>,
 ) -> (Visibility, usize) {
     let mut lt = LineTracer::new(frame, line);
-    let nudge = 1e-3;
-    let edges: Vec<f64> = (0..=layout.len())
-        .map(|i| {
-            let d = if i < layout.len() {
-                layout.band(i).0
-            } else {
-                PI
-            };
-            d.clamp(nudge, PI - nudge)
-        })
-        .collect();
-    let traced: Vec<Option<Vec<(f64, f64)>>> = edges.iter().map(|&d| lt.trace(d)).collect();
-    let lines: Vec<Vec<(f64, f64)>> = traced
-        .into_iter()
-        .zip(&edges)
-        .map(|(s, &d)| s.unwrap_or_else(|| lt.mirror(d)))
-        .collect();
+    let lines = lt.edge_lines(layout);
     let mut bands = Vec::new();
     for i in 0..layout.len() {
         let (lo, _, hi) = layout.band(i);
@@ -477,15 +472,7 @@ fn emit(
     out: &mut Vec<BandVisibility>,
 ) {
     if compatible(s0, s1, d1 - d0) {
-        let strips = strips.max(1);
-        for k in 0..strips {
-            let (u0, u1) = (k as f64 / strips as f64, (k + 1) as f64 / strips as f64);
-            out.push(BandVisibility {
-                d_lo: d0 + u0 * (d1 - d0),
-                d_hi: d0 + u1 * (d1 - d0),
-                sections: lerp_sections(s0, s1, 0.5 * (u0 + u1)),
-            });
-        }
+        push_strips(d0, s0, d1, s1, strips.max(1), out);
     } else {
         let dm = 0.5 * (d0 + d1);
         out.push(BandVisibility {

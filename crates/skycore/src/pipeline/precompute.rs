@@ -210,7 +210,7 @@ impl LineMethod {
     /// ([`crate::scene::fan`]) its cost follows what a line sees, not what its plane cuts, so
     /// the old crossover to rays on large scenes (4,000 triangles, when every cut triangle was
     /// sliced) is gone; rays stay for comparison (docs/visibility.md).
-    pub fn auto(_triangles: usize) -> Self {
+    pub fn auto() -> Self {
         LineMethod::Planes
     }
 
@@ -341,10 +341,10 @@ pub struct VisibilityParams {
 }
 
 impl VisibilityParams {
-    /// The defaults for a scene (what `skycli precompute` and the viewer use without flags):
-    /// exact lines and the balanced accuracy's adaptive bands, whatever the triangle count
+    /// The defaults of the products (what `skycli precompute` and `sensors` use without
+    /// flags): exact lines and the balanced accuracy's adaptive bands, for a scene of any size
     /// (the culled plane query's cost follows what is visible, not the mesh size).
-    pub fn for_scene(_triangles: usize) -> Self {
+    pub fn standard() -> Self {
         Accuracy::Balanced.visibility()
     }
 }

@@ -147,13 +147,6 @@ impl Tracer {
         self.fan.sections(&fan)
     }
 
-    /// The angles of `fan` that the scene hides, added to `blocked` (diamond angles,
-    /// [`super::fan`]); angles blocked beforehand (the part of the fan behind the surface's
-    /// tangent plane) cull the query.
-    pub fn fan_block(&self, fan: &Fan, blocked: &mut Blocked) -> FanWork {
-        self.fan.block(fan, blocked)
-    }
-
     /// [`Tracer::slice_sections`] with occluder hints carried from line to line
     /// ([`FanBvh::block_hinted`]).
     pub fn slice_sections_hinted(
@@ -279,14 +272,7 @@ mod tests {
             let u = (w - x * w.dot(x)).normalize();
             let (culled, work) = t.slice_sections(o, x, u);
             let all = t.slice_sections_unculled(o, x, u);
-            assert_eq!(
-                culled.len(),
-                all.len(),
-                "{o} {x} {u}: {culled:?} vs {all:?}"
-            );
-            for (a, b) in culled.iter().zip(&all) {
-                assert!((a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12);
-            }
+            crate::test_util::assert_same_sections(&culled, &all, 1e-12, &format!("{o} {x} {u}"));
             lines += (!all.is_empty() && work.cuts > 0) as usize;
         }
         assert!(
