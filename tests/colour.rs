@@ -280,11 +280,9 @@ fn constant_hdr_sky_equals_the_uniform_sky() {
             let frame = LocalFrame::new(n).unwrap();
             let a = compute(&Integrand::new(frame, n, &uniform, &brdf), 12, None).unwrap();
             let b = compute(&Integrand::new(frame, n, &hdr, &brdf), 12, None).unwrap();
+            let scale = a.values.iter().map(|x| x.abs()).fold(0.0, f64::max);
             for (x, y) in a.values.iter().zip(&b.values) {
-                assert!(
-                    (x - y).abs() <= 1e-9 * a.values[0].abs(),
-                    "{mapping:?} {x} {y}"
-                );
+                assert!((x - y).abs() <= 1e-9 * scale, "{mapping:?} {x} {y}");
             }
         }
     }

@@ -162,8 +162,12 @@ fn every_normal_view_material_and_degree_stays_finite() {
 
 /// Truncation rings: a mirror whose reflected direction lies in a blocked band has true sky
 /// light 0, but the truncated series oscillates around it and dips below 0 at some degrees.
-/// [`sky_luminance`] clamps those pixels to 0; for N >= 4 the raw value stays within the 2-D
-/// Gibbs bound, 19% of the unblocked value (N = 2, 3: up to 49%).
+/// [`sky_luminance`] clamps those pixels to 0. The mirror direction is 11 degrees below the
+/// wall's top edge, which runs along the band lines (a jump of `H` in d). Once the degree
+/// resolves that distance (`pi / N <= 11 deg`, N >= 16) the raw value is within the 2-D Gibbs
+/// bound, 19% of the unblocked value; below it the edge is smoothed over the mirror and the
+/// value is up to half the jump (measured in the shared frame: 25.7% at N = 5, 21.8% at
+/// N = 12, 17.2% at N = 16, under 6.2% from N = 24).
 #[test]
 fn ringing_below_zero_is_clamped() {
     let sky = sky(SkyModel::Cie(12), 40.0, 120.0, 6000.0);
@@ -180,9 +184,10 @@ fn ringing_below_zero_is_clamped() {
         let raw = dot(&w.values, &basis_vector(&vis_blocked, n).unwrap());
         // Two-dimensional Gibbs bound: the product of two square-wave partial sums overshoots by
         // at most (1 + 0.0895)^2 - 1 = 0.187 of the jump (measured: 0.1869 at N = 11).
+        let bound = if n >= 16 { 0.19 } else { 0.5 };
         if n >= 4 {
             assert!(
-                raw.abs() <= 0.19 * unblocked,
+                raw.abs() <= bound * unblocked,
                 "N {n}: raw {raw} vs unblocked {unblocked}"
             );
         }

@@ -55,15 +55,22 @@ fn white_furnace_at_every_degree() {
 #[test]
 fn white_wall_under_uniform_sky_sees_half() {
     // A vertical wall sees the upper half of its hemisphere; the ground (L = 0) the rest:
-    // I = rho E / pi with E = pi L / 2.
+    // I = rho E / pi with E = pi L / 2. In the shared frame the wall's own tangent plane is part
+    // of the visibility. Facing south (the cut is the band edge d = pi/2) or east (the cut is
+    // a = pi/2 on every line) it is exact; facing obliquely its boundary crosses the bands, and
+    // held constant over a band it costs at most 0.070% at 32 bands (METHOD.md section 9).
     let sky = uniform_sky(1.0);
     let white = Brdf::lambert(1.0).unwrap();
-    for normal in [DVec3::Z, DVec3::X, DVec3::new(-0.6, 0.0, 0.8)] {
+    for (normal, cut) in [
+        (DVec3::Z, 1e-9),
+        (DVec3::X, 1e-9),
+        (DVec3::new(-0.6, 0.0, 0.8), 7.0e-4),
+    ] {
         let p = Point::open(normal, normal);
         let c = Comparison::run(&p, &sky, &white, &[16, 32], 32);
         assert!(
-            (c.reference - 0.5).abs() < 1e-6,
-            "reference {}",
+            (c.reference - 0.5).abs() < cut * 0.5 + 1e-7,
+            "{normal}: reference {}",
             c.reference
         );
         assert!(c.error(16) < 2e-3 && c.error(32) < 5e-4, "{:?}", c.basis);

@@ -485,15 +485,20 @@ fn sponza_culled_lines_equal_every_cut_triangle() {
     let offset = scene.ray_offset();
     let (mut lines, mut open, mut blocked) = (0, 0, 0);
     for s in g.surfaces.iter().step_by(3) {
-        let frame = skycore::frame::LocalFrame::new(s.normal.as_dvec3()).unwrap();
+        // Shared-frame lines, the part behind the surface blocked before the traversal.
+        let frame = skycore::frame::SHARED;
+        let ns = skycore::frame::shared(s.normal.as_dvec3().normalize());
         let origin = Vec3A::from(s.pos + s.normal * offset);
         let x = Vec3A::from(frame.x.as_vec3());
         let mut hint = Vec::new();
         for k in 0..12 {
             let d = (k as f64 + 0.5) * std::f64::consts::PI / 12.0;
             let u = Vec3A::from((frame.y * d.cos() + frame.z * d.sin()).as_vec3());
-            let (culled, _) = tracer.slice_sections_hinted(origin, x, u, &mut hint);
-            let all = tracer.slice_sections_unculled(origin, x, u);
+            let keep = skycore::basis::tangent_section(ns, d);
+            let (culled, _) = tracer.slice_sections_hinted(origin, x, u, keep, &mut hint);
+            let culled = skycore::visibility::clip(&culled, keep);
+            let all =
+                skycore::visibility::clip(&tracer.slice_sections_unculled(origin, x, u), keep);
             skycore::test_util::assert_same_sections(
                 &culled,
                 &all,
@@ -531,7 +536,7 @@ fn quantized_demo(
     let scale = vq::luminance_scale(n, vq::SCALE_POWER);
     let (mut cb, _) = vq::lbg_scaled(
         &b.data,
-        n * n,
+        skycore::basis::coefficients(n),
         &scale,
         vq::LbgParams::new(k),
         true,

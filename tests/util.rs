@@ -50,7 +50,7 @@ impl Point {
             steps: 256,
             tolerance: 1e-7,
         };
-        from_predicate(&self.frame(), &layout, params, |d| {
+        from_predicate(self.normal, &layout, params, |d| {
             self.scene.visible(self.pos, d)
         })
         .0

@@ -231,7 +231,7 @@ pub struct PrecomputeArgs {
     pub scene: PathBuf,
     #[command(flatten)]
     pub view: ViewArgs,
-    /// Fourier degree N (N^2 basis luminances per pixel).
+    /// Fourier degree N (N (N + 1) basis luminances per pixel).
     #[arg(long, default_value_t = 10, allow_hyphen_values = true)]
     pub degree: usize,
     #[command(flatten)]

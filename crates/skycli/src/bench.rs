@@ -602,7 +602,7 @@ fn sweep(out: &Path, scene_path: &Path, w: usize, h: usize) -> Result<()> {
                 pre,
                 rel,
                 entries,
-                (surfaces * n * n * 4) as f64,
+                (surfaces * skycore::basis::coefficients(n) * 4) as f64,
                 &e,
             );
             plot_n[2 * k].1.push((n as f64, 100.0 * e.max));

@@ -141,7 +141,7 @@ fn quantize_file(file: &mut BasisFile, k: usize, opts: &CodebookArgs, quiet: boo
         bail!("--metric-power {power} is invalid: between 0 and 4");
     }
     let b = &mut file.basis;
-    let dim = b.degree * b.degree;
+    let dim = skycore::basis::coefficients(b.degree);
     let t0 = Instant::now();
     let bar = progress(LbgParams::new(k).max_iterations, quiet, "quantize");
     let (cb, report) = b.quantize(k, power, !opts.no_gain, &|it, _| {
@@ -175,12 +175,12 @@ fn quantize_file(file: &mut BasisFile, k: usize, opts: &CodebookArgs, quiet: boo
 /// representation takes.
 fn pca_file(file: &mut BasisFile, p: usize, power: f32) -> Result<()> {
     let b = &mut file.basis;
-    let dim = b.degree * b.degree;
+    let dim = skycore::basis::coefficients(b.degree);
     if b.data.is_empty() {
         bail!("the basis holds no raw vectors");
     }
     if p == 0 || p > dim {
-        bail!("--pca {p} is invalid: between 1 and N^2 = {dim}");
+        bail!("--pca {p} is invalid: between 1 and N (N + 1) = {dim}");
     }
     let t0 = Instant::now();
     // In the same luminance-weighted space as the VQ, for a fair comparison.

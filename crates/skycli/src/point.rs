@@ -127,7 +127,7 @@ pub fn run(a: PointArgs) -> Result<()> {
         let toward = facing.length() > 1e-9 && d.dot(facing) > 0.0;
         !(toward && d.y.asin() < canyon)
     };
-    let (vis, calls) = from_predicate(&job.frame, &job.layout, MarchParams::default(), visible);
+    let (vis, calls) = from_predicate(job.frame.z, &job.layout, MarchParams::default(), visible);
     let it = Integrand::new(job.frame, job.view, &job.sky, &job.brdf);
     let t = Instant::now();
     let reference = integrate(&it, &vis, ReferenceParams::default())?;

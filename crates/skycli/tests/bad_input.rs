@@ -260,7 +260,7 @@ fn every_precompute_and_render_flag_beyond_its_range_is_refused() {
         (&["--codebook", "0"][..], "codebook"),
         (&["--codebook", "100000000"], "codebook"),
         (&["--pca", "0"], "pca"),
-        (&["--pca", "17"], "pca"),
+        (&["--pca", "21"], "pca"),
     ] {
         let mut a = s(&["quantize", &o, "-o", &q.display().to_string(), "--quiet"]);
         a.extend(s(extra));

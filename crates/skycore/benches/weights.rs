@@ -38,7 +38,7 @@ fn bench(c: &mut Criterion) {
     }
     // Warm entries: the sky grid of the normal is shared by every view and material of a table.
     let q = skycore::weights::quadrature(10, &glossy, Some(64)).unwrap();
-    let grid = skycore::weights::SkyGrid::new(wall, &sky, 64);
+    let grid = skycore::weights::SkyGrid::new(&sky, 64);
     let it = Integrand::new(wall, view, &sky, &glossy);
     g.bench_function("gltf_r0.5_N10_M64_warm_sky_grid", |b| {
         b.iter(|| skycore::weights::compute_on(black_box(&grid), black_box(&it), 10, q).unwrap())
@@ -49,7 +49,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| skycore::weights::compute_on(black_box(&grid), black_box(&it), 10, ql).unwrap())
     });
     g.bench_function("sky_grid_M64_cie12", |b| {
-        b.iter(|| skycore::weights::SkyGrid::new(black_box(wall), &sky, 64))
+        b.iter(|| skycore::weights::SkyGrid::new(black_box(&sky), 64))
     });
     let mirror = Brdf::Gltf(GltfPbr::new(0.9, 1.0, 0.001).unwrap());
     let it = Integrand::new(wall, view, &sky, &mirror);

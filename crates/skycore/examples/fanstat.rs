@@ -4,7 +4,8 @@
 //! `cargo run --release -p skycore --example fanstat -- SCENE EX,EY,EZ TX,TY,TZ FOV W H [draft|balanced|final]`
 use glam::{DVec3, Vec3A};
 use skycore::basis::BandLayout;
-use skycore::frame::LocalFrame;
+use skycore::basis::tangent_section;
+use skycore::frame::{SHARED, shared};
 use skycore::pipeline::gbuffer::GBuffer;
 use skycore::pipeline::precompute::Accuracy;
 use skycore::scene::fan::FanWork;
@@ -39,7 +40,8 @@ fn main() {
     let mut total = FanWork::default();
     let (mut lines, mut bands) = (0usize, 0usize);
     for s in &g.surfaces {
-        let frame = LocalFrame::new(s.normal.as_dvec3()).unwrap();
+        let frame = SHARED;
+        let ns = shared(s.normal.as_dvec3().normalize());
         let origin = Vec3A::from(s.pos + s.normal * offset);
         let x = Vec3A::from(frame.x.as_vec3());
         let mut work = FanWork::default();
@@ -48,7 +50,8 @@ fn main() {
         let mut f = |d: f64| {
             let u = frame.y * d.cos() + frame.z * d.sin();
             let (sec, wk) = if hinted {
-                tracer.slice_sections_hinted(origin, x, Vec3A::from(u.as_vec3()), &mut hint)
+                let keep = tangent_section(ns, d);
+                tracer.slice_sections_hinted(origin, x, Vec3A::from(u.as_vec3()), keep, &mut hint)
             } else {
                 tracer.slice_sections(origin, x, Vec3A::from(u.as_vec3()))
             };
@@ -56,7 +59,7 @@ fn main() {
             (sec, 1)
         };
         let line: &mut LineFn<'_> = &mut f;
-        let (vis, n) = adaptive_lines(&frame, &layout, acc.adaptive(), line);
+        let (vis, n) = adaptive_lines(s.normal.as_dvec3(), &layout, acc.adaptive(), line);
         lines += n;
         bands += vis.bands.len();
         total += work;

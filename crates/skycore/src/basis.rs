@@ -1,14 +1,18 @@
-//! Band sources and basis luminances (METHOD.md sections 2 and 3; seed Eq. 8).
+//! Band sources and basis luminances in the shared frame (METHOD.md sections 3 and 9).
 //!
-//! The local dome `d ∈ [0, pi]` is cut into bands; each band's visible sections in `a` are the
-//! input. With `A_il = Σ_j (cos(l a_{j+1}) - cos(l a_j))` over band `i`'s sections and
-//! `D_im = cos(m d_i+) - cos(m d_i-)`,
+//! Every point uses the same frame ([`crate::frame::SHARED`]: east, north, up): a direction is
+//! `s(a, d) = cos a X + sin a (cos d Y + sin d Z)` with `a, d ∈ [0, pi]`, exactly the sky. The
+//! surface's own tangent plane is part of the visibility (`H = scene x [n·s >= 0]`, cut on every
+//! band line by [`tangent_section`]). The integrand is expanded in `sin(l a) cos(m d)`,
+//! `l = 1..N`, `m = 0..N`, and a point stores
 //!
 //! ```text
-//! B_lm = Σ_i A_il D_im,   l, m = 1..N,   stored at index (l - 1) N + (m - 1)
+//! g_lm = Σ_bands Σ_sections (cos l a_j - cos l a_j+1) / l x (sin m d+ - sin m d-) / m
+//!        (the d factor is d+ - d- for m = 0),  stored at index (l - 1)(N + 1) + m
 //! ```
 //!
-//! and `I ≈ Σ w_lm B_lm`. A fully visible hemisphere gives `B_lm = 4` for odd `l, m`, else 0.
+//! [`coefficients`]`(N) = N (N + 1)` numbers, with `I ≈ Σ c_lm g_lm`. A fully visible sky gives
+//! `g_l0 = 2 pi / l` for odd `l` and 0 otherwise.
 
 use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -133,17 +137,57 @@ fn cos_multiples(x: f64, n: usize, out: &mut [f64]) {
     }
 }
 
-/// The basis vector `B_lm` (length `N^2`, index `(l-1) N + (m-1)`) of one point (seed Eq. 8).
+/// `sin(m x)` for `m = 0..=n` by the same recurrence.
+#[inline]
+fn sin_multiples(x: f64, n: usize, out: &mut [f64]) {
+    let (s1, c1) = x.sin_cos();
+    out[0] = 0.0;
+    if n >= 1 {
+        out[1] = s1;
+    }
+    for m in 2..=n {
+        out[m] = 2.0 * c1 * out[m - 1] - out[m - 2];
+    }
+}
+
+/// Coefficients of a degree-`n` basis vector: `n (n + 1)` (`l = 1..n`, `m = 0..n`).
+#[inline]
+pub const fn coefficients(n: usize) -> usize {
+    n * (n + 1)
+}
+
+/// The visible part `[lo, hi]` of the line at tilt `d` above the tangent plane of a surface
+/// with unit normal `n` (components in the shared frame: east, north, up), or `None` when the
+/// whole line is behind it. On the line `n·s = n_x cos a + (n_y cos d + n_z sin d) sin a`,
+/// a sinusoid in `a`, so the part with `n·s >= 0` is one interval of `[0, pi]`.
+pub fn tangent_section(n: glam::DVec3, d: f64) -> Option<(f64, f64)> {
+    let (p, q) = (n.x, n.y * d.cos() + n.z * d.sin());
+    let r = p.hypot(q);
+    if r < 1e-15 {
+        // The line lies in the tangent plane: it has no solid angle either way.
+        return Some((0.0, PI));
+    }
+    // n·s = r cos(a - phi) >= 0 for |a - phi| <= pi/2 (mod 2 pi).
+    let phi = q.atan2(p);
+    [phi, phi + 2.0 * PI, phi - 2.0 * PI]
+        .into_iter()
+        .map(|c| ((c - FRAC_PI_2).max(0.0), (c + FRAC_PI_2).min(PI)))
+        .find(|(lo, hi)| hi > lo)
+}
+
+/// The basis vector `g_lm` (length [`coefficients`]`(n)`, index `(l-1)(n+1) + m`) of one
+/// point (module docs); `vis` must already hold the tangent-plane cut.
 pub fn basis_vector(vis: &Visibility, n: usize) -> Result<Vec<f64>> {
     if n == 0 || n > MAX_DEGREE {
         return Err(Error::Degree(n));
     }
     vis.validate()?;
-    let mut b = vec![0.0; n * n];
+    let w = n + 1;
+    let mut g = vec![0.0; coefficients(n)];
     let mut ca = vec![0.0; n + 1];
     let mut cb = vec![0.0; n + 1];
     let mut a_row = vec![0.0; n];
-    let mut d_row = vec![0.0; n];
+    let mut d_row = vec![0.0; w];
     for band in &vis.bands {
         if band.sections.is_empty() {
             continue;
@@ -153,25 +197,26 @@ pub fn basis_vector(vis: &Visibility, n: usize) -> Result<Vec<f64>> {
             cos_multiples(a0, n, &mut ca);
             cos_multiples(a1, n, &mut cb);
             for l in 0..n {
-                a_row[l] += cb[l + 1] - ca[l + 1];
+                a_row[l] += ca[l + 1] - cb[l + 1];
             }
         }
-        cos_multiples(band.d_lo, n, &mut ca);
-        cos_multiples(band.d_hi, n, &mut cb);
-        for m in 0..n {
-            d_row[m] = cb[m + 1] - ca[m + 1];
+        sin_multiples(band.d_lo, n, &mut ca);
+        sin_multiples(band.d_hi, n, &mut cb);
+        d_row[0] = band.d_hi - band.d_lo;
+        for m in 1..w {
+            d_row[m] = (cb[m] - ca[m]) / m as f64;
         }
         for l in 0..n {
-            let al = a_row[l];
+            let al = a_row[l] / (l + 1) as f64;
             if al != 0.0 {
-                let row = &mut b[l * n..(l + 1) * n];
-                for m in 0..n {
+                let row = &mut g[l * w..(l + 1) * w];
+                for m in 0..w {
                     row[m] += al * d_row[m];
                 }
             }
         }
     }
-    Ok(b)
+    Ok(g)
 }
 
 /// Plain dot product `Σ w_lm B_lm` (the raw, possibly ringing, truncated series).
@@ -192,14 +237,15 @@ pub fn sky_luminance(w: &[f64], b: &[f64]) -> f64 {
     dot(w, b).max(0.0)
 }
 
-/// Restricts a degree-`n_stored` vector to its leading `n x n` block (relighting at a lower
-/// degree than was stored).
+/// Restricts a degree-`n_stored` vector to degree `n`: its `l <= n, m <= n` block (relighting
+/// at a lower degree than was stored).
 pub fn truncate(b: &[f64], n_stored: usize, n: usize) -> Result<Vec<f64>> {
-    if n == 0 || n > n_stored || b.len() != n_stored * n_stored {
+    if n == 0 || n > n_stored || b.len() != coefficients(n_stored) {
         return Err(Error::Degree(n));
     }
+    let ws = n_stored + 1;
     Ok((0..n)
-        .flat_map(|l| b[l * n_stored..l * n_stored + n].iter().copied())
+        .flat_map(|l| b[l * ws..l * ws + n + 1].iter().copied())
         .collect())
 }
 
@@ -208,15 +254,49 @@ mod tests {
     use super::*;
 
     #[test]
-    fn open_hemisphere_is_four_on_odd_indices() {
+    fn open_sky_has_only_the_m0_terms_of_odd_l() {
         for n in [1, 2, 7, 64] {
             let vis = Visibility::open(&BandLayout::uniform(32).unwrap());
-            let b = basis_vector(&vis, n).unwrap();
+            let g = basis_vector(&vis, n).unwrap();
             for l in 1..=n {
-                for m in 1..=n {
-                    let want = if l % 2 == 1 && m % 2 == 1 { 4.0 } else { 0.0 };
-                    let got = b[(l - 1) * n + (m - 1)];
-                    assert!((got - want).abs() < 1e-9, "N {n} B_{l}{m} = {got}");
+                for m in 0..=n {
+                    let want = if l % 2 == 1 && m == 0 {
+                        2.0 * PI / l as f64
+                    } else {
+                        0.0
+                    };
+                    let got = g[(l - 1) * (n + 1) + m];
+                    assert!((got - want).abs() < 1e-9, "N {n} g_{l}{m} = {got}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn tangent_section_is_where_the_normal_faces_the_line() {
+        use glam::DVec3;
+        let normals = [
+            DVec3::Z,
+            DVec3::X,
+            DVec3::NEG_X,
+            DVec3::Y,
+            DVec3::NEG_Y,
+            DVec3::new(0.3, -0.5, -0.8).normalize(),
+            DVec3::new(-0.6, -0.2, 0.1).normalize(),
+            DVec3::NEG_Z,
+        ];
+        for n in normals {
+            for d in [0.01, 0.7, FRAC_PI_2, 2.0, 3.1] {
+                let iv = tangent_section(n, d);
+                for k in 0..=200 {
+                    let a = PI * k as f64 / 200.0;
+                    let s = crate::frame::SHARED.to_local(crate::frame::SHARED.direction(a, d));
+                    let ns = n.dot(s);
+                    let inside = iv.is_some_and(|(lo, hi)| a >= lo - 1e-12 && a <= hi + 1e-12);
+                    assert!(
+                        ns.abs() < 1e-9 || inside == (ns > 0.0),
+                        "n {n} d {d} a {a}: n.s {ns}, {iv:?}"
+                    );
                 }
             }
         }
@@ -246,8 +326,11 @@ mod tests {
 
     #[test]
     fn truncation_takes_the_leading_block() {
-        let b: Vec<f64> = (0..9).map(|i| i as f64).collect();
-        assert_eq!(truncate(&b, 3, 2).unwrap(), vec![0.0, 1.0, 3.0, 4.0]);
+        let b: Vec<f64> = (0..12).map(|i| i as f64).collect(); // N = 3: rows of 4
+        assert_eq!(
+            truncate(&b, 3, 2).unwrap(),
+            vec![0.0, 1.0, 2.0, 4.0, 5.0, 6.0]
+        );
         assert!(truncate(&b, 3, 4).is_err());
     }
 }

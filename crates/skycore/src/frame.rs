@@ -5,6 +5,10 @@
 //! `s(a, d) = cos a x + sin a (cos d y + sin d z)` with `a, d ∈ [0, pi]`,
 //! `dω = sin a da dd` and `s·n = sin a sin d`. The frame is a pure function of `n`, so weights
 //! keyed by directions expressed in it can be shared between pixels.
+//!
+//! The basis and its weights no longer live in this frame: they use the [`SHARED`] frame of
+//! METHOD.md section 9 (east, north, up for every point). The local frame stays where a BRDF
+//! needs directions relative to the normal (`l.z = n·l`).
 
 use glam::DVec3;
 
@@ -16,6 +20,21 @@ pub const UP: DVec3 = DVec3::Y;
 pub const EAST: DVec3 = DVec3::X;
 /// World north: glTF's -Z.
 pub const NORTH: DVec3 = DVec3::NEG_Z;
+
+/// The shared frame (METHOD.md section 9): `x` east, `y` north, `z` up, the same at every
+/// point. Its angles `(a, d) ∈ [0, pi]^2` cover exactly the sky (the upper hemisphere), and
+/// every band plane contains the east-west axis.
+pub const SHARED: LocalFrame = LocalFrame {
+    x: EAST,
+    y: NORTH,
+    z: UP,
+};
+
+/// Components of a world vector in the [`SHARED`] frame: `(east, north, up)`.
+#[inline]
+pub fn shared(v: DVec3) -> DVec3 {
+    SHARED.to_local(v)
+}
 
 /// Below this `|up × n|` the normal counts as vertical and `x` is world east.
 const VERTICAL_EPS: f64 = 1e-9;
@@ -135,6 +154,19 @@ mod tests {
         }
         assert!(f.angles(-f.z).is_none());
         let _ = PI;
+    }
+
+    #[test]
+    fn shared_frame_covers_the_sky() {
+        assert!(
+            (SHARED.x.cross(SHARED.y) - SHARED.z).length() < 1e-15,
+            "right-handed"
+        );
+        for (a, d) in [(0.1, 0.1), (1.5, 1.5), (3.0, 3.0)] {
+            assert!(SHARED.direction(a, d).dot(UP) > 0.0);
+        }
+        assert_eq!(shared(UP), DVec3::Z);
+        assert_eq!(shared(NORTH), DVec3::Y);
     }
 
     #[test]

@@ -56,5 +56,5 @@ pub mod weights;
 
 pub use error::{Error, Result};
 
-/// Largest Fourier degree N the library accepts (N^2 = 65,536 coefficients per pixel).
+/// Largest Fourier degree N the library accepts (N (N + 1) = 65,792 coefficients per pixel).
 pub const MAX_DEGREE: usize = 256;

@@ -1,5 +1,6 @@
 //! The brute-force reference: a dense quadrature of `∫∫ H f da dd` over the same band-source
-//! visibility the basis uses, with no Fourier series. It is the ground truth that every
+//! visibility the basis uses (shared frame, tangent-plane cut included), with no Fourier
+//! series. It is the ground truth that every
 //! approximation of the method is measured against.
 //!
 //! Each visible rectangle `[a_j, a_j+1] x [d_i-, d_i+]` is integrated with composite
@@ -9,10 +10,11 @@
 //! vectors within eight lobe widths, at least four panels, of the normal) is integrated by `lobe_q x lobe_q` samples of
 //! the microfacet distribution, each tested against `H`, and the tail stays on the panels.
 
-use std::f64::consts::PI;
+use std::f64::consts::{FRAC_PI_2, PI};
 
 use crate::Result;
 use crate::basis::Visibility;
+use crate::frame::SHARED;
 use crate::quadrature::{composite, gauss_legendre, panel_edges};
 use crate::weights::{Integrand, core_angle};
 
@@ -64,10 +66,12 @@ pub fn integrate(
     // Mirror direction of the view, for the refinement window.
     let window = match width {
         Some(w) if !sampled && integrand.view.z > 0.0 => {
+            // The mirror direction in shared angles (held at the horizon when below it: the
+            // lobe's upper part is what the sky lights).
             let v = integrand.view;
-            let r = glam::DVec3::new(-v.x, -v.y, v.z);
-            let a_r = r.x.clamp(-1.0, 1.0).acos();
-            let d_r = r.z.atan2(r.y);
+            let r = integrand.frame.to_world(glam::DVec3::new(-v.x, -v.y, v.z));
+            let r = glam::DVec3::new(r.x, r.y.max(0.0), r.z).normalize_or(crate::frame::UP);
+            let (a_r, d_r) = SHARED.angles(r).unwrap_or((FRAC_PI_2, FRAC_PI_2));
             let reach = 8.0 * w;
             let fine = (w / 4.0).min(params.panel);
             let d_reach = if a_r.sin() > 0.1 {

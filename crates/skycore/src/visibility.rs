@@ -18,16 +18,14 @@
 //!   roof line, for a wall) are located to 1/8 strip, for a few more lines per point. It is
 //!   the pipeline's default.
 //!
-//! Both treat the dark sky below the horizon the same way: lines there are not traced (the
-//! frame's x axis is horizontal, so a line is wholly above or wholly below the horizon) and
-//! copy the nearest traced line to their mirror image about the horizon. Any visibility gives
-//! the same true integral where the sky is dark; the mirror keeps `H` continuous across the
-//! horizon. Leaving those bands empty would put an edge of `H` on the sky's own jump there,
-//! where the two truncated series reinforce each other and the error falls only as 1/N
-//! (1.9% at N = 16 on an open wall, measured; 0.01% with the mirror).
+//! Lines live in the shared frame ([`crate::frame::SHARED`]): every line of every point is the
+//! upper half of a plane through the east-west axis, so the sky is exactly `[0, pi]^2` and no
+//! line is ever below the horizon. The surface's own tangent plane cuts each line in one
+//! interval ([`crate::basis::tangent_section`]); every line a source returns is clipped to it
+//! here, so whatever the source (rays, plane slicing, analytic occluders), `H` holds the cut.
 
-use crate::basis::{BandLayout, BandVisibility, Visibility};
-use crate::frame::{LocalFrame, UP};
+use crate::basis::{BandLayout, BandVisibility, Visibility, tangent_section};
+use crate::frame::{SHARED, shared};
 use glam::DVec3;
 use std::f64::consts::PI;
 
@@ -49,10 +47,9 @@ impl Default for MarchParams {
     }
 }
 
-/// Visible sections of the line `d` by marching and bisection; also returns the number of
-/// predicate calls made.
+/// Visible sections of the shared-frame line `d` by marching and bisection (not yet clipped to
+/// a tangent plane); also returns the number of predicate calls made.
 pub fn band_sections(
-    frame: &LocalFrame,
     d: f64,
     params: MarchParams,
     visible: &impl Fn(DVec3) -> bool,
@@ -61,7 +58,7 @@ pub fn band_sections(
     let mut calls = 0usize;
     let mut test = |a: f64| {
         calls += 1;
-        visible(frame.direction(a, d))
+        visible(SHARED.direction(a, d))
     };
     let mut sections = Vec::new();
     let mut prev_a = 0.0;
@@ -97,101 +94,60 @@ pub fn band_sections(
     (sections, calls)
 }
 
-/// Which lines of a frame lie above the horizon, and their mirror images about it.
-#[derive(Clone, Copy, Debug)]
-struct Horizon {
-    y_up: f64,
-    z_up: f64,
-    /// Tilt `d` of the horizon (where the line's up-component changes sign).
-    d_h: f64,
-}
-
-impl Horizon {
-    fn new(frame: &LocalFrame) -> Self {
-        let (y_up, z_up) = (frame.y.dot(UP), frame.z.dot(UP));
-        Self {
-            y_up,
-            z_up,
-            d_h: (-y_up.atan2(z_up)).rem_euclid(PI),
-        }
-    }
-
-    /// Whether the line at tilt `d` points above or along the horizon
-    /// (`sin a (cos d y.up + sin d z.up) >= 0`, to rounding). A wall's horizon line is traced:
-    /// it bounds the band just above it.
-    fn above(&self, d: f64) -> bool {
-        d.cos() * self.y_up + d.sin() * self.z_up > -1e-9
-    }
-}
-
 /// The visible sections of the line at tilt `d`, and the work it took (rays, or triangles
 /// sliced).
 pub type LineFn<'a> = dyn FnMut(f64) -> (Vec<(f64, f64)>, usize) + 'a;
 
-/// Traces lines above the horizon and caches them; lines below copy the traced line nearest
-/// to their mirror image.
+/// `sections` restricted to `[lo, hi]` (`None`: nothing).
+pub fn clip(sections: &[(f64, f64)], keep: Option<(f64, f64)>) -> Vec<(f64, f64)> {
+    let Some((lo, hi)) = keep else {
+        return Vec::new();
+    };
+    sections
+        .iter()
+        .map(|&(a0, a1)| (a0.max(lo), a1.min(hi)))
+        .filter(|(a0, a1)| a1 > a0)
+        .collect()
+}
+
+/// Traces lines of one point and clips each to the point's tangent plane.
 struct LineTracer<'a, 'b> {
     line: &'a mut LineFn<'b>,
-    horizon: Horizon,
-    traced: Vec<(f64, Vec<(f64, f64)>)>,
+    /// Unit normal, shared-frame components.
+    normal: DVec3,
     calls: usize,
 }
 
 impl<'a, 'b> LineTracer<'a, 'b> {
-    fn new(frame: &LocalFrame, line: &'a mut LineFn<'b>) -> Self {
+    fn new(normal: DVec3, line: &'a mut LineFn<'b>) -> Self {
         Self {
             line,
-            horizon: Horizon::new(frame),
-            traced: Vec::new(),
+            normal: shared(normal.normalize_or(DVec3::Y)),
             calls: 0,
         }
     }
 
-    /// Traces (if above the horizon) the line at `d`; `None` below it.
-    fn trace(&mut self, d: f64) -> Option<Vec<(f64, f64)>> {
-        if !self.horizon.above(d) {
-            return None;
-        }
+    /// The sections at `d`, clipped to the tangent plane.
+    fn get(&mut self, d: f64) -> Vec<(f64, f64)> {
         let (s, c) = (self.line)(d);
         self.calls += c;
-        self.traced.push((d, s.clone()));
-        Some(s)
+        clip(&s, tangent_section(self.normal, d))
     }
 
-    /// The sections at `d`: traced above the horizon, mirrored below it.
-    fn get(&mut self, d: f64) -> Vec<(f64, f64)> {
-        self.trace(d).unwrap_or_else(|| self.mirror(d))
-    }
-
-    /// The sections at every band edge of `layout` (traced, or mirrored below the horizon),
-    /// the edges at 0 and pi nudged off the tangent plane, where rays would graze the surface.
+    /// The sections at every band edge of `layout`, the edges at 0 and pi nudged off the
+    /// horizon, where rays would graze a ground plane.
     fn edge_lines(&mut self, layout: &BandLayout) -> Vec<Vec<(f64, f64)>> {
         let nudge = 1e-3;
-        let edges: Vec<f64> = (0..=layout.len())
+        (0..=layout.len())
             .map(|i| {
                 let d = if i < layout.len() {
                     layout.band(i).0
                 } else {
                     PI
                 };
-                d.clamp(nudge, PI - nudge)
+                self.get(d.clamp(nudge, PI - nudge))
             })
-            .collect();
-        let traced: Vec<Option<Vec<(f64, f64)>>> = edges.iter().map(|&d| self.trace(d)).collect();
-        traced
-            .into_iter()
-            .zip(&edges)
-            .map(|(s, &d)| s.unwrap_or_else(|| self.mirror(d)))
             .collect()
-    }
-
-    fn mirror(&self, d: f64) -> Vec<(f64, f64)> {
-        let m = 2.0 * self.horizon.d_h - d;
-        self.traced
-            .iter()
-            .min_by(|x, y| (x.0 - m).abs().total_cmp(&(y.0 - m).abs()))
-            .map(|x| x.1.clone())
-            .unwrap_or_default()
     }
 }
 
@@ -199,34 +155,29 @@ impl<'a, 'b> LineTracer<'a, 'b> {
 /// sources; module docs), lines by march and bisection of `visible`; also returns the number
 /// of predicate calls.
 pub fn from_predicate(
-    frame: &LocalFrame,
+    normal: DVec3,
     layout: &BandLayout,
     params: MarchParams,
     visible: impl Fn(DVec3) -> bool,
 ) -> (Visibility, usize) {
-    let mut line = |d: f64| band_sections(frame, d, params, &visible);
-    from_lines(frame, layout, &mut line)
+    let mut line = |d: f64| band_sections(d, params, &visible);
+    from_lines(normal, layout, &mut line)
 }
 
 /// [`from_predicate`] with any line source.
 pub fn from_lines(
-    frame: &LocalFrame,
+    normal: DVec3,
     layout: &BandLayout,
     line: &mut LineFn<'_>,
 ) -> (Visibility, usize) {
-    let mut lt = LineTracer::new(frame, line);
-    let lines: Vec<Option<Vec<(f64, f64)>>> = (0..layout.len())
-        .map(|i| lt.trace(layout.band(i).1))
-        .collect();
-    let bands = lines
-        .into_iter()
-        .enumerate()
-        .map(|(i, s)| {
+    let mut lt = LineTracer::new(normal, line);
+    let bands = (0..layout.len())
+        .map(|i| {
             let (lo, mid, hi) = layout.band(i);
             BandVisibility {
                 d_lo: lo,
                 d_hi: hi,
-                sections: s.unwrap_or_else(|| lt.mirror(mid)),
+                sections: lt.get(mid),
             }
         })
         .collect();
@@ -237,25 +188,25 @@ pub fn from_lines(
 /// per band (module docs), lines by march and bisection of `visible`; also returns the number
 /// of predicate calls. The returned visibility has at least `layout.len() * strips` thin bands.
 pub fn interpolated(
-    frame: &LocalFrame,
+    normal: DVec3,
     layout: &BandLayout,
     params: MarchParams,
     strips: usize,
     visible: impl Fn(DVec3) -> bool,
 ) -> (Visibility, usize) {
-    let mut line = |d: f64| band_sections(frame, d, params, &visible);
-    interpolated_lines(frame, layout, strips, &mut line)
+    let mut line = |d: f64| band_sections(d, params, &visible);
+    interpolated_lines(normal, layout, strips, &mut line)
 }
 
 /// [`interpolated`] with any line source.
 pub fn interpolated_lines(
-    frame: &LocalFrame,
+    normal: DVec3,
     layout: &BandLayout,
     strips: usize,
     line: &mut LineFn<'_>,
 ) -> (Visibility, usize) {
     let strips = strips.max(1);
-    let mut lt = LineTracer::new(frame, line);
+    let mut lt = LineTracer::new(normal, line);
     let lines = lt.edge_lines(layout);
     let mut bands = Vec::with_capacity(layout.len() * strips);
     for i in 0..layout.len() {
@@ -407,12 +358,12 @@ fn push_strips(
 /// monotonically; a feature narrower than the initial line spacing that touches no line at all
 /// can be missed (`docs/visibility.md`).
 pub fn adaptive_lines(
-    frame: &LocalFrame,
+    normal: DVec3,
     layout: &BandLayout,
     params: Adaptive,
     line: &mut LineFn<'_>,
 ) -> (Visibility, usize) {
-    let mut lt = LineTracer::new(frame, line);
+    let mut lt = LineTracer::new(normal, line);
     let lines = lt.edge_lines(layout);
     let mut bands = Vec::new();
     for i in 0..layout.len() {
@@ -508,10 +459,9 @@ mod tests {
 
     #[test]
     fn adaptive_bands_locate_edges_parallel_and_oblique_to_the_lines() {
-        // A roof (every line above the horizon). Sky visible through a gap between two edges
+        // A roof (no tangent cut). Sky visible through a gap between two edges
         // parallel to the lines (d in [1.0, 1.15]) for a > 0.3, and above an oblique edge
         // a > 0.5 + 0.6 d for d in [2.0, 2.6].
-        let frame = LocalFrame::new(DVec3::Y).unwrap();
         let layout = BandLayout::uniform(32).unwrap();
         let exact = 0.15 * (0.3f64.cos() + 1.0) + {
             // ∫_{2}^{2.6} (cos(0.5 + 0.6 d) + 1) dd
@@ -534,7 +484,7 @@ mod tests {
                 }
                 (s, 1)
             };
-            let (v, lines) = adaptive_lines(&frame, &layout, p, &mut line);
+            let (v, lines) = adaptive_lines(DVec3::Y, &layout, p, &mut line);
             v.validate().unwrap();
             let err = (solid_angle(&v) - exact).abs();
             // The stated bound: pi tolerance, plus 2 min_width per parallel edge (four here:
@@ -567,8 +517,8 @@ mod tests {
     #[test]
     fn bisection_finds_a_cone_edge() {
         // Occluder: everything within 0.5 rad of world +X is blocked.
-        let frame = LocalFrame::new(DVec3::Y).unwrap(); // x = east = +X
-        let (s, _) = band_sections(&frame, PI / 2.0, MarchParams::default(), &|dir: DVec3| {
+        // The shared frame's x = east = +X.
+        let (s, _) = band_sections(PI / 2.0, MarchParams::default(), &|dir: DVec3| {
             dir.x < 0.5f64.cos()
         });
         // On d = pi/2 the line passes through +X at a = 0: blocked for a < 0.5.

@@ -11,7 +11,7 @@
 //!   `b' = b + e`) with a small random `e` scaled to the class's spread, so no step of the
 //!   iteration can raise the distortion.
 //!
-//! Nearest-codeword search is exact and fast in N^2 dimensions: data and codewords are
+//! Nearest-codeword search is exact and fast in N (N + 1) dimensions: data and codewords are
 //! rotated into their principal axes (an orthogonal change of basis keeps every distance), the
 //! codewords sorted by the first principal coordinate, and each vector scans outward from
 //! its own first coordinate, starting from last iteration's codeword, with two bounds: the
@@ -47,7 +47,7 @@ impl LbgParams {
 /// A codebook and the index of every vector's codeword.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Codebook {
-    /// Vector dimension (N^2).
+    /// Vector dimension (N (N + 1)).
     pub dim: usize,
     /// `K x dim`, row-major.
     pub codewords: Vec<f32>,
@@ -392,17 +392,19 @@ impl<'a> SortedCodebook<'a> {
 /// Default exponent `p` of [`luminance_scale`] (measured best of 0 .. 3, docs/vq.md).
 pub const SCALE_POWER: f32 = 2.0;
 
-/// Per-coefficient scale `(l m)^-p` of a degree-`n` basis (index `(l-1) n + (m-1)`).
+/// Per-coefficient scale `(l max(m, 1))^(1 - p)` of a degree-`n` basis (index
+/// `(l-1)(n+1) + m`).
 ///
-/// The seed's distance (Eq. 11) is plain Euclidean (`p = 0`), but a pixel's luminance is
-/// `Σ w_lm B_lm` with `w_lm = 4 / (pi^2 l m) ∫∫ f sin(l a) sin(m d)`: the weights fall at
-/// least as `1/(l m)` (faster for smooth skies) while `B_lm` does not (4 for every odd `l, m`
-/// on an open sky). Quantizing `B_lm (l m)^-p` spends the codebook where the luminance is; at
-/// K = 10,000 on the demo, `p = 2` cut the RMS luminance error from 0.68% to 0.28% and the
-/// max from 19% to 8.8%, and the search 17-fold (docs/vq.md).
+/// The seed's distance (Eq. 11) is plain Euclidean, but a pixel's luminance is `Σ c_lm g_lm`
+/// where the weights `c_lm` fall with `l` and `m` (faster for smooth skies) while `g_lm` falls
+/// only as `1 / (l m)` (its `(cos l a1 - cos l a2) / l x (sin m d2 - sin m d1) / m` factors).
+/// Quantizing `g_lm (l m)^(1-p)` spends the codebook where the luminance is. The exponent keeps
+/// the meaning it had for the seed's basis `B_lm = l m g_lm` (scaled by `(l m)^-p`): at K =
+/// 10,000 on the demo, `p = 2` cut the RMS luminance error from 0.68% to 0.28% and the max
+/// from 19% to 8.8% against plain VQ (docs/vq.md).
 pub fn luminance_scale(n: usize, p: f32) -> Vec<f32> {
     (1..=n)
-        .flat_map(|l| (1..=n).map(move |m| ((l * m) as f32).powf(-p)))
+        .flat_map(|l| (0..=n).map(move |m| ((l * m.max(1)) as f32).powf(1.0 - p)))
         .collect()
 }
 

@@ -1,32 +1,50 @@
-//! Fourier weights `w_lm` (METHOD.md sections 2 and 4):
+//! Fourier weights in the shared frame (METHOD.md section 9):
 //!
 //! ```text
-//! w_lm = 4 / (pi^2 l m) ∫∫ f(a, d) sin(l a) sin(m d) da dd,   f = rho(s, v) L(s) sin^2 a sin d
+//! c_lm = ∫∫ f(a, d) sin(l a) cos(m d) da dd / (||sin l||^2 ||cos m||^2),   l = 1..N, m = 0..N
+//! f(a, d) = rho(s, v) L(s) (n·s) sin a
+//! ||sin l||^2 = pi / 2,  ||cos m||^2 = pi (m = 0), pi / 2 (m >= 1)
 //! ```
 //!
-//! (the seed's Eq. 4 integrated by parts twice; its "2/pi" is an OCR loss).
+//! where `s(a, d)` is the direction of the shared frame (east, north, up) and `(a, d) ∈ [0, pi]^2`
+//! is exactly the sky, so the sky is sampled once for every normal. `n·s` is not clamped: the
+//! visibility holds the tangent-plane cut ([`crate::basis::tangent_section`]), and the BRDF is
+//! continued below the tangent plane by its mirror image (`rho(s) := rho(s')`, `s'` reflected
+//! in the tangent plane), so `f` changes sign smoothly there instead of having a kink. The
+//! index is `(l-1)(N+1) + m`, as [`crate::basis::basis_vector`]'s.
+//!
+//! ## Parts
+//!
+//! * [`Part::Whole`]: the whole BRDF, one entry per (normal, view).
+//! * [`Part::Lambert`]`(c)`: `f = rho_0 s_c L sin a` with `rho_0` the BRDF's constant part
+//!   ([`Brdf::lambertian`]). For a constant BRDF `f` is linear in the normal, so three entries
+//!   (`c` = east, north, up) per sky and term serve the whole scene:
+//!   `I = Σ_c n_c (c^(c) · g)`.
+//! * [`Part::Residual`]: the rest, `rho - rho_0` (the specular lobe, and Fresnel's view
+//!   dependence of the glTF diffuse part), one entry per (normal, view); zero for Lambert.
 //!
 //! ## Quadrature rule
 //!
-//! * **Grid**: midpoint rule on an `M x M` grid of `(a, d)`, evaluated as a separable sine
-//!   transform in `M^2 N + M N^2` operations after `M^2` evaluations of `f`.
+//! * **Grid**: midpoint rule on an `M x M` grid of `(a, d)`, evaluated as a separable transform
+//!   in `M^2 N + M N^2` operations after `M^2` evaluations of `f`, with the Euler–Maclaurin end
+//!   correction in `d` (the integrand does not vanish at the horizon; [`transform`]).
 //! * **M** (unless overridden): `max(4 N, 64, M_lobe)`, where `M_lobe = ceil(2 pi / width)`
 //!   puts two grid steps across a specular lobe of microfacet width `width` (GGX alpha or
 //!   Beckmann m) — but only while `M_lobe <= 256`.
 //! * **Narrow lobes**: when the grid cannot resolve the lobe (`M_lobe > M`), the lobe's core —
-//!   half vectors within [`core_angle`] `= max(8 width, 4 pi / M)` of the normal — is integrated with
-//!   `Q x Q` stratified samples of its own microfacet distribution, `Q = max(32, 2 N)`, and the
-//!   grid takes the smooth part plus the lobe's tail outside the core (the heavy GGX tail is
-//!   smooth on the grid's scale; sampling it instead put 0.16% error into GGX alpha 0.02 at
-//!   N = 64). This keeps mirrors (roughness 0.001) exact instead of missing the lobe between
-//!   grid points.
+//!   half vectors within [`core_angle`] `= max(8 width, 4 pi / M)` of the normal — is integrated
+//!   with `Q x Q` stratified samples of its own microfacet distribution, `Q = max(32, 2 N)`
+//!   (each with its mirror image below the tangent plane, for the continuation), and the grid
+//!   takes the smooth part plus the lobe's tail outside the core. This keeps mirrors (roughness
+//!   0.001) exact instead of missing the lobe between grid points.
 //! * An override `M < 2 N` is rejected: the grid could not tell `sin(N a)` from lower terms.
 
 use glam::DVec3;
-use std::f64::consts::PI;
+use std::f64::consts::{FRAC_PI_2, PI};
 
+use crate::basis::coefficients;
 use crate::brdf::Brdf;
-use crate::frame::LocalFrame;
+use crate::frame::{LocalFrame, SHARED};
 use crate::pipeline::shading::Resolved;
 use crate::sky::Sky;
 use crate::spectrum::Sampling;
@@ -37,7 +55,36 @@ pub const MIN_GRID: usize = 64;
 /// Largest grid the default rule uses to resolve a lobe; narrower lobes are sampled.
 pub const MAX_LOBE_GRID: usize = 256;
 
-/// The integrand of one calculation point: frame, view, sky and one channel's BRDF.
+/// Which part of a BRDF an entry's weights hold (module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Part {
+    /// The whole BRDF.
+    Whole,
+    /// The constant part times the shared-frame component `c` (0 east, 1 north, 2 up) of `s`.
+    Lambert(usize),
+    /// The whole BRDF less its constant part.
+    Residual,
+}
+
+/// `l` mirrored into the upper side of the tangent plane (the BRDF's continuation).
+#[inline]
+fn mirror(l: DVec3) -> DVec3 {
+    DVec3::new(l.x, l.y, l.z.abs())
+}
+
+/// The normal's local frame with its axes in shared-frame components, so that
+/// `local.to_local(s)` turns a shared-frame direction into the BRDF's local one.
+#[inline]
+fn shared_local(frame: &LocalFrame) -> LocalFrame {
+    LocalFrame {
+        x: SHARED.to_local(frame.x),
+        y: SHARED.to_local(frame.y),
+        z: SHARED.to_local(frame.z),
+    }
+}
+
+/// The integrand of one calculation point: its normal's frame (for the BRDF), view, sky and one
+/// channel's BRDF.
 #[derive(Clone, Debug)]
 pub struct Integrand<'a> {
     pub frame: LocalFrame,
@@ -59,49 +106,41 @@ impl<'a> Integrand<'a> {
         }
     }
 
-    /// Local unit direction of `(a, d)`: `(cos a, sin a cos d, sin a sin d)`.
-    #[inline]
-    pub fn local_dir(a: f64, d: f64) -> DVec3 {
-        let (sa, ca) = a.sin_cos();
-        let (sd, cd) = d.sin_cos();
-        DVec3::new(ca, sa * cd, sa * sd)
-    }
-
-    /// `f(a, d) = rho L sin^2 a sin d` (the whole BRDF).
+    /// `f(a, d) = rho L (n·s) sin a` (the whole BRDF, continued below the tangent plane).
     pub fn f(&self, a: f64, d: f64) -> f64 {
-        let l = Self::local_dir(a, d);
-        let lum = self.sky.luminance(self.frame.to_world(l));
+        let s = SHARED.direction(a, d);
+        let lum = self.sky.luminance(s);
         if lum == 0.0 {
             return 0.0;
         }
-        self.brdf.eval(l, self.view) * lum * l.z * a.sin()
+        let l = self.frame.to_local(s);
+        self.brdf.eval(mirror(l), self.view) * lum * l.z * a.sin()
     }
 
     /// `f` without the lobe core `theta_h < theta_core` (the part that is sampled instead).
     pub fn f_outside_core(&self, a: f64, d: f64, cos_core: f64) -> f64 {
-        let l = Self::local_dir(a, d);
-        let lum = self.sky.luminance(self.frame.to_world(l));
+        let s = SHARED.direction(a, d);
+        let lum = self.sky.luminance(s);
         if lum == 0.0 {
             return 0.0;
         }
+        let l = mirror(self.frame.to_local(s));
         let rho = self.brdf.smooth(l, self.view) + self.brdf.lobe_tail(l, self.view, cos_core);
-        rho * lum * l.z * a.sin()
+        rho * lum * self.frame.to_local(s).z * a.sin()
     }
 
-    /// Samples of the lobe core `theta_h < theta_core` as `(a, d, value)`, such that
-    /// `∫∫ f_core g da dd ≈ Σ value g(a, d)`.
+    /// Samples of the lobe core `theta_h < theta_core` that lie in the sky, as
+    /// `(a, d, value)` in shared angles, such that `∫∫ H f_core g da dd ≈ Σ H value g(a, d)`
+    /// (the true integrand: no continuation below the tangent plane).
     pub fn lobe_samples(&self, q: usize, theta_core: f64) -> Vec<(f64, f64, f64)> {
-        let samples = self.brdf.sample_lobe(self.view, q, theta_core);
-        samples
+        self.brdf
+            .sample_lobe(self.view, q, theta_core)
             .into_iter()
             .filter_map(|s| {
-                let lum = self.sky.luminance(self.frame.to_world(s.dir));
-                if lum == 0.0 || s.weight == 0.0 {
-                    return None;
-                }
-                let a = s.dir.x.clamp(-1.0, 1.0).acos();
-                let d = s.dir.z.atan2(s.dir.y).clamp(0.0, PI);
-                Some((a, d, s.weight * lum))
+                let world = self.frame.to_world(s.dir);
+                let (a, d) = SHARED.angles(world)?;
+                let lum = self.sky.luminance(world);
+                (lum != 0.0 && s.weight != 0.0).then_some((a, d, s.weight * lum))
             })
             .collect()
     }
@@ -171,11 +210,11 @@ pub fn quadrature(n: usize, brdf: &Brdf, m_override: Option<usize>) -> Result<Qu
     Ok(Quadrature { m, lobe_q })
 }
 
-/// The `N^2` weights of one (normal, view, sky, BRDF) entry.
+/// The weights of one (normal, view, sky, BRDF part) entry: [`coefficients`]`(N)` values.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Weights {
     pub n: usize,
-    /// Index `(l-1) N + (m-1)`, as [`crate::basis::basis_vector`].
+    /// Index `(l-1)(N+1) + m`, as [`crate::basis::basis_vector`].
     pub values: Vec<f64>,
     pub quadrature: Quadrature,
 }
@@ -193,47 +232,95 @@ fn sin_multiples(x: f64, n: usize, out: &mut [f64]) {
     }
 }
 
-/// The sky side of a weight grid: `L(s) sin^2 a sin d` at the `M x M` midpoints of one normal's
-/// local frame. It depends on the normal, the sky and M but not on the view or the material,
-/// so a weight table computes it once per normal and reuses it for every view and material
-/// ([`compute_on`]); [`compute`] builds it for a single entry.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SkyGrid {
-    pub m: usize,
-    pub frame: LocalFrame,
-    /// `[k * m + j]` for `d_k`, `a_j`.
-    values: Vec<f64>,
-    /// `(sin, cos)` of the midpoints `(j + 1/2) pi / m`.
-    trig: Vec<(f64, f64)>,
-}
-
-impl SkyGrid {
-    pub fn new(frame: LocalFrame, sky: &Sky, m: usize) -> Self {
-        let h = PI / m as f64;
-        let trig: Vec<(f64, f64)> = (0..m).map(|j| ((j as f64 + 0.5) * h).sin_cos()).collect();
-        let mut values = vec![0.0; m * m];
-        for (k, &(sd, cd)) in trig.iter().enumerate() {
-            // World direction = x cos a + (y cos d + z sin d) sin a.
-            let yz = frame.y * cd + frame.z * sd;
-            for (j, &(sa, ca)) in trig.iter().enumerate() {
-                let lum = sky.luminance(frame.x * ca + yz * sa);
-                values[k * m + j] = lum * sa * sa * sd;
-            }
-        }
-        Self {
-            m,
-            frame,
-            values,
-            trig,
-        }
+/// `cos(m x)` for `m = 0..=n` into `out[0..=n]`.
+#[inline]
+fn cos_multiples(x: f64, n: usize, out: &mut [f64]) {
+    let c1 = x.cos();
+    let (mut prev, mut cur) = (c1, 1.0); // cos(-x), cos(0)
+    for o in out.iter_mut().take(n + 1) {
+        *o = cur;
+        let next = 2.0 * c1 * cur - prev;
+        prev = cur;
+        cur = next;
     }
 }
 
-/// Computes one weight entry at degree `n` (grid override `m_override`, see [`quadrature`]).
+/// The `M x M` midpoints of the shared frame: `(sin, cos)` of `(j + 1/2) pi / M` and the
+/// direction `s` of every point (shared-frame components, `[k * m + j]` for `d_k`, `a_j`).
+#[derive(Clone, Debug, PartialEq)]
+struct Midpoints {
+    trig: Vec<(f64, f64)>,
+    dirs: Vec<DVec3>,
+}
+
+impl Midpoints {
+    fn new(m: usize) -> Self {
+        let h = PI / m as f64;
+        let trig: Vec<(f64, f64)> = (0..m).map(|j| ((j as f64 + 0.5) * h).sin_cos()).collect();
+        let mut dirs = Vec::with_capacity(m * m);
+        for &(sd, cd) in &trig {
+            for &(sa, ca) in &trig {
+                dirs.push(DVec3::new(ca, sa * cd, sa * sd));
+            }
+        }
+        Self { trig, dirs }
+    }
+}
+
+/// The sky side of a weight grid: `L(s) sin a` at the `M x M` midpoints of the shared frame.
+/// It depends on the sky and M only, so one grid serves every normal, view and material.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SkyGrid {
+    pub m: usize,
+    points: Midpoints,
+    /// `[k * m + j]` for `d_k`, `a_j`.
+    values: Vec<f64>,
+}
+
+impl SkyGrid {
+    pub fn new(sky: &Sky, m: usize) -> Self {
+        let points = Midpoints::new(m);
+        let values = points
+            .dirs
+            .iter()
+            .enumerate()
+            .map(|(i, &s)| sky.luminance(SHARED.to_world(s)) * points.trig[i % m].0)
+            .collect();
+        Self { m, points, values }
+    }
+}
+
+/// Computes the whole-BRDF weights of one entry at degree `n` (grid override `m_override`,
+/// see [`quadrature`]).
 pub fn compute(integrand: &Integrand<'_>, n: usize, m_override: Option<usize>) -> Result<Weights> {
     let q = quadrature(n, integrand.brdf, m_override)?;
-    let grid = SkyGrid::new(integrand.frame, integrand.sky, q.m);
+    let grid = SkyGrid::new(integrand.sky, q.m);
     compute_on(&grid, integrand, n, q)
+}
+
+/// The three Lambertian weight vectors (east, north, up) of a white Lambertian reflector
+/// (albedo 1) under the sky's luminance at degree `n`: a surface of unit normal `n` (shared
+/// components, [`crate::frame::shared`]) and albedo `rho` reflects
+/// `I = rho Σ_c n_c (w_c · g)`, whatever the normal.
+pub fn lambert_luminance(sky: &Sky, n: usize) -> Result<[Vec<f64>; 3]> {
+    let white = Brdf::lambert(1.0)?;
+    let q = quadrature(n, &white, None)?;
+    let grid = SkyGrid::new(sky, q.m);
+    let local = shared_local(&LocalFrame::new(crate::frame::UP)?);
+    Ok(std::array::from_fn(|c| {
+        let fill = grey_fill(
+            &grid.points,
+            &grid.values,
+            &white,
+            &local,
+            DVec3::Z,
+            Part::Lambert(c),
+            true,
+            1.0,
+        );
+        let [w] = transform(q.m, n, fill, &[]);
+        w
+    }))
 }
 
 /// The degree is in range and a sky grid of size `grid_m` fits the quadrature.
@@ -251,8 +338,8 @@ fn check_degree_and_grid(n: usize, grid_m: usize, q: Quadrature) -> Result<()> {
     Ok(())
 }
 
-/// Computes one weight entry on a precomputed [`SkyGrid`] (of the integrand's normal and sky,
-/// with `grid.m == q.m`).
+/// Computes the whole-BRDF weights of one entry on a precomputed [`SkyGrid`] of the
+/// integrand's sky (with `grid.m == q.m`).
 pub fn compute_on(
     grid: &SkyGrid,
     integrand: &Integrand<'_>,
@@ -261,25 +348,29 @@ pub fn compute_on(
 ) -> Result<Weights> {
     check_degree_and_grid(n, grid.m, q)?;
     let m = q.m;
-    if grid.frame != integrand.frame {
-        return Err(Error::Parameter {
-            name: "sky grid normal (z)",
-            value: grid.frame.z.dot(integrand.frame.z),
-            reason: "the sky grid was built for another normal (value: cosine between them)",
-        });
-    }
     let h = PI / m as f64;
     let full = q.lobe_q.is_none();
     let v = integrand.view;
-    // Lobe core sampled when the grid cannot resolve it; the grid keeps the tail outside it.
     let theta_core = core_angle(integrand.brdf.lobe_width().unwrap_or(PI), h);
     let cos_core = theta_core.cos();
-    let fill = grey_fill(&grid.trig, &grid.values, integrand.brdf, v, full, cos_core);
+    let local = shared_local(&integrand.frame);
+    let fill = grey_fill(
+        &grid.points,
+        &grid.values,
+        integrand.brdf,
+        &local,
+        v,
+        Part::Whole,
+        full,
+        cos_core,
+    );
     let samples: Vec<(f64, f64, [f64; 1])> = match q.lobe_q {
-        Some(qn) => integrand
-            .lobe_samples(qn, theta_core)
-            .into_iter()
-            .map(|(a, d, x)| (a, d, [x]))
+        Some(qn) => lobe_points(integrand.brdf, &integrand.frame, v, qn, theta_core)
+            .filter_map(|(a, d, world, l, w)| {
+                let _ = l;
+                let y = integrand.sky.luminance(world);
+                (y != 0.0).then_some((a, d, [w * y]))
+            })
             .collect(),
         None => Vec::new(),
     };
@@ -291,41 +382,53 @@ pub fn compute_on(
     })
 }
 
-/// The grid rows of a grey BRDF on sky values `values` (`[k * m + j]`, already times
-/// `sin^2 a sin d`): the whole BRDF, or without the lobe core when that is sampled.
+/// The value of part `part` of `brdf` times `n·s` at local light direction `l` (any side of the
+/// tangent plane, continued by the mirror image), view `v`: the whole BRDF, or without the lobe
+/// core when that is sampled (`full` false).
+#[inline]
+fn part_rho_cos(brdf: &Brdf, part: Part, l: DVec3, v: DVec3, full: bool, cos_core: f64) -> f64 {
+    let m = mirror(l);
+    let rho = if full {
+        brdf.eval(m, v)
+    } else {
+        brdf.smooth(m, v) + brdf.lobe_tail(m, v, cos_core)
+    };
+    match part {
+        Part::Whole => rho * l.z,
+        Part::Residual => (rho - brdf.lambertian()) * l.z,
+        Part::Lambert(_) => unreachable!("Lambert parts do not evaluate the BRDF"),
+    }
+}
+
+/// The grid rows of a grey BRDF part on sky values `values` (`[k * m + j]`, already times
+/// `sin a`).
+#[allow(clippy::too_many_arguments)]
 fn grey_fill<'a>(
-    trig: &'a [(f64, f64)],
+    points: &'a Midpoints,
     values: &'a [f64],
     brdf: &'a Brdf,
+    local: &'a LocalFrame,
     v: DVec3,
+    part: Part,
     full: bool,
     cos_core: f64,
 ) -> impl FnMut(usize, &mut [[f64; 1]]) + 'a {
-    let m = trig.len();
-    let lambert = match brdf {
-        Brdf::Lambert { albedo } => Some(albedo / PI),
-        _ => None,
-    };
+    let m = points.trig.len();
+    let rho0 = brdf.lambertian();
     move |k: usize, row: &mut [[f64; 1]]| {
-        let (sd, cd) = trig[k];
         let sky_row = &values[k * m..(k + 1) * m];
-        match lambert {
-            Some(rho) => row
+        let dirs = &points.dirs[k * m..(k + 1) * m];
+        match part {
+            Part::Lambert(c) => row
                 .iter_mut()
-                .zip(sky_row)
-                .for_each(|(r, s)| r[0] = rho * s),
-            None => {
-                for (j, &(sa, ca)) in trig.iter().enumerate() {
-                    row[j][0] = if sky_row[j] == 0.0 {
+                .zip(sky_row.iter().zip(dirs))
+                .for_each(|(r, (y, s))| r[0] = rho0 * s[c] * y),
+            _ => {
+                for ((r, &y), s) in row.iter_mut().zip(sky_row).zip(dirs) {
+                    r[0] = if y == 0.0 {
                         0.0
                     } else {
-                        let l = DVec3::new(ca, sa * cd, sa * sd);
-                        let rho = if full {
-                            brdf.eval(l, v)
-                        } else {
-                            brdf.smooth(l, v) + brdf.lobe_tail(l, v, cos_core)
-                        };
-                        rho * sky_row[j]
+                        part_rho_cos(brdf, part, local.to_local(*s), v, full, cos_core) * y
                     };
                 }
             }
@@ -333,10 +436,10 @@ fn grey_fill<'a>(
     }
 }
 
-/// The sine transform that turns integrand values into weights (module docs), for `C`
-/// channels at once: `fill(k, row)` writes `f_c(a_j, d_k)` into `row[j][c]` on the `M x M`
-/// midpoints, and `samples` holds the lobe-core samples `(a, d, value_c)`. Returns the `N^2`
-/// weights of each channel.
+/// The transform that turns integrand values into weights (module docs), for `C` channels
+/// at once: `fill(k, row)` writes `f_c(a_j, d_k)` into `row[j][c]` on the `M x M` midpoints,
+/// and `samples` holds point samples `(a, d, value_c)` (the lobe core). Returns the
+/// [`coefficients`]`(n)` weights of each channel.
 pub fn transform<const C: usize>(
     m: usize,
     n: usize,
@@ -344,16 +447,25 @@ pub fn transform<const C: usize>(
     samples: &[(f64, f64, [f64; C])],
 ) -> [Vec<f64>; C] {
     let h = PI / m as f64;
-    // Sine tables S[l][j] = sin((l+1) x_j).
-    let mut sines = vec![0.0; n * m]; // [l * m + j]
-    let mut tmp = vec![0.0; n];
+    let w = n + 1;
+    // S[l][j] = sin((l+1) a_j), Cm[mm][k] = cos(mm d_k).
+    let mut sines = vec![0.0; n * m];
+    let mut cosines = vec![0.0; w * m];
+    let mut ts = vec![0.0; n];
+    let mut tc = vec![0.0; w];
     for j in 0..m {
-        sin_multiples((j as f64 + 0.5) * h, n, &mut tmp);
+        let x = (j as f64 + 0.5) * h;
+        sin_multiples(x, n, &mut ts);
+        cos_multiples(x, n, &mut tc);
         for l in 0..n {
-            sines[l * m + j] = tmp[l];
+            sines[l * m + j] = ts[l];
+        }
+        for mm in 0..w {
+            cosines[mm * m + j] = tc[mm];
         }
     }
-    let mut t: [Vec<f64>; C] = std::array::from_fn(|_| vec![0.0; n * m]); // T[l][k] = Σ_j S[l][j] f(a_j, d_k)
+    // T[l][k] = Σ_j S[l][j] f(a_j, d_k)
+    let mut t: [Vec<f64>; C] = std::array::from_fn(|_| vec![0.0; n * m]);
     let mut row = vec![[0.0; C]; m];
     for k in 0..m {
         fill(k, &mut row);
@@ -364,30 +476,48 @@ pub fn transform<const C: usize>(
             }
         }
     }
-    let mut out: [Vec<f64>; C] = std::array::from_fn(|_| vec![0.0; n * n]);
+    // The integrand does not vanish at the horizon (d = 0, pi) and its even continuation has a
+    // kink there, so the plain midpoint rule in d errs by O(h^2): add the Euler–Maclaurin end
+    // term (h^2 / 24)(F'(pi) - F'(0)), F = T_l(d) cos(m d), with T_l' at the ends from the
+    // three nearest rows (quadratic fit), which leaves O(h^4). In a the integrand vanishes at
+    // both ends with a zero slope (f ~ sin a, times sin(l a)), so the midpoint rule is O(h^4)
+    // already.
+    let ends = m >= 3;
+    let mut out: [Vec<f64>; C] = std::array::from_fn(|_| vec![0.0; coefficients(n)]);
     for c in 0..C {
         let values = &mut out[c];
         for l in 0..n {
             let tl = &t[c][l * m..(l + 1) * m];
-            for mm in 0..n {
-                let s = &sines[mm * m..(mm + 1) * m];
-                values[l * n + mm] = tl.iter().zip(s).map(|(a, b)| a * b).sum::<f64>() * h * h;
+            // h T_l'(0) and h T_l'(pi).
+            let (d0, dpi) = if ends {
+                (
+                    -2.0 * tl[0] + 3.0 * tl[1] - tl[2],
+                    2.0 * tl[m - 1] - 3.0 * tl[m - 2] + tl[m - 3],
+                )
+            } else {
+                (0.0, 0.0)
+            };
+            for mm in 0..w {
+                let cs = &cosines[mm * m..(mm + 1) * m];
+                let sign = if mm % 2 == 0 { 1.0 } else { -1.0 };
+                let sum = tl.iter().zip(cs).map(|(a, b)| a * b).sum::<f64>();
+                values[l * w + mm] = (sum + (sign * dpi - d0) / 24.0) * h * h;
             }
         }
     }
     if !samples.is_empty() {
         let mut sa = vec![0.0; n];
-        let mut sd = vec![0.0; n];
+        let mut cd = vec![0.0; w];
         for (a, d, val) in samples {
             sin_multiples(*a, n, &mut sa);
-            sin_multiples(*d, n, &mut sd);
+            cos_multiples(*d, n, &mut cd);
             for c in 0..C {
                 let values = &mut out[c];
                 for l in 0..n {
                     let x = val[c] * sa[l];
-                    let o = &mut values[l * n..(l + 1) * n];
-                    for mm in 0..n {
-                        o[mm] += x * sd[mm];
+                    let o = &mut values[l * w..(l + 1) * w];
+                    for mm in 0..w {
+                        o[mm] += x * cd[mm];
                     }
                 }
             }
@@ -395,8 +525,9 @@ pub fn transform<const C: usize>(
     }
     for values in &mut out {
         for l in 0..n {
-            for mm in 0..n {
-                values[l * n + mm] *= 4.0 / (PI * PI * ((l + 1) * (mm + 1)) as f64);
+            for mm in 0..w {
+                let norm = FRAC_PI_2 * if mm == 0 { PI } else { FRAC_PI_2 };
+                values[l * w + mm] /= norm;
             }
         }
     }
@@ -404,14 +535,13 @@ pub fn transform<const C: usize>(
 }
 
 /// The sky side of a colour weight grid (the colour counterpart of [`SkyGrid`]): at the
-/// `M x M` midpoints of one normal's frame, the sky's linear sRGB — or only its luminance
-/// when the sky is achromatic — and, when a spectral term needs them, its spectral samples,
-/// each times `sin^2 a sin d`.
+/// `M x M` midpoints of the shared frame, the sky's linear sRGB — or only its luminance when
+/// the sky is achromatic — and, when a spectral term needs them, its spectral samples, each
+/// times `sin a`. One grid serves every entry of a relight.
 #[derive(Clone, Debug)]
 pub struct ColourGrid {
     pub m: usize,
-    pub frame: LocalFrame,
-    trig: Vec<(f64, f64)>,
+    points: Midpoints,
     /// `Some`: achromatic sky, luminance per point (`rgb` then empty).
     luminance: Option<Vec<f64>>,
     rgb: Vec<[f64; 3]>,
@@ -420,15 +550,8 @@ pub struct ColourGrid {
 }
 
 impl ColourGrid {
-    pub fn new(
-        frame: LocalFrame,
-        sky: &Sky,
-        sampling: &Sampling,
-        m: usize,
-        spectral: bool,
-    ) -> Self {
-        let h = PI / m as f64;
-        let trig: Vec<(f64, f64)> = (0..m).map(|j| ((j as f64 + 0.5) * h).sin_cos()).collect();
+    pub fn new(sky: &Sky, sampling: &Sampling, m: usize, spectral: bool) -> Self {
+        let points = Midpoints::new(m);
         let achromatic = sky.is_achromatic();
         let kk = sampling.len();
         let mut luminance = achromatic.then(|| vec![0.0; m * m]);
@@ -442,39 +565,39 @@ impl ColourGrid {
         } else {
             Vec::new()
         };
-        for (k, &(sd, cd)) in trig.iter().enumerate() {
-            let yz = frame.y * cd + frame.z * sd;
-            for (j, &(sa, ca)) in trig.iter().enumerate() {
-                let dir = frame.x * ca + yz * sa;
-                let f = sa * sa * sd;
-                let i = k * m + j;
-                let y = match &mut luminance {
-                    Some(lum) => {
-                        let y = sky.luminance(dir);
-                        lum[i] = y * f;
-                        y
-                    }
-                    None => {
-                        let c = sky.rgb(dir, sampling);
-                        rgb[i] = c.map(|x| x * f);
-                        c[0] + c[1] + c[2]
-                    }
-                };
-                if spectral && y != 0.0 {
-                    let out = &mut samples[i * kk..(i + 1) * kk];
-                    sky.samples(dir, sampling, out);
-                    out.iter_mut().for_each(|x| *x *= f);
+        for (i, &s) in points.dirs.iter().enumerate() {
+            let dir = SHARED.to_world(s);
+            let f = points.trig[i % m].0;
+            let y = match &mut luminance {
+                Some(lum) => {
+                    let y = sky.luminance(dir);
+                    lum[i] = y * f;
+                    y
                 }
+                None => {
+                    let c = sky.rgb(dir, sampling);
+                    rgb[i] = c.map(|x| x * f);
+                    c[0] + c[1] + c[2]
+                }
+            };
+            if spectral && y != 0.0 {
+                let out = &mut samples[i * kk..(i + 1) * kk];
+                sky.samples(dir, sampling, out);
+                out.iter_mut().for_each(|x| *x *= f);
             }
         }
         Self {
             m,
-            frame,
-            trig,
+            points,
             luminance,
             rgb,
             samples,
         }
+    }
+
+    /// Whether the grid holds spectral samples.
+    pub fn is_spectral(&self) -> bool {
+        !self.samples.is_empty()
     }
 
     /// Light (times the grid factor) at point `i`: linear sRGB and spectral samples.
@@ -493,13 +616,17 @@ impl ColourGrid {
     }
 }
 
-/// The colour weights of one entry: `N^2` weights per channel, and whether the three channels
-/// are equal (an achromatic sky and a grey term: computed once).
+/// The colour weights of one entry (part `part` of `term`, for the normal of `frame` and the
+/// local view `view`): [`coefficients`]`(n)` weights per channel, and whether the three
+/// channels are equal (an achromatic sky and a grey term: computed once).
+#[allow(clippy::too_many_arguments)]
 pub fn compute_colour(
     grid: &ColourGrid,
     sky: &Sky,
     sampling: &Sampling,
     term: &Resolved,
+    part: Part,
+    frame: &LocalFrame,
     view: DVec3,
     n: usize,
     q: Quadrature,
@@ -512,19 +639,21 @@ pub fn compute_colour(
         ));
     }
     let h = PI / m as f64;
-    let full = q.lobe_q.is_none();
+    let lambert = matches!(part, Part::Lambert(_));
+    let full = q.lobe_q.is_none() || lambert;
     let reference = term.reference();
     let theta_core = core_angle(reference.lobe_width().unwrap_or(PI), h);
     let cos_core = theta_core.cos();
     let kk = sampling.len();
-    let frame = grid.frame;
+    let local = shared_local(frame);
+    let lobe = if lambert { None } else { q.lobe_q };
     if let (Some(lum), Resolved::Grey(brdf)) = (&grid.luminance, term) {
         // Achromatic sky, grey term: one channel serves all three.
-        let fill = grey_fill(&grid.trig, lum, brdf, view, full, cos_core);
-        let samples: Vec<(f64, f64, [f64; 1])> = match q.lobe_q {
-            Some(qn) => lobe_points(brdf, view, qn, theta_core)
-                .filter_map(|(a, d, dir, w)| {
-                    let y = sky.luminance(frame.to_world(dir));
+        let fill = grey_fill(&grid.points, lum, brdf, &local, view, part, full, cos_core);
+        let samples: Vec<(f64, f64, [f64; 1])> = match lobe {
+            Some(qn) => lobe_points(brdf, frame, view, qn, theta_core)
+                .filter_map(|(a, d, world, _, w)| {
+                    let y = sky.luminance(world);
                     (y != 0.0).then_some((a, d, [w * y]))
                 })
                 .collect(),
@@ -534,28 +663,26 @@ pub fn compute_colour(
         return Ok(([w.clone(), w.clone(), w], true));
     }
     let fill = |k: usize, row: &mut [[f64; 3]]| {
-        let (sd, cd) = grid.trig[k];
-        for (j, &(sa, ca)) in grid.trig.iter().enumerate() {
-            let (rgb, samples) = grid.light(k * m + j, kk);
-            row[j] = if rgb == [0.0; 3] {
+        for (j, r) in row.iter_mut().enumerate() {
+            let i = k * m + j;
+            let (rgb, samples) = grid.light(i, kk);
+            let s = grid.points.dirs[i];
+            *r = if rgb == [0.0; 3] {
                 [0.0; 3]
+            } else if let Part::Lambert(c) = part {
+                term.channels(rgb, samples, sampling, |b| b.lambertian() * s[c])
             } else {
-                let l = DVec3::new(ca, sa * cd, sa * sd);
+                let l = local.to_local(s);
                 term.channels(rgb, samples, sampling, |b| {
-                    if full {
-                        b.eval(l, view)
-                    } else {
-                        b.smooth(l, view) + b.lobe_tail(l, view, cos_core)
-                    }
+                    part_rho_cos(b, part, l, view, full, cos_core)
                 })
             };
         }
     };
     let mut buf = vec![0.0; kk];
-    let samples: Vec<(f64, f64, [f64; 3])> = match q.lobe_q {
-        Some(qn) => lobe_points(reference, view, qn, theta_core)
-            .filter_map(|(a, d, dir, w)| {
-                let world = frame.to_world(dir);
+    let samples: Vec<(f64, f64, [f64; 3])> = match lobe {
+        Some(qn) => lobe_points(reference, frame, view, qn, theta_core)
+            .filter_map(|(a, d, world, l, w)| {
                 let rgb = sky.rgb(world, sampling);
                 if rgb == [0.0; 3] {
                     return None;
@@ -563,7 +690,7 @@ pub fn compute_colour(
                 if !term.is_grey() {
                     sky.samples(world, sampling, &mut buf);
                 }
-                Some((a, d, term.lobe_channels(rgb, &buf, sampling, dir, view, w)))
+                Some((a, d, term.lobe_channels(rgb, &buf, sampling, l, view, w)))
             })
             .collect(),
         None => Vec::new(),
@@ -571,20 +698,29 @@ pub fn compute_colour(
     Ok((transform(m, n, fill, &samples), false))
 }
 
-/// The lobe-core samples of `brdf` as `(a, d, local direction, weight)`.
-fn lobe_points(
-    brdf: &Brdf,
+/// The lobe-core samples of `brdf` for the normal of `frame` and local view `view`, each with
+/// its mirror image below the tangent plane (weight negated: the continuation of `rho (n·s)`),
+/// as `(a, d, world direction, local direction of the BRDF, weight)`; samples below the
+/// horizon are dropped (no sky there).
+fn lobe_points<'a>(
+    brdf: &'a Brdf,
+    frame: &'a LocalFrame,
     view: DVec3,
     q: usize,
     theta_core: f64,
-) -> impl Iterator<Item = (f64, f64, DVec3, f64)> {
+) -> impl Iterator<Item = (f64, f64, DVec3, DVec3, f64)> + 'a {
     brdf.sample_lobe(view, q, theta_core)
         .into_iter()
         .filter(|s| s.weight != 0.0)
-        .map(|s| {
-            let a = s.dir.x.clamp(-1.0, 1.0).acos();
-            let d = s.dir.z.atan2(s.dir.y).clamp(0.0, PI);
-            (a, d, s.dir, s.weight)
+        .flat_map(move |s| {
+            let below = DVec3::new(s.dir.x, s.dir.y, -s.dir.z);
+            [(s.dir, s.weight), (below, -s.weight)]
+                .into_iter()
+                .filter_map(move |(l, w)| {
+                    let world = frame.to_world(l);
+                    let (a, d) = SHARED.angles(world)?;
+                    Some((a, d, world, mirror(l), w))
+                })
         })
 }
 
@@ -638,19 +774,20 @@ mod tests {
             1.0,
         )
         .unwrap();
-        let frame = LocalFrame::new(DVec3::new(0.2, 0.1, 1.0)).unwrap();
         let brdf = Brdf::Gltf(GltfPbr::new(0.5, 0.0, 0.4).unwrap());
         let q = quadrature(12, &brdf, None).unwrap();
-        let grid = SkyGrid::new(frame, &sky, q.m);
-        for view in [DVec3::Z, DVec3::new(1.0, 0.5, 0.4)] {
-            let it = Integrand::new(frame, view, &sky, &brdf);
-            assert_eq!(
-                compute_on(&grid, &it, 12, q).unwrap(),
-                compute(&it, 12, None).unwrap()
-            );
+        let grid = SkyGrid::new(&sky, q.m);
+        for normal in [DVec3::new(0.2, 0.1, 1.0), DVec3::new(-0.3, -0.9, 0.1)] {
+            let frame = LocalFrame::new(normal).unwrap();
+            for view in [frame.z, DVec3::new(1.0, 0.5, 0.4)] {
+                let it = Integrand::new(frame, view, &sky, &brdf);
+                assert_eq!(
+                    compute_on(&grid, &it, 12, q).unwrap(),
+                    compute(&it, 12, None).unwrap()
+                );
+            }
         }
-        let tilted = LocalFrame::new(DVec3::new(0.2, 0.1, 0.9)).unwrap();
-        assert!(compute_on(&grid, &Integrand::new(tilted, DVec3::Z, &sky, &brdf), 12, q).is_err());
+        let frame = LocalFrame::new(DVec3::Y).unwrap();
         let other = Quadrature { m: q.m + 2, ..q };
         assert!(
             compute_on(
@@ -661,6 +798,62 @@ mod tests {
             )
             .is_err()
         );
+    }
+
+    /// The parts add up to the whole: `Σ_c n_c Lambert(c) + Residual = Whole`, for a lobe the
+    /// grid resolves and one it samples, on a roof, a wall and a surface facing down.
+    #[test]
+    fn lambert_parts_and_residual_add_up_to_the_whole() {
+        use crate::sky::{SkyModel, Sun};
+        use crate::spectrum::Sampling;
+        let sky = Sky::new(
+            SkyModel::Cie(12),
+            Sun::from_degrees(35.0, 150.0).unwrap(),
+            1.0,
+        )
+        .unwrap();
+        let sampling = crate::pipeline::relight::default_sampling();
+        let sampling: &Sampling = &sampling;
+        for brdf in [
+            Brdf::Gltf(GltfPbr::new(0.7, 0.0, 0.6).unwrap()),
+            Brdf::Gltf(GltfPbr::new(0.7, 0.5, 0.05).unwrap()),
+            Brdf::lambert(0.4).unwrap(),
+        ] {
+            let term = Resolved::Grey(brdf.clone());
+            let n = 10;
+            let q = quadrature(n, &brdf, None).unwrap();
+            let grid = ColourGrid::new(&sky, sampling, q.m, false);
+            for normal in [
+                DVec3::Y,
+                DVec3::new(0.3, 0.2, 1.0),
+                DVec3::new(0.2, -1.0, 0.4),
+            ] {
+                let frame = LocalFrame::new(normal).unwrap();
+                let view = frame.to_local(DVec3::new(0.4, 0.6, 0.7).normalize());
+                let get = |part| {
+                    compute_colour(&grid, &sky, sampling, &term, part, &frame, view, n, q)
+                        .unwrap()
+                        .0[0]
+                        .clone()
+                };
+                let whole = get(Part::Whole);
+                let residual = get(Part::Residual);
+                let ns = crate::frame::shared(frame.z);
+                let lam: Vec<Vec<f64>> = (0..3).map(|c| get(Part::Lambert(c))).collect();
+                let scale = whole.iter().map(|x| x.abs()).fold(0.0, f64::max);
+                for i in 0..whole.len() {
+                    let sum = residual[i] + (0..3).map(|c| ns[c] * lam[c][i]).sum::<f64>();
+                    assert!(
+                        (sum - whole[i]).abs() <= 1e-9 * scale,
+                        "{brdf:?} n {normal}: coefficient {i}: {sum} vs {}",
+                        whole[i]
+                    );
+                }
+                if matches!(brdf, Brdf::Lambert { .. }) {
+                    assert!(residual.iter().all(|x| x.abs() <= 1e-12 * scale));
+                }
+            }
+        }
     }
 
     #[test]

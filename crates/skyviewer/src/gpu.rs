@@ -3,8 +3,8 @@
 //!
 //! Everything that depends only on the view lives on the GPU once: the basis vectors (the
 //! codebook's codewords, or the raw vectors), each surface pixel's [`PixelRecord`] and the
-//! image's pixel-to-surface map. A slider move uploads only the weight table (entries x n^2
-//! floats: a few kB for a diffuse scene) and the direct light (three floats a pixel: the sun
+//! image's pixel-to-surface map. A slider move uploads only the weight table (entries x 3 x
+//! n (n + 1) floats: three entries per Lambertian term, a few kB, whatever the normals) and the direct light (three floats a pixel: the sun
 //! per BRDF term behind the CPU's shadow rays, and the sky where it shows).
 //!
 //! Storage buffers, not textures, hold the codebook and the indices: a 10,000-codeword N = 10
@@ -349,7 +349,7 @@ impl GpuView {
                 g.surfaces.len()
             );
         }
-        let vector_count = (vectors.len() / (ns * ns) as usize) as u32;
+        let vector_count = (vectors.len() / skycore::basis::coefficients(ns as usize)) as u32;
         check_recipe(recipe, vector_count)?;
         let records: Vec<GpuPixel> = records.iter().map(GpuPixel::from).collect();
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);

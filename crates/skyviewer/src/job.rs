@@ -74,7 +74,7 @@ pub fn cache_name(scene: &Scene, camera: &Camera, stage: &Stage) -> String {
     }
     // The settings behind the stage that are not in it.
     h.u64(vq::SCALE_POWER.to_bits() as u64);
-    h.u64(2); // layout version of this key (2: exact lines, adaptive bands, skyb version 3)
+    h.u64(3); // layout version of this key (3: shared frame, skyb version 4)
     format!("{:016x}.skyb", h.finish())
 }
 

@@ -83,6 +83,12 @@ impl GltfPbr {
         diffuse + f * self.vis(l.z, v.z) * d
     }
 
+    /// The diffuse part at `v·h = 1` (Schlick's minimum, `F = 0.04`): the constant under
+    /// [`super::Brdf::lambertian`].
+    pub(super) fn lambertian(&self) -> f64 {
+        (1.0 - self.metallic) * (1.0 - DIELECTRIC_F0) * self.base * FRAC_1_PI
+    }
+
     pub(super) fn smooth(&self, l: DVec3, v: DVec3) -> f64 {
         if self.metallic >= 1.0 {
             return 0.0;

@@ -5,7 +5,7 @@
 //! ```text
 //! offset  size  field
 //! 0       8     magic "SKYB\r\n\x1a\n" (catches text-mode and truncating transfers)
-//! 8       4     version (u32) = 3
+//! 8       4     version (u32) = 4 (4: shared-frame basis, METHOD.md section 9)
 //! 12      4     header length H (u32)
 //! 16      H     header: scene hash u64, camera hash u64, north (deg) f64,
 //!               normal snapping tolerance (deg, 0 = none) f64, ray offset f32,
@@ -22,8 +22,8 @@
 //! 20+H    ...   payload, each part present when its flag is set:
 //!               G-buffer: pixel index (width x height u32, u32::MAX = sky) and S surfaces
 //!               (position 3 f32, normal 3 f32, material u32, base colour 3 f32);
-//!               raw basis: S x N^2 f32;
-//!               codebook: K x N^2 f16 (IEEE half: 11 significant bits, ample for basis
+//!               raw basis: S x N (N + 1) f32;
+//!               codebook: K x N (N + 1) f16 (IEEE half: 11 significant bits, ample for basis
 //!               values of a few units), then S indices (u16 when K <= 65,536, else u32),
 //!               then, with flag 8, S gains f16
 //! end-4   4     CRC-32 of the payload
@@ -53,7 +53,7 @@ use crate::{Error, MAX_DEGREE, Result};
 /// File magic.
 pub const MAGIC: [u8; 8] = *b"SKYB\r\n\x1a\n";
 /// Format version written and read.
-pub const VERSION: u32 = 3;
+pub const VERSION: u32 = 4;
 
 /// A basis with its view and provenance.
 #[derive(Clone, Debug, PartialEq)]
@@ -269,6 +269,11 @@ impl BasisFile {
         }
         let mut r = Reader { b: bytes, at: 8 };
         let version = r.u32()?;
+        if version < VERSION {
+            return Err(format!(
+                "format version {version} is not supported (this build reads version {VERSION}): it holds a basis in the older per-normal local frame, which this build no longer relights; run precompute again"
+            ));
+        }
         if version != VERSION {
             return Err(format!(
                 "format version {version} is not supported (this build reads version {VERSION})"
@@ -341,7 +346,7 @@ impl BasisFile {
         if has_cb && (k == 0 || k > count.max(1)) {
             return Err(format!("codebook size {k} for {count} surfaces"));
         }
-        let dim = (degree * degree) as u64;
+        let dim = crate::basis::coefficients(degree) as u64;
         let mut payload = 0u64;
         if has_g {
             payload += (width * height) as u64 * 4 + count as u64 * 40;

@@ -1,11 +1,11 @@
 //! Basis precompute: band-source visibility at every visible surface point (exact band lines by
 //! plane slicing with occlusion culling, [`crate::scene::fan`], in bands that split where
 //! visibility changes, [`crate::visibility::adaptive_lines`]; or, for comparison, lines marched
-//! with BVH rays), then its basis vector (METHOD.md sections 2–3).
+//! with BVH rays), then its basis vector (METHOD.md sections 3 and 9).
 //!
-//! Only what the scene requires is traced: lines below the horizon (where the sky is dark) get
-//! no ray — half the bands of a wall, none of a roof's ([`crate::visibility`] says what they
-//! hold instead).
+//! Only what the scene requires is traced: the lines of the shared frame cover the sky and
+//! nothing else, and the part of each line behind the surface's tangent plane is blocked before
+//! the traversal starts.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 
@@ -13,8 +13,8 @@ use glam::{DVec3, Vec3, Vec3A};
 use rayon::prelude::*;
 
 use super::gbuffer::GBuffer;
-use crate::basis::{BandLayout, Visibility, basis_vector};
-use crate::frame::LocalFrame;
+use crate::basis::{BandLayout, Visibility, basis_vector, coefficients, tangent_section};
+use crate::frame::{SHARED, shared};
 use crate::scene::Tracer;
 use crate::visibility::{
     Adaptive, LineFn, MarchParams, adaptive_lines, band_sections, from_lines, interpolated_lines,
@@ -24,7 +24,7 @@ use crate::{Error, MAX_DEGREE, Result};
 /// Precompute settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PrecomputeParams {
-    /// Fourier degree N (N^2 basis luminances per pixel).
+    /// Fourier degree N (N (N + 1) basis luminances per pixel).
     pub degree: usize,
     /// Number of bands.
     pub bands: usize,
@@ -83,9 +83,9 @@ impl PrecomputeParams {
         let bytes = basis_bytes(surfaces, self.degree);
         if bytes > self.max_bytes {
             return Err(Error::Input(format!(
-                "the basis needs {:.2} GiB ({surfaces} surface pixels x N^2 = {} coefficients x 4 bytes), above the limit of {:.2} GiB: lower the degree or the image size",
+                "the basis needs {:.2} GiB ({surfaces} surface pixels x N (N + 1) = {} coefficients x 4 bytes), above the limit of {:.2} GiB: lower the degree or the image size",
                 bytes as f64 / (1u64 << 30) as f64,
-                self.degree * self.degree,
+                coefficients(self.degree),
                 self.max_bytes as f64 / (1u64 << 30) as f64
             )));
         }
@@ -95,7 +95,7 @@ impl PrecomputeParams {
 
 /// Bytes of an f32 basis of `surfaces` pixels at degree `n`.
 pub fn basis_bytes(surfaces: usize, n: usize) -> u64 {
-    surfaces as u64 * (n * n) as u64 * 4
+    surfaces as u64 * coefficients(n) as u64 * 4
 }
 
 /// The basis of every surface pixel of a G-buffer.
@@ -106,7 +106,7 @@ pub struct BasisImage {
     pub visibility: VisibilityParams,
     /// Number of surface pixels.
     pub count: usize,
-    /// `surfaces x N^2`, f32, index `(l-1) N + (m-1)` per surface; empty when only the
+    /// `surfaces x N (N + 1)`, f32, index `(l-1)(N+1) + m` per surface; empty when only the
     /// codebook is kept.
     pub data: Vec<f32>,
     /// The vector-quantized basis ([`crate::vq`]), if made.
@@ -130,7 +130,7 @@ impl BasisImage {
         }
     }
 
-    /// The vectors a relight indexes ([`super::relight::PixelRecord::vector`]), `N^2` each:
+    /// The vectors a relight indexes ([`super::relight::PixelRecord::vector`]), `N (N + 1)` each:
     /// the codewords of a codebook-only basis, else the raw vectors.
     pub fn relight_vectors(&self) -> &[f32] {
         match &self.codebook {
@@ -157,7 +157,7 @@ impl BasisImage {
         let scale = crate::vq::luminance_scale(self.degree, power);
         let (mut cb, report) = crate::vq::lbg_scaled(
             &self.data,
-            self.degree * self.degree,
+            coefficients(self.degree),
             &scale,
             crate::vq::LbgParams::new(k),
             gain_shape,
@@ -170,7 +170,7 @@ impl BasisImage {
     /// The raw basis vector of surface `i` when kept, else its codeword (without its gain:
     /// see [`BasisImage::vector_gain`]).
     pub fn vector(&self, i: usize) -> &[f32] {
-        let k = self.degree * self.degree;
+        let k = coefficients(self.degree);
         if self.data.is_empty() {
             self.codebook
                 .as_ref()
@@ -359,8 +359,8 @@ impl Default for VisibilityParams {
     }
 }
 
-/// Band visibility at a point, from `pos + offset n` (`n` unit). Returns the visibility and
-/// the work: rays traced, or triangles sliced.
+/// Band visibility at a point, from `pos + offset n` (`n` unit), in the shared frame with the
+/// tangent-plane cut. Returns the visibility and the work: rays traced, or BVH nodes visited.
 pub fn point_visibility(
     tracer: &Tracer,
     pos: Vec3,
@@ -369,16 +369,27 @@ pub fn point_visibility(
     layout: &BandLayout,
     params: VisibilityParams,
 ) -> Result<(Visibility, u64)> {
-    let frame = LocalFrame::new(normal.as_dvec3())?;
+    let n = normal.as_dvec3();
+    if !(n.is_finite() && n.length() > 1e-12) {
+        return Err(Error::Parameter {
+            name: "normal length",
+            value: n.length(),
+            reason: "a normal must be finite and non-zero",
+        });
+    }
+    let n_shared = shared(n.normalize());
     let origin = Vec3A::from(pos + normal * offset);
     let visible = |dir: DVec3| tracer.sees_sky(origin, Vec3A::from(dir.as_vec3()));
-    let x = Vec3A::from(frame.x.as_vec3());
-    let mut rays = |d: f64| band_sections(&frame, d, params.march, &visible);
-    // Occluders found by one line are tried first on the next (they hide most of it).
+    let x = Vec3A::from(SHARED.x.as_vec3());
+    let mut rays = |d: f64| band_sections(d, params.march, &visible);
+    // Occluders found by one line are tried first on the next (they hide most of it), and the
+    // part of each line behind the surface is blocked before the traversal.
     let mut hint = Vec::new();
     let mut planes = |d: f64| {
-        let u = frame.y * d.cos() + frame.z * d.sin();
-        let (s, w) = tracer.slice_sections_hinted(origin, x, Vec3A::from(u.as_vec3()), &mut hint);
+        let u = SHARED.y * d.cos() + SHARED.z * d.sin();
+        let keep = tangent_section(n_shared, d);
+        let (s, w) =
+            tracer.slice_sections_hinted(origin, x, Vec3A::from(u.as_vec3()), keep, &mut hint);
         (s, w.nodes as usize)
     };
     let line: &mut LineFn<'_> = match params.lines {
@@ -386,9 +397,9 @@ pub fn point_visibility(
         LineMethod::Planes => &mut planes,
     };
     let (vis, calls) = match params.sampling {
-        Sampling::Centre => from_lines(&frame, layout, line),
-        Sampling::Interpolated(s) => interpolated_lines(&frame, layout, s, line),
-        Sampling::Adaptive(a) => adaptive_lines(&frame, layout, a, line),
+        Sampling::Centre => from_lines(n, layout, line),
+        Sampling::Interpolated(s) => interpolated_lines(n, layout, s, line),
+        Sampling::Adaptive(a) => adaptive_lines(n, layout, a, line),
     };
     Ok((vis, calls as u64))
 }
@@ -424,7 +435,7 @@ pub fn precompute_cancellable(
     }
     let layout = BandLayout::uniform(params.bands)?;
     let n = params.degree;
-    let k = n * n;
+    let k = coefficients(n);
     let rays = AtomicU64::new(0);
     let done = AtomicUsize::new(0);
     let total = gbuffer.surfaces.len();

@@ -1,20 +1,25 @@
-//! Relighting a precomputed view: sky light as `Σ w · B` per pixel through a lazily filled
-//! weight table, plus direct sun with one shadow ray per pixel (METHOD.md sections 4 and 7).
+//! Relighting a precomputed view: sky light as `Σ w · g` per pixel through a lazily filled
+//! weight table, plus direct sun with one shadow ray per pixel (METHOD.md sections 7 and 9).
 //!
 //! ## The weight table
 //!
-//! Weights depend on the normal, the view direction (for glossy terms), the sky and the BRDF
-//! term ([`super::shading`]), not on the pixel. A [`Relighter`] is built once per view: it
-//! finds the distinct normals (planar architecture has a handful), and for every pixel the
-//! table cells its view falls in. Keys are `(normal, term, view cell)`; the view grid lives in
-//! the normal's local frame, regular in `(theta_v, phi_v)` with the term's step
-//! ([`super::shading::Shading::view_step`]), and a pixel interpolates its four corner entries
-//! bilinearly. View-independent terms (Lambert) have one entry per normal. Only the cells the
-//! image uses exist; [`Relighter::relight`] fills them for the current sky, sharing the sky
-//! grid of each normal between its entries, then does the per-pixel dot products.
+//! Weights live in the shared frame ([`crate::weights`]), so they do not depend on the pixel,
+//! and for the constant part of a BRDF not on the normal either. Every term
+//! ([`super::shading`]) is split in two:
+//!
+//! * its **Lambertian part** ([`Part::Lambert`]): three entries per term for the whole view
+//!   (east, north, up), and a pixel takes `Σ_c n_c (w_c · g)` with its own normal;
+//! * its **residual** ([`Part::Residual`]: the specular lobe, the view dependence of the glTF
+//!   diffuse part), which depends on the normal and the view: pixels are grouped by their
+//!   normal and view, rounded to a cubic lattice of step [`Shading::view_step`] (half the
+//!   lobe's width, 0.5 to 5 degrees) in both, and each group gets one exact entry at its
+//!   members' mean normal and view. Nothing is interpolated across angles.
+//!
+//! Only the entries the image uses exist; [`Relighter::relight`] fills them for the current sky
+//! on one shared sky grid per grid size, then does the per-pixel dot products.
 
-use std::collections::HashMap;
-use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use std::collections::{HashMap, HashSet};
+use std::f64::consts::{FRAC_PI_2, PI};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -24,17 +29,29 @@ use rayon::prelude::*;
 use super::gbuffer::{GBuffer, SKY, Surface};
 use super::precompute::BasisImage;
 use super::shading::{Resolved, Shading, Term};
-use crate::frame::LocalFrame;
+use crate::basis::coefficients;
+use crate::brdf::Brdf;
+use crate::frame::{LocalFrame, shared};
 use crate::scene::Tracer;
 use crate::sky::Sky;
 use crate::spectrum::Sampling;
 use crate::sun::SunLight;
-use crate::weights::{ColourGrid, compute_colour, quadrature};
+use crate::weights::{ColourGrid, Part, compute_colour, quadrature};
 use crate::{Error, Result};
 
-/// Largest view polar angle a table corner uses (radians): grazing views are clamped here,
+/// Largest view polar angle a residual entry uses (radians): grazing views are clamped here,
 /// where Cook–Torrance's `1 / (n·v)` stays finite.
 const MAX_VIEW_THETA: f64 = 89.5 * PI / 180.0;
+
+/// A local view direction with its polar angle clamped to [`MAX_VIEW_THETA`].
+fn clamp_view(v: DVec3) -> DVec3 {
+    let (sin_max, cos_max) = MAX_VIEW_THETA.sin_cos();
+    if v.z >= cos_max {
+        return v;
+    }
+    let xy = glam::DVec2::new(v.x, v.y).normalize_or(glam::DVec2::X) * sin_max;
+    DVec3::new(xy.x, xy.y, cos_max)
+}
 
 /// What lights the scene for one image.
 #[derive(Clone, Debug)]
@@ -99,9 +116,11 @@ pub struct Timings {
 
 #[derive(Clone, Copy, Debug)]
 struct Entry {
-    frame: u32,
     term: u32,
-    /// View direction of the entry, local frame.
+    part: Part,
+    /// Unit normal and view direction (towards the eye) of a residual entry, world frame: the
+    /// mean of its group's pixels. Unused for Lambertian parts.
+    normal: DVec3,
     view: DVec3,
 }
 
@@ -113,9 +132,9 @@ struct Corner {
 
 #[derive(Clone, Copy, Debug)]
 struct PixelSetup {
-    frame: u32,
     material: u32,
-    /// Corners per term of the material (first `count` used).
+    /// Corners per term of the material (first `count` used): the Lambertian part's three
+    /// components and the residual's entry.
     corners: [[Corner; 4]; 3],
     count: [u8; 3],
     coefs: [[f32; 3]; 3],
@@ -131,7 +150,8 @@ pub struct Relighter<'a> {
     terms: Vec<Term>,
     /// Term ids per scene material.
     material_terms: Vec<Vec<u32>>,
-    frames: Vec<LocalFrame>,
+    /// Distinct normals of the view (reported, not used by the table).
+    normals: usize,
     entries: Vec<Entry>,
     pixels: Vec<PixelSetup>,
     /// Distinct (codeword, entry) pairs, when relighting from a codebook that way.
@@ -170,7 +190,7 @@ impl<'a> Relighter<'a> {
         Self::with_view_step(gbuffer, basis, tracer, offset, shadings, 1.0)
     }
 
-    /// [`Relighter::new`] with the view grid of glossy terms `scale` times as coarse as
+    /// [`Relighter::new`] with the grouping lattice of glossy terms `scale` times as coarse as
     /// [`Shading::view_step`] (the trade-off benchmark's weight-table resolution; 0.1..10).
     pub fn with_view_step(
         gbuffer: &'a GBuffer,
@@ -193,7 +213,10 @@ impl<'a> Relighter<'a> {
             )));
         }
         let mut terms: Vec<Term> = Vec::new();
+        // Per term: the grouping step of its residual (None: no residual) and whether it has a
+        // Lambertian part.
         let mut steps: Vec<Option<f64>> = Vec::new();
+        let mut lambertian: Vec<bool> = Vec::new();
         let mut material_terms = Vec::with_capacity(shadings.len());
         for s in shadings {
             let mut ids = Vec::new();
@@ -202,8 +225,10 @@ impl<'a> Relighter<'a> {
                 let id = match terms.iter().position(|x| *x == t) {
                     Some(i) => i,
                     None => {
-                        let view = t.reference()?.depends_on_view();
-                        steps.push(step.filter(|_| view));
+                        let reference = t.reference()?;
+                        steps.push(step.filter(|_| reference.depends_on_view()));
+                        lambertian
+                            .push(reference.lambertian() > 0.0 || !matches!(t, Term::Grey(_)));
                         terms.push(t);
                         terms.len() - 1
                     }
@@ -213,10 +238,12 @@ impl<'a> Relighter<'a> {
             material_terms.push(ids);
         }
 
-        let mut frames = Vec::new();
-        let mut frame_ids: HashMap<[i64; 6], u32> = HashMap::new();
-        let mut entries = Vec::new();
-        let mut entry_ids: HashMap<(u32, u32, u32, u32), u32> = HashMap::new();
+        let mut normal_keys: HashSet<[i64; 3]> = HashSet::new();
+        let mut entries: Vec<Entry> = Vec::new();
+        let mut lambert_ids: HashMap<(u32, usize), u32> = HashMap::new();
+        let mut residual_ids: HashMap<(u32, [i64; 6]), u32> = HashMap::new();
+        // Sums of the members' normals and views per residual entry.
+        let mut sums: Vec<(DVec3, DVec3)> = Vec::new();
         let mut pixels = Vec::with_capacity(gbuffer.surfaces.len());
         for s in &gbuffer.surfaces {
             let m = s.material as usize;
@@ -226,82 +253,64 @@ impl<'a> Relighter<'a> {
                     shadings.len()
                 )));
             };
-            let own = LocalFrame::new(s.normal.as_dvec3())?;
-            // Normals of one planar face agree to f32 rounding: the first frame seen serves all.
-            let key = own.key();
-            let f = match frame_ids.get(&key) {
-                Some(&f) => f,
-                None => {
-                    frames.push(own);
-                    frame_ids.insert(key, frames.len() as u32 - 1);
-                    frames.len() as u32 - 1
-                }
-            };
-            let frame = frames[f as usize];
-            let v = frame.to_local(gbuffer.view(s));
+            let normal = LocalFrame::new(s.normal.as_dvec3())?.z;
+            normal_keys.insert((normal * 1e5).round().to_array().map(|x| x as i64));
+            let ns = shared(normal);
+            let view = gbuffer.view(s).normalize_or(normal);
             let mut px = PixelSetup {
-                frame: f,
                 material: s.material,
                 corners: [[Corner::default(); 4]; 3],
                 count: [0; 3],
                 coefs: shadings[m].coefs(s.base),
             };
             for (k, &t) in tids.iter().enumerate() {
-                let mut add = |it: u32, ip: u32, view: DVec3| -> u32 {
-                    *entry_ids.entry((f, t, it, ip)).or_insert_with(|| {
-                        entries.push(Entry {
-                            frame: f,
-                            term: t,
-                            view,
+                let mut c = 0;
+                if lambertian[t as usize] {
+                    for comp in 0..3 {
+                        let entry = *lambert_ids.entry((t, comp)).or_insert_with(|| {
+                            entries.push(Entry {
+                                term: t,
+                                part: Part::Lambert(comp),
+                                normal: DVec3::Y,
+                                view: DVec3::Y,
+                            });
+                            sums.push((DVec3::ZERO, DVec3::ZERO));
+                            entries.len() as u32 - 1
                         });
-                        entries.len() as u32 - 1
-                    })
-                };
-                match steps[t as usize] {
-                    None => {
-                        px.corners[k][0] = Corner {
-                            entry: add(0, 0, DVec3::Z),
-                            weight: 1.0,
+                        px.corners[k][c] = Corner {
+                            entry,
+                            weight: ns[comp] as f32,
                         };
-                        px.count[k] = 1;
-                    }
-                    Some(step) => {
-                        let nt = (FRAC_PI_2 / step).ceil().max(1.0) as u32;
-                        let np = (TAU / step).ceil().max(3.0) as u32;
-                        let (dt, dp) = (FRAC_PI_2 / nt as f64, TAU / np as f64);
-                        let theta = v.z.clamp(-1.0, 1.0).acos().min(FRAC_PI_2);
-                        let phi = v.y.atan2(v.x).rem_euclid(TAU);
-                        let ti = ((theta / dt).floor() as u32).min(nt - 1);
-                        let pi = ((phi / dp).floor() as u32).min(np - 1);
-                        let ft = (theta / dt - ti as f64).clamp(0.0, 1.0);
-                        let fp = (phi / dp - pi as f64).clamp(0.0, 1.0);
-                        let dir = |it: u32, ip: u32| {
-                            let th = (it as f64 * dt).min(MAX_VIEW_THETA);
-                            let ph = ip as f64 * dp;
-                            DVec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos())
-                        };
-                        let mut c = [Corner::default(); 4];
-                        for (j, (a, b, w)) in [
-                            (0, 0, (1.0 - ft) * (1.0 - fp)),
-                            (1, 0, ft * (1.0 - fp)),
-                            (0, 1, (1.0 - ft) * fp),
-                            (1, 1, ft * fp),
-                        ]
-                        .into_iter()
-                        .enumerate()
-                        {
-                            let (it, ip) = (ti + a, (pi + b) % np);
-                            c[j] = Corner {
-                                entry: add(it, ip, dir(it, ip)),
-                                weight: w as f32,
-                            };
-                        }
-                        px.corners[k] = c;
-                        px.count[k] = 4;
+                        c += 1;
                     }
                 }
+                if let Some(step) = steps[t as usize] {
+                    let (cn, cv) = ((normal / step).round(), (view / step).round());
+                    let key = [cn.x, cn.y, cn.z, cv.x, cv.y, cv.z].map(|x| x as i64);
+                    let entry = *residual_ids.entry((t, key)).or_insert_with(|| {
+                        entries.push(Entry {
+                            term: t,
+                            part: Part::Residual,
+                            normal,
+                            view,
+                        });
+                        sums.push((DVec3::ZERO, DVec3::ZERO));
+                        entries.len() as u32 - 1
+                    });
+                    sums[entry as usize].0 += normal;
+                    sums[entry as usize].1 += view;
+                    px.corners[k][c] = Corner { entry, weight: 1.0 };
+                    c += 1;
+                }
+                px.count[k] = c as u8;
             }
             pixels.push(px);
+        }
+        for (e, (sn, sv)) in entries.iter_mut().zip(&sums) {
+            if e.part == Part::Residual {
+                e.normal = sn.normalize_or(e.normal);
+                e.view = sv.normalize_or(e.view);
+            }
         }
         let mut relighter = Self {
             gbuffer,
@@ -310,7 +319,7 @@ impl<'a> Relighter<'a> {
             offset,
             terms,
             material_terms,
-            frames,
+            normals: normal_keys.len(),
             entries,
             pixels,
             pairs: None,
@@ -395,9 +404,9 @@ impl<'a> Relighter<'a> {
         }
     }
 
-    /// Distinct normals of the view.
+    /// Distinct normals of the view (to 1e-5).
     pub fn normals(&self) -> usize {
-        self.frames.len()
+        self.normals
     }
 
     /// Weight-table entries the view uses.
@@ -450,43 +459,41 @@ impl<'a> Relighter<'a> {
             .iter()
             .map(|t| t.resolve(sampling))
             .collect::<Result<_>>()?;
+        // Lambertian parts need no lobe resolution: the plain rule for the degree.
+        let lambert_quad = quadrature(n, &Brdf::lambert(1.0)?, self.grid)?;
         let quads: Vec<_> = resolved
             .iter()
             .map(|t| quadrature(n, t.reference(), self.grid))
             .collect::<Result<_>>()?;
-
-        // Entries grouped by (normal, M): one sky grid per group, built and dropped in turn.
-        let mut order: Vec<u32> = (0..self.entries.len() as u32).collect();
-        let key = |e: u32| {
-            let e = &self.entries[e as usize];
-            (e.frame, quads[e.term as usize].m)
+        let quad = |e: &Entry| match e.part {
+            Part::Lambert(_) => lambert_quad,
+            _ => quads[e.term as usize],
         };
-        order.sort_by_key(|&e| key(e));
-        let groups: Vec<&[u32]> = order.chunk_by(|&a, &b| key(a) == key(b)).collect();
-        let nn = n * n;
-        type Computed = (u32, [Vec<f64>; 3], bool);
-        let per_group: Vec<Vec<Computed>> = groups
+        // One shared sky grid per grid size M.
+        let mut sizes: Vec<usize> = self.entries.iter().map(|e| quad(e).m).collect();
+        sizes.sort_unstable();
+        sizes.dedup();
+        let spectral = resolved.iter().any(|t| !t.is_grey());
+        let grids: Vec<ColourGrid> = sizes
             .par_iter()
-            .map(|ids| {
-                let (f, m) = key(ids[0]);
-                let spectral = ids
-                    .iter()
-                    .any(|&e| !resolved[self.entries[e as usize].term as usize].is_grey());
-                let grid = ColourGrid::new(self.frames[f as usize], sky, sampling, m, spectral);
-                ids.par_iter()
-                    .map(|&e| {
-                        let entry = &self.entries[e as usize];
-                        let t = entry.term as usize;
-                        compute_colour(&grid, sky, sampling, &resolved[t], entry.view, n, quads[t])
-                            .map(|(w, mono)| (e, w, mono))
-                    })
-                    .collect::<Result<Vec<_>>>()
+            .map(|&m| ColourGrid::new(sky, sampling, m, spectral))
+            .collect();
+        let nn = coefficients(n);
+        let computed: Vec<([Vec<f64>; 3], bool)> = self
+            .entries
+            .par_iter()
+            .map(|e| {
+                let q = quad(e);
+                let grid = &grids[sizes.binary_search(&q.m).expect("a grid per size")];
+                let frame = LocalFrame::new(e.normal)?;
+                let view = clamp_view(frame.to_local(e.view));
+                let t = &resolved[e.term as usize];
+                compute_colour(grid, sky, sampling, t, e.part, &frame, view, n, q)
             })
             .collect::<Result<_>>()?;
         let mut values = vec![0f32; self.entries.len() * 3 * nn];
         let mut mono = vec![false; self.entries.len()];
-        for (e, w, is_mono) in per_group.into_iter().flatten() {
-            let e = e as usize;
+        for (e, (w, is_mono)) in computed.into_iter().enumerate() {
             mono[e] = is_mono;
             for (c, wc) in w.iter().enumerate() {
                 let out = &mut values[(e * 3 + c) * nn..(e * 3 + c + 1) * nn];
@@ -533,7 +540,10 @@ impl<'a> Relighter<'a> {
                     let si = si as usize;
                     let px = &self.pixels[si];
                     let surf = &g.surfaces[si];
-                    let frame = &self.frames[px.frame as usize];
+                    let Ok(frame) = LocalFrame::new(surf.normal.as_dvec3()) else {
+                        continue;
+                    };
+                    let frame = &frame;
                     let tids = &self.material_terms[px.material as usize];
                     let terms = tids.iter().map(|&t| &resolved[t as usize]);
                     let e = sun_terms(
@@ -559,7 +569,7 @@ impl<'a> Relighter<'a> {
         let (n, ns) = (table.degree, self.basis.degree);
         if n == 0
             || n > ns
-            || table.values.len() != self.entries.len() * 3 * n * n
+            || table.values.len() != self.entries.len() * 3 * coefficients(n)
             || table.mono.len() != self.entries.len()
         {
             return Err(Error::Input(format!(
@@ -576,7 +586,7 @@ impl<'a> Relighter<'a> {
                 g.height
             )));
         }
-        let nn = n * n;
+        let nn = coefficients(n);
         let weights = |e: u32, c: usize| {
             let i = e as usize * 3 + c;
             &table.values[i * nn..(i + 1) * nn]
@@ -701,8 +711,8 @@ impl<'a> Relighter<'a> {
 #[derive(Clone, Debug)]
 pub struct WeightTable {
     pub degree: usize,
-    /// `entries x 3 channels x n^2`: entry `e`, channel `c` at `(3 e + c) n^2`, index
-    /// `(l-1) n + (m-1)` within.
+    /// `entries x 3 channels x n (n + 1)`: entry `e`, channel `c` at `(3 e + c) n (n + 1)`,
+    /// index `(l-1)(n+1) + m` within.
     pub values: Vec<f32>,
     /// Per entry: its three channels are equal (achromatic sky, grey term).
     pub mono: Vec<bool>,
@@ -780,14 +790,15 @@ pub fn sun_terms<'b>(
     out
 }
 
-/// `Σ_{l,m <= n} w_lm b_lm` with `w` of degree `n` and `b` of degree `ns >= n`.
+/// `Σ_{l,m <= n} w_lm g_lm` with `w` of degree `n` and `g` of degree `ns >= n`.
 #[inline]
 fn dot_truncated(w: &[f32], b: &[f32], n: usize, ns: usize) -> f32 {
     if n == ns {
         return dot(w, b);
     }
+    let (wn, ws) = (n + 1, ns + 1);
     (0..n)
-        .map(|l| dot(&w[l * n..(l + 1) * n], &b[l * ns..l * ns + n]))
+        .map(|l| dot(&w[l * wn..(l + 1) * wn], &b[l * ws..l * ws + wn]))
         .sum()
 }
 

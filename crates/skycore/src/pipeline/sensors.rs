@@ -1,8 +1,8 @@
 //! Illuminance at sensor points (lux): sky light `E = ∫ L cos V dω` by the method (bands,
-//! basis and Lambert weights with albedo 1, `E = pi Σ w·B`) or by the brute-force hemisphere
+//! basis and the shared frame's three Lambert weight vectors with albedo 1,
+//! `E = pi Σ_c n_c w_c·g`) or by the brute-force hemisphere
 //! quadrature, plus the direct sun with one shadow ray.
 
-use std::collections::HashMap;
 use std::f64::consts::PI;
 
 use glam::{DVec3, Vec3, Vec3A};
@@ -13,13 +13,13 @@ use super::gbuffer::Surface;
 use super::precompute::{VisibilityParams, point_visibility};
 use super::relight::{SunColour, default_sampling, sun_terms};
 use super::shading::Resolved;
-use crate::basis::{BandLayout, basis_vector, sky_luminance};
+use crate::basis::{BandLayout, basis_vector, dot};
 use crate::brdf::Brdf;
-use crate::frame::LocalFrame;
+use crate::frame::{LocalFrame, shared};
 use crate::scene::Tracer;
 use crate::sky::Sky;
 use crate::sun::SunLight;
-use crate::weights::{Integrand, compute};
+use crate::weights::lambert_luminance;
 use crate::{Error, Result};
 
 /// A sensor: position and unit normal, scene frame.
@@ -84,29 +84,16 @@ pub fn read(
             normal: s.normal.normalize(),
         })
         .collect();
-    // Lambert weights depend on the normal only: one entry per distinct frame (keyed by the
-    // frame, as the basis of each sensor is expressed in its own: `LocalFrame::key`).
-    let weights: HashMap<[i64; 6], Vec<f64>> = match method {
+    // Lambert weights in the shared frame: three vectors for every sensor (METHOD.md
+    // section 9), the normal applied per sensor.
+    let weights: Option<[Vec<f64>; 3]> = match method {
         Method::Basis { degree, bands, .. } => {
             BandLayout::uniform(bands)?;
-            let mut frames: Vec<([i64; 6], LocalFrame)> = sensors
-                .iter()
-                .map(|s| LocalFrame::new(s.normal.as_dvec3()).map(|f| (f.key(), f)))
-                .collect::<Result<_>>()?;
-            frames.sort_by_key(|k| k.0);
-            frames.dedup_by_key(|k| k.0);
-            frames
-                .par_iter()
-                .map(|(k, frame)| {
-                    let integrand = Integrand::new(*frame, frame.z, sky, &white);
-                    let w = compute(&integrand, degree, None)?;
-                    Ok((*k, w.values))
-                })
-                .collect::<Result<_>>()?
+            Some(lambert_luminance(sky, degree)?)
         }
         Method::Reference(p) => {
             p.check()?;
-            HashMap::new()
+            None
         }
     };
     sensors
@@ -123,8 +110,10 @@ pub fn read(
                     let layout = BandLayout::uniform(bands)?;
                     let (vis, _) =
                         point_visibility(tracer, s.pos, s.normal, offset, &layout, visibility)?;
-                    let b = basis_vector(&vis, degree)?;
-                    PI * sky_luminance(&weights[&frame.key()], &b)
+                    let g = basis_vector(&vis, degree)?;
+                    let w = weights.as_ref().expect("basis weights");
+                    let ns = shared(n);
+                    PI * (0..3).map(|c| ns[c] * dot(&w[c], &g)).sum::<f64>().max(0.0)
                 }
                 Method::Reference(p) => {
                     let origin = Vec3A::from(s.pos + s.normal * offset);

@@ -504,10 +504,11 @@ impl Shading {
         c
     }
 
-    /// Step of the view-direction grid of this shading's weight entries (radians), or `None`
-    /// when the weights do not depend on the view: half the narrowest lobe width, between 0.5
-    /// and 5 degrees. Bilinear interpolation between grid views then moves the reflected
-    /// lobe by at most a quarter of its width (`docs/pipeline.md` measures the error).
+    /// Step of the lattice that groups pixels for this shading's view-dependent (residual)
+    /// weight entries (radians, for the normal and the view alike), or `None` when the weights
+    /// do not depend on the view: half the narrowest lobe width, between 0.5 and 5 degrees.
+    /// A group's members are within about a step of its mean, so the reflected lobe moves by
+    /// at most about one lobe width (`docs/pipeline.md` measures the error).
     pub fn view_step(&self) -> Result<Option<f64>> {
         let widths: Vec<f64> = self
             .terms()?

@@ -14,7 +14,7 @@ use obvhs::triangle::Triangle;
 use std::f64::consts::PI;
 
 use super::Scene;
-use super::fan::{Blocked, Fan, FanBvh, FanWork};
+use super::fan::{Blocked, Fan, FanBvh, FanWork, a_to_q};
 use crate::{Error, Result};
 
 /// A closest hit.
@@ -147,17 +147,29 @@ impl Tracer {
         self.fan.sections(&fan)
     }
 
-    /// [`Tracer::slice_sections`] with occluder hints carried from line to line
+    /// [`Tracer::slice_sections`] restricted to the angles `keep` (a point's tangent plane:
+    /// the rest is blocked before the traversal, so occluders behind the surface are culled;
+    /// `None`: nothing to trace), with occluder hints carried from line to line
     /// ([`FanBvh::block_hinted`]).
     pub fn slice_sections_hinted(
         &self,
         origin: Vec3A,
         x: Vec3A,
         u: Vec3A,
+        keep: Option<(f64, f64)>,
         hint: &mut Vec<u32>,
     ) -> (Vec<(f64, f64)>, FanWork) {
+        let Some((lo, hi)) = keep else {
+            return (Vec::new(), FanWork::default());
+        };
         let fan = Fan::new(origin.as_dvec3(), x.as_dvec3(), u.as_dvec3());
         let mut b = Blocked::new();
+        if lo > 0.0 {
+            b.insert(0.0, a_to_q(lo));
+        }
+        if hi < std::f64::consts::PI {
+            b.insert(a_to_q(hi), 2.0);
+        }
         let w = self.fan.block_hinted(&fan, &mut b, hint);
         (b.sections(), w)
     }

@@ -1,8 +1,11 @@
-// Sky light per pixel as the dot product of weights and basis luminances (METHOD.md 4 and 6).
+// Sky light per pixel as the dot product of weights and basis luminances (METHOD.md 6 and 9).
 //
 // Mirrors `skycore::pipeline::relight::Relighter::combine`: for a surface pixel, each of its
-// terms t and each colour channel ch, J[t][ch] = sum over four view corners c of weight_c *
-// gain * (W[entry_c, ch] . V), truncated to degree n of a basis of degree ns; then
+// terms t and each colour channel ch, J[t][ch] = sum over four corners c of weight_c *
+// gain * (W[entry_c, ch] . V), truncated to degree n of a basis of degree ns. In the shared
+// frame a term's corners are its Lambertian part's three entries (east, north, up) weighted
+// by the pixel's normal, and its residual's entry with weight 1: the normal is applied here,
+// per pixel. Vectors and weights hold n (n + 1) values, index (l - 1)(n + 1) + m. Then
 // rgb[ch] = max(sum_t coefs[ch][t] J[t][ch] + direct[ch], 0), where direct is the sun already
 // mixed to linear sRGB. Sky pixels take their direct value (the sky's colour).
 //
@@ -13,7 +16,7 @@
 struct Params {
     width: u32,
     height: u32,
-    // Degree used for relighting (weights are n x n) and degree of the stored basis.
+    // Degree used for relighting (weights hold n (n + 1)) and degree of the stored basis.
     n: u32,
     ns: u32,
     // 1: records hold pair ids into `dots`; 0: entry ids.
@@ -38,9 +41,10 @@ struct Pixel {
 const SKY: u32 = 0xffffffffu;
 
 @group(0) @binding(0) var<uniform> params: Params;
-// Basis vectors (codewords, or raw vectors), ns * ns each.
+// Basis vectors (codewords, or raw vectors), ns (ns + 1) each.
 @group(0) @binding(1) var<storage, read> vectors: array<f32>;
-// Weight table, three channels of n * n per entry: entry e, channel ch at (3 e + ch) n^2.
+// Weight table, three channels of n (n + 1) per entry: entry e, channel ch at
+// (3 e + ch) n (n + 1).
 @group(0) @binding(2) var<storage, read> weights: array<f32>;
 @group(0) @binding(3) var<storage, read> pixels: array<Pixel>;
 // Per image pixel: its surface, or SKY.
@@ -56,13 +60,17 @@ const SKY: u32 = 0xffffffffu;
 fn dot_entry(entry: u32, ch: u32, vector: u32) -> f32 {
     let n = params.n;
     let ns = params.ns;
-    let w0 = (3u * entry + ch) * n * n;
-    let v0 = vector * ns * ns;
+    let w0 = (3u * entry + ch) * n * (n + 1u);
+    let v0 = vector * ns * (ns + 1u);
+    // Row sums first (as the CPU's truncated dot): the terms alternate in sign, and shorter
+    // running sums round less.
     var acc = 0.0;
     for (var l = 0u; l < n; l = l + 1u) {
-        for (var m = 0u; m < n; m = m + 1u) {
-            acc = acc + weights[w0 + l * n + m] * vectors[v0 + l * ns + m];
+        var row = 0.0;
+        for (var m = 0u; m <= n; m = m + 1u) {
+            row = row + weights[w0 + l * (n + 1u) + m] * vectors[v0 + l * (ns + 1u) + m];
         }
+        acc = acc + row;
     }
     return acc;
 }
