@@ -307,6 +307,11 @@ pub struct RenderArgs {
     /// Relight from the raw vectors even when the file holds a codebook too.
     #[arg(long)]
     pub unquantized: bool,
+    /// Grouping lattice of glossy (view-dependent) weight entries, as a multiple of the default
+    /// step (half the lobe width, 0.5 to 5 degrees): larger is faster and less exact
+    /// (0.1..10, docs/pipeline.md measures the trade).
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    pub group_scale: f64,
     /// Print the time of each stage.
     #[arg(long)]
     pub timings: bool,
@@ -399,6 +404,9 @@ pub struct CompareArgs {
     /// Lit pixels are those of B at least this fraction of B's mean surface luminance.
     #[arg(long, default_value_t = 0.01, allow_hyphen_values = true)]
     pub floor: f64,
+    /// Also print both images' luminance at these pixels: X,Y (repeatable).
+    #[arg(long = "at")]
+    pub at: Vec<String>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

@@ -271,7 +271,9 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
     let scene = &view.scene;
     let sh = shadings(scene, &a.light.materials)?;
     let t0 = Instant::now();
-    let relighter = view.relighter(&sh)?;
+    let relighter = view
+        .relighter_scaled(&sh, a.group_scale)
+        .with_context(|| format!("--group-scale {}", a.group_scale))?;
     let t_setup = t0.elapsed().as_secs_f64();
     let (img, t) = relighter.relight(&light)?;
     match false_color {
@@ -492,6 +494,26 @@ pub fn compare_cmd(a: CompareArgs) -> Result<()> {
         bail!("--floor {} must be in [0, 1)", a.floor);
     }
     let (s, rel) = stats(&ia, &ib, a.floor)?;
+    for at in &a.at {
+        let xy: Vec<usize> = at
+            .split(',')
+            .map(|v| v.trim().parse::<usize>())
+            .collect::<std::result::Result<_, _>>()
+            .map_err(|_| anyhow::anyhow!("--at '{at}': expected X,Y pixel coordinates"))?;
+        let &[x, y] = xy.as_slice() else {
+            bail!("--at '{at}': expected X,Y pixel coordinates");
+        };
+        if x >= ib.width || y >= ib.height {
+            bail!("--at '{at}': outside the {}x{} image", ib.width, ib.height);
+        }
+        let i = y * ib.width + x;
+        println!(
+            "at ({x}, {y}): A {:.6} cd/m^2, B {:.6} cd/m^2 ({})",
+            ia.y[i],
+            ib.y[i],
+            if ib.surface[i] { "surface" } else { "sky" }
+        );
+    }
     println!(
         "lit pixels {}  max {:.4}%  rms {:.4}%  p99 {:.4}%  (worst at x = {}, y = {}); {} darker pixels left out; max |A-B| {:.4}% of the mean",
         s.pixels,

@@ -20,8 +20,9 @@
 //!   ([`Brdf::lambertian`]). For a constant BRDF `f` is linear in the normal, so three entries
 //!   (`c` = east, north, up) per sky and term serve the whole scene:
 //!   `I = Σ_c n_c (c^(c) · g)`.
-//! * [`Part::Residual`]: the rest, `rho - rho_0` (the specular lobe, and Fresnel's view
-//!   dependence of the glTF diffuse part), one entry per (normal, view); zero for Lambert.
+//! * [`Part::Cosine`]`(c)`: a view-dependent BRDF `rho(s; n, v)` times `s_c` (not `n·s`), for
+//!   one (normal, view): a pixel applies its own normal, `I = Σ_c n_c (w_c · g)`, so only
+//!   `rho`'s own dependence on the normal and view is taken from the entry's.
 //!
 //! ## Quadrature rule
 //!
@@ -62,8 +63,10 @@ pub enum Part {
     Whole,
     /// The constant part times the shared-frame component `c` (0 east, 1 north, 2 up) of `s`.
     Lambert(usize),
-    /// The whole BRDF less its constant part.
-    Residual,
+    /// The whole BRDF (for the entry's normal and view, continued below its tangent plane)
+    /// times `s_c` instead of `n·s`: `Σ_c n_c Cosine(c) = Whole` for the entry's own normal,
+    /// and a pixel of a nearby normal applies its own `n_c`, so its cosine is exact.
+    Cosine(usize),
 }
 
 /// `l` mirrored into the upper side of the tangent plane (the BRDF's continuation).
@@ -366,10 +369,9 @@ pub fn compute_on(
     );
     let samples: Vec<(f64, f64, [f64; 1])> = match q.lobe_q {
         Some(qn) => lobe_points(integrand.brdf, &integrand.frame, v, qn, theta_core)
-            .filter_map(|(a, d, world, l, w)| {
-                let _ = l;
-                let y = integrand.sky.luminance(world);
-                (y != 0.0).then_some((a, d, [w * y]))
+            .filter_map(|p| {
+                let y = integrand.sky.luminance(p.world);
+                (y != 0.0).then_some((p.a, p.d, [p.weight(Part::Whole) * y]))
             })
             .collect(),
         None => Vec::new(),
@@ -382,21 +384,25 @@ pub fn compute_on(
     })
 }
 
-/// The value of part `part` of `brdf` times `n·s` at local light direction `l` (any side of the
-/// tangent plane, continued by the mirror image), view `v`: the whole BRDF, or without the lobe
-/// core when that is sampled (`full` false).
+/// The BRDF at local light direction `l` (any side of the tangent plane, continued by the
+/// mirror image), view `v`: the whole BRDF, or without the lobe core when that is sampled
+/// (`full` false).
 #[inline]
-fn part_rho_cos(brdf: &Brdf, part: Part, l: DVec3, v: DVec3, full: bool, cos_core: f64) -> f64 {
+fn rho_continued(brdf: &Brdf, l: DVec3, v: DVec3, full: bool, cos_core: f64) -> f64 {
     let m = mirror(l);
-    let rho = if full {
+    if full {
         brdf.eval(m, v)
     } else {
         brdf.smooth(m, v) + brdf.lobe_tail(m, v, cos_core)
-    };
+    }
+}
+
+/// The factor that multiplies `rho L sin a` in part `part` at shared direction `s` (local `l`).
+#[inline]
+fn part_factor(part: Part, s: DVec3, l: DVec3) -> f64 {
     match part {
-        Part::Whole => rho * l.z,
-        Part::Residual => (rho - brdf.lambertian()) * l.z,
-        Part::Lambert(_) => unreachable!("Lambert parts do not evaluate the BRDF"),
+        Part::Whole => l.z,
+        Part::Lambert(c) | Part::Cosine(c) => s[c],
     }
 }
 
@@ -428,7 +434,8 @@ fn grey_fill<'a>(
                     r[0] = if y == 0.0 {
                         0.0
                     } else {
-                        part_rho_cos(brdf, part, local.to_local(*s), v, full, cos_core) * y
+                        let l = local.to_local(*s);
+                        rho_continued(brdf, l, v, full, cos_core) * part_factor(part, *s, l) * y
                     };
                 }
             }
@@ -652,9 +659,9 @@ pub fn compute_colour(
         let fill = grey_fill(&grid.points, lum, brdf, &local, view, part, full, cos_core);
         let samples: Vec<(f64, f64, [f64; 1])> = match lobe {
             Some(qn) => lobe_points(brdf, frame, view, qn, theta_core)
-                .filter_map(|(a, d, world, _, w)| {
-                    let y = sky.luminance(world);
-                    (y != 0.0).then_some((a, d, [w * y]))
+                .filter_map(|p| {
+                    let y = sky.luminance(p.world);
+                    (y != 0.0).then_some((p.a, p.d, [p.weight(part) * y]))
                 })
                 .collect(),
             None => Vec::new(),
@@ -673,8 +680,9 @@ pub fn compute_colour(
                 term.channels(rgb, samples, sampling, |b| b.lambertian() * s[c])
             } else {
                 let l = local.to_local(s);
+                let k = part_factor(part, s, l);
                 term.channels(rgb, samples, sampling, |b| {
-                    part_rho_cos(b, part, l, view, full, cos_core)
+                    rho_continued(b, l, view, full, cos_core) * k
                 })
             };
         }
@@ -682,15 +690,20 @@ pub fn compute_colour(
     let mut buf = vec![0.0; kk];
     let samples: Vec<(f64, f64, [f64; 3])> = match lobe {
         Some(qn) => lobe_points(reference, frame, view, qn, theta_core)
-            .filter_map(|(a, d, world, l, w)| {
-                let rgb = sky.rgb(world, sampling);
+            .filter_map(|p| {
+                let rgb = sky.rgb(p.world, sampling);
                 if rgb == [0.0; 3] {
                     return None;
                 }
                 if !term.is_grey() {
-                    sky.samples(world, sampling, &mut buf);
+                    sky.samples(p.world, sampling, &mut buf);
                 }
-                Some((a, d, term.lobe_channels(rgb, &buf, sampling, l, view, w)))
+                let w = p.weight(part);
+                Some((
+                    p.a,
+                    p.d,
+                    term.lobe_channels(rgb, &buf, sampling, p.l, view, w),
+                ))
             })
             .collect(),
         None => Vec::new(),
@@ -698,30 +711,161 @@ pub fn compute_colour(
     Ok((transform(m, n, fill, &samples), false))
 }
 
+/// One lobe-core sample: shared angles, world direction, the BRDF's local direction (above
+/// the tangent plane), the sample's shared-frame direction and its estimator weight
+/// `lobe (n·l) / pdf`.
+struct LobePoint {
+    a: f64,
+    d: f64,
+    world: DVec3,
+    l: DVec3,
+    s: DVec3,
+    /// `n·s` at the sample (negative for a mirror image below the tangent plane).
+    cos: f64,
+    w: f64,
+}
+
+impl LobePoint {
+    /// The sample's weight in part `part`: `w` times `part_factor / (n·l)`.
+    #[inline]
+    fn weight(&self, part: Part) -> f64 {
+        match part {
+            Part::Whole => self.w * self.cos / self.l.z,
+            Part::Lambert(c) | Part::Cosine(c) => self.w * self.s[c] / self.l.z,
+        }
+    }
+}
+
 /// The lobe-core samples of `brdf` for the normal of `frame` and local view `view`, each with
-/// its mirror image below the tangent plane (weight negated: the continuation of `rho (n·s)`),
-/// as `(a, d, world direction, local direction of the BRDF, weight)`; samples below the
-/// horizon are dropped (no sky there).
+/// its mirror image below the tangent plane (the continuation); samples below the horizon are
+/// dropped (no sky there).
 fn lobe_points<'a>(
     brdf: &'a Brdf,
     frame: &'a LocalFrame,
     view: DVec3,
     q: usize,
     theta_core: f64,
-) -> impl Iterator<Item = (f64, f64, DVec3, DVec3, f64)> + 'a {
+) -> impl Iterator<Item = LobePoint> + 'a {
     brdf.sample_lobe(view, q, theta_core)
         .into_iter()
-        .filter(|s| s.weight != 0.0)
+        .filter(|s| s.weight != 0.0 && s.dir.z > 0.0)
         .flat_map(move |s| {
             let below = DVec3::new(s.dir.x, s.dir.y, -s.dir.z);
-            [(s.dir, s.weight), (below, -s.weight)]
-                .into_iter()
-                .filter_map(move |(l, w)| {
-                    let world = frame.to_world(l);
-                    let (a, d) = SHARED.angles(world)?;
-                    Some((a, d, world, mirror(l), w))
+            [s.dir, below].into_iter().filter_map(move |l| {
+                let world = frame.to_world(l);
+                let (a, d) = SHARED.angles(world)?;
+                Some(LobePoint {
+                    a,
+                    d,
+                    world,
+                    l: s.dir,
+                    s: SHARED.to_local(world),
+                    cos: l.z,
+                    w: s.weight,
                 })
+            })
         })
+}
+
+/// The three [`Part::Cosine`] entries of one (normal, view) at once (one BRDF evaluation per
+/// grid point serves all three): `[component][channel]` weights, and whether the channels
+/// are equal.
+#[allow(clippy::too_many_arguments)]
+pub fn compute_cosines(
+    grid: &ColourGrid,
+    sky: &Sky,
+    sampling: &Sampling,
+    term: &Resolved,
+    frame: &LocalFrame,
+    view: DVec3,
+    n: usize,
+    q: Quadrature,
+) -> Result<([[Vec<f64>; 3]; 3], bool)> {
+    check_degree_and_grid(n, grid.m, q)?;
+    let m = q.m;
+    if !term.is_grey() && grid.samples.is_empty() {
+        return Err(Error::Input(
+            "a spectral term needs a sky grid with spectral samples".into(),
+        ));
+    }
+    let h = PI / m as f64;
+    let full = q.lobe_q.is_none();
+    let reference = term.reference();
+    let theta_core = core_angle(reference.lobe_width().unwrap_or(PI), h);
+    let cos_core = theta_core.cos();
+    let kk = sampling.len();
+    let local = shared_local(frame);
+    let points: Vec<LobePoint> = match q.lobe_q {
+        Some(qn) => lobe_points(reference, frame, view, qn, theta_core).collect(),
+        None => Vec::new(),
+    };
+    if let (Some(lum), Resolved::Grey(brdf)) = (&grid.luminance, term) {
+        let fill = |k: usize, row: &mut [[f64; 3]]| {
+            for (j, r) in row.iter_mut().enumerate() {
+                let i = k * m + j;
+                let y = lum[i];
+                *r = if y == 0.0 {
+                    [0.0; 3]
+                } else {
+                    let s = grid.points.dirs[i];
+                    let rho = rho_continued(brdf, local.to_local(s), view, full, cos_core) * y;
+                    [rho * s.x, rho * s.y, rho * s.z]
+                };
+            }
+        };
+        let samples: Vec<(f64, f64, [f64; 3])> = points
+            .iter()
+            .filter_map(|p| {
+                let y = sky.luminance(p.world);
+                (y != 0.0).then(|| {
+                    (
+                        p.a,
+                        p.d,
+                        std::array::from_fn(|c| p.weight(Part::Cosine(c)) * y),
+                    )
+                })
+            })
+            .collect();
+        let w = transform(m, n, fill, &samples);
+        return Ok((w.map(|wc| [wc.clone(), wc.clone(), wc]), true));
+    }
+    // [component * 3 + channel]
+    let fill = |k: usize, row: &mut [[f64; 9]]| {
+        for (j, r) in row.iter_mut().enumerate() {
+            let i = k * m + j;
+            let (rgb, samples) = grid.light(i, kk);
+            *r = if rgb == [0.0; 3] {
+                [0.0; 9]
+            } else {
+                let s = grid.points.dirs[i];
+                let l = local.to_local(s);
+                let c = term.channels(rgb, samples, sampling, |b| {
+                    rho_continued(b, l, view, full, cos_core)
+                });
+                std::array::from_fn(|x| c[x % 3] * s[x / 3])
+            };
+        }
+    };
+    let mut buf = vec![0.0; kk];
+    let samples: Vec<(f64, f64, [f64; 9])> = points
+        .iter()
+        .filter_map(|p| {
+            let rgb = sky.rgb(p.world, sampling);
+            if rgb == [0.0; 3] {
+                return None;
+            }
+            if !term.is_grey() {
+                sky.samples(p.world, sampling, &mut buf);
+            }
+            let c = term.lobe_channels(rgb, &buf, sampling, p.l, view, p.w / p.l.z);
+            Some((p.a, p.d, std::array::from_fn(|x| c[x % 3] * p.s[x / 3])))
+        })
+        .collect();
+    let w = transform(m, n, fill, &samples);
+    let mut it = w.into_iter();
+    let out: [[Vec<f64>; 3]; 3] =
+        std::array::from_fn(|_| std::array::from_fn(|_| it.next().expect("nine channels")));
+    Ok((out, false))
 }
 
 #[cfg(test)]
@@ -800,8 +944,9 @@ mod tests {
         );
     }
 
-    /// The parts add up to the whole: `Σ_c n_c Lambert(c) + Residual = Whole`, for a lobe the
-    /// grid resolves and one it samples, on a roof, a wall and a surface facing down.
+    /// The parts add up to the whole: `Σ_c n_c Cosine(c) = Whole` (one pass or three), and
+    /// for a Lambertian BRDF also `Σ_c n_c Lambert(c) = Whole`, for a lobe the grid resolves and
+    /// one it samples, on a roof, a wall and a surface facing down.
     #[test]
     fn lambert_parts_and_residual_add_up_to_the_whole() {
         use crate::sky::{SkyModel, Sun};
@@ -837,20 +982,27 @@ mod tests {
                         .clone()
                 };
                 let whole = get(Part::Whole);
-                let residual = get(Part::Residual);
                 let ns = crate::frame::shared(frame.z);
+                let cos: Vec<Vec<f64>> = (0..3).map(|c| get(Part::Cosine(c))).collect();
+                let (joint, _) =
+                    compute_cosines(&grid, &sky, sampling, &term, &frame, view, n, q).unwrap();
                 let lam: Vec<Vec<f64>> = (0..3).map(|c| get(Part::Lambert(c))).collect();
                 let scale = whole.iter().map(|x| x.abs()).fold(0.0, f64::max);
+                let lambert = matches!(brdf, Brdf::Lambert { .. });
                 for i in 0..whole.len() {
-                    let sum = residual[i] + (0..3).map(|c| ns[c] * lam[c][i]).sum::<f64>();
+                    let sum: f64 = (0..3).map(|c| ns[c] * cos[c][i]).sum();
                     assert!(
                         (sum - whole[i]).abs() <= 1e-9 * scale,
                         "{brdf:?} n {normal}: coefficient {i}: {sum} vs {}",
                         whole[i]
                     );
-                }
-                if matches!(brdf, Brdf::Lambert { .. }) {
-                    assert!(residual.iter().all(|x| x.abs() <= 1e-12 * scale));
+                    for c in 0..3 {
+                        assert!((joint[c][0][i] - cos[c][i]).abs() <= 1e-12 * scale);
+                    }
+                    if lambert {
+                        let sum: f64 = (0..3).map(|c| ns[c] * lam[c][i]).sum();
+                        assert!((sum - whole[i]).abs() <= 1e-9 * scale);
+                    }
                 }
             }
         }

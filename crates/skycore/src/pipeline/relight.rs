@@ -36,12 +36,15 @@ use crate::scene::Tracer;
 use crate::sky::Sky;
 use crate::spectrum::Sampling;
 use crate::sun::SunLight;
-use crate::weights::{ColourGrid, Part, compute_colour, quadrature};
+use crate::weights::{ColourGrid, Part, compute_colour, compute_cosines, quadrature};
 use crate::{Error, Result};
 
 /// Largest view polar angle a residual entry uses (radians): grazing views are clamped here,
 /// where Cook–Torrance's `1 / (n·v)` stays finite.
 const MAX_VIEW_THETA: f64 = 89.5 * PI / 180.0;
+
+/// The residual entries' normal lattice, in steps of the mirror-direction lattice.
+const NORMAL_STEPS: f64 = 1.0;
 
 /// A local view direction with its polar angle clamped to [`MAX_VIEW_THETA`].
 fn clamp_view(v: DVec3) -> DVec3 {
@@ -213,10 +216,8 @@ impl<'a> Relighter<'a> {
             )));
         }
         let mut terms: Vec<Term> = Vec::new();
-        // Per term: the grouping step of its residual (None: no residual) and whether it has a
-        // Lambertian part.
+        // Per term: the grouping step of its view-dependent entries (None: a constant BRDF).
         let mut steps: Vec<Option<f64>> = Vec::new();
-        let mut lambertian: Vec<bool> = Vec::new();
         let mut material_terms = Vec::with_capacity(shadings.len());
         for s in shadings {
             let mut ids = Vec::new();
@@ -227,8 +228,6 @@ impl<'a> Relighter<'a> {
                     None => {
                         let reference = t.reference()?;
                         steps.push(step.filter(|_| reference.depends_on_view()));
-                        lambertian
-                            .push(reference.lambertian() > 0.0 || !matches!(t, Term::Grey(_)));
                         terms.push(t);
                         terms.len() - 1
                     }
@@ -240,7 +239,7 @@ impl<'a> Relighter<'a> {
 
         let mut normal_keys: HashSet<[i64; 3]> = HashSet::new();
         let mut entries: Vec<Entry> = Vec::new();
-        let mut lambert_ids: HashMap<(u32, usize), u32> = HashMap::new();
+        let mut lambert_ids: HashMap<u32, u32> = HashMap::new();
         let mut residual_ids: HashMap<(u32, [i64; 6]), u32> = HashMap::new();
         // Sums of the members' normals and views per residual entry.
         let mut sums: Vec<(DVec3, DVec3)> = Vec::new();
@@ -264,10 +263,10 @@ impl<'a> Relighter<'a> {
                 coefs: shadings[m].coefs(s.base),
             };
             for (k, &t) in tids.iter().enumerate() {
-                let mut c = 0;
-                if lambertian[t as usize] {
-                    for comp in 0..3 {
-                        let entry = *lambert_ids.entry((t, comp)).or_insert_with(|| {
+                let first = match steps[t as usize] {
+                    // A constant BRDF: the view's three Lambertian entries of the term.
+                    None => *lambert_ids.entry(t).or_insert_with(|| {
+                        for comp in 0..3 {
                             entries.push(Entry {
                                 term: t,
                                 part: Part::Lambert(comp),
@@ -275,41 +274,58 @@ impl<'a> Relighter<'a> {
                                 view: DVec3::Y,
                             });
                             sums.push((DVec3::ZERO, DVec3::ZERO));
-                            entries.len() as u32 - 1
+                        }
+                        entries.len() as u32 - 3
+                    }),
+                    // View dependent: the three cosine entries of the pixel's group, keyed by
+                    // the mirror direction (where the lobe sits) on the lattice and by the
+                    // normal on a lattice NORMAL_STEPS times as coarse.
+                    Some(step) => {
+                        let r = 2.0 * normal.dot(view) * normal - view;
+                        let (cn, cr) =
+                            ((normal / (NORMAL_STEPS * step)).round(), (r / step).round());
+                        let key = [cn.x, cn.y, cn.z, cr.x, cr.y, cr.z].map(|x| x as i64);
+                        let first = *residual_ids.entry((t, key)).or_insert_with(|| {
+                            for comp in 0..3 {
+                                entries.push(Entry {
+                                    term: t,
+                                    part: Part::Cosine(comp),
+                                    normal,
+                                    view,
+                                });
+                                sums.push((DVec3::ZERO, DVec3::ZERO));
+                            }
+                            entries.len() as u32 - 3
                         });
-                        px.corners[k][c] = Corner {
-                            entry,
-                            weight: ns[comp] as f32,
-                        };
-                        c += 1;
+                        sums[first as usize].0 += normal;
+                        sums[first as usize].1 += r;
+                        first
                     }
+                };
+                for comp in 0..3 {
+                    px.corners[k][comp] = Corner {
+                        entry: first + comp as u32,
+                        weight: ns[comp] as f32,
+                    };
                 }
-                if let Some(step) = steps[t as usize] {
-                    let (cn, cv) = ((normal / step).round(), (view / step).round());
-                    let key = [cn.x, cn.y, cn.z, cv.x, cv.y, cv.z].map(|x| x as i64);
-                    let entry = *residual_ids.entry((t, key)).or_insert_with(|| {
-                        entries.push(Entry {
-                            term: t,
-                            part: Part::Residual,
-                            normal,
-                            view,
-                        });
-                        sums.push((DVec3::ZERO, DVec3::ZERO));
-                        entries.len() as u32 - 1
-                    });
-                    sums[entry as usize].0 += normal;
-                    sums[entry as usize].1 += view;
-                    px.corners[k][c] = Corner { entry, weight: 1.0 };
-                    c += 1;
-                }
-                px.count[k] = c as u8;
+                px.count[k] = 3;
             }
             pixels.push(px);
         }
-        for (e, (sn, sv)) in entries.iter_mut().zip(&sums) {
-            if e.part == Part::Residual {
-                e.normal = sn.normalize_or(e.normal);
-                e.view = sv.normalize_or(e.view);
+        // A group's entries: its members' mean normal, and the view that mirrors their mean
+        // mirror direction about it (the lobe where the members have it).
+        let firsts: Vec<usize> = (0..entries.len())
+            .filter(|&e| entries[e].part == Part::Cosine(0))
+            .collect();
+        for g in firsts {
+            let e = entries[g];
+            let (sn, sr) = sums[g];
+            let n = sn.normalize_or(e.normal);
+            let r = sr.normalize_or(2.0 * e.normal.dot(e.view) * e.normal - e.view);
+            let v = (2.0 * n.dot(r) * n - r).normalize_or(e.view);
+            for x in &mut entries[g..g + 3] {
+                x.normal = n;
+                x.view = v;
             }
         }
         let mut relighter = Self {
@@ -479,26 +495,44 @@ impl<'a> Relighter<'a> {
             .map(|&m| ColourGrid::new(sky, sampling, m, spectral))
             .collect();
         let nn = coefficients(n);
-        let computed: Vec<([Vec<f64>; 3], bool)> = self
-            .entries
+        // Lambertian entries one by one; cosine entries three at a time (from their first).
+        let jobs: Vec<usize> = (0..self.entries.len())
+            .filter(|&e| !matches!(self.entries[e].part, Part::Cosine(1) | Part::Cosine(2)))
+            .collect();
+        type Computed = Vec<([Vec<f64>; 3], bool)>;
+        let computed: Vec<(usize, Computed)> = jobs
             .par_iter()
-            .map(|e| {
+            .map(|&ei| {
+                let e = &self.entries[ei];
                 let q = quad(e);
                 let grid = &grids[sizes.binary_search(&q.m).expect("a grid per size")];
                 let frame = LocalFrame::new(e.normal)?;
                 let view = clamp_view(frame.to_local(e.view));
                 let t = &resolved[e.term as usize];
-                compute_colour(grid, sky, sampling, t, e.part, &frame, view, n, q)
+                let out = match e.part {
+                    Part::Cosine(_) => {
+                        let (w, mono) =
+                            compute_cosines(grid, sky, sampling, t, &frame, view, n, q)?;
+                        w.into_iter().map(|wc| (wc, mono)).collect()
+                    }
+                    part => vec![compute_colour(
+                        grid, sky, sampling, t, part, &frame, view, n, q,
+                    )?],
+                };
+                Ok((ei, out))
             })
             .collect::<Result<_>>()?;
         let mut values = vec![0f32; self.entries.len() * 3 * nn];
         let mut mono = vec![false; self.entries.len()];
-        for (e, (w, is_mono)) in computed.into_iter().enumerate() {
-            mono[e] = is_mono;
-            for (c, wc) in w.iter().enumerate() {
-                let out = &mut values[(e * 3 + c) * nn..(e * 3 + c + 1) * nn];
-                for (o, x) in out.iter_mut().zip(wc) {
-                    *o = *x as f32;
+        for (first, ws) in computed {
+            for (j, (w, is_mono)) in ws.into_iter().enumerate() {
+                let e = first + j;
+                mono[e] = is_mono;
+                for (c, wc) in w.iter().enumerate() {
+                    let out = &mut values[(e * 3 + c) * nn..(e * 3 + c + 1) * nn];
+                    for (o, x) in out.iter_mut().zip(wc) {
+                        *o = *x as f32;
+                    }
                 }
             }
         }

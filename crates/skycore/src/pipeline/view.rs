@@ -88,12 +88,19 @@ impl View {
 
     /// A relighter of this view with `shadings[i]` for scene material `i`.
     pub fn relighter(&self, shadings: &[Shading]) -> Result<Relighter<'_>> {
-        Relighter::new(
+        self.relighter_scaled(shadings, 1.0)
+    }
+
+    /// [`View::relighter`] with glossy entries grouped on a lattice `scale` times the default
+    /// ([`Relighter::with_view_step`]).
+    pub fn relighter_scaled(&self, shadings: &[Shading], scale: f64) -> Result<Relighter<'_>> {
+        Relighter::with_view_step(
             &self.file.gbuffer,
             &self.file.basis,
             &self.tracer,
             self.file.offset,
             shadings,
+            scale,
         )
     }
 
