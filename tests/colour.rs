@@ -326,7 +326,7 @@ fn hdr_files_are_read_and_bad_ones_are_refused_by_name() {
     let dir = std::env::temp_dir().join(format!("skylight-hdr-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let good = dir.join("sky.exr");
-    let img = skycore::pipeline::relight::Image {
+    let img = skycore::image::Image {
         width: 8,
         height: 4,
         rgb: vec![[100.0, 200.0, 300.0]; 32],
@@ -342,7 +342,7 @@ fn hdr_files_are_read_and_bad_ones_are_refused_by_name() {
     let want = 2.0 * (0.2126 * 100.0 + 0.7152 * 200.0 + 0.0722 * 300.0);
     assert!((s.luminance(UP) - want).abs() < 1e-3);
     let odd = dir.join("odd.exr");
-    let img3 = skycore::pipeline::relight::Image {
+    let img3 = skycore::image::Image {
         width: 3,
         height: 5,
         rgb: vec![[1.0; 3]; 15],
@@ -369,12 +369,12 @@ fn hdr_files_are_read_and_bad_ones_are_refused_by_name() {
 
 #[test]
 fn demo_under_the_physical_sky_matches_the_brute_force_reference_per_channel() {
+    use skycore::material::{REFLECTANCES, Shading};
     use skycore::pipeline::brute::{BruteParams, render};
     use skycore::pipeline::gbuffer::GBuffer;
     use skycore::pipeline::light::LightSpec;
     use skycore::pipeline::precompute::{PrecomputeParams, precompute};
     use skycore::pipeline::relight::Relighter;
-    use skycore::pipeline::shading::{REFLECTANCES, Shading};
     use skycore::scene::{Scene, Tracer};
     use skycore::sky::SkySpec;
 

@@ -214,7 +214,7 @@ fn ringing_below_zero_is_clamped() {
 #[test]
 fn extremes_sweep_skies_suns_presets_roughness_and_degrees() {
     use rayon::prelude::*;
-    use skycore::pipeline::shading::Shading;
+    use skycore::material::Shading;
     let mut shadings = vec![
         Shading::Lambert { albedo: 0.0 },
         Shading::Lambert { albedo: 1.0 },
@@ -242,7 +242,7 @@ fn extremes_sweep_skies_suns_presets_roughness_and_degrees() {
         .flat_map(|s| s.terms().unwrap())
         .flat_map(|t| {
             let mut v = vec![t.reference().unwrap()];
-            if matches!(t, skycore::pipeline::shading::Term::Spectral(_)) {
+            if matches!(t, skycore::material::Term::Spectral(_)) {
                 v.extend([675.0, 460.0].map(|l| t.at(l).unwrap()));
             }
             v

@@ -5,14 +5,15 @@
 use glam::{DVec3, Vec3, Vec3A};
 use skycore::basis::BandLayout;
 use skycore::io::skyb::BasisFile;
+use skycore::material::Shading;
 use skycore::pipeline::brute::BruteParams;
 use skycore::pipeline::gbuffer::GBuffer;
+use skycore::pipeline::light::Lighting;
 use skycore::pipeline::precompute::{
     LineMethod, PrecomputeParams, Sampling, VisibilityParams, point_visibility, precompute,
 };
-use skycore::pipeline::relight::{Evaluation, Lighting, Relighter};
+use skycore::pipeline::relight::{Evaluation, Relighter};
 use skycore::pipeline::sensors::{Method, Reading, Sensor, read};
-use skycore::pipeline::shading::Shading;
 use skycore::scene::{Camera, Material, Scene, Tracer};
 use skycore::sky::{Sky, SkyModel, Sun};
 use skycore::sun::SunLight;
@@ -535,7 +536,7 @@ fn quantized_demo(
     let mut b = precompute(&tracer, &g, scene.ray_offset(), params, &|_, _| {}).unwrap();
     let scale = vq::luminance_scale(n, vq::SCALE_POWER);
     let (mut cb, _) = vq::lbg_scaled(
-        &b.data,
+        b.raw().unwrap(),
         skycore::basis::coefficients(n),
         &scale,
         vq::LbgParams::new(k),
@@ -544,8 +545,7 @@ fn quantized_demo(
     )
     .unwrap();
     cb.round_to_f16();
-    b.codebook = Some(cb);
-    b.data = Vec::new();
+    b.set_codebook(cb, false).unwrap();
     (scene, tracer, g, b)
 }
 
@@ -584,7 +584,8 @@ fn quantized_files_without_gbuffer_round_trip_and_check_the_view() {
     let mut back = BasisFile::from_bytes(&bytes).unwrap();
     assert!(!back.has_gbuffer());
     assert_eq!(
-        back.basis.codebook, file.basis.codebook,
+        back.basis.codebook(),
+        file.basis.codebook(),
         "f16 codewords read back exactly"
     );
     // Another view is refused; the same one, traced again, is accepted.

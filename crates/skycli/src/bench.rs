@@ -22,13 +22,15 @@ use anyhow::{Context, Result, bail};
 use glam::{DVec3, Vec3};
 use skycore::brdf::{Brdf, CookTorrance};
 use skycore::frame::LocalFrame;
+use skycore::image::Image;
+use skycore::material::{ALUMINIUM_SLOPE, Shading};
 use skycore::pipeline::brute::{self, BruteParams};
 use skycore::pipeline::gbuffer::GBuffer;
+use skycore::pipeline::light::Lighting;
 use skycore::pipeline::precompute::{
     BasisImage, LineMethod, PrecomputeParams, VisibilityParams, precompute,
 };
-use skycore::pipeline::relight::{Image, Lighting, Relighter};
-use skycore::pipeline::shading::{ALUMINIUM_SLOPE, Shading};
+use skycore::pipeline::relight::Relighter;
 use skycore::scene::{Camera, Material, Scene, Tracer};
 use skycore::sky::{Sky, SkyModel, Sun};
 use skycore::sun::SunLight;
@@ -711,8 +713,7 @@ fn sweep(out: &Path, scene_path: &Path, w: usize, h: usize) -> Result<()> {
         let (cb, _) = q.quantize(k, vq::SCALE_POWER, true, &|_, _| {})?;
         let qt = t0.elapsed().as_secs_f64();
         let bytes = cb.bytes() as f64;
-        q.codebook = Some(cb);
-        q.data = Vec::new();
+        q.set_codebook(cb, false)?;
         for (ki, (mat, sh)) in cases.iter().enumerate() {
             let (img, rel, entries) = relight(&v, &q, sh, &lighting(alt, az, 10)?, None, 1.0)?;
             let e = errors(&img, &refs[ki].0)?;

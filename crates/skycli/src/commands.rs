@@ -11,7 +11,7 @@ use skycore::pipeline::precompute::{
 };
 use skycore::pipeline::relight::Evaluation;
 use skycore::pipeline::sensors::{self, Method, Sensor};
-use skycore::pipeline::view::{Representation, View};
+use skycore::view::{Representation, View};
 use skycore::visibility::MarchParams;
 use skycore::vq::{self, LbgParams};
 use std::fmt::Write as _;
@@ -126,7 +126,7 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
         rays as f64 / surfaces.max(1) as f64,
         match params.visibility.lines {
             LineMethod::Rays => "rays",
-            LineMethod::Planes => "triangle cuts",
+            LineMethod::Planes => "BVH nodes",
         },
         a.output.display()
     );
@@ -148,8 +148,9 @@ fn quantize_file(file: &mut BasisFile, k: usize, opts: &CodebookArgs, quiet: boo
         bar.set_position(it as u64)
     })?;
     bar.finish_and_clear();
-    let mse = vq::distortion(&b.data, &cb);
-    let energy = b.data.iter().map(|&x| (x as f64) * (x as f64)).sum::<f64>() / b.surfaces() as f64;
+    let raw = b.raw().context("the basis holds no raw vectors")?;
+    let mse = vq::distortion(raw, &cb);
+    let energy = raw.iter().map(|&x| (x as f64) * (x as f64)).sum::<f64>() / b.surfaces() as f64;
     eprintln!(
         "quantize: {} vectors of {dim} into {} codewords in {} iterations ({} splits): {:.2} s, {} bytes stored, distortion {:.3e} ({:.3e} of the mean energy), {:.1} candidate codewords per vector",
         b.surfaces(),
@@ -162,9 +163,8 @@ fn quantize_file(file: &mut BasisFile, k: usize, opts: &CodebookArgs, quiet: boo
         mse / energy.max(1e-300),
         report.candidates
     );
-    b.codebook = Some(cb);
+    b.set_codebook(cb, keep_raw)?;
     if !keep_raw {
-        b.data = Vec::new();
         file.store_gbuffer = false;
     }
     Ok(())
@@ -176,32 +176,33 @@ fn quantize_file(file: &mut BasisFile, k: usize, opts: &CodebookArgs, quiet: boo
 fn pca_file(file: &mut BasisFile, p: usize, power: f32) -> Result<()> {
     let b = &mut file.basis;
     let dim = skycore::basis::coefficients(b.degree);
-    if b.data.is_empty() {
-        bail!("the basis holds no raw vectors");
-    }
     if p == 0 || p > dim {
         bail!("--pca {p} is invalid: between 1 and N (N + 1) = {dim}");
     }
-    let t0 = Instant::now();
+    let surfaces = b.surfaces();
     // In the same luminance-weighted space as the VQ, for a fair comparison.
     let scale = vq::luminance_scale(b.degree, power);
-    for v in b.data.chunks_mut(dim) {
+    let Some(data) = b.raw_mut() else {
+        bail!("the basis holds no raw vectors");
+    };
+    let t0 = Instant::now();
+    for v in data.chunks_mut(dim) {
         v.iter_mut().zip(&scale).for_each(|(x, s)| *x *= s);
     }
-    let pca = vq::Pca::fit(&b.data, dim);
+    let pca = vq::Pca::fit(data, dim);
     let mut coords = vec![0f32; p];
-    for v in b.data.chunks_mut(dim) {
+    for v in data.chunks_mut(dim) {
         pca.project(v, p, &mut coords);
         pca.reconstruct(&coords, v);
         v.iter_mut().zip(&scale).for_each(|(x, s)| *x /= s);
     }
     // f32 coefficients: f16 ones, spread over all coefficients by the rotation, are magnified
     // up to (l m)^p by the unscaling.
-    let bytes = b.surfaces() * p * 4 + dim * (p + 1) * 4;
+    let bytes = surfaces * p * 4 + dim * (p + 1) * 4;
     let kept: f64 = pca.variance[..p].iter().sum::<f64>() / pca.variance.iter().sum::<f64>();
     eprintln!(
         "pca: {} vectors onto {p} components ({:.4}% of the variance): {:.2} s, {bytes} bytes as f32 coefficients and axes",
-        b.surfaces(),
+        surfaces,
         100.0 * kept,
         t0.elapsed().as_secs_f64()
     );

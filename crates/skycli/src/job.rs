@@ -3,9 +3,9 @@
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
+use skycore::material::Shading;
 use skycore::pipeline::light::LightSpec;
-use skycore::pipeline::relight::Lighting;
-use skycore::pipeline::shading::Shading;
+use skycore::pipeline::light::Lighting;
 use skycore::scene::{Camera, Scene, Tracer};
 use skycore::sky::{Atmosphere, SkyModel, SkySpec, Sun, check_zenith_luminance};
 use skycore::spectrum::SamplingMode;

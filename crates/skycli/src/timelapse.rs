@@ -10,7 +10,7 @@ use anyhow::{Context, Result, bail};
 use skycore::display::auto_exposure;
 use skycore::io::image::{png_bytes, tone_mapped};
 use skycore::io::skyb::write_atomic;
-use skycore::pipeline::view::{Representation, View};
+use skycore::view::{Representation, View};
 use std::time::Instant;
 
 use crate::args::TimelapseArgs;

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use skycore::display::FalseColor;
-use skycore::pipeline::shading::Shading;
+use skycore::material::Shading;
 use skyviewer::job::{self, Stage};
 use skyviewer::settings::{Exposure, Settings, View};
 

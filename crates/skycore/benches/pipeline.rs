@@ -6,11 +6,17 @@
 //!   30 s target, is measured by `skycli precompute`, see docs/benchmarks.md).
 //! * `precompute/sponza_32x26_N10_{draft,balanced}` — the real model (187,364 triangles) at
 //!   the atrium camera with exact lines and adaptive bands (docs/visibility.md).
+//! * `relight/sponza_512x420_N10_{lambert,gltf_r0.3,gltf_default}` — the shared-frame issue's
+//!   targets (CPU, unquantized, sky + sun, Lambert <= 30 ms, roughness >= 0.3 <= 60 ms): a new
+//!   sun every iteration on Sponza with every material Lambert 0.5, glTF dielectric roughness
+//!   0.3, or glTF's default (metal, roughness 1). The basis is made with cheap visibility
+//!   (rays, 8 bands): a relight's cost does not depend on how exact it is.
 use criterion::{Criterion, criterion_group, criterion_main};
+use skycore::material::Shading;
 use skycore::pipeline::gbuffer::GBuffer;
+use skycore::pipeline::light::Lighting;
 use skycore::pipeline::precompute::{Accuracy, LineMethod, PrecomputeParams, precompute};
-use skycore::pipeline::relight::{Lighting, Relighter};
-use skycore::pipeline::shading::Shading;
+use skycore::pipeline::relight::Relighter;
 use skycore::scene::{Scene, Tracer};
 use skycore::sky::{Sky, SkyModel, Sun};
 use skycore::sun::SunLight;
@@ -84,10 +90,50 @@ fn bench(c: &mut Criterion) {
     let relighter = Relighter::new(&full, &basis, &tracer, scene.ray_offset(), &shadings).unwrap();
     let mut g = c.benchmark_group("relight");
     g.sample_size(20);
+    relight_bench(&mut g, "512x420_N10", &relighter);
+
+    // Sponza, 512 x 420.
+    let big = GBuffer::trace(&sponza, &sponza_tracer, atrium, 512, 420).unwrap();
+    let mut p = PrecomputeParams::new(10, 8);
+    p.visibility.lines = LineMethod::Rays;
+    p.visibility.march.steps = 8;
+    p.visibility.sampling = skycore::pipeline::precompute::Sampling::Interpolated(1);
+    let sb = precompute(&sponza_tracer, &big, sponza.ray_offset(), p, &|_, _| {}).unwrap();
+    g.sample_size(10);
+    for (name, shading) in [
+        ("lambert", Shading::Lambert { albedo: 0.5 }),
+        (
+            "gltf_r0.3",
+            Shading::GltfGrey {
+                base: 0.5,
+                metallic: 0.0,
+                roughness: 0.3,
+            },
+        ),
+        (
+            "gltf_default",
+            Shading::Gltf {
+                metallic: 1.0,
+                roughness: 1.0,
+            },
+        ),
+    ] {
+        let shadings = vec![shading; sponza.materials.len().max(1)];
+        let r = Relighter::new(&big, &sb, &sponza_tracer, sponza.ray_offset(), &shadings).unwrap();
+        relight_bench(&mut g, &format!("sponza_512x420_N10_{name}"), &r);
+    }
+    g.finish();
+}
+
+/// A relight with a new sun every iteration, as a slider drag gives.
+fn relight_bench(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    relighter: &Relighter<'_>,
+) {
     let mut az = 150.0;
-    g.bench_function("512x420_N10", |b| {
+    g.bench_function(name, |b| {
         b.iter(|| {
-            // A new sun position every iteration, as a slider drag gives.
             az = if az > 250.0 { 150.0 } else { az + 1.0 };
             let sun = Sun::from_degrees(40.0, az).unwrap();
             let light = Lighting::new(
@@ -98,7 +144,6 @@ fn bench(c: &mut Criterion) {
             relighter.relight(black_box(&light)).unwrap()
         })
     });
-    g.finish();
 }
 
 criterion_group!(benches, bench);

@@ -12,7 +12,7 @@
 //! False colour: luminance on a log scale from `min` to `max` cd/m^2 through [`PALETTE`]
 //! (dark blue, blue, cyan, green, yellow, orange, red, white), linear between stops.
 
-use crate::pipeline::relight::Image;
+use crate::image::Image;
 use crate::{Error, Result};
 
 /// EV100 that puts the mean surface luminance at 18% grey (sky pixels when there is no

@@ -4,22 +4,25 @@
 //! Nishita 1996; restated with verified conventions in `METHOD.md`, shipped as
 //! `docs/METHOD.md`).
 //!
-//! Sky light at a surface point is `I = ∫∫ H(a, d) f(a, d) da dd` over the local hemisphere
-//! (METHOD.md section 2). The method splits that integral into
+//! Sky light at a surface point is `I = ∫∫ H(a, d) f(a, d) da dd` over the sky, in one frame
+//! shared by every point (east, north, up: METHOD.md section 9, [`frame::SHARED`]), with the
+//! surface's own tangent plane part of the visibility `H`. The method splits that integral into
 //!
-//! * **basis luminances** `B_lm(p)` ([`basis`]): geometry and visibility only, computed once per
+//! * **basis luminances** `g_lm(p)` ([`basis`]): geometry and visibility only, computed once per
 //!   pixel from band-source visibility sections ([`visibility`]);
-//! * **weights** `w_lm(n, v, sky, brdf)` ([`weights`]): everything that changes when a slider
-//!   moves — sun, sky model ([`sky`]), material ([`brdf`]), wavelength;
+//! * **weights** `c_lm(sky, brdf, ...)` ([`weights`]): everything that changes when a slider
+//!   moves — sun, sky model ([`sky`]), material ([`brdf`], [`material`]), wavelength; for a
+//!   Lambertian BRDF three vectors for the whole scene, the normal applied per pixel;
 //!
-//! and relights with one dot product, `I ≈ Σ w_lm B_lm`. A brute-force quadrature of the same
+//! and relights with dot products, `I ≈ Σ c_lm g_lm`. A brute-force quadrature of the same
 //! integral ([`reference`]) is the ground truth every approximation is measured against.
 //!
 //! ```
 //! use glam::DVec3;
 //! use skycore::{basis, brdf::Brdf, frame::LocalFrame, sky::{Sky, SkyModel, Sun}, weights};
 //!
-//! // An unoccluded roof under the CIE clear sky, sun at 40 deg altitude, due south.
+//! // An unoccluded roof under the CIE clear sky, sun at 40 deg altitude, due south (the roof's
+//! // tangent plane cuts nothing from the sky, so the open sky is its visibility).
 //! let sun = Sun::from_degrees(40.0, 180.0).unwrap();
 //! let sky = Sky::new(SkyModel::Cie(12), sun, 6000.0).unwrap();
 //! let frame = LocalFrame::new(DVec3::Y).unwrap();
@@ -40,7 +43,9 @@ pub mod brdf;
 pub mod display;
 pub mod error;
 pub mod frame;
+pub mod image;
 pub mod io;
+pub mod material;
 pub mod pipeline;
 pub mod quadrature;
 pub mod reference;
@@ -49,7 +54,10 @@ pub mod sky;
 pub mod solar;
 pub mod spectrum;
 pub mod sun;
+#[cfg(any(test, feature = "test-util"))]
+#[doc(hidden)]
 pub mod test_util;
+pub mod view;
 pub mod visibility;
 pub mod vq;
 pub mod weights;

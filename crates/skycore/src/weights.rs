@@ -46,7 +46,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use crate::basis::coefficients;
 use crate::brdf::Brdf;
 use crate::frame::{LocalFrame, SHARED};
-use crate::pipeline::shading::Resolved;
+use crate::material::Resolved;
 use crate::sky::Sky;
 use crate::spectrum::Sampling;
 use crate::{Error, MAX_DEGREE, Result};
@@ -957,7 +957,7 @@ mod tests {
             1.0,
         )
         .unwrap();
-        let sampling = crate::pipeline::relight::default_sampling();
+        let sampling = crate::pipeline::light::default_sampling();
         let sampling: &Sampling = &sampling;
         for brdf in [
             Brdf::Gltf(GltfPbr::new(0.7, 0.0, 0.6).unwrap()),

@@ -15,14 +15,14 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use glam::DVec3;
 use skycore::display::{FalseColor, LEGEND_HEIGHT, color_at, tick_label};
+use skycore::image::Image;
 use skycore::io::image::tone_mapped;
+use skycore::material::{ALUMINIUM_SLOPE, Shading};
 use skycore::pipeline::gbuffer::SKY;
-use skycore::pipeline::relight::Image;
-use skycore::pipeline::shading::{ALUMINIUM_SLOPE, Shading};
-use skycore::pipeline::view::{Representation, View};
 use skycore::scene::{Camera, Scene, Tracer};
 use skycore::sky::SkyModel;
 use skycore::solar::{Place, sun_at};
+use skycore::view::{Representation, View};
 
 use crate::gpu::{DisplayMode, GpuView};
 use crate::job::{self, Event, Job};
@@ -550,8 +550,7 @@ impl App {
             + view
                 .file
                 .basis
-                .codebook
-                .as_ref()
+                .codebook()
                 .map_or(0, |c| c.indices.len() as u64 * 4);
         match f.image {
             Some(img) => {
@@ -887,7 +886,7 @@ impl App {
                     Some(Shading::Aluminium { .. }) => "aluminium",
                     Some(Shading::Glass { .. }) => "glass",
                     Some(Shading::Measured { index }) => {
-                        skycore::pipeline::shading::REFLECTANCES[(*index).min(2)].0
+                        skycore::material::REFLECTANCES[(*index).min(2)].0
                     }
                 };
                 egui::ComboBox::from_label(m.name.as_str())
@@ -929,11 +928,10 @@ impl App {
                             && kind != "glass"
                         {
                             *choice = Some(Shading::Glass {
-                                roughness: skycore::pipeline::shading::GLASS_ROUGHNESS,
+                                roughness: skycore::material::GLASS_ROUGHNESS,
                             });
                         }
-                        for (index, (name, _)) in
-                            skycore::pipeline::shading::REFLECTANCES.iter().enumerate()
+                        for (index, (name, _)) in skycore::material::REFLECTANCES.iter().enumerate()
                         {
                             if ui.selectable_label(kind == *name, *name).clicked() && kind != *name
                             {

@@ -83,10 +83,8 @@ pub fn run(opts: &Options, repeats: usize) -> Result<()> {
     ] {
         let mut s = Settings::new(&view.scene, stage.degree);
         if lambert {
-            s.materials = vec![
-                Some(skycore::pipeline::shading::Shading::Lambert { albedo: 0.5 });
-                s.materials.len()
-            ];
+            s.materials =
+                vec![Some(skycore::material::Shading::Lambert { albedo: 0.5 }); s.materials.len()];
         }
         let t = Instant::now();
         let relighter = view.relighter(&s.shadings(&view.scene))?;

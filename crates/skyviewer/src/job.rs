@@ -18,8 +18,8 @@ use anyhow::{Context, Result};
 use skycore::io::skyb::BasisFile;
 use skycore::pipeline::gbuffer::GBuffer;
 use skycore::pipeline::precompute::{Accuracy, PrecomputeParams, precompute_cancellable};
-use skycore::pipeline::view::View;
 use skycore::scene::{Camera, Fnv, Scene, Tracer};
+use skycore::view::View;
 use skycore::vq::{self, LbgParams};
 
 /// Parameters of one precompute.
@@ -122,8 +122,7 @@ pub fn compute(
         let (cb, _) = b.quantize(k, vq::SCALE_POWER, true, &|it, _| {
             progress(share + (1.0 - share) * (it as f32 / iters).min(1.0))
         })?;
-        b.codebook = Some(cb);
-        b.data = Vec::new();
+        b.set_codebook(cb, false)?;
         // Small files: the G-buffer is traced again on load.
         file.store_gbuffer = false;
     }

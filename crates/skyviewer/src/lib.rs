@@ -15,9 +15,9 @@ pub mod worker;
 use std::path::Path;
 
 use anyhow::Result;
+use skycore::image::Image;
 use skycore::io::image::{Format, format_of};
-use skycore::pipeline::relight::Image;
-use skycore::pipeline::view::View;
+use skycore::view::View;
 
 use crate::settings::Settings;
 

@@ -4,9 +4,10 @@
 
 use anyhow::Result;
 use skycore::display::{FalseColor, auto_exposure};
+use skycore::image::Image;
+use skycore::material::Shading;
 use skycore::pipeline::light::LightSpec;
-use skycore::pipeline::relight::{Image, Lighting};
-use skycore::pipeline::shading::Shading;
+use skycore::pipeline::light::Lighting;
 use skycore::scene::Scene;
 use skycore::sky::{Atmosphere, SkyModel, SkySpec, Sun};
 use skycore::spectrum::SamplingMode;

@@ -10,9 +10,10 @@ use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::Instant;
 
-use skycore::pipeline::relight::{Image, Relighter, WeightTable};
-use skycore::pipeline::shading::Shading;
-use skycore::pipeline::view::View;
+use skycore::image::Image;
+use skycore::material::Shading;
+use skycore::pipeline::relight::{Relighter, WeightTable};
+use skycore::view::View;
 
 use crate::gpu::Recipe;
 use crate::settings::Settings;

@@ -6,7 +6,7 @@ mod common;
 use std::sync::Arc;
 
 use skycore::display::{FalseColor, tone_map};
-use skycore::pipeline::shading::Shading;
+use skycore::material::Shading;
 use skyviewer::gpu::{DisplayMode, GpuView, headless_device};
 use skyviewer::settings::Settings;
 use skyviewer::worker::{Frame, Request, Worker};
@@ -22,7 +22,7 @@ fn frame(worker: &Worker, settings: &Settings) -> Frame {
 
 /// Largest relative difference over surface pixels and channels, against the pixel's
 /// luminance (so dark channels of a bright pixel do not dominate).
-fn max_rel(gpu: &[[f32; 4]], cpu: &skycore::pipeline::relight::Image) -> f64 {
+fn max_rel(gpu: &[[f32; 4]], cpu: &skycore::image::Image) -> f64 {
     let mut worst = 0f64;
     for (i, (g, c)) in gpu.iter().zip(&cpu.rgb).enumerate() {
         assert_eq!(g[3] > 0.5, cpu.surface[i], "surface mask of pixel {i}");

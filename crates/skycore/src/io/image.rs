@@ -10,7 +10,7 @@ use std::io::Cursor;
 use std::path::Path;
 
 use crate::display::{FalseColor, auto_exposure, false_color_rgb8, tone_map};
-use crate::pipeline::relight::Image;
+use crate::image::Image;
 use crate::{Error, Result};
 
 /// Output format by extension.

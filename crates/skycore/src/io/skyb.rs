@@ -44,7 +44,7 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 
 use crate::pipeline::gbuffer::{GBuffer, SKY, Surface, check_size};
-use crate::pipeline::precompute::{BasisImage, LineMethod, Sampling, VisibilityParams};
+use crate::pipeline::precompute::{BasisImage, LineMethod, Sampling, Storage, VisibilityParams};
 use crate::scene::{Camera, Fnv};
 use crate::visibility::MarchParams;
 use crate::vq::Codebook;
@@ -141,11 +141,11 @@ impl BasisFile {
     pub fn to_bytes(&self) -> Vec<u8> {
         let g = &self.gbuffer;
         let b = &self.basis;
-        let raw = !b.data.is_empty();
-        let gains = b.codebook.as_ref().is_some_and(|c| c.gains.is_some());
+        let raw = b.raw().is_some();
+        let gains = b.codebook().is_some_and(|c| c.gains.is_some());
         let flags = self.store_gbuffer as u32
             | (raw as u32) << 1
-            | (b.codebook.is_some() as u32) << 2
+            | (b.codebook().is_some() as u32) << 2
             | (gains as u32) << 3;
         let surfaces = b.surfaces();
         let mut head = Vec::new();
@@ -176,11 +176,11 @@ impl BasisFile {
         put_u32(&mut head, surfaces as u32);
         put_u32(&mut head, flags);
         head.extend_from_slice(&self.gbuffer_hash.to_le_bytes());
-        put_u32(&mut head, b.codebook.as_ref().map_or(0, |c| c.len()) as u32);
+        put_u32(&mut head, b.codebook().map_or(0, |c| c.len()) as u32);
         put_u32(&mut head, self.scene_path.len() as u32);
         head.extend_from_slice(self.scene_path.as_bytes());
 
-        let mut out = Vec::with_capacity(head.len() + 24 + b.data.len() * 4);
+        let mut out = Vec::with_capacity(head.len() + 24 + b.raw().map_or(0, |r| r.len()) * 4);
         out.extend_from_slice(&MAGIC);
         put_u32(&mut out, VERSION);
         put_u32(&mut out, head.len() as u32);
@@ -202,10 +202,10 @@ impl BasisFile {
                 }
             }
         }
-        for &x in &b.data {
+        for &x in b.raw().unwrap_or(&[]) {
             put_f32(&mut out, x);
         }
-        if let Some(cb) = &b.codebook {
+        if let Some(cb) = b.codebook() {
             for &x in &cb.codewords {
                 out.extend_from_slice(&half::f16::from_f32(x).to_le_bytes());
             }
@@ -468,6 +468,22 @@ impl BasisFile {
         } else {
             None
         };
+        let storage = match (has_raw, codebook) {
+            (true, None) => Storage::Raw(data),
+            (true, Some(codebook)) => Storage::Both {
+                raw: data,
+                codebook,
+            },
+            (false, Some(cb)) => Storage::Quantized(cb),
+            (false, None) => return Err("it holds no basis vectors".into()),
+        };
+        let visibility = VisibilityParams {
+            lines,
+            march: MarchParams { steps, tolerance },
+            sampling,
+        };
+        let basis = BasisImage::new(degree, bands, visibility, count, storage)
+            .map_err(|e| e.to_string())?;
         Ok(Self {
             scene_path,
             scene_hash,
@@ -483,19 +499,7 @@ impl BasisFile {
             },
             store_gbuffer: has_g,
             gbuffer_hash,
-            basis: BasisImage {
-                degree,
-                bands,
-                visibility: VisibilityParams {
-                    lines,
-                    march: MarchParams { steps, tolerance },
-                    sampling,
-                },
-                count,
-                data,
-                codebook,
-                rays: 0,
-            },
+            basis,
         })
     }
 }

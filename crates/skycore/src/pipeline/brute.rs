@@ -20,9 +20,11 @@ use glam::{DVec3, Vec3A};
 use rayon::prelude::*;
 
 use super::gbuffer::{GBuffer, SKY};
-use super::relight::{Image, Lighting, SunColour, mix, sun_terms};
-use super::shading::{Resolved, Shading};
+use super::light::Lighting;
+use super::relight::{SunColour, mix, sun_terms};
 use crate::frame::LocalFrame;
+use crate::image::Image;
+use crate::material::{Resolved, Shading};
 use crate::scene::Tracer;
 use crate::sky::Sky;
 use crate::spectrum::Sampling;

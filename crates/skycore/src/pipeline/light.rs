@@ -12,7 +12,6 @@
 
 use std::sync::{Arc, Mutex, OnceLock};
 
-use super::relight::Lighting;
 use crate::sky::{Atmosphere, HdrSky, PhysicalSky, Sky, SkyModel, SkySpec, Sun};
 use crate::spectrum::{Sampling, SamplingMode};
 use crate::sun::SunLight;
@@ -133,4 +132,34 @@ fn hdr(spec: &str) -> Result<HdrSky> {
     let s = HdrSky::open(spec)?;
     *last.lock().unwrap_or_else(|e| e.into_inner()) = Some((key, s.clone()));
     Ok(s)
+}
+
+/// What lights the scene for one image.
+#[derive(Clone, Debug)]
+pub struct Lighting {
+    pub sky: Sky,
+    /// `None`: no direct sun (overcast skies, `--no-sun`).
+    pub sun: Option<SunLight>,
+    /// Degree n used (at most the basis's N).
+    pub degree: usize,
+    /// Wavelengths of the spectral terms and skies (a physical sky's own).
+    pub sampling: Arc<Sampling>,
+}
+
+impl Lighting {
+    /// Lighting with the sky's own sampling, or the default one.
+    pub fn new(sky: Sky, sun: Option<SunLight>, degree: usize) -> Self {
+        let sampling = sky.sampling().cloned().unwrap_or_else(default_sampling);
+        Self {
+            sky,
+            sun,
+            degree,
+            sampling,
+        }
+    }
+}
+
+/// The default [`Sampling`], shared.
+pub fn default_sampling() -> Arc<Sampling> {
+    sampling(Default::default()).expect("the default sampling exists")
 }

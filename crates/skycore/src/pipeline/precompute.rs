@@ -19,6 +19,7 @@ use crate::scene::Tracer;
 use crate::visibility::{
     Adaptive, LineFn, MarchParams, adaptive_lines, band_sections, from_lines, interpolated_lines,
 };
+use crate::vq::Codebook;
 use crate::{Error, MAX_DEGREE, Result};
 
 /// Precompute settings.
@@ -98,34 +99,195 @@ pub fn basis_bytes(surfaces: usize, n: usize) -> u64 {
     surfaces as u64 * coefficients(n) as u64 * 4
 }
 
+/// How a basis holds its vectors (`surfaces x N (N + 1)`, index `(l-1)(N+1) + m`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Storage {
+    /// The raw f32 vectors.
+    Raw(Vec<f32>),
+    /// Only the vector-quantized basis ([`crate::vq`]): relit from its codewords.
+    Quantized(Codebook),
+    /// Both: relit from the raw vectors, the codebook kept for the file.
+    Both { raw: Vec<f32>, codebook: Codebook },
+}
+
 /// The basis of every surface pixel of a G-buffer.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BasisImage {
     pub degree: usize,
     pub bands: usize,
     pub visibility: VisibilityParams,
-    /// Number of surface pixels.
-    pub count: usize,
-    /// `surfaces x N (N + 1)`, f32, index `(l-1)(N+1) + m` per surface; empty when only the
-    /// codebook is kept.
-    pub data: Vec<f32>,
-    /// The vector-quantized basis ([`crate::vq`]), if made.
-    pub codebook: Option<crate::vq::Codebook>,
-    /// Work of the visibility: occlusion rays traced, or triangles sliced.
+    /// Work of the visibility: BVH nodes visited, or occlusion rays traced.
     pub rays: u64,
+    /// Number of surface pixels.
+    count: usize,
+    storage: Storage,
 }
 
 impl BasisImage {
+    /// A basis of `count` surface pixels at degree `degree`; the storage must hold `count`
+    /// vectors of [`coefficients`]`(degree)`.
+    pub fn new(
+        degree: usize,
+        bands: usize,
+        visibility: VisibilityParams,
+        count: usize,
+        storage: Storage,
+    ) -> Result<Self> {
+        if degree == 0 || degree > MAX_DEGREE {
+            return Err(Error::Degree(degree));
+        }
+        let dim = coefficients(degree);
+        let check_raw = |raw: &[f32]| {
+            if raw.len() != count * dim {
+                return Err(Error::Input(format!(
+                    "raw basis of {} values for {count} surfaces of {dim} coefficients",
+                    raw.len()
+                )));
+            }
+            Ok(())
+        };
+        let check_cb = |cb: &Codebook| {
+            if cb.dim != dim || cb.indices.len() != count || cb.is_empty() {
+                return Err(Error::Input(format!(
+                    "codebook of dimension {} with {} indices for {count} surfaces of {dim} coefficients",
+                    cb.dim,
+                    cb.indices.len()
+                )));
+            }
+            if cb.gains.as_ref().is_some_and(|g| g.len() != count) {
+                return Err(Error::Input(
+                    "codebook gains do not match its indices".into(),
+                ));
+            }
+            if cb.indices.iter().any(|&k| k as usize >= cb.len()) {
+                return Err(Error::Input("codebook index beyond its codewords".into()));
+            }
+            Ok(())
+        };
+        match &storage {
+            Storage::Raw(raw) => check_raw(raw)?,
+            Storage::Quantized(cb) => check_cb(cb)?,
+            Storage::Both { raw, codebook } => {
+                check_raw(raw)?;
+                check_cb(codebook)?;
+            }
+        }
+        Ok(Self {
+            degree,
+            bands,
+            visibility,
+            rays: 0,
+            count,
+            storage,
+        })
+    }
+
     /// Number of surface pixels.
     pub fn surfaces(&self) -> usize {
         self.count
     }
 
+    /// How the vectors are held.
+    pub fn storage(&self) -> &Storage {
+        &self.storage
+    }
+
+    /// The raw vectors, when kept.
+    pub fn raw(&self) -> Option<&[f32]> {
+        match &self.storage {
+            Storage::Raw(raw) | Storage::Both { raw, .. } => Some(raw),
+            Storage::Quantized(_) => None,
+        }
+    }
+
+    /// The raw vectors to change in place (a PCA projection), when kept; a codebook made from
+    /// them is dropped, since it no longer describes them.
+    pub fn raw_mut(&mut self) -> Option<&mut [f32]> {
+        if let Storage::Both { raw, .. } = &mut self.storage {
+            self.storage = Storage::Raw(std::mem::take(raw));
+        }
+        match &mut self.storage {
+            Storage::Raw(raw) => Some(raw),
+            _ => None,
+        }
+    }
+
+    /// The codebook, when made.
+    pub fn codebook(&self) -> Option<&Codebook> {
+        match &self.storage {
+            Storage::Quantized(cb) | Storage::Both { codebook: cb, .. } => Some(cb),
+            Storage::Raw(_) => None,
+        }
+    }
+
+    /// Whether a relight uses the codewords (the raw vectors are not held).
+    pub fn is_quantized(&self) -> bool {
+        matches!(self.storage, Storage::Quantized(_))
+    }
+
+    /// Adds a codebook of these vectors, keeping the raw ones (`keep_raw`) or dropping them.
+    pub fn set_codebook(&mut self, codebook: Codebook, keep_raw: bool) -> Result<()> {
+        let Some(raw) = self.raw() else {
+            return Err(Error::Input(
+                "the basis holds no raw vectors to quantize (it is already a codebook only)".into(),
+            ));
+        };
+        let raw = raw.to_vec();
+        let storage = if keep_raw {
+            Storage::Both { raw, codebook }
+        } else {
+            Storage::Quantized(codebook)
+        };
+        *self = Self::new(
+            self.degree,
+            self.bands,
+            self.visibility,
+            self.count,
+            storage,
+        )?
+        .with_rays(self.rays);
+        Ok(())
+    }
+
+    /// Keeps only the raw vectors (an unquantized relight); an error when they were not kept.
+    pub fn keep_raw_only(&mut self) -> Result<()> {
+        match std::mem::replace(&mut self.storage, Storage::Raw(Vec::new())) {
+            Storage::Raw(raw) | Storage::Both { raw, .. } => {
+                self.storage = Storage::Raw(raw);
+                Ok(())
+            }
+            q @ Storage::Quantized(_) => {
+                self.storage = q;
+                Err(Error::Input(
+                    "the basis holds only a codebook (quantize with --keep-raw to keep both)"
+                        .into(),
+                ))
+            }
+        }
+    }
+
+    /// Keeps only the codebook when there is one (relight as stored).
+    pub fn keep_codebook_only(&mut self) {
+        if !matches!(self.storage, Storage::Both { .. }) {
+            return;
+        }
+        if let Storage::Both { codebook, .. } =
+            std::mem::replace(&mut self.storage, Storage::Raw(Vec::new()))
+        {
+            self.storage = Storage::Quantized(codebook);
+        }
+    }
+
+    fn with_rays(mut self, rays: u64) -> Self {
+        self.rays = rays;
+        self
+    }
+
     /// The basis vector of surface `i` as (vector, gain): the raw one with gain 1 when kept,
     /// else its codeword and gain.
     pub fn vector_gain(&self, i: usize) -> (&[f32], f32) {
-        match &self.codebook {
-            Some(cb) if self.data.is_empty() => (cb.vector(i), cb.gain(i)),
+        match &self.storage {
+            Storage::Quantized(cb) => (cb.vector(i), cb.gain(i)),
             _ => (self.vector(i), 1.0),
         }
     }
@@ -133,9 +295,9 @@ impl BasisImage {
     /// The vectors a relight indexes ([`super::relight::PixelRecord::vector`]), `N (N + 1)` each:
     /// the codewords of a codebook-only basis, else the raw vectors.
     pub fn relight_vectors(&self) -> &[f32] {
-        match &self.codebook {
-            Some(cb) if self.data.is_empty() => &cb.codewords,
-            _ => &self.data,
+        match &self.storage {
+            Storage::Quantized(cb) => &cb.codewords,
+            Storage::Raw(raw) | Storage::Both { raw, .. } => raw,
         }
     }
 
@@ -148,15 +310,15 @@ impl BasisImage {
         power: f32,
         gain_shape: bool,
         progress: &(dyn Fn(usize, f64) + Sync),
-    ) -> Result<(crate::vq::Codebook, crate::vq::LbgReport)> {
-        if self.data.is_empty() {
+    ) -> Result<(Codebook, crate::vq::LbgReport)> {
+        let Some(raw) = self.raw() else {
             return Err(Error::Input(
                 "the basis holds no raw vectors to quantize (it is already a codebook only)".into(),
             ));
-        }
+        };
         let scale = crate::vq::luminance_scale(self.degree, power);
         let (mut cb, report) = crate::vq::lbg_scaled(
-            &self.data,
+            raw,
             coefficients(self.degree),
             &scale,
             crate::vq::LbgParams::new(k),
@@ -171,13 +333,9 @@ impl BasisImage {
     /// see [`BasisImage::vector_gain`]).
     pub fn vector(&self, i: usize) -> &[f32] {
         let k = coefficients(self.degree);
-        if self.data.is_empty() {
-            self.codebook
-                .as_ref()
-                .expect("a basis holds raw vectors or a codebook")
-                .vector(i)
-        } else {
-            &self.data[i * k..(i + 1) * k]
+        match &self.storage {
+            Storage::Quantized(cb) => cb.vector(i),
+            Storage::Raw(raw) | Storage::Both { raw, .. } => &raw[i * k..(i + 1) * k],
         }
     }
 }
@@ -461,13 +619,12 @@ pub fn precompute_cancellable(
             progress(d, total);
             Ok(())
         })?;
-    Ok(BasisImage {
-        degree: n,
-        bands: params.bands,
-        visibility: params.visibility,
-        count: total,
-        data,
-        codebook: None,
-        rays: rays.into_inner(),
-    })
+    Ok(BasisImage::new(
+        n,
+        params.bands,
+        params.visibility,
+        total,
+        Storage::Raw(data),
+    )?
+    .with_rays(rays.into_inner()))
 }

@@ -5,7 +5,7 @@
 //!
 //! Weights live in the shared frame ([`crate::weights`]), so they do not depend on the pixel,
 //! and for the constant part of a BRDF not on the normal either. Every term
-//! ([`super::shading`]) is split in two:
+//! ([`crate::material`]) is split in two:
 //!
 //! * its **Lambertian part** ([`Part::Lambert`]): three entries per term for the whole view
 //!   (east, north, up), and a pixel takes `Σ_c n_c (w_c · g)` with its own normal;
@@ -20,20 +20,20 @@
 
 use std::collections::{HashMap, HashSet};
 use std::f64::consts::{FRAC_PI_2, PI};
-use std::sync::Arc;
 use std::time::Instant;
 
 use glam::{DVec3, Vec3A};
 use rayon::prelude::*;
 
 use super::gbuffer::{GBuffer, SKY, Surface};
+use super::light::Lighting;
 use super::precompute::BasisImage;
-use super::shading::{Resolved, Shading, Term};
 use crate::basis::coefficients;
 use crate::brdf::Brdf;
 use crate::frame::{LocalFrame, shared};
+use crate::image::Image;
+use crate::material::{Resolved, Shading, Term};
 use crate::scene::Tracer;
-use crate::sky::Sky;
 use crate::spectrum::Sampling;
 use crate::sun::SunLight;
 use crate::weights::{ColourGrid, Part, compute_colour, compute_cosines, quadrature};
@@ -54,55 +54,6 @@ fn clamp_view(v: DVec3) -> DVec3 {
     }
     let xy = glam::DVec2::new(v.x, v.y).normalize_or(glam::DVec2::X) * sin_max;
     DVec3::new(xy.x, xy.y, cos_max)
-}
-
-/// What lights the scene for one image.
-#[derive(Clone, Debug)]
-pub struct Lighting {
-    pub sky: Sky,
-    /// `None`: no direct sun (overcast skies, `--no-sun`).
-    pub sun: Option<SunLight>,
-    /// Degree n used (at most the basis's N).
-    pub degree: usize,
-    /// Wavelengths of the spectral terms and skies (a physical sky's own).
-    pub sampling: Arc<Sampling>,
-}
-
-impl Lighting {
-    /// Lighting with the sky's own sampling, or the default one.
-    pub fn new(sky: Sky, sun: Option<SunLight>, degree: usize) -> Self {
-        let sampling = sky.sampling().cloned().unwrap_or_else(default_sampling);
-        Self {
-            sky,
-            sun,
-            degree,
-            sampling,
-        }
-    }
-}
-
-/// The default [`Sampling`], shared.
-pub fn default_sampling() -> Arc<Sampling> {
-    super::light::sampling(Default::default()).expect("the default sampling exists")
-}
-
-/// A linear image: linear sRGB in cd/m^2 (photometric: the luminance of a pixel is `Y =
-/// 0.2126 R + 0.7152 G + 0.0722 B`, [`crate::spectrum`]), and a mask of the pixels that show
-/// a surface (the others show the sky).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Image {
-    pub width: usize,
-    pub height: usize,
-    pub rgb: Vec<[f32; 3]>,
-    pub surface: Vec<bool>,
-}
-
-impl Image {
-    /// Luminance of pixel `i` (cd/m^2).
-    pub fn luminance(&self, i: usize) -> f32 {
-        let [r, g, b] = self.rgb[i];
-        0.2126 * r + 0.7152 * g + 0.0722 * b
-    }
 }
 
 /// Wall-clock seconds of the stages of one relight.
@@ -341,7 +292,7 @@ impl<'a> Relighter<'a> {
             pairs: None,
             grid: None,
         };
-        if basis.data.is_empty() {
+        if basis.is_quantized() {
             relighter.set_evaluation(Evaluation::Pairs)?;
             // Keep pairs only where they save work.
             let references = relighter.references();
@@ -375,12 +326,7 @@ impl<'a> Relighter<'a> {
         match e {
             Evaluation::PerPixel => self.pairs = None,
             Evaluation::Pairs => {
-                let Some(cb) = self
-                    .basis
-                    .codebook
-                    .as_ref()
-                    .filter(|_| self.basis.data.is_empty())
-                else {
+                let Some(cb) = self.basis.codebook().filter(|_| self.basis.is_quantized()) else {
                     return Err(Error::Input(
                         "pairwise relighting needs a basis held as a codebook only".into(),
                     ));
@@ -639,11 +585,7 @@ impl<'a> Relighter<'a> {
         };
         // Under pairwise evaluation, one product per distinct (codeword, entry) pair first.
         let pair_dots: Option<Vec<[f32; 3]>> = self.pairs.as_ref().map(|p| {
-            let cb = self
-                .basis
-                .codebook
-                .as_ref()
-                .expect("pairs come with a codebook");
+            let cb = self.basis.codebook().expect("pairs come with a codebook");
             p.list
                 .par_iter()
                 .map(|&(k, e)| dots(e, cb.codeword(k as usize)))
@@ -698,12 +640,12 @@ impl<'a> Relighter<'a> {
     /// Every surface pixel's relighting recipe, for a GPU (or any other) evaluation of
     /// [`Relighter::combine`] against [`BasisImage::relight_vectors`].
     pub fn pixel_records(&self) -> Vec<PixelRecord> {
-        let quantized = self.basis.data.is_empty();
+        let quantized = self.basis.is_quantized();
         self.pixels
             .iter()
             .enumerate()
             .map(|(si, px)| {
-                let (vector, gain) = match &self.basis.codebook {
+                let (vector, gain) = match self.basis.codebook() {
                     Some(cb) if quantized => (cb.indices[si], cb.gain(si)),
                     _ => (si as u32, 1.0),
                 };

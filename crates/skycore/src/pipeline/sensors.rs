@@ -10,12 +10,13 @@ use rayon::prelude::*;
 
 use super::brute::{BruteParams, point_terms};
 use super::gbuffer::Surface;
+use super::light::default_sampling;
 use super::precompute::{VisibilityParams, point_visibility};
-use super::relight::{SunColour, default_sampling, sun_terms};
-use super::shading::Resolved;
+use super::relight::{SunColour, sun_terms};
 use crate::basis::{BandLayout, basis_vector, dot};
 use crate::brdf::Brdf;
 use crate::frame::{LocalFrame, shared};
+use crate::material::Resolved;
 use crate::scene::Tracer;
 use crate::sky::Sky;
 use crate::sun::SunLight;

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use skycore::pipeline::view::View;
+use skycore::view::View;
 use skyviewer::job::{self, Stage};
 
 /// `assets/` of the workspace.

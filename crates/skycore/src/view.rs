@@ -4,10 +4,10 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use super::gbuffer::GBuffer;
-use super::relight::Relighter;
-use super::shading::Shading;
 use crate::io::skyb::BasisFile;
+use crate::material::Shading;
+use crate::pipeline::gbuffer::GBuffer;
+use crate::pipeline::relight::Relighter;
 use crate::scene::{Scene, Tracer};
 use crate::{Error, Result};
 
@@ -36,19 +36,14 @@ impl View {
         let mut file = BasisFile::read(basis)?;
         match repr {
             Representation::Unquantized => {
-                if file.basis.data.is_empty() {
+                if file.basis.keep_raw_only().is_err() {
                     return Err(Error::Input(format!(
                         "basis file '{}' holds only a codebook (quantize with --keep-raw to keep both)",
                         basis.display()
                     )));
                 }
-                file.basis.codebook = None;
             }
-            Representation::Stored => {
-                if file.basis.codebook.is_some() {
-                    file.basis.data = Vec::new();
-                }
-            }
+            Representation::Stored => file.basis.keep_codebook_only(),
         }
         let scene_path = scene
             .map(Path::to_path_buf)
