@@ -31,6 +31,11 @@ pub const RELIGHT_WGSL: &str = include_str!("shaders/relight.wgsl");
 /// The display shader (`show` entry point).
 pub const DISPLAY_WGSL: &str = include_str!("shaders/display.wgsl");
 
+/// Workgroup of the `pair_dots` entry point (`@workgroup_size(64, 1, 1)` in `relight.wgsl`).
+const PAIR_GROUP: u32 = 64;
+/// Workgroup side of the per-pixel entry points (`@workgroup_size(8, 8, 1)`).
+const TILE: u32 = 8;
+
 /// Format of the displayed texture: gamma-encoded values, as egui-wgpu expects.
 pub const TEXTURE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 
@@ -728,16 +733,16 @@ impl GpuView {
             });
             pass.set_bind_group(0, &self.relight_bind, &[]);
             if self.use_pairs && self.pair_count > 0 {
-                let groups = self.pair_count.div_ceil(64);
+                let groups = self.pair_count.div_ceil(PAIR_GROUP);
                 let (x, y) = (groups.min(65_535), groups.div_ceil(65_535));
                 pass.set_pipeline(&self.pair_pipeline);
                 pass.dispatch_workgroups(x, y, 1);
             }
             pass.set_pipeline(&self.relight_pipeline);
-            pass.dispatch_workgroups(self.width.div_ceil(8), self.height.div_ceil(8), 1);
+            pass.dispatch_workgroups(self.width.div_ceil(TILE), self.height.div_ceil(TILE), 1);
             pass.set_pipeline(&self.display_pipeline);
             pass.set_bind_group(0, &self.display_bind, &[]);
-            pass.dispatch_workgroups(self.width.div_ceil(8), self.height.div_ceil(8), 1);
+            pass.dispatch_workgroups(self.width.div_ceil(TILE), self.height.div_ceil(TILE), 1);
         }
         if let Some(t) = &self.timer {
             enc.resolve_query_set(&t.queries, 0..2, &t.resolve, 0);
@@ -816,7 +821,7 @@ impl GpuView {
             let mut pass = enc.begin_compute_pass(&Default::default());
             pass.set_pipeline(&self.display_pipeline);
             pass.set_bind_group(0, &self.display_bind, &[]);
-            pass.dispatch_workgroups(self.width.div_ceil(8), self.height.div_ceil(8), 1);
+            pass.dispatch_workgroups(self.width.div_ceil(TILE), self.height.div_ceil(TILE), 1);
         }
         self.queue.submit([enc.finish()]);
         self.wait()
@@ -887,5 +892,117 @@ impl GpuView {
             out.extend(r.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]));
         }
         Ok(out)
+    }
+}
+
+/// The Rust copies of the shaders' structs and constants against the WGSL itself (naga's
+/// parser and layouter, no GPU): a mismatch would give wrong pixels with no error.
+#[cfg(test)]
+mod layout {
+    use super::*;
+    use std::mem::{offset_of, size_of};
+
+    fn module(src: &str) -> naga::Module {
+        naga::front::wgsl::parse_str(src).expect("the shader parses")
+    }
+
+    /// Array stride and `(member, offset)` of WGSL struct `name`, by naga's layouter.
+    fn layout(m: &naga::Module, name: &str) -> (usize, Vec<(String, usize)>) {
+        let mut layouter = naga::proc::Layouter::default();
+        layouter.update(m.to_ctx()).expect("layouts");
+        let (h, ty) = m
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("struct {name} in the shader"));
+        let naga::TypeInner::Struct { members, .. } = &ty.inner else {
+            panic!("{name} is a struct");
+        };
+        let stride = layouter[h].to_stride() as usize;
+        let members = members
+            .iter()
+            .map(|mb| (mb.name.clone().unwrap_or_default(), mb.offset as usize))
+            .collect();
+        (stride, members)
+    }
+
+    /// Checks size and the offset of every named field; padding members may be named
+    /// differently but must be the only ones left out.
+    fn check(m: &naga::Module, wgsl: &str, size: usize, fields: &[(&str, usize)]) {
+        let (stride, members) = layout(m, wgsl);
+        assert_eq!(stride, size, "{wgsl}: WGSL stride vs Rust size");
+        for &(name, offset) in fields {
+            let got = members
+                .iter()
+                .find(|(n, _)| n == name)
+                .unwrap_or_else(|| panic!("{wgsl}.{name} in the shader"));
+            assert_eq!(got.1, offset, "{wgsl}.{name}: WGSL offset vs Rust");
+        }
+        for (n, _) in &members {
+            assert!(
+                n.starts_with("pad") || fields.iter().any(|f| f.0 == n),
+                "{wgsl}.{n} has no Rust counterpart"
+            );
+        }
+    }
+
+    macro_rules! fields {
+        ($ty:ty: $($f:ident),*) => {
+            [$((stringify!($f), offset_of!($ty, $f))),*]
+        };
+    }
+
+    fn workgroup(m: &naga::Module, entry: &str) -> [u32; 3] {
+        m.entry_points
+            .iter()
+            .find(|e| e.name == entry)
+            .unwrap_or_else(|| panic!("entry point {entry}"))
+            .workgroup_size
+    }
+
+    fn u32_const(m: &naga::Module, name: &str) -> u32 {
+        let (_, c) = m
+            .constants
+            .iter()
+            .find(|(_, c)| c.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("const {name}"));
+        match m.global_expressions[c.init] {
+            naga::Expression::Literal(naga::Literal::U32(v)) => v,
+            ref e => panic!("const {name} = {e:?}"),
+        }
+    }
+
+    #[test]
+    fn rust_structs_and_constants_match_the_wgsl() {
+        let relight = module(RELIGHT_WGSL);
+        check(
+            &relight,
+            "Pixel",
+            size_of::<GpuPixel>(),
+            &fields!(GpuPixel: vector, gain, terms, entries, weights, coefs),
+        );
+        check(
+            &relight,
+            "Params",
+            size_of::<RelightParams>(),
+            &fields!(RelightParams: width, height, n, ns, use_pairs, pair_count),
+        );
+        assert_eq!(u32_const(&relight, "SKY"), skycore::pipeline::gbuffer::SKY);
+        assert_eq!(workgroup(&relight, "pair_dots"), [PAIR_GROUP, 1, 1]);
+        assert_eq!(workgroup(&relight, "relight"), [TILE, TILE, 1]);
+        // Twelve corners: three terms of four (PixelRecord's layout).
+        assert_eq!(
+            size_of::<[u32; 12]>(),
+            size_of_val(&GpuPixel::zeroed().entries)
+        );
+
+        let display = module(DISPLAY_WGSL);
+        check(
+            &display,
+            "Display",
+            size_of::<DisplayParams>(),
+            &fields!(DisplayParams: width, height, mode, exposure_scale, log_min, log_max),
+        );
+        assert_eq!(workgroup(&display, "show"), [TILE, TILE, 1]);
     }
 }
