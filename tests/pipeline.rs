@@ -377,6 +377,15 @@ fn basis_files_round_trip_and_reject_damage() {
             .unwrap_err()
             .contains("unexpected bytes")
     );
+    // A file of an older build (version 3: the seed's per-normal local frame) is refused by
+    // name, before anything else is read.
+    let mut old = bytes.clone();
+    old[8..12].copy_from_slice(&3u32.to_le_bytes());
+    let e = BasisFile::from_bytes(&old).unwrap_err();
+    assert!(
+        e.contains("format version 3 is not supported") && e.contains("run precompute again"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -7,11 +7,13 @@ use skycore::io::skyb::{BasisFile, write_atomic};
 use skycore::pipeline::brute::{self, BruteParams};
 use skycore::pipeline::gbuffer::GBuffer;
 use skycore::pipeline::precompute::{
-    Accuracy, LineMethod, PrecomputeParams, Sampling, VisibilityParams, precompute,
+    Accuracy, LineMethod, PrecomputeParams, Sampling, VisibilityParams,
 };
 use skycore::pipeline::relight::Evaluation;
 use skycore::pipeline::sensors::{self, Method, Sensor};
-use skycore::view::{Representation, View};
+use skycore::view::{
+    Progress as ViewProgress, Quantize, Representation, View, ViewSpec, precompute_view,
+};
 use skycore::visibility::MarchParams;
 use skycore::vq::{self, LbgParams};
 use std::fmt::Write as _;
@@ -83,32 +85,70 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
     params.check(a.view.width * a.view.height)?;
     image_io_check_parent(&a.output)?;
 
+    let codebook = match a.codebook {
+        None => None,
+        Some(k) => {
+            let power = a.vq.metric_power;
+            if !(power.is_finite() && (0.0..=4.0).contains(&power)) {
+                bail!("--metric-power {power} is invalid: between 0 and 4");
+            }
+            Some(Quantize {
+                k,
+                power,
+                gain_shape: !a.vq.no_gain,
+                keep_raw: a.vq.keep_raw,
+            })
+        }
+    };
+
     let (scene, tracer) = load_scene(&a.scene, a.view.north_deg)?;
     let cam = camera(&a.view, &scene)?;
-    let mut g = GBuffer::trace(&scene, &tracer, cam, a.view.width, a.view.height)?;
-    g.snap_normals(a.normal_tolerance.to_radians())?;
-    let t_setup = t0.elapsed().as_secs_f64();
-    let bar = progress(g.surfaces.len(), a.quiet, "precompute");
-    let t1 = Instant::now();
-    let offset = scene.ray_offset();
-    let basis = precompute(&tracer, &g, offset, params, &|done, _| {
-        bar.set_position(done as u64)
-    })?;
+    let t_load = t0.elapsed().as_secs_f64();
+    let spec = ViewSpec {
+        scene: &scene,
+        tracer: &tracer,
+        scene_path: &a.scene,
+        north_deg: a.view.north_deg,
+        camera: cam,
+        width: a.view.width,
+        height: a.view.height,
+        normal_tolerance_deg: a.normal_tolerance,
+        params,
+        codebook,
+    };
+    let bar = progress(a.view.width * a.view.height, a.quiet, "precompute");
+    let (file, report) = precompute_view(
+        &spec,
+        &|p| match p {
+            ViewProgress::Basis { done, total } => {
+                bar.set_length(total as u64);
+                bar.set_position(done as u64)
+            }
+            ViewProgress::Quantize { iteration, max } => {
+                bar.set_message("quantize");
+                bar.set_length(max as u64);
+                bar.set_position(iteration as u64)
+            }
+        },
+        None,
+    )?;
     bar.finish_and_clear();
-    let t_basis = t1.elapsed().as_secs_f64();
-    let surfaces = g.surfaces.len();
-    let rays = basis.rays;
-    let mut file = BasisFile::new(
-        &scene,
-        &a.scene,
-        a.view.north_deg,
-        a.normal_tolerance,
-        offset,
-        g,
-        basis,
-    );
-    if let Some(k) = a.codebook {
-        quantize_file(&mut file, k, &a.vq, a.quiet)?;
+    let (t_setup, t_basis) = (t_load + report.setup, report.basis);
+    let surfaces = report.surfaces;
+    let rays = file.basis.rays;
+    if let Some(q) = &report.quantize {
+        eprintln!(
+            "quantize: {surfaces} vectors of {} into {} codewords in {} iterations ({} splits): {:.2} s, {} bytes stored, distortion {:.3e} ({:.3e} of the mean energy), {:.1} candidate codewords per vector",
+            skycore::basis::coefficients(a.degree),
+            q.codewords,
+            q.lbg.distortion.len(),
+            q.lbg.splits,
+            q.seconds,
+            q.bytes,
+            q.distortion,
+            q.distortion / q.energy.max(1e-300),
+            q.lbg.candidates
+        );
     }
     file.write(&a.output)?;
     eprintln!(

@@ -3,12 +3,16 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
 
 use crate::io::skyb::BasisFile;
 use crate::material::Shading;
 use crate::pipeline::gbuffer::GBuffer;
+use crate::pipeline::precompute::{PrecomputeParams, precompute_cancellable};
 use crate::pipeline::relight::Relighter;
-use crate::scene::{Scene, Tracer};
+use crate::scene::{Camera, Scene, Tracer};
+use crate::vq::LbgReport;
 use crate::{Error, Result};
 
 /// Which basis representation a view relights from.
@@ -18,6 +22,152 @@ pub enum Representation {
     Stored,
     /// The raw vectors (an error when the file holds only a codebook).
     Unquantized,
+}
+
+/// What to precompute for one view ([`precompute_view`]).
+#[derive(Clone)]
+pub struct ViewSpec<'a> {
+    pub scene: &'a Scene,
+    pub tracer: &'a Tracer,
+    /// Where the scene was read from (recorded in the file).
+    pub scene_path: &'a Path,
+    /// The model's north, as it was loaded (recorded in the file).
+    pub north_deg: f64,
+    pub camera: Camera,
+    pub width: usize,
+    pub height: usize,
+    /// Normals snapped to a grid of this spacing (degrees; 0 leaves them).
+    pub normal_tolerance_deg: f64,
+    pub params: PrecomputeParams,
+    /// Vector-quantize the basis into this codebook (the raw vectors then dropped, and the
+    /// G-buffer left out of the file: it is traced again on load).
+    pub codebook: Option<Quantize>,
+}
+
+/// How a view's basis is quantized ([`crate::pipeline::precompute::BasisImage::quantize`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Quantize {
+    /// Codewords.
+    pub k: usize,
+    /// Exponent of [`crate::vq::luminance_scale`].
+    pub power: f32,
+    pub gain_shape: bool,
+    /// Keep the raw vectors beside the codebook (and the G-buffer in the file).
+    pub keep_raw: bool,
+}
+
+/// Where a precompute is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Progress {
+    /// Surface pixels done of all.
+    Basis { done: usize, total: usize },
+    /// LBG iteration of at most `max`.
+    Quantize { iteration: usize, max: usize },
+}
+
+/// What a precompute measured.
+#[derive(Clone, Debug)]
+pub struct PrecomputeReport {
+    /// Loading done, G-buffer traced and normals snapped (seconds).
+    pub setup: f64,
+    /// Visibility and basis (seconds).
+    pub basis: f64,
+    /// Quantization, when asked for.
+    pub quantize: Option<QuantizeReport>,
+    /// Surface pixels.
+    pub surfaces: usize,
+}
+
+/// What a quantization measured.
+#[derive(Clone, Debug)]
+pub struct QuantizeReport {
+    pub seconds: f64,
+    pub lbg: LbgReport,
+    /// Mean squared vector error and the mean squared vector norm (the raw vectors' energy).
+    pub distortion: f64,
+    pub energy: f64,
+    /// Codewords made and bytes stored.
+    pub codewords: usize,
+    pub bytes: usize,
+}
+
+/// The one sequence every front end runs to precompute a view: G-buffer, normal snapping,
+/// visibility and basis, the basis file, and an optional codebook. `progress` is called as
+/// pixels and LBG iterations finish; `cancel` stops it between chunks with
+/// [`Error::Cancelled`].
+pub fn precompute_view(
+    spec: &ViewSpec<'_>,
+    progress: &(dyn Fn(Progress) + Sync),
+    cancel: Option<&AtomicBool>,
+) -> Result<(BasisFile, PrecomputeReport)> {
+    let t0 = Instant::now();
+    spec.params.check(spec.width * spec.height)?;
+    let mut g = GBuffer::trace(
+        spec.scene,
+        spec.tracer,
+        spec.camera,
+        spec.width,
+        spec.height,
+    )?;
+    g.snap_normals(spec.normal_tolerance_deg.to_radians())?;
+    let setup = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let offset = spec.scene.ray_offset();
+    let basis = precompute_cancellable(
+        spec.tracer,
+        &g,
+        offset,
+        spec.params,
+        &|done, total| progress(Progress::Basis { done, total }),
+        cancel,
+    )?;
+    let basis_s = t1.elapsed().as_secs_f64();
+    let surfaces = g.surfaces.len();
+    let mut file = BasisFile::new(
+        spec.scene,
+        spec.scene_path,
+        spec.north_deg,
+        spec.normal_tolerance_deg,
+        offset,
+        g,
+        basis,
+    );
+    let quantize = match spec.codebook {
+        None => None,
+        Some(q) => {
+            let t2 = Instant::now();
+            let max = crate::vq::LbgParams::new(q.k).max_iterations;
+            let (cb, lbg) = file.basis.quantize(q.k, q.power, q.gain_shape, &|it, _| {
+                progress(Progress::Quantize { iteration: it, max })
+            })?;
+            let raw = file.basis.raw().expect("quantized from raw vectors");
+            let distortion = crate::vq::distortion(raw, &cb);
+            let energy = raw.iter().map(|&x| (x as f64) * (x as f64)).sum::<f64>()
+                / file.basis.surfaces().max(1) as f64;
+            let (codewords, bytes) = (cb.len(), cb.bytes());
+            file.basis.set_codebook(cb, q.keep_raw)?;
+            if !q.keep_raw {
+                file.store_gbuffer = false;
+            }
+            Some(QuantizeReport {
+                seconds: t2.elapsed().as_secs_f64(),
+                lbg,
+                distortion,
+                energy,
+                codewords,
+                bytes,
+            })
+        }
+    };
+    Ok((
+        file,
+        PrecomputeReport {
+            setup,
+            basis: basis_s,
+            quantize,
+            surfaces,
+        },
+    ))
 }
 
 /// A basis file with its scene.

@@ -16,11 +16,10 @@ use std::thread::JoinHandle;
 
 use anyhow::{Context, Result};
 use skycore::io::skyb::BasisFile;
-use skycore::pipeline::gbuffer::GBuffer;
-use skycore::pipeline::precompute::{Accuracy, PrecomputeParams, precompute_cancellable};
+use skycore::pipeline::precompute::{Accuracy, PrecomputeParams};
 use skycore::scene::{Camera, Fnv, Scene, Tracer};
-use skycore::view::View;
-use skycore::vq::{self, LbgParams};
+use skycore::view::{Progress as ViewProgress, Quantize, View, ViewSpec, precompute_view};
+use skycore::vq;
 
 /// Parameters of one precompute.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -103,29 +102,38 @@ pub fn compute(
     // The defaults of `skycli precompute` at the stage's accuracy.
     let mut params = PrecomputeParams::new(stage.degree, stage.bands);
     params.visibility = stage.accuracy.visibility();
-    let g = GBuffer::trace(scene, tracer, camera, stage.width, stage.height)?;
-    let offset = scene.ray_offset();
+    let spec = ViewSpec {
+        scene,
+        tracer,
+        scene_path,
+        north_deg: 0.0,
+        camera,
+        width: stage.width,
+        height: stage.height,
+        normal_tolerance_deg: 0.0,
+        params,
+        // Small files: the G-buffer is traced again on load.
+        codebook: stage.codebook.map(|k| Quantize {
+            k,
+            power: vq::SCALE_POWER,
+            gain_shape: true,
+            keep_raw: false,
+        }),
+    };
     // Precompute to 90% of the bar, the codebook the rest.
     let share = if stage.codebook.is_some() { 0.9 } else { 1.0 };
-    let basis = precompute_cancellable(
-        tracer,
-        &g,
-        offset,
-        params,
-        &|done, total| progress(share * done as f32 / total.max(1) as f32),
+    let (file, _) = precompute_view(
+        &spec,
+        &|p| match p {
+            ViewProgress::Basis { done, total } => {
+                progress(share * done as f32 / total.max(1) as f32)
+            }
+            ViewProgress::Quantize { iteration, max } => {
+                progress(share + (1.0 - share) * (iteration as f32 / max.max(1) as f32).min(1.0))
+            }
+        },
         cancel,
     )?;
-    let mut file = BasisFile::new(scene, scene_path, 0.0, 0.0, offset, g, basis);
-    if let Some(k) = stage.codebook {
-        let b = &mut file.basis;
-        let iters = LbgParams::new(k).max_iterations.max(1) as f32;
-        let (cb, _) = b.quantize(k, vq::SCALE_POWER, true, &|it, _| {
-            progress(share + (1.0 - share) * (it as f32 / iters).min(1.0))
-        })?;
-        b.set_codebook(cb, false)?;
-        // Small files: the G-buffer is traced again on load.
-        file.store_gbuffer = false;
-    }
     progress(1.0);
     Ok(file)
 }
