@@ -10,7 +10,7 @@ use skycore::pipeline::brute::BruteParams;
 use skycore::pipeline::gbuffer::GBuffer;
 use skycore::pipeline::light::Lighting;
 use skycore::pipeline::precompute::{
-    LineMethod, PrecomputeParams, Sampling, VisibilityParams, point_visibility, precompute,
+    BandSampling, LineMethod, PrecomputeParams, VisibilityParams, point_visibility, precompute,
 };
 use skycore::pipeline::relight::{Evaluation, Relighter};
 use skycore::pipeline::sensors::{Method, Reading, Sensor, read};
@@ -181,7 +181,7 @@ fn section_ends_sit_on_the_box_edge() {
         let params = VisibilityParams {
             lines,
             march: MarchParams::default(),
-            sampling: Sampling::Centre,
+            sampling: BandSampling::Centre,
         };
         let (vis, _) = point_visibility(
             &tracer,

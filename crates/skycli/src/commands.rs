@@ -7,7 +7,7 @@ use skycore::io::skyb::{BasisFile, write_atomic};
 use skycore::pipeline::brute::{self, BruteParams};
 use skycore::pipeline::gbuffer::GBuffer;
 use skycore::pipeline::precompute::{
-    Accuracy, LineMethod, PrecomputeParams, Sampling, VisibilityParams,
+    Accuracy, BandSampling, LineMethod, PrecomputeParams, VisibilityParams,
 };
 use skycore::pipeline::relight::Evaluation;
 use skycore::pipeline::sensors::{self, Method, Sensor};
@@ -57,7 +57,7 @@ pub fn visibility(v: &VisibilityArgs) -> VisibilityParams {
             ..MarchParams::default()
         },
         sampling: match v.strips {
-            Some(s) => Sampling::from_strips(s),
+            Some(s) => BandSampling::from_strips(s),
             None => preset.sampling,
         },
     }

@@ -97,7 +97,7 @@ fn bench(c: &mut Criterion) {
     let mut p = PrecomputeParams::new(10, 8);
     p.visibility.lines = LineMethod::Rays;
     p.visibility.march.steps = 8;
-    p.visibility.sampling = skycore::pipeline::precompute::Sampling::Interpolated(1);
+    p.visibility.sampling = skycore::pipeline::precompute::BandSampling::Interpolated(1);
     let sb = precompute(&sponza_tracer, &big, sponza.ray_offset(), p, &|_, _| {}).unwrap();
     g.sample_size(10);
     for (name, shading) in [

@@ -44,7 +44,9 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 
 use crate::pipeline::gbuffer::{GBuffer, SKY, Surface, check_size};
-use crate::pipeline::precompute::{BasisImage, LineMethod, Sampling, Storage, VisibilityParams};
+use crate::pipeline::precompute::{
+    BandSampling, BasisImage, LineMethod, Storage, VisibilityParams,
+};
 use crate::scene::{Camera, Fnv};
 use crate::visibility::MarchParams;
 use crate::vq::Codebook;
@@ -308,7 +310,7 @@ impl BasisFile {
         let kind = r.u32()?;
         let refine_tol = r.f64()?;
         let min_width = r.f64()?;
-        let sampling = Sampling::from_code(kind, strips, refine_tol, min_width)
+        let sampling = BandSampling::from_code(kind, strips, refine_tol, min_width)
             .ok_or(format!("unknown band sampling {kind}"))?;
         let mut cam = [0.0; 10];
         for c in &mut cam {

@@ -57,12 +57,13 @@ impl PrecomputeParams {
             )));
         }
         let strips = self.visibility.sampling.strips();
-        if !matches!(self.visibility.sampling, Sampling::Centre) && !(1..=64).contains(&strips) {
+        if !matches!(self.visibility.sampling, BandSampling::Centre) && !(1..=64).contains(&strips)
+        {
             return Err(Error::Input(format!(
                 "strips per band {strips} is invalid: between 1 and 64"
             )));
         }
-        if let Sampling::Adaptive(a) = self.visibility.sampling
+        if let BandSampling::Adaptive(a) = self.visibility.sampling
             && !(a.tolerance.is_finite()
                 && a.tolerance > 0.0
                 && a.tolerance <= 1.0
@@ -342,7 +343,7 @@ impl BasisImage {
 
 /// How band visibility is sampled ([`crate::visibility`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Sampling {
+pub enum BandSampling {
     /// One line per band centre (the seed's band sources).
     Centre,
     /// Lines at the band edges, sections interpolated over this many strips per band.
@@ -389,25 +390,25 @@ impl LineMethod {
     }
 }
 
-/// Default strips per band of [`Sampling::Interpolated`].
+/// Default strips per band of [`BandSampling::Interpolated`].
 pub const DEFAULT_STRIPS: usize = 4;
 
-impl Sampling {
-    /// From a strip count: 0 means [`Sampling::Centre`].
+impl BandSampling {
+    /// From a strip count: 0 means [`BandSampling::Centre`].
     pub fn from_strips(strips: usize) -> Self {
         if strips == 0 {
-            Sampling::Centre
+            BandSampling::Centre
         } else {
-            Sampling::Interpolated(strips)
+            BandSampling::Interpolated(strips)
         }
     }
 
-    /// Strip count, 0 for [`Sampling::Centre`].
+    /// Strip count, 0 for [`BandSampling::Centre`].
     pub fn strips(&self) -> usize {
         match self {
-            Sampling::Centre => 0,
-            Sampling::Interpolated(s) => *s,
-            Sampling::Adaptive(a) => a.strips,
+            BandSampling::Centre => 0,
+            BandSampling::Interpolated(s) => *s,
+            BandSampling::Adaptive(a) => a.strips,
         }
     }
 
@@ -415,18 +416,18 @@ impl Sampling {
     /// 1 interpolated, 2 adaptive).
     pub fn to_code(&self) -> (u32, usize, f64, f64) {
         match self {
-            Sampling::Centre => (0, 0, 0.0, 0.0),
-            Sampling::Interpolated(s) => (1, *s, 0.0, 0.0),
-            Sampling::Adaptive(a) => (2, a.strips, a.tolerance, a.min_width),
+            BandSampling::Centre => (0, 0, 0.0, 0.0),
+            BandSampling::Interpolated(s) => (1, *s, 0.0, 0.0),
+            BandSampling::Adaptive(a) => (2, a.strips, a.tolerance, a.min_width),
         }
     }
 
-    /// Inverse of [`Sampling::to_code`].
+    /// Inverse of [`BandSampling::to_code`].
     pub fn from_code(kind: u32, strips: usize, tolerance: f64, min_width: f64) -> Option<Self> {
         match kind {
-            0 => Some(Sampling::Centre),
-            1 => Some(Sampling::Interpolated(strips)),
-            2 => Some(Sampling::Adaptive(Adaptive {
+            0 => Some(BandSampling::Centre),
+            1 => Some(BandSampling::Interpolated(strips)),
+            2 => Some(BandSampling::Adaptive(Adaptive {
                 tolerance,
                 min_width,
                 strips,
@@ -477,7 +478,7 @@ impl Accuracy {
         VisibilityParams {
             lines: LineMethod::Planes,
             march: MarchParams::default(),
-            sampling: Sampling::Adaptive(self.adaptive()),
+            sampling: BandSampling::Adaptive(self.adaptive()),
         }
     }
 
@@ -495,7 +496,7 @@ impl Accuracy {
 pub struct VisibilityParams {
     pub lines: LineMethod,
     pub march: MarchParams,
-    pub sampling: Sampling,
+    pub sampling: BandSampling,
 }
 
 impl VisibilityParams {
@@ -512,7 +513,7 @@ impl Default for VisibilityParams {
         Self {
             lines: LineMethod::Rays,
             march: MarchParams::default(),
-            sampling: Sampling::Interpolated(DEFAULT_STRIPS),
+            sampling: BandSampling::Interpolated(DEFAULT_STRIPS),
         }
     }
 }
@@ -555,9 +556,9 @@ pub fn point_visibility(
         LineMethod::Planes => &mut planes,
     };
     let (vis, calls) = match params.sampling {
-        Sampling::Centre => from_lines(n, layout, line),
-        Sampling::Interpolated(s) => interpolated_lines(n, layout, s, line),
-        Sampling::Adaptive(a) => adaptive_lines(n, layout, a, line),
+        BandSampling::Centre => from_lines(n, layout, line),
+        BandSampling::Interpolated(s) => interpolated_lines(n, layout, s, line),
+        BandSampling::Adaptive(a) => adaptive_lines(n, layout, a, line),
     };
     Ok((vis, calls as u64))
 }
