@@ -15,7 +15,7 @@
 //!   Lambertian BRDF three vectors for the whole scene, the normal applied per pixel;
 //!
 //! and relights with dot products, `I ≈ Σ c_lm g_lm`. A brute-force quadrature of the same
-//! integral ([`reference`]) is the ground truth every approximation is measured against.
+//! integral ([`mod@reference`]) is the ground truth every approximation is measured against.
 //!
 //! ```
 //! use glam::DVec3;

@@ -345,7 +345,7 @@ fn push_strips(
 /// Visibility with bands that split where it changes (the pipeline's default): lines at the
 /// edges of `layout`'s bands, then each band `[d0, d1]` is tested with its centre line. The
 /// centre line is predicted from the edge lines (interpolated where they are
-/// [compatible](compatible), else held from the nearer edge) and the band's error is estimated
+/// [compatible], else held from the nearer edge) and the band's error is estimated
 /// as a quarter of the prediction's [`disagreement`] times its width (the error of the halves
 /// that the centre line then bounds: second order where interpolated, a single transition per
 /// half where held). A band whose estimate exceeds `tolerance x width` is halved and each half

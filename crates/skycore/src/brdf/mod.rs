@@ -83,8 +83,7 @@ impl Brdf {
     /// The constant part of the BRDF (1/sr): `albedo / pi` for Lambert, the glTF diffuse part at
     /// normal Fresnel `(1 - metallic)(1 - 0.04) base / pi`, Cook–Torrance's `kd / pi`. Weights
     /// of a constant BRDF are linear in the normal in the shared frame
-    /// ([`crate::weights::Part::Lambert`]); the rest, `eval - lambertian`, is the view-dependent
-    /// residual ([`crate::weights::Part::Residual`]).
+    /// ([`crate::weights::Part::Lambert`]).
     pub fn lambertian(&self) -> f64 {
         match self {
             Brdf::Lambert { albedo } => albedo * FRAC_1_PI,

@@ -3,23 +3,26 @@
 //!
 //! ## The weight table
 //!
-//! Weights live in the shared frame ([`crate::weights`]), so they do not depend on the pixel,
-//! and for the constant part of a BRDF not on the normal either. Every term
-//! ([`crate::material`]) is split in two:
+//! Weights live in the shared frame ([`crate::weights`]), so they do not depend on the pixel.
+//! Every term ([`crate::material`]) takes three corners per pixel, weighted by the pixel's
+//! normal (its east, north and up components):
 //!
-//! * its **Lambertian part** ([`Part::Lambert`]): three entries per term for the whole view
-//!   (east, north, up), and a pixel takes `Σ_c n_c (w_c · g)` with its own normal;
-//! * its **residual** ([`Part::Residual`]: the specular lobe, the view dependence of the glTF
-//!   diffuse part), which depends on the normal and the view: pixels are grouped by their
-//!   normal and view, rounded to a cubic lattice of step [`Shading::view_step`] (half the
-//!   lobe's width, 0.5 to 5 degrees) in both, and each group gets one exact entry at its
-//!   members' mean normal and view. Nothing is interpolated across angles.
+//! * a **constant BRDF** (Lambert) has three entries for the whole view ([`Part::Lambert`]):
+//!   `I = Σ_c n_c (w_c · g)`, whatever the normals;
+//! * a **view-dependent BRDF** (glTF, the spectral presets) has three entries per group of
+//!   pixels ([`Part::Cosine`]: the BRDF of the group times `s_c`). Pixels are grouped by their
+//!   mirror direction on a cubic lattice of step [`Shading::view_step`] (half the lobe's width,
+//!   0.5 to 5 degrees) and by their normal on a lattice [`NORMAL_STEPS`] times as coarse; each
+//!   group's entries are exact at its members' mean normal and the view that mirrors their mean
+//!   mirror direction. Each pixel applies its own normal to the cosine, so only the BRDF's own
+//!   dependence on the normal and view is taken from the group. Nothing is interpolated across
+//!   angles.
 //!
 //! Only the entries the image uses exist; [`Relighter::relight`] fills them for the current sky
 //! on one shared sky grid per grid size, then does the per-pixel dot products.
 
 use std::collections::{HashMap, HashSet};
-use std::f64::consts::{FRAC_PI_2, PI};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use std::time::Instant;
 
 use glam::{DVec3, Vec3A};
@@ -43,8 +46,15 @@ use crate::{Error, Result};
 /// where Cook–Torrance's `1 / (n·v)` stays finite.
 const MAX_VIEW_THETA: f64 = 89.5 * PI / 180.0;
 
-/// The residual entries' normal lattice, in steps of the mirror-direction lattice.
-const NORMAL_STEPS: f64 = 1.0;
+/// Pixels that share one exact normal from which a view-dependent term gets a view grid on
+/// that facet (whole-BRDF entries at its normal, bilinear in the view) instead of the groups:
+/// planar architecture, where a facet covers many pixels and the view varies smoothly across
+/// it (docs/pipeline.md measures both on the demo and Sponza).
+pub const FACET_PIXELS: usize = 256;
+
+/// The normal lattice of view-dependent groups, in steps of the mirror-direction lattice
+/// (docs/pipeline.md measures coarser ones).
+pub const NORMAL_STEPS: f64 = 1.0;
 
 /// A local view direction with its polar angle clamped to [`MAX_VIEW_THETA`].
 fn clamp_view(v: DVec3) -> DVec3 {
@@ -189,6 +199,16 @@ impl<'a> Relighter<'a> {
         }
 
         let mut normal_keys: HashSet<[i64; 3]> = HashSet::new();
+        // Pixels per exact frame: a facet that many pixels share gets its own view grid.
+        let mut facet_pixels: HashMap<[i64; 6], usize> = HashMap::new();
+        for s in &gbuffer.surfaces {
+            *facet_pixels
+                .entry(LocalFrame::new(s.normal.as_dvec3())?.key())
+                .or_default() += 1;
+        }
+        let mut facets: Vec<LocalFrame> = Vec::new();
+        let mut facet_ids: HashMap<[i64; 6], u32> = HashMap::new();
+        let mut view_ids: HashMap<(u32, u32, u32, u32), u32> = HashMap::new();
         let mut entries: Vec<Entry> = Vec::new();
         let mut lambert_ids: HashMap<u32, u32> = HashMap::new();
         let mut residual_ids: HashMap<(u32, [i64; 6]), u32> = HashMap::new();
@@ -203,8 +223,10 @@ impl<'a> Relighter<'a> {
                     shadings.len()
                 )));
             };
-            let normal = LocalFrame::new(s.normal.as_dvec3())?.z;
+            let own = LocalFrame::new(s.normal.as_dvec3())?;
+            let normal = own.z;
             normal_keys.insert((normal * 1e5).round().to_array().map(|x| x as i64));
+            let facet = facet_pixels[&own.key()] >= FACET_PIXELS;
             let ns = shared(normal);
             let view = gbuffer.view(s).normalize_or(normal);
             let mut px = PixelSetup {
@@ -214,6 +236,57 @@ impl<'a> Relighter<'a> {
                 coefs: shadings[m].coefs(s.base),
             };
             for (k, &t) in tids.iter().enumerate() {
+                if let (Some(step), true) = (steps[t as usize], facet) {
+                    // A facet many pixels share: whole-BRDF entries at its exact normal on a
+                    // view grid in its frame, the pixel's view bilinear between four of them.
+                    let key = own.key();
+                    let f = *facet_ids.entry(key).or_insert_with(|| {
+                        facets.push(own);
+                        facets.len() as u32 - 1
+                    });
+                    let frame = facets[f as usize];
+                    let v = frame.to_local(view);
+                    let nt = (FRAC_PI_2 / step).ceil().max(1.0) as u32;
+                    let np = (TAU / step).ceil().max(3.0) as u32;
+                    let (dt, dp) = (FRAC_PI_2 / nt as f64, TAU / np as f64);
+                    let theta = v.z.clamp(-1.0, 1.0).acos().min(FRAC_PI_2);
+                    let phi = v.y.atan2(v.x).rem_euclid(TAU);
+                    let ti = ((theta / dt).floor() as u32).min(nt - 1);
+                    let pi = ((phi / dp).floor() as u32).min(np - 1);
+                    let ft = (theta / dt - ti as f64).clamp(0.0, 1.0);
+                    let fp = (phi / dp - pi as f64).clamp(0.0, 1.0);
+                    for (j, (a, b, w)) in [
+                        (0, 0, (1.0 - ft) * (1.0 - fp)),
+                        (1, 0, ft * (1.0 - fp)),
+                        (0, 1, (1.0 - ft) * fp),
+                        (1, 1, ft * fp),
+                    ]
+                    .into_iter()
+                    .enumerate()
+                    {
+                        let (it, ip) = (ti + a, (pi + b) % np);
+                        let entry = *view_ids.entry((f, t, it, ip)).or_insert_with(|| {
+                            let th = (it as f64 * dt).min(MAX_VIEW_THETA);
+                            let ph = ip as f64 * dp;
+                            let dir =
+                                DVec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos());
+                            entries.push(Entry {
+                                term: t,
+                                part: Part::Whole,
+                                normal: frame.z,
+                                view: frame.to_world(dir),
+                            });
+                            sums.push((DVec3::ZERO, DVec3::ZERO));
+                            entries.len() as u32 - 1
+                        });
+                        px.corners[k][j] = Corner {
+                            entry,
+                            weight: w as f32,
+                        };
+                    }
+                    px.count[k] = 4;
+                    continue;
+                }
                 let first = match steps[t as usize] {
                     // A constant BRDF: the view's three Lambertian entries of the term.
                     None => *lambert_ids.entry(t).or_insert_with(|| {
