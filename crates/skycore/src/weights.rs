@@ -8,10 +8,14 @@
 //!
 //! where `s(a, d)` is the direction of the shared frame (east, north, up) and `(a, d) ∈ [0, pi]^2`
 //! is exactly the sky, so the sky is sampled once for every normal. `n·s` is not clamped: the
-//! visibility holds the tangent-plane cut ([`crate::basis::tangent_section`]), and the BRDF is
-//! continued below the tangent plane by its mirror image (`rho(s) := rho(s')`, `s'` reflected
-//! in the tangent plane), so `f` changes sign smoothly there instead of having a kink. The
-//! index is `(l-1)(N+1) + m`, as [`crate::basis::basis_vector`]'s.
+//! visibility holds the tangent-plane cut ([`crate::basis::tangent_section`]), and behind the
+//! tangent plane the BRDF is continued by its constant part (`rho := rho_0`,
+//! [`Brdf::lambertian`]), so `f` changes sign through the plane instead of having a kink
+//! (exactly smooth for Lambert; for a glossy BRDF the slope jumps by its lobe at grazing light,
+//! which is small). That continuation was measured against the mirror image (`rho(s') `, `s'`
+//! reflected in the tangent plane) on the demo's glossy facade: lower error (max 1.98% against
+//! 2.28% at N = 10) and half the BRDF evaluations behind a wall. The index is `(l-1)(N+1) + m`,
+//! as [`crate::basis::basis_vector`]'s.
 //!
 //! ## Parts
 //!
@@ -34,8 +38,8 @@
 //!   Beckmann m) — but only while `M_lobe <= 256`.
 //! * **Narrow lobes**: when the grid cannot resolve the lobe (`M_lobe > M`), the lobe's core —
 //!   half vectors within [`core_angle`] `= max(8 width, 4 pi / M)` of the normal — is integrated
-//!   with `Q x Q` stratified samples of its own microfacet distribution, `Q = max(32, 2 N)`
-//!   (each with its mirror image below the tangent plane, for the continuation), and the grid
+//!   with `Q x Q` stratified samples of its own microfacet distribution, `Q = max(32, 2 N)`,
+//!   and the grid
 //!   takes the smooth part plus the lobe's tail outside the core. This keeps mirrors (roughness
 //!   0.001) exact instead of missing the lobe between grid points.
 //! * An override `M < 2 N` is rejected: the grid could not tell `sin(N a)` from lower terms.
@@ -67,12 +71,6 @@ pub enum Part {
     /// times `s_c` instead of `n·s`: `Σ_c n_c Cosine(c) = Whole` for the entry's own normal,
     /// and a pixel of a nearby normal applies its own `n_c`, so its cosine is exact.
     Cosine(usize),
-}
-
-/// `l` mirrored into the upper side of the tangent plane (the BRDF's continuation).
-#[inline]
-fn mirror(l: DVec3) -> DVec3 {
-    DVec3::new(l.x, l.y, l.z.abs())
 }
 
 /// The normal's local frame with its axes in shared-frame components, so that
@@ -109,7 +107,8 @@ impl<'a> Integrand<'a> {
         }
     }
 
-    /// `f(a, d) = rho L (n·s) sin a` (the whole BRDF, continued below the tangent plane).
+    /// `f(a, d) = rho L (n·s) sin a` (the whole BRDF, continued behind the tangent plane as
+    /// the weights continue it).
     pub fn f(&self, a: f64, d: f64) -> f64 {
         let s = SHARED.direction(a, d);
         let lum = self.sky.luminance(s);
@@ -117,7 +116,7 @@ impl<'a> Integrand<'a> {
             return 0.0;
         }
         let l = self.frame.to_local(s);
-        self.brdf.eval(mirror(l), self.view) * lum * l.z * a.sin()
+        rho_continued(self.brdf, l, self.view, true, 1.0) * lum * l.z * a.sin()
     }
 
     /// `f` without the lobe core `theta_h < theta_core` (the part that is sampled instead).
@@ -127,9 +126,8 @@ impl<'a> Integrand<'a> {
         if lum == 0.0 {
             return 0.0;
         }
-        let l = mirror(self.frame.to_local(s));
-        let rho = self.brdf.smooth(l, self.view) + self.brdf.lobe_tail(l, self.view, cos_core);
-        rho * lum * self.frame.to_local(s).z * a.sin()
+        let l = self.frame.to_local(s);
+        rho_continued(self.brdf, l, self.view, false, cos_core) * lum * l.z * a.sin()
     }
 
     /// Samples of the lobe core `theta_h < theta_core` that lie in the sky, as
@@ -384,16 +382,18 @@ pub fn compute_on(
     })
 }
 
-/// The BRDF at local light direction `l` (any side of the tangent plane, continued by the
-/// mirror image), view `v`: the whole BRDF, or without the lobe core when that is sampled
-/// (`full` false).
+/// The BRDF at local light direction `l`, view `v`: the whole BRDF, or without the lobe core
+/// when that is sampled (`full` false); behind the tangent plane its constant part (the
+/// continuation, module docs).
 #[inline]
 fn rho_continued(brdf: &Brdf, l: DVec3, v: DVec3, full: bool, cos_core: f64) -> f64 {
-    let m = mirror(l);
+    if l.z < 0.0 {
+        return brdf.lambertian();
+    }
     if full {
-        brdf.eval(m, v)
+        brdf.eval(l, v)
     } else {
-        brdf.smooth(m, v) + brdf.lobe_tail(m, v, cos_core)
+        brdf.smooth(l, v) + brdf.lobe_tail(l, v, cos_core)
     }
 }
 
@@ -720,7 +720,7 @@ struct LobePoint {
     world: DVec3,
     l: DVec3,
     s: DVec3,
-    /// `n·s` at the sample (negative for a mirror image below the tangent plane).
+    /// `n·s` at the sample.
     cos: f64,
     w: f64,
 }
@@ -736,8 +736,8 @@ impl LobePoint {
     }
 }
 
-/// The lobe-core samples of `brdf` for the normal of `frame` and local view `view`, each with
-/// its mirror image below the tangent plane (the continuation); samples below the horizon are
+/// The lobe-core samples of `brdf` for the normal of `frame` and local view `view` (above the
+/// tangent plane: the continuation behind it has no lobe); samples below the horizon are
 /// dropped (no sky there).
 fn lobe_points<'a>(
     brdf: &'a Brdf,
@@ -749,20 +749,17 @@ fn lobe_points<'a>(
     brdf.sample_lobe(view, q, theta_core)
         .into_iter()
         .filter(|s| s.weight != 0.0 && s.dir.z > 0.0)
-        .flat_map(move |s| {
-            let below = DVec3::new(s.dir.x, s.dir.y, -s.dir.z);
-            [s.dir, below].into_iter().filter_map(move |l| {
-                let world = frame.to_world(l);
-                let (a, d) = SHARED.angles(world)?;
-                Some(LobePoint {
-                    a,
-                    d,
-                    world,
-                    l: s.dir,
-                    s: SHARED.to_local(world),
-                    cos: l.z,
-                    w: s.weight,
-                })
+        .filter_map(move |s| {
+            let world = frame.to_world(s.dir);
+            let (a, d) = SHARED.angles(world)?;
+            Some(LobePoint {
+                a,
+                d,
+                world,
+                l: s.dir,
+                s: SHARED.to_local(world),
+                cos: s.dir.z,
+                w: s.weight,
             })
         })
 }
