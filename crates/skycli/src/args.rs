@@ -118,10 +118,10 @@ pub struct ViewArgs {
     #[arg(long, conflicts_with_all = ["eye", "target"])]
     pub camera: Option<String>,
     /// Eye position X,Y,Z (scene frame, metres).
-    #[arg(long, allow_hyphen_values = true, requires = "target")]
+    #[arg(long, allow_hyphen_values = true, requires = "target", value_parser = xyz)]
     pub eye: Option<String>,
     /// Point looked at X,Y,Z.
-    #[arg(long, allow_hyphen_values = true, requires = "eye")]
+    #[arg(long, allow_hyphen_values = true, requires = "eye", value_parser = xyz)]
     pub target: Option<String>,
     /// Vertical field of view, degrees (with --eye/--target).
     #[arg(long, default_value_t = 60.0, allow_hyphen_values = true)]
@@ -454,10 +454,10 @@ pub struct MakeDemoArgs {
 #[derive(Args, Debug)]
 pub struct PointArgs {
     /// Surface normal, scene frame (+Y up, +X east, -Z north): X,Y,Z.
-    #[arg(long, default_value = "0,1,0", allow_hyphen_values = true)]
+    #[arg(long, default_value = "0,1,0", allow_hyphen_values = true, value_parser = xyz)]
     pub normal: String,
     /// Direction from the point towards the eye, scene frame: X,Y,Z (default: the normal).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = xyz)]
     pub view: Option<String>,
     /// Sky: cie:1 .. cie:15, overcast, uniform, physical (spectral clear sky), or
     /// hdr:PATH.exr[,map=equirect|fisheye][,scale=S][,rotate=DEG] (a measured sky).
@@ -491,4 +491,19 @@ pub struct PointArgs {
     /// azimuths facing the normal, as a street canyon would (0: open sky).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub canyon_deg: f64,
+}
+
+/// A vector flag's value: three finite numbers `X,Y,Z`. Checked as the flag is read, so that a
+/// missing value (`--eye --target 1,2,3`, where `--eye` would take `--target`) is named at once.
+fn xyz(s: &str) -> Result<String, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let ok = parts.len() == 3
+        && parts
+            .iter()
+            .all(|p| p.parse::<f64>().is_ok_and(|x| x.is_finite()));
+    if ok {
+        Ok(s.to_string())
+    } else {
+        Err(format!("expected three finite numbers X,Y,Z, got '{s}'"))
+    }
 }
