@@ -4,19 +4,25 @@
 //! ## The weight table
 //!
 //! Weights live in the shared frame ([`crate::weights`]), so they do not depend on the pixel.
-//! Every term ([`crate::material`]) takes three corners per pixel, weighted by the pixel's
-//! normal (its east, north and up components):
+//! Each term ([`crate::material`]) of a pixel takes its light from one of three kinds of entry:
 //!
-//! * a **constant BRDF** (Lambert) has three entries for the whole view ([`Part::Lambert`]):
+//! * a **constant BRDF** (Lambert) has three entries for the whole view ([`Part::Lambert`]),
+//!   and the pixel weights them by its normal's east, north and up components:
 //!   `I = Σ_c n_c (w_c · g)`, whatever the normals;
-//! * a **view-dependent BRDF** (glTF, the spectral presets) has three entries per group of
-//!   pixels ([`Part::Cosine`]: the BRDF of the group times `s_c`). Pixels are grouped by their
-//!   mirror direction on a cubic lattice of step [`Shading::view_step`] (half the lobe's width,
-//!   0.5 to 5 degrees) and by their normal on a lattice [`NORMAL_STEPS`] times as coarse; each
-//!   group's entries are exact at its members' mean normal and the view that mirrors their mean
-//!   mirror direction. Each pixel applies its own normal to the cosine, so only the BRDF's own
-//!   dependence on the normal and view is taken from the group. Nothing is interpolated across
-//!   angles.
+//! * a **view-dependent BRDF** (glTF, the spectral presets) on a **facet**, an exact normal that
+//!   at least [`FACET_PIXELS`] pixels share (planar architecture), has whole-BRDF entries
+//!   ([`Part::Whole`]) at that normal on a regular `(theta_v, phi_v)` grid in the facet's frame
+//!   of step [`Shading::view_step`] (half the lobe's width, 0.5 to 5 degrees); the pixel
+//!   interpolates its view bilinearly between four of them (the normal is exact);
+//! * a view-dependent BRDF elsewhere has three entries per **group** of pixels
+//!   ([`Part::Cosine`]: the group's BRDF times `s_c`). Pixels are grouped by their mirror
+//!   direction on a cubic lattice of the same step and by their normal on a lattice
+//!   [`NORMAL_STEPS`] times as coarse; a group's entries are exact at its members' mean normal
+//!   and the view that mirrors their mean mirror direction, and each pixel applies its own
+//!   normal to the cosine, so only the BRDF's own dependence on the normal and view is taken
+//!   from the group.
+//!
+//! `docs/pipeline.md` measures the kinds against each other and the brute force.
 //!
 //! Only the entries the image uses exist; [`Relighter::relight`] fills them for the current sky
 //! on one shared sky grid per grid size, then does the per-pixel dot products.
