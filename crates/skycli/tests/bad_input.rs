@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 mod common;
 
-use common::skycli;
+use common::{refuse, skycli};
 
 fn s(v: &[&str]) -> Vec<String> {
     v.iter().map(|x| x.to_string()).collect()
@@ -18,29 +18,7 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn demo() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../assets/demo.glb")
-        .display()
-        .to_string()
-}
-
-/// Runs a case that must fail: exit 1 (or 2 from clap), one line on stderr (clap's usage
-/// errors aside) containing `needle`, no panic, and `output` not created.
-fn refuse(args: Vec<String>, needle: &str, output: &Path) {
-    let (code, out, err) = skycli(&args);
-    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
-    assert!(
-        code == 1 || code == 2,
-        "{args:?}: exit {code}\n{out}\n{err}"
-    );
-    if code == 1 {
-        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
-    }
-    assert!(
-        err.to_lowercase().contains(&needle.to_lowercase()),
-        "{args:?}: expected '{needle}' in: {err}"
-    );
-    assert!(!output.exists(), "{args:?} left {}", output.display());
+    common::asset("demo.glb")
 }
 
 /// A `.gltf` with one mesh of `triangles` (positions inline as a base64 data URI) and a

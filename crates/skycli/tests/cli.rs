@@ -1,18 +1,8 @@
 //! `skycli point` end to end: a good run prints the table; bad input is one line and exit 1.
 
-use std::process::Command;
+mod common;
 
-fn skycli(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_skycli"))
-        .args(args)
-        .output()
-        .expect("run skycli");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use common::skycli;
 
 #[test]
 fn point_prints_basis_against_reference() {

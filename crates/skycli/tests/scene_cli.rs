@@ -6,15 +6,7 @@ use std::process::Command;
 
 mod common;
 
-use common::skycli;
-
-fn asset(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../assets")
-        .join(name)
-        .display()
-        .to_string()
-}
+use common::{asset, fails, skycli};
 
 fn scratch(name: &str) -> PathBuf {
     common::scratch("test", name)
@@ -24,17 +16,6 @@ fn ok(args: &[&str]) -> String {
     let (code, out, err) = skycli(args);
     assert_eq!(code, 0, "{args:?}\n{out}\n{err}");
     out
-}
-
-fn fails(args: &[&str], needle: &str) {
-    let (code, out, err) = skycli(args);
-    assert_eq!(code, 1, "{args:?}: {out} {err}");
-    assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
-    assert!(err.starts_with("skycli: error: "), "{args:?}: {err}");
-    assert!(
-        err.to_lowercase().contains(&needle.to_lowercase()),
-        "{args:?}: '{err}' lacks '{needle}'"
-    );
 }
 
 const DIFFUSE: [&str; 10] = [

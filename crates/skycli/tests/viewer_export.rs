@@ -9,11 +9,10 @@ use skycore::material::Shading;
 use skyviewer::job::{self, Stage};
 use skyviewer::settings::{Exposure, Settings, View};
 
+mod common;
+
 fn scratch() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("skycli-viewer-export-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch("viewer-export", "export")
 }
 
 #[test]

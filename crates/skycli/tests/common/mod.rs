@@ -1,9 +1,10 @@
-//! Shared by the CLI tests: run the binary, make a scratch directory.
+//! Shared by the CLI tests: run the binary, make a scratch directory, find an asset, and the
+//! two checks of a run that must fail.
 
 #![allow(dead_code)]
 
 use std::ffi::OsStr;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// Runs `skycli` with `args`: (exit status, stdout, stderr).
@@ -26,4 +27,45 @@ pub fn scratch(suite: &str, name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+/// Path of a file in the workspace's `assets/`, as a string for an argument list.
+pub fn asset(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+/// A run that must fail as the CLI's own checks fail it: exit 1, one line on stderr starting
+/// `skycli: error: ` and containing `needle` (case-insensitive).
+pub fn fails(args: &[&str], needle: &str) {
+    let (code, out, err) = skycli(args);
+    assert_eq!(code, 1, "{args:?}: {out} {err}");
+    assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+    assert!(err.starts_with("skycli: error: "), "{args:?}: {err}");
+    assert!(
+        err.to_lowercase().contains(&needle.to_lowercase()),
+        "{args:?}: '{err}' lacks '{needle}'"
+    );
+}
+
+/// A run that must fail, by the CLI's checks or by clap's: exit 1 (or 2 from clap), one line on
+/// stderr (clap's usage errors aside) containing `needle`, no panic, and `output` not created.
+pub fn refuse(args: Vec<String>, needle: &str, output: &Path) {
+    let (code, out, err) = skycli(&args);
+    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+    assert!(
+        code == 1 || code == 2,
+        "{args:?}: exit {code}\n{out}\n{err}"
+    );
+    if code == 1 {
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+    }
+    assert!(
+        err.to_lowercase().contains(&needle.to_lowercase()),
+        "{args:?}: expected '{needle}' in: {err}"
+    );
+    assert!(!output.exists(), "{args:?} left {}", output.display());
 }
