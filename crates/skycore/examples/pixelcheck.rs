@@ -77,9 +77,21 @@ fn main() {
         vis_final = Some(vis);
     }
     let vis = vis_final.unwrap();
-    // Dense rays over the shared-frame sky, cosine weighted: K x K midpoints of (a, d).
+    // The pixel's sky light (CIE 12, sun 50 / 210, the glTF default material), by dense rays
+    // here and below by the reference quadrature over the same visibility and the basis.
+    let sky = Sky::new(
+        SkyModel::Cie(12),
+        Sun::from_degrees(50.0, 210.0).unwrap(),
+        10000.0,
+    )
+    .unwrap();
+    let brdf = Brdf::Gltf(GltfPbr::new(1.0, 1.0, 1.0).unwrap());
+    let frame = LocalFrame::new(n).unwrap();
+    let view = (eye - s.pos.as_dvec3()).normalize();
+    let vl = frame.to_local(view);
+    // Dense rays over the shared-frame sky: K x K midpoints of (a, d), one ray each.
     let origin = Vec3A::from(s.pos + s.normal * offset);
-    let (mut f_rays, mut leak, mut hidden) = (0.0, 0.0, 0.0);
+    let (mut f_rays, mut leak, mut hidden, mut truth) = (0.0, 0.0, 0.0, 0.0);
     let mut examples = Vec::new();
     let hstep = PI / k as f64;
     for i in 0..k {
@@ -87,15 +99,17 @@ fn main() {
         for j in 0..k {
             let aa = (j as f64 + 0.5) * hstep;
             let dir = SHARED.direction(aa, d);
-            let c = n.dot(dir);
-            if c <= 0.0 {
+            let l = frame.to_local(dir);
+            if l.z <= 0.0 {
                 continue;
             }
-            let wgt = c * aa.sin() * hstep * hstep / PI;
+            let dw = aa.sin() * hstep * hstep;
+            let wgt = l.z * dw / PI;
             let ray = tracer.sees_sky(origin, Vec3A::from(dir.as_vec3()));
             let plane = vis.is_visible(aa, d);
             if ray {
                 f_rays += wgt;
+                truth += brdf.eval(l, vl) * sky.luminance(dir) * l.z * dw;
             }
             if ray && !plane {
                 leak += wgt;
@@ -115,33 +129,8 @@ fn main() {
     for (aa, d, dir) in examples {
         println!("  leak at a {aa:.4} d {d:.4}: direction {dir}");
     }
-    // The pixel's sky light (CIE 12, sun 50 / 210, the glTF default material) by the basis at
-    // several N, by the reference quadrature over the same visibility, and by the dense rays.
-    let sky = Sky::new(
-        SkyModel::Cie(12),
-        Sun::from_degrees(50.0, 210.0).unwrap(),
-        10000.0,
-    )
-    .unwrap();
-    let brdf = Brdf::Gltf(GltfPbr::new(1.0, 1.0, 1.0).unwrap());
-    let frame = LocalFrame::new(n).unwrap();
-    let view = (eye - s.pos.as_dvec3()).normalize();
     let it = Integrand::new(frame, view, &sky, &brdf);
     let reference = integrate(&it, &vis, ReferenceParams::default()).unwrap();
-    let mut truth = 0.0;
-    let vl = frame.to_local(view);
-    for i in 0..k {
-        let d = (i as f64 + 0.5) * hstep;
-        for j in 0..k {
-            let aa = (j as f64 + 0.5) * hstep;
-            let dir = SHARED.direction(aa, d);
-            let l = frame.to_local(dir);
-            if l.z <= 0.0 || !tracer.sees_sky(origin, Vec3A::from(dir.as_vec3())) {
-                continue;
-            }
-            truth += brdf.eval(l, vl) * sky.luminance(dir) * l.z * aa.sin() * hstep * hstep;
-        }
-    }
     println!(
         "sky light: dense rays {truth:.4}, quadrature over the final visibility {reference:.4} cd/m^2"
     );

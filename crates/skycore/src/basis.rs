@@ -126,7 +126,7 @@ impl Visibility {
 
 /// `cos(l x)` for `l = 0..=n` by the Chebyshev recurrence `c_{l+1} = 2 cos x c_l - c_{l-1}`.
 #[inline]
-fn cos_multiples(x: f64, n: usize, out: &mut [f64]) {
+pub(crate) fn cos_multiples(x: f64, n: usize, out: &mut [f64]) {
     let c1 = x.cos();
     out[0] = 1.0;
     if n >= 1 {

@@ -47,7 +47,7 @@
 use glam::DVec3;
 use std::f64::consts::{FRAC_PI_2, PI};
 
-use crate::basis::coefficients;
+use crate::basis::{coefficients, cos_multiples};
 use crate::brdf::Brdf;
 use crate::frame::{LocalFrame, SHARED};
 use crate::material::Resolved;
@@ -226,19 +226,6 @@ fn sin_multiples(x: f64, n: usize, out: &mut [f64]) {
     let (s1, c1) = x.sin_cos();
     let (mut prev, mut cur) = (0.0, s1);
     for o in out.iter_mut().take(n) {
-        *o = cur;
-        let next = 2.0 * c1 * cur - prev;
-        prev = cur;
-        cur = next;
-    }
-}
-
-/// `cos(m x)` for `m = 0..=n` into `out[0..=n]`.
-#[inline]
-fn cos_multiples(x: f64, n: usize, out: &mut [f64]) {
-    let c1 = x.cos();
-    let (mut prev, mut cur) = (c1, 1.0); // cos(-x), cos(0)
-    for o in out.iter_mut().take(n + 1) {
         *o = cur;
         let next = 2.0 * c1 * cur - prev;
         prev = cur;
@@ -623,6 +610,43 @@ impl ColourGrid {
     }
 }
 
+/// What every colour entry of one term needs, checked: the grid size, whether the BRDF is
+/// evaluated whole (`full`) or without its sampled lobe core, that core's angle, and the
+/// normal's frame in shared-frame components.
+struct EntryRule {
+    m: usize,
+    full: bool,
+    theta_core: f64,
+    cos_core: f64,
+    local: LocalFrame,
+}
+
+impl EntryRule {
+    fn new(
+        grid: &ColourGrid,
+        term: &Resolved,
+        frame: &LocalFrame,
+        n: usize,
+        q: Quadrature,
+    ) -> Result<Self> {
+        check_degree_and_grid(n, grid.m, q)?;
+        if !term.is_grey() && grid.samples.is_empty() {
+            return Err(Error::Input(
+                "a spectral term needs a sky grid with spectral samples".into(),
+            ));
+        }
+        let h = PI / q.m as f64;
+        let theta_core = core_angle(term.reference().lobe_width().unwrap_or(PI), h);
+        Ok(Self {
+            m: q.m,
+            full: q.lobe_q.is_none(),
+            theta_core,
+            cos_core: theta_core.cos(),
+            local: shared_local(frame),
+        })
+    }
+}
+
 /// The colour weights of one entry (part `part` of `term`, for the normal of `frame` and the
 /// local view `view`): [`coefficients`]`(n)` weights per channel, and whether the three
 /// channels are equal (an achromatic sky and a grey term: computed once).
@@ -638,21 +662,17 @@ pub fn compute_colour(
     n: usize,
     q: Quadrature,
 ) -> Result<([Vec<f64>; 3], bool)> {
-    check_degree_and_grid(n, grid.m, q)?;
-    let m = q.m;
-    if !term.is_grey() && grid.samples.is_empty() {
-        return Err(Error::Input(
-            "a spectral term needs a sky grid with spectral samples".into(),
-        ));
-    }
-    let h = PI / m as f64;
+    let EntryRule {
+        m,
+        full,
+        theta_core,
+        cos_core,
+        local,
+    } = EntryRule::new(grid, term, frame, n, q)?;
     let lambert = matches!(part, Part::Lambert(_));
-    let full = q.lobe_q.is_none() || lambert;
+    let full = full || lambert;
     let reference = term.reference();
-    let theta_core = core_angle(reference.lobe_width().unwrap_or(PI), h);
-    let cos_core = theta_core.cos();
     let kk = sampling.len();
-    let local = shared_local(frame);
     let lobe = if lambert { None } else { q.lobe_q };
     if let (Some(lum), Resolved::Grey(brdf)) = (&grid.luminance, term) {
         // Achromatic sky, grey term: one channel serves all three.
@@ -778,20 +798,15 @@ pub fn compute_cosines(
     n: usize,
     q: Quadrature,
 ) -> Result<([[Vec<f64>; 3]; 3], bool)> {
-    check_degree_and_grid(n, grid.m, q)?;
-    let m = q.m;
-    if !term.is_grey() && grid.samples.is_empty() {
-        return Err(Error::Input(
-            "a spectral term needs a sky grid with spectral samples".into(),
-        ));
-    }
-    let h = PI / m as f64;
-    let full = q.lobe_q.is_none();
+    let EntryRule {
+        m,
+        full,
+        theta_core,
+        cos_core,
+        local,
+    } = EntryRule::new(grid, term, frame, n, q)?;
     let reference = term.reference();
-    let theta_core = core_angle(reference.lobe_width().unwrap_or(PI), h);
-    let cos_core = theta_core.cos();
     let kk = sampling.len();
-    let local = shared_local(frame);
     let points: Vec<LobePoint> = match q.lobe_q {
         Some(qn) => lobe_points(reference, frame, view, qn, theta_core).collect(),
         None => Vec::new(),

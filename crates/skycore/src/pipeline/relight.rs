@@ -27,7 +27,7 @@
 //! Only the entries the image uses exist; [`Relighter::relight`] fills them for the current sky
 //! on one shared sky grid per grid size, then does the per-pixel dot products.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use std::time::Instant;
 
@@ -102,6 +102,8 @@ struct Corner {
 
 #[derive(Clone, Copy, Debug)]
 struct PixelSetup {
+    /// Index into [`Relighter`]'s frames.
+    frame: u32,
     material: u32,
     /// Corners per term of the material (first `count` used): the Lambertian part's three
     /// components and the residual's entry.
@@ -120,8 +122,8 @@ pub struct Relighter<'a> {
     terms: Vec<Term>,
     /// Term ids per scene material.
     material_terms: Vec<Vec<u32>>,
-    /// Distinct normals of the view (reported, not used by the table).
-    normals: usize,
+    /// Distinct frames (normals) of the view: facets' view grids and the sun use them.
+    frames: Vec<LocalFrame>,
     entries: Vec<Entry>,
     pixels: Vec<PixelSetup>,
     /// Distinct (codeword, entry) pairs, when relighting from a codebook that way.
@@ -204,24 +206,31 @@ impl<'a> Relighter<'a> {
             material_terms.push(ids);
         }
 
-        let mut normal_keys: HashSet<[i64; 3]> = HashSet::new();
-        // Pixels per exact frame: a facet that many pixels share gets its own view grid.
-        let mut facet_pixels: HashMap<[i64; 6], usize> = HashMap::new();
+        // The distinct frames of the view (one per exact normal), each pixel's, and the pixels
+        // per frame: a facet that many pixels share gets its own view grid.
+        let mut frames: Vec<LocalFrame> = Vec::new();
+        let mut frame_pixels: Vec<usize> = Vec::new();
+        let mut frame_ids: HashMap<[i64; 6], u32> = HashMap::new();
+        let mut pixel_frames = Vec::with_capacity(gbuffer.surfaces.len());
         for s in &gbuffer.surfaces {
-            *facet_pixels
-                .entry(LocalFrame::new(s.normal.as_dvec3())?.key())
-                .or_default() += 1;
+            let own = LocalFrame::new(s.normal.as_dvec3())?;
+            let f = *frame_ids.entry(own.key()).or_insert_with(|| {
+                frames.push(own);
+                frame_pixels.push(0);
+                frames.len() as u32 - 1
+            });
+            frame_pixels[f as usize] += 1;
+            pixel_frames.push(f);
         }
-        let mut facets: Vec<LocalFrame> = Vec::new();
-        let mut facet_ids: HashMap<[i64; 6], u32> = HashMap::new();
         let mut view_ids: HashMap<(u32, u32, u32, u32), u32> = HashMap::new();
         let mut entries: Vec<Entry> = Vec::new();
         let mut lambert_ids: HashMap<u32, u32> = HashMap::new();
-        let mut residual_ids: HashMap<(u32, [i64; 6]), u32> = HashMap::new();
-        // Sums of the members' normals and views per residual entry.
-        let mut sums: Vec<(DVec3, DVec3)> = Vec::new();
+        // A group's first entry per (term, lattice cell), and the sums of its members' normals
+        // and mirror directions.
+        let mut group_ids: HashMap<(u32, [i64; 6]), u32> = HashMap::new();
+        let mut sums: HashMap<u32, (DVec3, DVec3)> = HashMap::new();
         let mut pixels = Vec::with_capacity(gbuffer.surfaces.len());
-        for s in &gbuffer.surfaces {
+        for (s, &f) in gbuffer.surfaces.iter().zip(&pixel_frames) {
             let m = s.material as usize;
             let Some(tids) = material_terms.get(m) else {
                 return Err(Error::Input(format!(
@@ -229,13 +238,14 @@ impl<'a> Relighter<'a> {
                     shadings.len()
                 )));
             };
-            let own = LocalFrame::new(s.normal.as_dvec3())?;
-            let normal = own.z;
-            normal_keys.insert((normal * 1e5).round().to_array().map(|x| x as i64));
-            let facet = facet_pixels[&own.key()] >= FACET_PIXELS;
+            // The pixel's own normal (the frame's is the first of its key's pixels).
+            let normal = s.normal.as_dvec3().normalize();
+            let frame = frames[f as usize];
+            let facet = frame_pixels[f as usize] >= FACET_PIXELS;
             let ns = shared(normal);
             let view = gbuffer.view(s).normalize_or(normal);
             let mut px = PixelSetup {
+                frame: f,
                 material: s.material,
                 corners: [[Corner::default(); 4]; 3],
                 count: [0; 3],
@@ -245,12 +255,6 @@ impl<'a> Relighter<'a> {
                 if let (Some(step), true) = (steps[t as usize], facet) {
                     // A facet many pixels share: whole-BRDF entries at its exact normal on a
                     // view grid in its frame, the pixel's view bilinear between four of them.
-                    let key = own.key();
-                    let f = *facet_ids.entry(key).or_insert_with(|| {
-                        facets.push(own);
-                        facets.len() as u32 - 1
-                    });
-                    let frame = facets[f as usize];
                     let v = frame.to_local(view);
                     let nt = (FRAC_PI_2 / step).ceil().max(1.0) as u32;
                     let np = (TAU / step).ceil().max(3.0) as u32;
@@ -282,7 +286,6 @@ impl<'a> Relighter<'a> {
                                 normal: frame.z,
                                 view: frame.to_world(dir),
                             });
-                            sums.push((DVec3::ZERO, DVec3::ZERO));
                             entries.len() as u32 - 1
                         });
                         px.corners[k][j] = Corner {
@@ -303,7 +306,6 @@ impl<'a> Relighter<'a> {
                                 normal: DVec3::Y,
                                 view: DVec3::Y,
                             });
-                            sums.push((DVec3::ZERO, DVec3::ZERO));
                         }
                         entries.len() as u32 - 3
                     }),
@@ -315,7 +317,7 @@ impl<'a> Relighter<'a> {
                         let (cn, cr) =
                             ((normal / (NORMAL_STEPS * step)).round(), (r / step).round());
                         let key = [cn.x, cn.y, cn.z, cr.x, cr.y, cr.z].map(|x| x as i64);
-                        let first = *residual_ids.entry((t, key)).or_insert_with(|| {
+                        let first = *group_ids.entry((t, key)).or_insert_with(|| {
                             for comp in 0..3 {
                                 entries.push(Entry {
                                     term: t,
@@ -323,12 +325,12 @@ impl<'a> Relighter<'a> {
                                     normal,
                                     view,
                                 });
-                                sums.push((DVec3::ZERO, DVec3::ZERO));
                             }
                             entries.len() as u32 - 3
                         });
-                        sums[first as usize].0 += normal;
-                        sums[first as usize].1 += r;
+                        let sum = sums.entry(first).or_default();
+                        sum.0 += normal;
+                        sum.1 += r;
                         first
                     }
                 };
@@ -344,12 +346,9 @@ impl<'a> Relighter<'a> {
         }
         // A group's entries: its members' mean normal, and the view that mirrors their mean
         // mirror direction about it (the lobe where the members have it).
-        let firsts: Vec<usize> = (0..entries.len())
-            .filter(|&e| entries[e].part == Part::Cosine(0))
-            .collect();
-        for g in firsts {
+        for (&g, &(sn, sr)) in &sums {
+            let g = g as usize;
             let e = entries[g];
-            let (sn, sr) = sums[g];
             let n = sn.normalize_or(e.normal);
             let r = sr.normalize_or(2.0 * e.normal.dot(e.view) * e.normal - e.view);
             let v = (2.0 * n.dot(r) * n - r).normalize_or(e.view);
@@ -365,7 +364,7 @@ impl<'a> Relighter<'a> {
             offset,
             terms,
             material_terms,
-            normals: normal_keys.len(),
+            frames,
             entries,
             pixels,
             pairs: None,
@@ -445,9 +444,9 @@ impl<'a> Relighter<'a> {
         }
     }
 
-    /// Distinct normals of the view (to 1e-5).
+    /// Distinct normals of the view (their frames, to 1e-5).
     pub fn normals(&self) -> usize {
-        self.normals
+        self.frames.len()
     }
 
     /// Weight-table entries the view uses.
@@ -599,10 +598,7 @@ impl<'a> Relighter<'a> {
                     let si = si as usize;
                     let px = &self.pixels[si];
                     let surf = &g.surfaces[si];
-                    let Ok(frame) = LocalFrame::new(surf.normal.as_dvec3()) else {
-                        continue;
-                    };
-                    let frame = &frame;
+                    let frame = &self.frames[px.frame as usize];
                     let tids = &self.material_terms[px.material as usize];
                     let terms = tids.iter().map(|&t| &resolved[t as usize]);
                     let e = sun_terms(
