@@ -7,12 +7,13 @@
 //!   sky's own absolute scale (the solar spectrum); an HDR image's calibration;
 //! * sun: [`SunLight::for_sky`] — the CIE clear-sky formula for CIE types 7..15, the
 //!   attenuated solar spectrum for the physical sky, none for the overcast family and for an
-//!   HDR sky (a photographed sun is clipped; give `sun_illuminance` to add one, white);
+//!   HDR sky (a photographed sun is clipped; give `sun_illuminance` to add one, white); the
+//!   Perez sky's direct normal illuminance from its efficacy model (white);
 //! * a given sun illuminance keeps the physical sun's colour and sets its level.
 
 use std::sync::{Arc, Mutex, OnceLock};
 
-use crate::sky::{Atmosphere, HdrSky, PhysicalSky, Sky, SkyModel, SkySpec, Sun};
+use crate::sky::{Atmosphere, HdrSky, PerezSky, PhysicalSky, Sky, SkyModel, SkySpec, Sun};
 use crate::spectrum::{Sampling, SamplingMode};
 use crate::sun::SunLight;
 use crate::{Error, Result};
@@ -74,6 +75,14 @@ impl LightSpec {
                 }
                 Sky::Hdr(hdr(spec)?)
             }
+            SkySpec::Perez(input) => {
+                if self.zenith_luminance.is_some() {
+                    return Err(Error::Input(
+                        "the Perez sky takes its scale from the diffuse irradiance, not a zenith luminance".into(),
+                    ));
+                }
+                Sky::Perez(PerezSky::new(*input, sun)?)
+            }
         };
         let sun_light = if !self.direct_sun {
             None
@@ -91,6 +100,12 @@ impl LightSpec {
                 (_, Some(e)) => SunLight::with_illuminance(sun, e)?,
                 (SkySpec::Model(m), None) => SunLight::for_sky(*m, sun),
                 (SkySpec::Hdr(_), None) => None,
+                (SkySpec::Perez(_), None) => match &sky {
+                    Sky::Perez(p) if p.direct_illuminance > 0.0 => {
+                        SunLight::with_illuminance(sun, p.direct_illuminance)?
+                    }
+                    _ => None,
+                },
             }
         };
         Ok(Lighting {

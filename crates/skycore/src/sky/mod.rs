@@ -7,6 +7,7 @@
 //! | uniform | `uniform` | constant luminance |
 //! | physical clear sky, spectral | `physical` | Rayleigh + Mie + ozone, single and multiple scattering ([`physical`]) |
 //! | measured | `hdr:PATH.exr` | an HDR image ([`hdr`]) |
+//! | Perez all-weather | `perez` with irradiances | Perez, Seals and Michalsky 1993 ([`perez`]) |
 //!
 //! Frame: world +Y up, sun given by [`Sun`] (altitude above the horizon, azimuth clockwise
 //! from north, radians). All models are zero below the horizon (no ground light: the method
@@ -23,12 +24,14 @@
 mod cie;
 pub mod hdr;
 mod overcast;
+pub mod perez;
 pub mod physical;
 mod uniform;
 
 pub use cie::{CIE_TYPES, CieParams, CieSky};
 pub use hdr::HdrSky;
 pub use overcast::OvercastSky;
+pub use perez::{PerezInput, PerezSky};
 pub use physical::{Atmosphere, PhysicalSky, SunPath};
 pub use uniform::UniformSky;
 
@@ -186,6 +189,7 @@ pub enum Sky {
     Uniform(UniformSky),
     Physical(PhysicalSky),
     Hdr(HdrSky),
+    Perez(PerezSky),
 }
 
 /// A sky as a user writes it: a model or an HDR image.
@@ -194,10 +198,19 @@ pub enum SkySpec {
     Model(SkyModel),
     /// `hdr:` and what follows (path and options, [`hdr`]).
     Hdr(String),
+    /// The Perez all-weather sky of one hour's irradiances ([`perez`]).
+    Perez(PerezInput),
 }
 
 impl SkySpec {
+    /// Parses a model or `hdr:...`; `perez` needs its irradiances, so it is refused here
+    /// with a message that names them (callers build [`SkySpec::Perez`]).
     pub fn parse(s: &str) -> Result<Self> {
+        if s.trim().eq_ignore_ascii_case("perez") {
+            return Err(Error::Input(
+                "sky 'perez' is driven by irradiance: give --direct-normal W_M2 --diffuse-horizontal W_M2, or --epw FILE --date MM-DD --hour H".into(),
+            ));
+        }
         match s.trim().strip_prefix("hdr:") {
             Some(rest) if !rest.is_empty() => Ok(Self::Hdr(rest.to_string())),
             Some(_) => Err(Error::UnknownSky(s.to_string())),
@@ -254,6 +267,7 @@ impl Sky {
             Sky::Uniform(s) => s.luminance(dir),
             Sky::Physical(s) => s.luminance(dir),
             Sky::Hdr(s) => s.luminance(dir),
+            Sky::Perez(s) => s.luminance(dir),
         }
     }
 
@@ -309,6 +323,7 @@ impl Sky {
             Sky::Uniform(s) => s.zenith_luminance,
             Sky::Physical(s) => s.zenith_luminance(),
             Sky::Hdr(s) => s.luminance(UP),
+            Sky::Perez(s) => s.zenith_luminance(),
         }
     }
 
