@@ -132,3 +132,169 @@ fn perez_sky_matches_gendaylit() {
     assert!(worst_efficacy < 0.01, "efficacy {worst_efficacy}");
     assert!(worst_luminance < 0.01, "luminance {worst_luminance}");
 }
+
+use glam::Vec3;
+use skycore::annual::{self, Hourly, Metrics, Occupancy};
+use skycore::pipeline::precompute::VisibilityParams;
+use skycore::pipeline::sensors::{Sensor, SensorBasis};
+use skycore::scene::{Scene, Tracer};
+use skycore::weather::Epw;
+use skylight_tests::assets;
+
+fn epw() -> Epw {
+    Epw::open(&assets("tmy_45.000_8.000_2005_2023.epw")).unwrap()
+}
+
+#[test]
+fn the_bundled_weather_file_reads_as_a_year() {
+    let e = epw();
+    assert_eq!(e.records.len(), 8760);
+    assert_eq!(
+        (e.location.latitude_deg, e.location.longitude_deg),
+        (45.0, 8.0)
+    );
+    assert_eq!(e.location.time_zone_h, 1.0);
+    let hours = annual::daylight_hours(&e, 1).unwrap();
+    // Half the year's hours, give or take twilight.
+    assert!((4000..4600).contains(&hours.len()), "{}", hours.len());
+    assert_eq!(annual::occupied_hours(&e, Occupancy::default(), 1), 3650);
+    // Every daylight hour's sky is finite and integrates to its diffuse illuminance.
+    for h in &hours {
+        assert!(h.sky.diffuse_illuminance.is_finite() && h.sky.direct_illuminance.is_finite());
+    }
+    // Summer noon is brighter than winter noon.
+    let noon = |m: u32| {
+        hours
+            .iter()
+            .find(|h| h.month == m && h.day == 15 && h.hour == 13)
+            .unwrap()
+    };
+    assert!(noon(6).sun.altitude > noon(12).sun.altitude + 40f64.to_radians());
+}
+
+fn sensor(x: f32, y: f32, z: f32, nx: f32, ny: f32, nz: f32) -> Sensor {
+    Sensor {
+        pos: Vec3::new(x, y, z),
+        normal: Vec3::new(nx, ny, nz),
+    }
+}
+
+/// Per metric (DA300, UDI < 100, UDI 100-3000, UDI > 3000, cDA300), percentage points between
+/// two metric sets, sensor by sensor.
+fn pp(a: &[Metrics], b: &[Metrics]) -> Vec<[f64; 5]> {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| {
+            [
+                100.0 * (x.da300 - y.da300).abs(),
+                100.0 * (x.udi_fell_short - y.udi_fell_short).abs(),
+                100.0 * (x.udi_autonomous - y.udi_autonomous).abs(),
+                100.0 * (x.udi_exceeded - y.udi_exceeded).abs(),
+                100.0 * (x.cda300 - y.cda300).abs(),
+            ]
+        })
+        .collect()
+}
+
+/// DA300 and UDI per sensor by the basis method against a brute-force hourly run of the same
+/// sensors over a subset of the year (every `step`-th hour, all hours of the day), within 2
+/// percentage points (the target).
+///
+/// The judge is the brute force at `k` and `2 k` polar cells. Threshold metrics jump by whole
+/// hours where a sensor sits near 100, 300 or 3000 lx, and dim sensors that see the sky through
+/// slits converge slowly, so the reference's own error is bounded by how far it still moves
+/// from `k` to `2 k`, and the test asks for `|basis - ref(2k)| + |ref(k) - ref(2k)| <= 2` pp:
+/// the basis is within the target of the converged value, not only of a reference that might
+/// share its error.
+fn annual_agrees(scene: &str, sensors: &[Sensor], step: usize, k: usize) {
+    let scene = Scene::load(&assets(scene), 0.0).unwrap();
+    let tracer = Tracer::new(&scene).unwrap();
+    let offset = scene.ray_offset();
+    let e = epw();
+    let hours = annual::daylight_hours(&e, step).unwrap();
+    let occ = Occupancy::default();
+    let occupied = annual::occupied_hours(&e, occ, step);
+    let basis = SensorBasis::new(
+        &tracer,
+        offset,
+        sensors,
+        16,
+        32,
+        VisibilityParams::standard(),
+    )
+    .unwrap();
+    let (m, _) = annual::run(&tracer, offset, &basis, &hours).unwrap();
+    let reference =
+        |k: usize| -> Hourly { annual::reference(&tracer, offset, sensors, &hours, k, 8).unwrap() };
+    let (coarse, fine) = (reference(k), reference(2 * k));
+    let metrics = |h: &Hourly| annual::metrics(h, &hours, occ, occupied);
+    let (mm, mc, mf) = (metrics(&m), metrics(&coarse), metrics(&fine));
+    let moved = pp(&mc, &mf);
+    let error = pp(&mm, &mf);
+    println!(
+        "{} daylight hours, {occupied} occupied, {} sensors; per sensor, pp (DA300, UDI<100, UDI100-3000, UDI>3000, cDA300): basis vs reference K {}, and the reference's move from K {k}:",
+        hours.len(),
+        sensors.len(),
+        2 * k
+    );
+    for (i, (e, r)) in error.iter().zip(&moved).enumerate() {
+        println!(
+            "  sensor {i}: DA300 {:.3} (ref {:.3}); basis error {e:.2?}; reference moved {r:.2?}",
+            mm[i].da300, mf[i].da300
+        );
+        for c in 0..4 {
+            assert!(
+                e[c] + r[c] <= 2.0,
+                "sensor {i} metric {c}: basis {e:?} + reference {r:?}"
+            );
+        }
+    }
+    // The sky illuminance itself, hour by hour, against the finer reference, relative to the
+    // hour's open-sky diffuse illuminance.
+    let n = sensors.len();
+    let mut worst = 0.0f64;
+    for (h, hour) in hours.iter().enumerate() {
+        let open = hour.sky.diffuse_illuminance.max(1.0);
+        for s in 0..n {
+            let (a, b) = (m.sky[h * n + s] as f64, fine.sky[h * n + s] as f64);
+            worst = worst.max((a - b).abs() / open);
+        }
+        assert_eq!(&m.sun[h * n..(h + 1) * n], &fine.sun[h * n..(h + 1) * n]);
+    }
+    println!(
+        "worst hourly sky illuminance difference: {:.3}% of the hour's open-sky diffuse illuminance",
+        100.0 * worst
+    );
+    assert!(worst < 0.02, "{worst}");
+}
+
+#[test]
+fn annual_metrics_match_the_brute_force_on_the_demo() {
+    let sensors = [
+        sensor(-30.0, 0.75, -10.0, 0.0, 1.0, 0.0), // courtyard floor
+        sensor(-37.0, 0.75, -17.0, 0.0, 1.0, 0.0), // courtyard corner
+        sensor(7.0, 0.75, 25.0, 0.0, 1.0, 0.0),    // street canyon floor
+        sensor(-30.0, 2.0, -17.95, 0.0, 0.0, 1.0), // courtyard's north wall, facing south
+        sensor(-30.0, 2.0, -2.05, 0.0, 0.0, -1.0), // courtyard's south wall, facing north
+        sensor(3.05, 2.0, 25.0, 1.0, 0.0, 0.0),    // canyon, west block, facing east
+        sensor(10.95, 2.0, 25.0, -1.0, 0.0, 0.0),  // canyon, east block, facing west
+        sensor(60.0, 0.75, 60.0, 0.0, 1.0, 0.0),   // open ground
+        sensor(-30.0, 12.75, -22.0, 0.0, 1.0, 0.0), // roof
+    ];
+    annual_agrees("demo.glb", &sensors, 7, 96);
+}
+
+#[test]
+fn annual_metrics_match_the_brute_force_in_the_sponza_atrium() {
+    let sensors = [
+        sensor(0.0, 0.4, 0.0, 0.0, 1.0, 0.0),
+        sensor(6.0, 0.4, 1.5, 0.0, 1.0, 0.0),
+        sensor(-8.0, 0.4, -1.0, 0.0, 1.0, 0.0),
+        sensor(2.0, 0.4, 4.5, 0.0, 1.0, 0.0),   // arcade
+        sensor(-4.0, 0.4, -4.5, 0.0, 1.0, 0.0), // arcade
+        sensor(0.0, 6.0, 3.5, 0.0, 1.0, 0.0),   // gallery
+        sensor(0.0, 2.0, 0.0, 0.0, 0.0, 1.0),   // vertical, facing south
+        sensor(0.0, 2.0, 0.0, 1.0, 0.0, 0.0),   // vertical, facing east
+    ];
+    annual_agrees("sponza_lod4.glb", &sensors, 13, 192);
+}

@@ -34,6 +34,9 @@ pub enum Command {
     Compare(CompareArgs),
     /// Illuminance (lux) at points given in a CSV file.
     Sensors(SensorsArgs),
+    /// A climate-based study: illuminance at sensors for every daylight hour of a weather file
+    /// (Perez sky, one precompute), and the annual metrics (DA, cDA, UDI, ASE, sDA).
+    Annual(AnnualArgs),
     /// Write the bundled demo scene (assets/demo.glb) from its generator.
     MakeDemo(MakeDemoArgs),
     /// The sun's position for a place, date and local time (NREL SPA).
@@ -86,8 +89,8 @@ pub struct ClockArgs {
     /// Longitude, degrees east (-180..180).
     #[arg(long, allow_hyphen_values = true, requires = "lat")]
     pub lon: Option<f64>,
-    /// Local date, YYYY-MM-DD.
-    #[arg(long, requires = "lat")]
+    /// Local date, YYYY-MM-DD (with --epw: MM-DD, the weather file's day).
+    #[arg(long)]
     pub date: Option<String>,
     /// Local clock time, HH:MM (24-hour).
     #[arg(long, requires = "lat")]
@@ -180,19 +183,38 @@ pub enum LineArg {
 /// Sky, sun and materials.
 #[derive(Args, Debug, Clone)]
 pub struct LightArgs {
-    /// Sky: cie:1 .. cie:15, overcast, uniform, physical (spectral clear sky), or
-    /// hdr:PATH.exr[,map=equirect|fisheye][,scale=S][,rotate=DEG] (a measured sky).
-    #[arg(long, default_value = "cie:12")]
-    pub sky: String,
+    /// Sky: cie:1 .. cie:15, overcast, uniform, physical (spectral clear sky), perez (the
+    /// all-weather sky of --direct-normal and --diffuse-horizontal, or of --epw), or
+    /// hdr:PATH.exr[,map=equirect|fisheye][,scale=S][,rotate=DEG] (a measured sky). Default:
+    /// cie:12, or perez with --epw.
+    #[arg(long)]
+    pub sky: Option<String>,
     /// Sun altitude above the horizon, degrees.
-    #[arg(long, allow_hyphen_values = true, conflicts_with = "lat")]
+    #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["lat", "epw"])]
     pub sun_altitude: Option<f64>,
     /// Sun azimuth, degrees clockwise from north.
-    #[arg(long, allow_hyphen_values = true, conflicts_with = "lat")]
+    #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["lat", "epw"])]
     pub sun_azimuth: Option<f64>,
     /// Or the sun of a place and time (NREL SPA; geometric altitude).
     #[command(flatten)]
     pub clock: ClockArgs,
+    /// Perez sky: direct normal irradiance, W/m^2.
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "epw")]
+    pub direct_normal: Option<f64>,
+    /// Perez sky: diffuse horizontal irradiance, W/m^2.
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "epw")]
+    pub diffuse_horizontal: Option<f64>,
+    /// Perez sky: surface dew point, °C, for the luminous efficacy (default 11, i.e. 2 cm of
+    /// precipitable water).
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "epw")]
+    pub dew_point: Option<f64>,
+    /// A weather file (EnergyPlus EPW): the site, and with --date MM-DD --hour H that hour's
+    /// sun (at the middle of the hour, local standard time) and Perez sky.
+    #[arg(long, conflicts_with = "lat")]
+    pub epw: Option<std::path::PathBuf>,
+    /// With --epw: the hour-ending stamp 1..24 (hour H covers H-1 to H).
+    #[arg(long, allow_hyphen_values = true, requires = "epw")]
+    pub hour: Option<i64>,
     /// Leave out the direct sun (sky light only).
     #[arg(long)]
     pub no_sun: bool,
@@ -442,6 +464,79 @@ pub struct SensorsArgs {
     /// Output CSV.
     #[arg(short, long)]
     pub output: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct AnnualArgs {
+    /// Scene file (.gltf or .glb).
+    pub scene: PathBuf,
+    /// Weather file (EnergyPlus EPW): site, time zone, hourly irradiance and dew point.
+    #[arg(long)]
+    pub epw: PathBuf,
+    /// Sensors: a CSV with header x,y,z,nx,ny,nz (the model's frame).
+    #[arg(long, required_unless_present = "grid", conflicts_with = "grid")]
+    pub points: Option<PathBuf>,
+    /// Or a sensor grid on the horizontal surfaces of a material (`all`: every horizontal
+    /// surface): --spacing apart, --height above the surface, facing up.
+    #[arg(long)]
+    pub grid: Option<String>,
+    /// Grid spacing, metres.
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+    pub spacing: f64,
+    /// Grid height above the surface (the work plane), metres.
+    #[arg(long, default_value_t = 0.75, allow_hyphen_values = true)]
+    pub height: f64,
+    /// Limit the grid to the plan rectangle X0,Z0,X1,Z1 (the model's frame, metres; with
+    /// --north-deg, the turned scene's).
+    #[arg(long, allow_hyphen_values = true, requires = "grid")]
+    pub region: Option<String>,
+    /// Write the grid's sensors as a points CSV (x,y,z,nx,ny,nz, the model's frame).
+    #[arg(long, requires = "grid")]
+    pub write_points: Option<PathBuf>,
+    /// Plan-view false-colour maps of the grid's metrics into this folder (PNG and SVG with a
+    /// legend and the grid's outline): da300, cda300, udi_autonomous, udi_exceeded,
+    /// hours_ge_1000 and daylight_factor.
+    #[arg(long, requires = "grid")]
+    pub maps: Option<PathBuf>,
+    /// Hourly illuminance, long form: month,day,hour,sensor,illuminance_lux,sky_lux,sun_lux
+    /// (daylight hours only; `hour` the EPW's hour-ending stamp, `sensor` the 0-based row).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Per-sensor metrics: sensor,da300,cda300,udi_fell_short,udi_autonomous,udi_exceeded,
+    /// hours_ge_1000 (fractions of occupied hours; hours of direct sun >= 1000 lx).
+    #[arg(long)]
+    pub metrics: Option<PathBuf>,
+    /// The grid's summary as JSON: sDA300/50%, ASE1000,250h, means, and per sensor the
+    /// daylight factor (CIE overcast) and the direct sun hours.
+    #[arg(long)]
+    pub summary: Option<PathBuf>,
+    /// Occupied hours of every day, local standard time, START-END.
+    #[arg(long, default_value = "8-18")]
+    pub occupied: String,
+    /// Azimuth of true north, degrees clockwise from the model's -Z axis.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub north_deg: f64,
+    #[arg(long, default_value_t = 16, allow_hyphen_values = true)]
+    pub degree: usize,
+    #[command(flatten)]
+    pub visibility: VisibilityArgs,
+    /// `basis` (one precompute, every hour a dot product) or `reference` (each sensor's sky
+    /// traced by brute force on a hemisphere grid, every hour summed over it: the judge).
+    #[arg(long, value_enum, default_value_t = SensorMethod::Basis)]
+    pub method: SensorMethod,
+    /// Keep every K-th hour of the year only (a quick reference run; K prime to 24, e.g. 7 or
+    /// 25, walks through the hours of the day). Metrics count the kept hours.
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
+    pub hour_step: usize,
+    /// Reference: polar cells K of the hemisphere grid (2 K^2 rays a sensor).
+    #[arg(long, default_value_t = 128, allow_hyphen_values = true)]
+    pub samples: usize,
+    /// Reference: sub-cells per dimension of cells on a visibility edge.
+    #[arg(long, default_value_t = 8, allow_hyphen_values = true)]
+    pub refine: usize,
+    /// Print where the time went.
+    #[arg(long)]
+    pub timings: bool,
 }
 
 #[derive(Args, Debug)]

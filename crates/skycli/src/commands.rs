@@ -265,7 +265,7 @@ pub fn quantize_cmd(a: QuantizeArgs) -> Result<()> {
 }
 
 /// Fails early when an output's directory does not exist.
-fn image_io_check_parent(out: &Path) -> Result<()> {
+pub(crate) fn image_io_check_parent(out: &Path) -> Result<()> {
     let parent = out.parent().filter(|p| !p.as_os_str().is_empty());
     if let Some(p) = parent
         && !p.is_dir()
@@ -595,7 +595,10 @@ pub fn compare_cmd(a: CompareArgs) -> Result<()> {
 }
 
 /// Parses the sensors CSV (header `x,y,z,nx,ny,nz`).
-pub fn read_points(path: &Path) -> Result<Vec<Sensor>> {
+/// Reads a points CSV (`x,y,z,nx,ny,nz`, the model's frame) and turns the points with the
+/// scene (`north_deg`, as [`skycore::scene::Scene::load`] turns the model).
+pub fn read_points(path: &Path, north_deg: f64) -> Result<Vec<Sensor>> {
+    let rot = skycore::scene::north_rotation(north_deg).as_mat3();
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("points file '{}': cannot read", path.display()))?;
     let mut lines = text
@@ -640,8 +643,8 @@ pub fn read_points(path: &Path) -> Result<Vec<Sensor>> {
             );
         }
         out.push(Sensor {
-            pos: Vec3::new(v[0], v[1], v[2]),
-            normal,
+            pos: rot * Vec3::new(v[0], v[1], v[2]),
+            normal: rot * normal,
         });
     }
     if out.is_empty() {
@@ -661,7 +664,7 @@ pub fn sensors_cmd(a: SensorsArgs) -> Result<()> {
         p.check(0)?;
     }
     image_io_check_parent(&a.output)?;
-    let points = read_points(&a.points)?;
+    let points = read_points(&a.points, a.north_deg)?;
     let (scene, tracer) = load_scene(&a.scene, a.north_deg)?;
     let method = match a.method {
         SensorMethod::Basis => Method::Basis {

@@ -2,14 +2,17 @@
 //! shadings), shared by the scene commands.
 
 use anyhow::{Context, Result, bail};
+use chrono::Datelike;
 use indicatif::{ProgressBar, ProgressStyle};
 use skycore::material::Shading;
 use skycore::pipeline::light::LightSpec;
 use skycore::pipeline::light::Lighting;
 use skycore::scene::{Camera, Scene, Tracer};
+use skycore::sky::perez::{DEFAULT_DEW_POINT, PerezInput};
 use skycore::sky::{Atmosphere, SkyModel, SkySpec, Sun, check_zenith_luminance};
 use skycore::spectrum::SamplingMode;
 use skycore::sun::SunLight;
+use skycore::weather::Epw;
 use std::path::Path;
 
 use crate::args::{ClockArgs, LightArgs, ViewArgs};
@@ -61,21 +64,80 @@ pub fn lighting(light: &LightArgs, degree: usize) -> Result<Lighting> {
 
 /// The checked lighting settings of the light flags.
 pub fn light_spec(light: &LightArgs, degree: usize) -> Result<LightSpec> {
-    let sky = SkySpec::parse(&light.sky)?;
-    let sun_free = matches!(sky, SkySpec::Model(SkyModel::Uniform) | SkySpec::Hdr(_));
-    let (alt, az) = match (light.sun_altitude, light.sun_azimuth) {
+    if light.clock.lat.is_none() && light.epw.is_none() && light.clock.date.is_some() {
+        bail!("--date needs a place: --lat and --lon (date YYYY-MM-DD), or --epw (date MM-DD)");
+    }
+    if light.clock.time.is_some() && light.clock.lat.is_none() {
+        bail!("--time needs --lat, --lon and --date (with --epw, give --hour instead)");
+    }
+    let weather = match &light.epw {
+        Some(path) => Some(epw_hour(light, path)?),
+        None => None,
+    };
+    let sky_name = light
+        .sky
+        .clone()
+        .unwrap_or_else(|| if weather.is_some() { "perez" } else { "cie:12" }.to_string());
+    let perez = sky_name.trim().eq_ignore_ascii_case("perez");
+    if !perez
+        && (light.direct_normal.is_some()
+            || light.diffuse_horizontal.is_some()
+            || light.dew_point.is_some())
+    {
+        bail!(
+            "--direct-normal, --diffuse-horizontal and --dew-point drive the Perez sky: give --sky perez"
+        );
+    }
+    let (alt, az) = match (&weather, light.sun_altitude, light.sun_azimuth) {
+        (Some((_, sun)), _, _) => (sun.altitude.to_degrees(), sun.azimuth.to_degrees()),
         _ if light.clock.lat.is_some() => {
             let a = sun_of(&light.clock)?;
             (a.altitude_deg, a.azimuth_deg)
         }
-        (Some(a), Some(z)) => (a, z),
-        (None, None) if sun_free && light.sun_illuminance.is_none() => (45.0, 180.0),
+        (None, Some(a), Some(z)) => (a, z),
+        (None, None, None)
+            if !perez
+                && matches!(
+                    SkySpec::parse(&sky_name)?,
+                    SkySpec::Model(SkyModel::Uniform) | SkySpec::Hdr(_)
+                )
+                && light.sun_illuminance.is_none() =>
+        {
+            (45.0, 180.0)
+        }
         _ => bail!(
-            "--sun-altitude and --sun-azimuth (or --lat, --lon, --date, --time) are required for sky '{}' (its luminance or its sun depends on the sun's position)",
-            light.sky
+            "--sun-altitude and --sun-azimuth (or --lat, --lon, --date, --time, or --epw with --date and --hour) are required for sky '{sky_name}' (its luminance or its sun depends on the sun's position)"
         ),
     };
     let sun = Sun::from_degrees(alt, az)?;
+    let sky = if perez {
+        let input = match &weather {
+            Some((input, _)) => *input,
+            None => {
+                let (Some(dn), Some(dh)) = (light.direct_normal, light.diffuse_horizontal) else {
+                    bail!(
+                        "sky 'perez' needs --direct-normal W_M2 and --diffuse-horizontal W_M2 (or --epw FILE --date MM-DD --hour H)"
+                    );
+                };
+                let day = match (&light.clock.date, light.clock.lat) {
+                    (Some(d), Some(_)) => skycore::solar::parse_date(d)?.ordinal() as f64,
+                    _ => 172.0,
+                };
+                PerezInput {
+                    direct_normal: dn,
+                    diffuse_horizontal: dh,
+                    dew_point: light.dew_point.unwrap_or(DEFAULT_DEW_POINT),
+                    day_of_year: day,
+                }
+            }
+        };
+        input
+            .check()
+            .context("--direct-normal, --diffuse-horizontal or --dew-point")?;
+        SkySpec::Perez(input)
+    } else {
+        SkySpec::parse(&sky_name)?
+    };
     if let Some(e) = light.sun_illuminance {
         SunLight::with_illuminance(sun, e).with_context(|| format!("--sun-illuminance {e}"))?;
     }
@@ -101,6 +163,33 @@ pub fn light_spec(light: &LightArgs, degree: usize) -> Result<LightSpec> {
         sampling: SamplingMode::parse(&light.spectral_samples).context("--spectral-samples")?,
         degree,
     })
+}
+
+/// One hour of a weather file (`--epw`, `--date MM-DD`, `--hour H`): its Perez input and its
+/// sun at the middle of the hour.
+pub fn epw_hour(light: &LightArgs, path: &Path) -> Result<(PerezInput, Sun)> {
+    let (Some(date), Some(hour)) = (&light.clock.date, light.hour) else {
+        bail!("--epw needs --date MM-DD and --hour H (the hour-ending stamp, 1..24)");
+    };
+    let (month, day) = parse_month_day(date)?;
+    if !(1..=24).contains(&hour) {
+        bail!("--hour {hour} is invalid: EPW hours are hour-ending stamps 1..24");
+    }
+    let epw = Epw::open(path)?;
+    let r = epw.record(month, day, hour as u32)?;
+    let sun = r.sun(&epw.place()?)?;
+    Ok((r.perez_input(), sun))
+}
+
+/// Parses `MM-DD`.
+pub fn parse_month_day(s: &str) -> Result<(u32, u32)> {
+    let bad = || anyhow::anyhow!("--date '{s}' is invalid: with --epw give MM-DD, e.g. 06-21");
+    let (m, d) = s.trim().split_once('-').ok_or_else(bad)?;
+    let (m, d): (u32, u32) = (m.parse().map_err(|_| bad())?, d.parse().map_err(|_| bad())?);
+    if chrono::NaiveDate::from_ymd_opt(2024, m, d).is_none() {
+        return Err(bad());
+    }
+    Ok((m, d))
 }
 
 /// The sun of a place and local time.

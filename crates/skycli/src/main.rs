@@ -7,12 +7,14 @@
 //! * `sensors`: illuminance at points;
 //! * `make-demo`: the bundled demo scene from its generator.
 
+mod annual;
 mod args;
 mod bench;
 mod commands;
 mod demo;
 mod image_io;
 mod job;
+mod plan;
 mod point;
 mod timelapse;
 
@@ -43,6 +45,7 @@ fn main() -> ExitCode {
         args::Command::Reference(a) => commands::reference_cmd(a),
         args::Command::Compare(a) => commands::compare_cmd(a),
         args::Command::Sensors(a) => commands::sensors_cmd(a),
+        args::Command::Annual(a) => annual::run(a),
         args::Command::MakeDemo(a) => demo::run(&a.output),
         args::Command::Sun(a) => commands::sun_cmd(a),
         args::Command::Bench(a) => bench::bench_cmd(a),

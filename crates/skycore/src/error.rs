@@ -38,6 +38,13 @@ pub enum Error {
     /// A basis file could not be read or written, or does not match its scene.
     #[error("basis file '{path}': {reason}")]
     Basis { path: String, reason: String },
+    /// A weather file could not be read, or one of its lines is malformed.
+    #[error("weather file '{path}'{}: {reason}", line.map(|l| format!(", line {l}")).unwrap_or_default())]
+    Weather {
+        path: String,
+        line: Option<usize>,
+        reason: String,
+    },
     /// Any other invalid input, described in full.
     #[error("{0}")]
     Input(String),

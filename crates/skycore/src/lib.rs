@@ -38,6 +38,7 @@
 //! Conventions (everywhere in this crate): scene frame is glTF's — metres, +Y up, +X east,
 //! -Z north. Angles are radians inside; luminance in cd/m^2; BRDFs in 1/sr.
 
+pub mod annual;
 pub mod basis;
 pub mod brdf;
 pub mod display;
@@ -60,6 +61,7 @@ pub mod test_util;
 pub mod view;
 pub mod visibility;
 pub mod vq;
+pub mod weather;
 pub mod weights;
 
 pub use error::{Error, Result};
