@@ -225,7 +225,7 @@ fn write(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 /// `month,day,hour,sensor,illuminance_lux,sky_lux,sun_lux`.
-fn hourly_csv(h: &Hourly, hours: &[annual::Hour]) -> String {
+pub(crate) fn hourly_csv(h: &Hourly, hours: &[annual::Hour]) -> String {
     let mut s = String::with_capacity(40 * h.sky.len() + 64);
     s.push_str("month,day,hour,sensor,illuminance_lux,sky_lux,sun_lux\n");
     for (i, stamp) in hours.iter().enumerate() {

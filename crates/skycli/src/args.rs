@@ -54,6 +54,8 @@ pub enum BenchPart {
     Scaling,
     /// Spectral sampling: the seed's 3 wavelengths and K samples against K = 81.
     Colour,
+    /// A year of the bundled weather file at sensor grids, stage by stage.
+    Annual,
 }
 
 #[derive(Args, Debug)]

@@ -12,6 +12,8 @@
 //!   time, relight time, memory and max / RMS / p99 error against the reference.
 //! * `scaling` — precompute and relight time against pixel count, triangle count (a generated
 //!   city of 1k .. 1M triangles) and N.
+//! * `annual` — a year of the bundled weather file at 250 .. 4000 sensors on the demo and in
+//!   Sponza, stage by stage (not in `all`: run it by name).
 
 use std::f64::consts::PI;
 use std::fmt::Write as _;
@@ -91,6 +93,7 @@ pub fn bench_cmd(a: BenchArgs) -> Result<()> {
             BenchPart::Sweep => sweep(&a.out, &scene_path, a.width, a.height)?,
             BenchPart::Scaling => scaling(&a.out, &scene_path)?,
             BenchPart::Colour => colour(&a.out, &scene_path)?,
+            BenchPart::Annual => annual_study(&a.out)?,
             BenchPart::All => unreachable!("expanded above"),
         }
         eprintln!("bench {p:?}: {:.1} s", t0.elapsed().as_secs_f64());
@@ -98,6 +101,7 @@ pub fn bench_cmd(a: BenchArgs) -> Result<()> {
     Ok(())
 }
 
+mod annual;
 mod colour;
 mod fig5;
 mod report;
@@ -106,6 +110,7 @@ mod shared;
 mod sweep;
 mod table1;
 
+use annual::*;
 use colour::*;
 use fig5::*;
 use report::*;
