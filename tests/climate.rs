@@ -154,6 +154,18 @@ fn the_bundled_weather_file_reads_as_a_year() {
         (45.0, 8.0)
     );
     assert_eq!(e.location.time_zone_h, 1.0);
+    // The file states that its irradiance stamps run 0.8239 h early; taken at its word, no
+    // hour of real beam irradiance has its sun below the horizon (at the plain mid-hour, 90 do).
+    assert_eq!(e.time_offset_h, -0.8239);
+    let place = e.place().unwrap();
+    let below = |offset: f64| {
+        e.records
+            .iter()
+            .filter(|r| r.direct_normal > 20.0 && r.sun_at(&place, offset).unwrap().altitude < 0.0)
+            .count()
+    };
+    assert_eq!(below(e.time_offset_h), 0);
+    assert!(below(0.0) > 50, "{}", below(0.0));
     let hours = annual::daylight_hours(&e, 1).unwrap();
     // Half the year's hours, give or take twilight.
     assert!((4000..4600).contains(&hours.len()), "{}", hours.len());

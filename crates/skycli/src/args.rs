@@ -358,12 +358,12 @@ pub struct TimelapseArgs {
     /// Sky, materials and the place (--lat, --lon, --date, --utc-offset; not --time).
     #[command(flatten)]
     pub light: LightArgs,
-    /// First frame, local clock time HH:MM.
-    #[arg(long)]
-    pub from: String,
+    /// First frame, local clock time HH:MM (with --epw: every daylight hour of --date instead).
+    #[arg(long, required_unless_present = "epw", conflicts_with = "epw")]
+    pub from: Option<String>,
     /// Last frame (at most), local clock time HH:MM.
-    #[arg(long)]
-    pub to: String,
+    #[arg(long, required_unless_present = "epw", conflicts_with = "epw")]
+    pub to: Option<String>,
     /// Minutes between frames.
     #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
     pub step: f64,

@@ -177,7 +177,7 @@ pub fn epw_hour(light: &LightArgs, path: &Path) -> Result<(PerezInput, Sun)> {
     }
     let epw = Epw::open(path)?;
     let r = epw.record(month, day, hour as u32)?;
-    let sun = r.sun(&epw.place()?)?;
+    let sun = epw.sun(r)?;
     Ok((r.perez_input(), sun))
 }
 

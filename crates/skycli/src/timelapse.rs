@@ -2,6 +2,9 @@
 //! sky following the clock — what the method is for: every frame is a weight table and a dot
 //! product per pixel, no new visibility.
 //!
+//! With `--epw FILE --date MM-DD` the frames are that day's daylight hours of the weather file,
+//! each under its own Perez sky and sun (at the middle of the hour).
+//!
 //! Output: `frame_0000.png` ... (one per step) and `timelapse.png`, an animated PNG (APNG,
 //! full colour, looping) of the same frames. All frames share one exposure (by default the
 //! automatic exposure of the brightest frame), so dusk darkens as it does to the eye.
@@ -32,13 +35,12 @@ fn minutes(flag: &str, s: &str) -> Result<u32> {
 
 /// The clock times of the frames.
 fn clock_times(a: &TimelapseArgs) -> Result<Vec<String>> {
-    let (from, to) = (minutes("from", &a.from)?, minutes("to", &a.to)?);
+    let (Some(from_s), Some(to_s)) = (&a.from, &a.to) else {
+        bail!("give --from HH:MM and --to HH:MM (or --epw FILE --date MM-DD)");
+    };
+    let (from, to) = (minutes("from", from_s)?, minutes("to", to_s)?);
     if to < from {
-        bail!(
-            "--to {} is before --from {} (a sequence runs within one day)",
-            a.to,
-            a.from
-        );
+        bail!("--to {to_s} is before --from {from_s} (a sequence runs within one day)");
     }
     if !(a.step.is_finite() && a.step >= 1.0 && a.step <= 1440.0) {
         bail!(
@@ -60,8 +62,13 @@ fn clock_times(a: &TimelapseArgs) -> Result<Vec<String>> {
 }
 
 pub fn run(a: TimelapseArgs) -> Result<()> {
-    if a.light.clock.lat.is_none() {
-        bail!("timelapse needs the place: --lat, --lon, --date (and --utc-offset)");
+    if a.light.clock.lat.is_none() && a.light.epw.is_none() {
+        bail!(
+            "timelapse needs the place: --lat, --lon, --date (and --utc-offset), or --epw FILE --date MM-DD"
+        );
+    }
+    if a.light.hour.is_some() {
+        bail!("timelapse takes every daylight hour of --date from the weather file, not --hour");
     }
     if a.light.clock.time.is_some() {
         bail!("timelapse takes --from, --to and --step, not --time");
@@ -77,14 +84,51 @@ pub fn run(a: TimelapseArgs) -> Result<()> {
     {
         bail!("--exposure {ev} is invalid: EV100 between -10 and 30");
     }
-    let times = clock_times(&a)?;
     // Every frame's light flags first: bad ones fail before the scene loads.
-    let mut specs = Vec::with_capacity(times.len());
-    for t in &times {
-        let mut light = a.light.clone();
-        light.clock.time = Some(t.clone());
-        let angles = sun_of(&light.clock)?;
-        specs.push((t.clone(), angles, light_spec(&light, 1)?));
+    let mut specs = Vec::new();
+    if let Some(path) = &a.light.epw {
+        // A frame per daylight hour of the day, the sun at mid-hour, the hour's Perez sky.
+        let Some(date) = &a.light.clock.date else {
+            bail!("--epw needs --date MM-DD (the day to show)");
+        };
+        let (month, day) = crate::job::parse_month_day(date)?;
+        let epw = skycore::weather::Epw::open(path)?;
+        let place = epw.place()?;
+        for r in epw
+            .records
+            .iter()
+            .filter(|r| (r.month, r.day) == (month, day))
+        {
+            let sun = r.sun_at(&place, epw.time_offset_h)?;
+            if r.diffuse_horizontal <= 0.0 && !(r.direct_normal > 0.0 && sun.altitude > 0.0) {
+                continue;
+            }
+            let mut light = a.light.clone();
+            light.hour = Some(r.hour as i64);
+            let angles = skycore::solar::SolarAngles {
+                altitude_deg: sun.altitude.to_degrees(),
+                apparent_altitude_deg: sun.altitude.to_degrees(),
+                azimuth_deg: sun.azimuth.to_degrees(),
+            };
+            specs.push((
+                format!("{month:02}-{day:02} hour {:2}", r.hour),
+                angles,
+                light_spec(&light, 1)?,
+            ));
+        }
+        if specs.is_empty() {
+            bail!(
+                "weather file '{}' has no daylight hour on {date}",
+                epw.source
+            );
+        }
+    } else {
+        for t in &clock_times(&a)? {
+            let mut light = a.light.clone();
+            light.clock.time = Some(t.clone());
+            let angles = sun_of(&light.clock)?;
+            specs.push((t.clone(), angles, light_spec(&light, 1)?));
+        }
     }
     std::fs::create_dir_all(&a.output)
         .with_context(|| format!("output folder '{}'", a.output.display()))?;

@@ -53,7 +53,11 @@ fn annual_writes_hourly_values_metrics_and_a_summary() {
         h[0].join(","),
         "month,day,hour,sensor,illuminance_lux,sky_lux,sun_lux"
     );
-    assert!((h.len() - 1).is_multiple_of(3) && h.len() > 300, "{}", h.len());
+    assert!(
+        (h.len() - 1).is_multiple_of(3) && h.len() > 300,
+        "{}",
+        h.len()
+    );
     for r in &h[1..] {
         let v: Vec<f64> = r.iter().map(|x| x.parse().unwrap()).collect();
         assert!((1.0..=12.0).contains(&v[0]) && (1.0..=24.0).contains(&v[2]));

@@ -119,7 +119,7 @@ pub fn daylight_hours(epw: &Epw, step: usize) -> Result<Vec<Hour>> {
         .enumerate()
         .filter(|(i, _)| i % step == 0)
         .map(|(i, r)| {
-            let sun = r.sun(&place)?;
+            let sun = r.sun_at(&place, epw.time_offset_h)?;
             let lit = r.diffuse_horizontal > 0.0 || (r.direct_normal > 0.0 && sun.altitude > 0.0);
             if !lit {
                 return Ok(None);

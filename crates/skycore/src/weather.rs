@@ -16,7 +16,13 @@
 //!
 //! **Time stamps end the hour**: hour `h` covers `(h - 1, h]` local *standard* time (the
 //! header's time zone, no daylight saving), and its irradiances are that hour's means; the sun
-//! of a record is taken at the middle of its hour, `h - 0.5` ([`Record::sun`]).
+//! of a record is taken at the middle of its hour, `h - 0.5` ([`Epw::sun`]).
+//!
+//! **Irradiance time offset**: files made from reanalysis data (Weather Analytics' ERA files,
+//! such as the bundled one) state in a comment line `Irradiance Time Offset (h): X`, the stamp
+//! minus the true time of the irradiance. The sun is then taken at `h - 0.5 - X`. For the
+//! bundled file (`X = -0.8239`) that is what the data say: with the offset no hour of direct
+//! normal irradiance above 20 W/m^2 has its sun below the horizon; without it, 90 do.
 //!
 //! Checks: every field used must parse and lie in its physical range; records must follow one
 //! another hour by hour; the file must run to the end of its data period. Irradiances a little
@@ -77,6 +83,9 @@ pub struct Epw {
     /// Where it was read from (for messages).
     pub source: String,
     pub location: Location,
+    /// Hours the irradiance stamps run ahead of the true time (module docs; 0 if the file
+    /// states none).
+    pub time_offset_h: f64,
     pub records: Vec<Record>,
 }
 
@@ -108,7 +117,27 @@ impl Epw {
         // Header up to and including DATA PERIODS.
         let mut period_end = None;
         let mut header_done = false;
+        let mut time_offset_h = 0.0;
         for (n, l) in lines.by_ref() {
+            if l.starts_with("COMMENTS")
+                && let Some((_, v)) = l.split_once("Irradiance Time Offset (h):")
+            {
+                time_offset_h = v
+                    .trim()
+                    .trim_matches(|c: char| c == ',' || c == '"')
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite() && x.abs() <= 12.0)
+                    .ok_or_else(|| {
+                        fail(
+                            Some(n),
+                            format!(
+                                "irradiance time offset '{}' is not a number of hours (-12..12)",
+                                v.trim()
+                            ),
+                        )
+                    })?;
+            }
             if l.starts_with("DATA PERIODS") {
                 period_end = Some(parse_period_end(l).map_err(|r| fail(Some(n), r))?);
                 header_done = true;
@@ -161,8 +190,15 @@ impl Epw {
         Ok(Self {
             source: source.to_string(),
             location,
+            time_offset_h,
             records,
         })
+    }
+
+    /// The sun of record `r` at the middle of its hour, `hour - 0.5 - time_offset_h` local
+    /// standard time at the file's site (geometric altitude, NREL SPA).
+    pub fn sun(&self, r: &Record) -> Result<Sun> {
+        r.sun_at(&self.place()?, self.time_offset_h)
     }
 
     /// The site as a [`Place`] whose clock is local standard time.
@@ -200,18 +236,18 @@ impl Record {
         self.date().map_or(1.0, |d| d.ordinal() as f64)
     }
 
-    /// The sun at the middle of the record's hour, `hour - 0.5` local standard time at `place`
-    /// (geometric altitude, NREL SPA).
-    pub fn sun(&self, place: &Place) -> Result<Sun> {
+    /// The sun at the middle of the record's hour less `offset_h`, `hour - 0.5 - offset_h`
+    /// local standard time at `place` (geometric altitude, NREL SPA).
+    pub fn sun_at(&self, place: &Place, offset_h: f64) -> Result<Sun> {
         let date = self.date().ok_or_else(|| {
             Error::Input(format!(
                 "line {}: {}-{}-{} is not a date",
                 self.line, self.year, self.month, self.day
             ))
         })?;
-        let minutes = (self.hour - 1) * 60 + 30;
-        let time = NaiveTime::from_hms_opt(minutes / 60, minutes % 60, 0).expect("hour 1..=24");
-        let at = moment(place, date, time)?;
+        let midnight = moment(place, date, NaiveTime::MIN)?;
+        let seconds = ((self.hour as f64 - 0.5 - offset_h) * 3600.0).round() as i64;
+        let at = midnight + chrono::Duration::seconds(seconds);
         let a = angles_with(place, &at, 1013.25, 15.0, None)?;
         Sun::from_degrees(a.altitude_deg, a.azimuth_deg)
     }
@@ -425,12 +461,26 @@ mod tests {
         // 8° E in zone +1 (solar noon near 12:30 - 0:32 + equation of time), so west of south.
         let e = Epw::parse(&day(24), "t.epw").unwrap();
         let place = e.place().unwrap();
-        let r13 = e.record(1, 1, 13).unwrap().sun(&place).unwrap();
-        let r12 = e.record(1, 1, 12).unwrap().sun(&place).unwrap();
+        assert_eq!(e.time_offset_h, 0.0);
+        let r13 = e.sun(e.record(1, 1, 13).unwrap()).unwrap();
+        let r12 = e.sun(e.record(1, 1, 12).unwrap()).unwrap();
         let spa = crate::solar::sun_at(&place, "2018-01-01", "12:30").unwrap();
         assert!((r13.altitude.to_degrees() - spa.altitude_deg).abs() < 1e-9);
         assert!((r13.azimuth.to_degrees() - spa.azimuth_deg).abs() < 1e-9);
         assert!(r12.azimuth < r13.azimuth);
+        // A stated offset moves the sun: -0.5 h puts hour 13 at 13:00.
+        let shifted = HEADER.replace("COMMENTS 2,y", "COMMENTS 2,Irradiance Time Offset (h):-0.5");
+        let mut s = shifted;
+        for h in 1..=24 {
+            s += &row(1, h, "300");
+        }
+        let e = Epw::parse(&s, "t.epw").unwrap();
+        assert_eq!(e.time_offset_h, -0.5);
+        let at13 = crate::solar::sun_at(&place, "2018-01-01", "13:00").unwrap();
+        let s13 = e.sun(e.record(1, 1, 13).unwrap()).unwrap();
+        assert!((s13.azimuth.to_degrees() - at13.azimuth_deg).abs() < 1e-9);
+        // The last hour of the day crosses midnight without trouble.
+        assert!(e.sun(e.record(1, 1, 24).unwrap()).unwrap().altitude < 0.0);
     }
 
     #[test]
