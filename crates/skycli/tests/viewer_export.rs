@@ -59,6 +59,25 @@ fn viewer_exports_equal_skycli_render_with_the_reported_command() {
     s.sun_illuminance = Some(72_000.0);
     cases.push(("fixed.png", s.clone()));
     cases.push(("linear.exr", s.clone()));
+    // A weather file's hour: the Perez sky and sun of 21 June, hour 10.
+    let epw_path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets/tmy_45.000_8.000_2005_2023.epw");
+    let epw = skycore::weather::Epw::open(&epw_path).unwrap();
+    let r = *epw.record(6, 21, 10).unwrap();
+    let sun = epw.sun(&r).unwrap();
+    let mut w = s.clone();
+    w.weather = Some(skyviewer::settings::WeatherHour {
+        path: epw_path,
+        month: 6,
+        day: 21,
+        hour: 10,
+        input: r.perez_input(),
+    });
+    w.sun_altitude_deg = sun.altitude.to_degrees();
+    w.sun_azimuth_deg = sun.azimuth.to_degrees();
+    w.zenith_luminance = None;
+    w.sun_illuminance = None;
+    cases.push(("weather.png", w));
     s.view = View::FalseColor(Some(FalseColor::new(100.0, 100_000.0).unwrap()));
     s.sky = skycore::sky::SkyModel::Cie(7);
     s.direct_sun = false;

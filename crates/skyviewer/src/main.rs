@@ -36,6 +36,9 @@ struct Args {
     /// Relight on the CPU even when a GPU adapter is available.
     #[arg(long)]
     cpu: bool,
+    /// A weather file (EPW): a day and an hour slider pick the Perez sky and sun of a record.
+    #[arg(long)]
+    epw: Option<PathBuf>,
     /// Save a screenshot of the window (PNG) once the full-quality view shows, then quit.
     #[arg(long, value_name = "PNG")]
     screenshot: Option<PathBuf>,
@@ -79,6 +82,7 @@ fn options(a: &Args) -> anyhow::Result<Options> {
         },
         cpu_only: a.cpu,
         screenshot: a.screenshot.clone(),
+        epw: a.epw.clone(),
     })
 }
 

@@ -9,7 +9,7 @@ use skycore::material::Shading;
 use skycore::pipeline::light::LightSpec;
 use skycore::pipeline::light::Lighting;
 use skycore::scene::Scene;
-use skycore::sky::{Atmosphere, SkyModel, SkySpec, Sun};
+use skycore::sky::{Atmosphere, PerezInput, SkyModel, SkySpec, Sun};
 use skycore::spectrum::SamplingMode;
 
 /// How the picture is shown.
@@ -49,10 +49,24 @@ impl View {
     }
 }
 
+/// One hour of a weather file driving the sky (the Perez sky of its irradiances) and the sun.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WeatherHour {
+    /// The file, for the equivalent `skycli render --epw FILE --date MM-DD --hour H`.
+    pub path: std::path::PathBuf,
+    pub month: u32,
+    pub day: u32,
+    /// Hour-ending stamp, 1..=24.
+    pub hour: u32,
+    pub input: PerezInput,
+}
+
 /// Everything that decides one frame besides the stored basis.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
     pub sky: SkyModel,
+    /// A weather file's hour instead of `sky` (its sun is in the sun angles).
+    pub weather: Option<WeatherHour>,
     /// Degrees above the horizon.
     pub sun_altitude_deg: f64,
     /// Degrees clockwise from north.
@@ -86,6 +100,7 @@ impl Settings {
     pub fn for_materials(materials: usize, n: usize) -> Self {
         Self {
             sky: SkyModel::Cie(12),
+            weather: None,
             sun_altitude_deg: 40.0,
             sun_azimuth_deg: 225.0,
             direct_sun: true,
@@ -102,7 +117,10 @@ impl Settings {
     /// The sky, sun and degree, as `skycli render` makes them from the same flags.
     pub fn lighting(&self) -> Result<Lighting> {
         let spec = LightSpec {
-            sky: SkySpec::Model(self.sky),
+            sky: match &self.weather {
+                Some(w) => SkySpec::Perez(w.input),
+                None => SkySpec::Model(self.sky),
+            },
             sun: Sun::from_degrees(self.sun_altitude_deg, self.sun_azimuth_deg)?,
             direct_sun: self.direct_sun,
             zenith_luminance: self.zenith_luminance,
@@ -136,16 +154,26 @@ impl Settings {
 
     /// The `skycli render` arguments (after `skycli render BASIS`) that give the same image.
     pub fn render_args(&self, scene: &Scene) -> Vec<String> {
-        let mut a = vec![
-            "--sky".to_string(),
-            self.sky.to_string(),
-            "--sun-altitude".into(),
-            format!("{}", self.sun_altitude_deg),
-            "--sun-azimuth".into(),
-            format!("{}", self.sun_azimuth_deg),
-            "--degree".into(),
-            self.degree.to_string(),
-        ];
+        let mut a = match &self.weather {
+            Some(w) => vec![
+                "--epw".to_string(),
+                w.path.display().to_string(),
+                "--date".into(),
+                format!("{:02}-{:02}", w.month, w.day),
+                "--hour".into(),
+                w.hour.to_string(),
+            ],
+            None => vec![
+                "--sky".to_string(),
+                self.sky.to_string(),
+                "--sun-altitude".into(),
+                format!("{}", self.sun_altitude_deg),
+                "--sun-azimuth".into(),
+                format!("{}", self.sun_azimuth_deg),
+            ],
+        };
+        a.push("--degree".into());
+        a.push(self.degree.to_string());
         if !self.direct_sun {
             a.push("--no-sun".into());
         }
@@ -157,7 +185,7 @@ impl Settings {
             a.push("--sun-illuminance".into());
             a.push(format!("{e}"));
         }
-        if self.sky == SkyModel::Physical {
+        if self.sky == SkyModel::Physical && self.weather.is_none() {
             let at = self.atmosphere;
             for (flag, v) in [
                 ("--aod", at.aod),

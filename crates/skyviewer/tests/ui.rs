@@ -22,6 +22,7 @@ fn options(input: PathBuf, cache: PathBuf) -> Options {
         cache: Some(cache),
         cpu_only: false,
         screenshot: None,
+        epw: None,
     }
 }
 
@@ -231,4 +232,34 @@ fn dragging_the_picture_orbits_and_precomputes_the_new_view_without_going_blank(
         before.eye, after.eye,
         "the drag moved the camera and a new view was precomputed"
     );
+}
+
+#[test]
+fn a_weather_file_drives_the_sky_and_its_hour_slider_relights() {
+    let dir = common::scratch("weather");
+    let mut opts = options(common::demo(), dir);
+    opts.epw = Some(common::assets().join("tmy_45.000_8.000_2005_2023.epw"));
+    let mut h = harness(opts);
+    settle(&mut h);
+    let w = h
+        .state()
+        .settings
+        .weather
+        .clone()
+        .expect("the weather file's hour drives the sky");
+    assert_eq!((w.month, w.day, w.hour), (6, 21, 13));
+    let noon = image(&h);
+    h.state_mut().weather.as_mut().unwrap().hour = 18;
+    h.step();
+    settle(&mut h);
+    assert_eq!(h.state().settings.weather.as_ref().unwrap().hour, 18);
+    let evening = image(&h);
+    let mean = |v: &[[f32; 3]]| v.iter().map(|p| p[1] as f64).sum::<f64>() / v.len() as f64;
+    assert!(
+        mean(&evening) < 0.8 * mean(&noon),
+        "{} vs {}",
+        mean(&evening),
+        mean(&noon)
+    );
+    h.get_by_label("Perez sky and sun from the weather file");
 }

@@ -33,7 +33,7 @@ mod clock;
 mod orbit;
 mod panels;
 
-pub use clock::Clock;
+pub use clock::{Clock, Weather};
 use orbit::Orbit;
 use panels::*;
 
@@ -52,6 +52,8 @@ pub struct Options {
     pub cpu_only: bool,
     /// Once the final stage shows, save a screenshot of the window here (PNG) and quit.
     pub screenshot: Option<PathBuf>,
+    /// A weather file to open with the scene.
+    pub epw: Option<PathBuf>,
 }
 
 impl Options {
@@ -65,6 +67,7 @@ impl Options {
             cache: Some(job::default_cache_dir()),
             cpu_only: false,
             screenshot: None,
+            epw: None,
         }
     }
 }
@@ -139,6 +142,8 @@ pub struct App {
     shown: Option<Shown>,
     pub stats: Stats,
     pub clock: Clock,
+    /// A weather file, once one is open (`--epw`, or an `.epw` in the open field).
+    pub weather: Option<Weather>,
     export_path: String,
     open_path: String,
     message: Option<String>,
@@ -172,6 +177,9 @@ impl App {
         if let Some(p) = app.opts.input.clone() {
             app.open(&p);
         }
+        if let Some(p) = app.opts.epw.clone() {
+            app.open(&p);
+        }
         app
     }
 
@@ -203,6 +211,7 @@ impl App {
             shown: None,
             stats: Stats::default(),
             clock: Clock::default(),
+            weather: None,
             export_path: "skylight-export.png".into(),
             open_path,
             message: None,
@@ -232,6 +241,12 @@ impl App {
             .map(str::to_ascii_lowercase)
             .unwrap_or_default();
         match ext.as_str() {
+            "epw" => {
+                self.weather = Some(Weather::open(path)?);
+                self.clock.enabled = false;
+                self.message = Some(format!("weather file {}", path.display()));
+                return Ok(());
+            }
             "skyb" => {
                 let view = View::open(path, None, Representation::Stored)?;
                 let source = Source {
@@ -723,6 +738,39 @@ impl App {
     }
 
     fn advance_clock(&mut self, ctx: &egui::Context) {
+        match &mut self.weather {
+            Some(w) if w.enabled => {
+                self.clock.enabled = false;
+                if w.playing {
+                    // An hour a frame, daylight hours only.
+                    loop {
+                        w.hour += 1;
+                        if w.hour > 24 {
+                            w.hour = 1;
+                            w.day = w.day % w.days() + 1;
+                        }
+                        if w.record().is_none_or(|r| r.diffuse_horizontal > 0.0) {
+                            break;
+                        }
+                    }
+                    ctx.request_repaint();
+                }
+                match w.hour_settings() {
+                    Ok((hour, alt, az)) => {
+                        self.settings.weather = Some(hour);
+                        self.settings.sun_altitude_deg = alt.max(-10.0);
+                        self.settings.sun_azimuth_deg = az;
+                    }
+                    Err(e) => {
+                        w.enabled = false;
+                        self.settings.weather = None;
+                        self.error = Some(format!("{e:#}"));
+                    }
+                }
+                return;
+            }
+            _ => self.settings.weather = None,
+        }
         if !self.clock.enabled {
             self.clock.playing = false;
             return;

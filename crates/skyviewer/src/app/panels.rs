@@ -5,6 +5,58 @@ use super::*;
 
 impl App {
     pub(super) fn controls(&mut self, ui: &mut egui::Ui) {
+        self.weather_controls(ui);
+        let weather_on = self.weather.as_ref().is_some_and(|w| w.enabled);
+        ui.add_enabled_ui(!weather_on, |ui| self.sun_and_sky_controls(ui));
+    }
+
+    /// The weather file's day and hour, when one is open.
+    fn weather_controls(&mut self, ui: &mut egui::Ui) {
+        let Some(w) = &mut self.weather else {
+            return;
+        };
+        ui.heading("Weather file");
+        ui.label(format!(
+            "{} ({:.2}° N, {:.2}° E, UTC{:+})",
+            w.epw.location.city,
+            w.epw.location.latitude_deg,
+            w.epw.location.longitude_deg,
+            w.epw.location.time_zone_h
+        ));
+        ui.checkbox(&mut w.enabled, "Perez sky and sun from the weather file");
+        if w.enabled {
+            let days = w.days();
+            let date = w
+                .record()
+                .map(|r| format!("{:02}-{:02}", r.month, r.day))
+                .unwrap_or_default();
+            ui.add(egui::Slider::new(&mut w.day, 1..=days).text(format!("Day {date}")));
+            let label = format!(
+                "Hour {} ({}:00 to {}:00 standard time)",
+                w.hour,
+                w.hour - 1,
+                w.hour
+            );
+            ui.add(egui::Slider::new(&mut w.hour, 1..=24).text(label));
+            if let Some(r) = w.record() {
+                ui.label(format!(
+                    "direct normal {:.0} W/m², diffuse horizontal {:.0} W/m²",
+                    r.direct_normal, r.diffuse_horizontal
+                ));
+            }
+            let play = if w.playing {
+                "Pause"
+            } else {
+                "Play the year, hour by hour"
+            };
+            if ui.button(play).clicked() {
+                w.playing = !w.playing;
+            }
+        }
+        ui.separator();
+    }
+
+    fn sun_and_sky_controls(&mut self, ui: &mut egui::Ui) {
         ui.heading("Sun");
         let clock_on = self.clock.enabled;
         ui.add_enabled_ui(!clock_on, |ui| {
