@@ -519,6 +519,24 @@ mod tests {
         assert!(err("LOCATION,a,b,c,d,e,45,8,1,250\n2018,1,1,1\n").contains("DATA PERIODS"));
     }
 
+    proptest::proptest! {
+        /// Any cut, any byte changed, any line dropped: an error or a file, never a panic.
+        #[test]
+        fn mangled_files_never_panic(cut in 0usize..4000, at in 0usize..4000, byte in 0u8..=255, drop in 0usize..40) {
+            let mut text = day(24).into_bytes();
+            if at < text.len() {
+                text[at] = byte;
+            }
+            text.truncate(cut.max(1));
+            let text = String::from_utf8_lossy(&text).into_owned();
+            let mut lines: Vec<&str> = text.lines().collect();
+            if drop < lines.len() {
+                lines.remove(drop);
+            }
+            let _ = Epw::parse(&lines.join("\n"), "fuzz.epw");
+        }
+    }
+
     #[test]
     fn tiny_negative_irradiance_reads_as_zero() {
         let mut s = HEADER.to_string();
