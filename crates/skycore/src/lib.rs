@@ -40,6 +40,7 @@
 
 pub mod annual;
 pub mod basis;
+pub mod bounce;
 pub mod brdf;
 pub mod display;
 pub mod error;

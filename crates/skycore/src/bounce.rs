@@ -1,0 +1,884 @@
+//! Diffuse interreflection: the light of sky and sun that reaches a point after bouncing off
+//! scene surfaces, with the reflectances applied per slider move (materials stay live).
+//!
+//! ## Design ("patches and transfers")
+//!
+//! * **Patches** (precompute): the surfaces are sampled by area around a focus (the receivers'
+//!   bounds) — `spacing` metres apart inside it, twice as far each time the distance to it
+//!   doubles — and the samples are binned into patches by a voxel key (level, cell, the axis
+//!   class of the normal facing the side it lights); each sample gives a patch on either side
+//!   of its surface, so single-sided and badly wound meshes bounce from the side that is lit.
+//! * **Transfers** (precompute, Monte Carlo with a fixed seed): every patch casts `rays`
+//!   cosine-distributed rays from its samples; a ray that escapes counts towards one of the
+//!   sky bins (an equal-area grid of the upper hemisphere, [`SKY_BINS`] bins), a ray that hits a
+//!   surface counts towards the patch at the hit (same key). Patch `i`'s row of `T` holds the
+//!   fractions of its rays per patch, its sky row the fractions per bin. Receivers (sensors,
+//!   pixels) gather the same way with their own rays (surface hits only: their direct sky
+//!   comes from the basis, exactly).
+//! * **Per move**: the sky's luminance per bin, the sun's visibility at each patch (one shadow
+//!   ray), the patches' direct irradiance `E0 = pi Σ_b s_ib L_b + E_sun max(0, n·s) V`, then
+//!   `K - 1` bounces `E_k = T (rho E_{k-1})` among patches, and each receiver's indirect
+//!   irradiance `Σ_j t_rj rho_j Σ_{k<K} E_k`: `K` reflections off scene surfaces before the
+//!   light reaches the receiver (Radiance's `-ab K+1`).
+//!
+//! ## What is approximated
+//!
+//! * Lambertian bounces: a surface reflects its diffuse albedo ([`diffuse_albedo`]); glossy
+//!   and metallic parts (the specular lobe of glTF's BRDF, aluminium, glass) reflect nothing
+//!   into the bounces.
+//! * Piecewise-constant irradiance per patch (the patch size sets how sharp a sunlit spot on the
+//!   floor stays in the bounced light), and Monte Carlo transfers (noise falls as `1 / sqrt`
+//!   of the rays). The sky of a patch is binned ([`SKY_BINS`] bins, ~6° apart): its
+//!   circumsolar peak is spread over a bin.
+//! * Colour: reflectances and irradiance are linear sRGB; the sky's colour per bin, the sun
+//!   white (D65). Sensors report the luminance.
+
+use std::collections::HashMap;
+use std::f64::consts::PI;
+
+use glam::{DVec3, Vec3, Vec3A};
+use rayon::prelude::*;
+
+use crate::material::Shading;
+use crate::scene::{Scene, Tracer};
+use crate::sky::Sky;
+use crate::spectrum::Sampling;
+use crate::sun::SunLight;
+use crate::{Error, Result};
+
+/// Rings of the sky bins (6° of altitude each).
+const RINGS: usize = 15;
+
+/// Azimuth bins of ring `r` (about equal solid angle: proportional to the ring's cosine).
+fn ring_bins(r: usize) -> usize {
+    let mid = (r as f64 + 0.5) * (PI / 2.0) / RINGS as f64;
+    ((60.0 * mid.cos()).round() as usize).max(3)
+}
+
+/// Number of sky bins.
+pub static SKY_BINS: std::sync::LazyLock<usize> =
+    std::sync::LazyLock::new(|| (0..RINGS).map(ring_bins).sum());
+
+/// First bin of each ring.
+fn ring_starts() -> Vec<usize> {
+    let mut s = Vec::with_capacity(RINGS + 1);
+    let mut acc = 0;
+    for r in 0..RINGS {
+        s.push(acc);
+        acc += ring_bins(r);
+    }
+    s.push(acc);
+    s
+}
+
+/// The sky bin of an upward unit world direction.
+fn sky_bin(dir: DVec3, starts: &[usize]) -> usize {
+    let alt = dir.y.clamp(0.0, 1.0).asin();
+    let r = ((alt / (PI / 2.0) * RINGS as f64) as usize).min(RINGS - 1);
+    let az = dir.x.atan2(-dir.z).rem_euclid(2.0 * PI);
+    let n = ring_bins(r);
+    starts[r] + ((az / (2.0 * PI) * n as f64) as usize).min(n - 1)
+}
+
+/// The mean linear sRGB luminance of each sky bin (4 x 4 samples a bin).
+pub fn bin_luminance(sky: &Sky, sampling: &Sampling) -> Vec<[f64; 3]> {
+    let mut out = Vec::with_capacity(*SKY_BINS);
+    for r in 0..RINGS {
+        let n = ring_bins(r);
+        for k in 0..n {
+            let mut acc = [0.0; 3];
+            let mut w = 0.0;
+            for u in 0..4 {
+                let alt = (r as f64 + (u as f64 + 0.5) / 4.0) * (PI / 2.0) / RINGS as f64;
+                let (sa, ca) = alt.sin_cos();
+                for v in 0..4 {
+                    let az = (k as f64 + (v as f64 + 0.5) / 4.0) * 2.0 * PI / n as f64;
+                    let dir = DVec3::new(ca * az.sin(), sa, -ca * az.cos());
+                    let c = sky.rgb(dir, sampling);
+                    // Solid angle of a sub-cell is proportional to cos(alt).
+                    for ch in 0..3 {
+                        acc[ch] += c[ch] * ca;
+                    }
+                    w += ca;
+                }
+            }
+            out.push(acc.map(|x| x / w));
+        }
+    }
+    out
+}
+
+/// Diffuse (Lambertian) albedo of a shading at linear base colour `base`, linear sRGB: the
+/// glTF diffuse lobe `(1 - metallic) base` less the 4% a dielectric reflects specularly;
+/// a grey Lambert its albedo; the spectral diffuse presets their reflectance at 610 / 550 /
+/// 450 nm as R, G, B; aluminium and glass 0 (they reflect only specularly).
+pub fn diffuse_albedo(shading: &Shading, base: [f32; 3]) -> [f32; 3] {
+    let dielectric = 0.96f32;
+    match shading {
+        Shading::Gltf { metallic, .. } => {
+            base.map(|b| b.clamp(0.0, 1.0) * (1.0 - *metallic as f32) * dielectric)
+        }
+        Shading::Lambert { albedo } => [*albedo as f32; 3],
+        Shading::GltfGrey { base, metallic, .. } => {
+            [(*base * (1.0 - metallic)) as f32 * dielectric; 3]
+        }
+        Shading::GltfColor { base, metallic, .. } => {
+            base.map(|b| (b * (1.0 - metallic)) as f32 * dielectric)
+        }
+        Shading::Aluminium { .. } | Shading::Glass { .. } => [0.0; 3],
+        Shading::Measured { index } => {
+            let c = crate::material::Curve::Table(*index);
+            [610.0, 550.0, 450.0].map(|l| c.at(l) as f32 * dielectric)
+        }
+    }
+}
+
+/// Settings of the bounce precompute.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BounceParams {
+    /// Patch spacing inside the focus, metres.
+    pub spacing: f64,
+    /// Rays per patch.
+    pub rays: usize,
+    /// Rays per receiver.
+    pub gather_rays: usize,
+    /// Most patches (a larger spacing is asked for beyond).
+    pub max_patches: usize,
+    pub seed: u64,
+}
+
+impl Default for BounceParams {
+    fn default() -> Self {
+        Self {
+            spacing: 0.5,
+            rays: 256,
+            gather_rays: 2048,
+            max_patches: 400_000,
+            seed: 0x5eed,
+        }
+    }
+}
+
+impl BounceParams {
+    pub fn check(&self) -> Result<()> {
+        if !(self.spacing.is_finite() && self.spacing > 0.0) {
+            return Err(Error::Input(format!(
+                "bounce patch spacing {} m is invalid: it must be positive",
+                self.spacing
+            )));
+        }
+        if !(16..=1 << 20).contains(&self.rays) || !(16..=1 << 22).contains(&self.gather_rays) {
+            return Err(Error::Input(format!(
+                "bounce rays {} / gather rays {} are invalid: 16 .. 1M",
+                self.rays, self.gather_rays
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// A small deterministic generator (SplitMix64).
+#[derive(Clone, Debug)]
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Self(seed ^ 0x9e37_79b9_7f4a_7c15)
+    }
+
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[0, 1)`.
+    pub fn f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// A cosine-distributed direction about unit `n` from `(u, v)` in the unit square.
+pub fn cosine_dir(n: DVec3, u: f64, v: f64) -> DVec3 {
+    let (t, b) = n.any_orthonormal_pair();
+    let r = u.sqrt();
+    let phi = 2.0 * PI * v;
+    (t * (r * phi.cos()) + b * (r * phi.sin()) + n * (1.0 - u).max(0.0).sqrt()).normalize()
+}
+
+/// `i`-th of `count` points in the unit square: jittered strata on the largest square grid
+/// that fits in `count`, uniform for the rest (so every point is uniformly distributed).
+pub fn stratified(i: usize, count: usize, rng: &mut Rng) -> (f64, f64) {
+    let side = ((count as f64).sqrt().floor() as usize).max(1);
+    if i >= side * side {
+        return (rng.f64(), rng.f64());
+    }
+    let (a, b) = (i % side, i / side);
+    (
+        ((a as f64 + rng.f64()) / side as f64).min(1.0 - 1e-12),
+        ((b as f64 + rng.f64()) / side as f64).min(1.0 - 1e-12),
+    )
+}
+
+/// Where patches are fine.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Focus {
+    lo: Vec3,
+    hi: Vec3,
+    /// Distance beyond which the spacing grows.
+    reach: f32,
+}
+
+impl Focus {
+    fn distance(&self, p: Vec3) -> f32 {
+        (self.lo - p).max(p - self.hi).max(Vec3::ZERO).length()
+    }
+
+    /// Level of a point: 0 within `reach` of the box, +1 each doubling beyond.
+    fn level(&self, p: Vec3) -> u32 {
+        let d = self.distance(p) / self.reach;
+        if d <= 1.0 { 0 } else { (d.log2().floor() as u32 + 1).min(20) }
+    }
+}
+
+/// Voxel key of an oriented surface point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+struct Key {
+    level: u32,
+    cell: [i32; 3],
+    class: u8,
+}
+
+fn axis_class(n: Vec3) -> u8 {
+    let a = n.abs();
+    if a.x >= a.y && a.x >= a.z {
+        if n.x >= 0.0 { 0 } else { 1 }
+    } else if a.y >= a.z {
+        if n.y >= 0.0 { 2 } else { 3 }
+    } else if n.z >= 0.0 {
+        4
+    } else {
+        5
+    }
+}
+
+/// A sparse matrix by rows.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Rows {
+    pub start: Vec<u32>,
+    pub col: Vec<u32>,
+    pub weight: Vec<f32>,
+}
+
+impl Rows {
+    fn from_rows(rows: Vec<Vec<(u32, f32)>>) -> Self {
+        let mut out = Rows {
+            start: Vec::with_capacity(rows.len() + 1),
+            ..Default::default()
+        };
+        out.start.push(0);
+        for r in rows {
+            for (c, w) in r {
+                out.col.push(c);
+                out.weight.push(w);
+            }
+            out.start.push(out.col.len() as u32);
+        }
+        out
+    }
+
+    fn row(&self, i: usize) -> impl Iterator<Item = (usize, f32)> + '_ {
+        let (a, b) = (self.start[i] as usize, self.start[i + 1] as usize);
+        self.col[a..b]
+            .iter()
+            .zip(&self.weight[a..b])
+            .map(|(&c, &w)| (c as usize, w))
+    }
+
+    pub fn bytes(&self) -> usize {
+        4 * self.start.len() + 8 * self.col.len()
+    }
+}
+
+/// One patch: where its samples are and what they are made of.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Patch {
+    /// Up to four sample points (rays and the sun start here), with the oriented normal.
+    pub points: Vec<Vec3>,
+    pub normal: Vec3,
+    /// Area per material, and the area-weighted mean base colour per material.
+    pub materials: Vec<(u32, f32, [f32; 3])>,
+}
+
+/// The patches of a scene and the transfers among them.
+#[derive(Clone, Debug)]
+pub struct Patches {
+    pub patches: Vec<Patch>,
+    focus: Focus,
+    spacing: f32,
+    keys: HashMap<Key, u32>,
+    /// Patch to patch: fraction of a patch's rays hitting each patch.
+    pub transfer: Rows,
+    /// Patch to sky bin: fraction of its rays escaping into each bin.
+    pub sky: Rows,
+    offset: f32,
+    /// Unit normal of every scene triangle (zero for degenerate ones).
+    normals: Vec<Vec3>,
+    pub params: BounceParams,
+}
+
+impl Patches {
+    /// Samples the scene around the receivers' points, bins the samples into patches and traces
+    /// the transfers (module docs).
+    pub fn new(scene: &Scene, tracer: &Tracer, receivers: &[Vec3], params: BounceParams) -> Result<Self> {
+        params.check()?;
+        if receivers.is_empty() {
+            return Err(Error::Input("bounces need at least one receiver".into()));
+        }
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for p in receivers {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+        let extent = (hi - lo).max_element();
+        let focus = Focus {
+            lo,
+            hi,
+            reach: (0.5 * extent).max(20.0 * params.spacing as f32).max(10.0),
+        };
+        let spacing = params.spacing as f32;
+        let cell = |level: u32| spacing * (1u32 << level) as f32;
+        // Samples: triangles split until their edges are within twice the local spacing, then
+        // a Poisson-rounded number of points by area (deterministic per triangle).
+        type Sample = (Vec3, Vec3, u32, [f32; 3], f32);
+        let per_triangle: Vec<Vec<Sample>> = (0..scene.triangles.len())
+            .into_par_iter()
+            .map(|t| {
+                let n = scene.normal(t);
+                if n == Vec3::ZERO {
+                    return Vec::new();
+                }
+                let mut out = Vec::new();
+                let mut rng = Rng::new(params.seed ^ (t as u64).wrapping_mul(0x2545_f491_4f6c_dd1d));
+                let [a, b, c] = scene.triangles[t];
+                let mut stack = vec![(a, b, c, Vec2Bary::corners())];
+                while let Some((p0, p1, p2, bary)) = stack.pop() {
+                    let centroid = (p0 + p1 + p2) / 3.0;
+                    let s = cell(focus.level(centroid));
+                    let longest = (p1 - p0).length().max((p2 - p1).length()).max((p0 - p2).length());
+                    if longest > 2.0 * s && stack.len() < 4096 && out.len() < 1 << 16 {
+                        let (m01, m12, m20) = ((p0 + p1) / 2.0, (p1 + p2) / 2.0, (p2 + p0) / 2.0);
+                        let [b0, b1, b2] = bary.0;
+                        let (q01, q12, q20) = ((b0 + b1) / 2.0, (b1 + b2) / 2.0, (b2 + b0) / 2.0);
+                        stack.push((p0, m01, m20, Vec2Bary([b0, q01, q20])));
+                        stack.push((m01, p1, m12, Vec2Bary([q01, b1, q12])));
+                        stack.push((m20, m12, p2, Vec2Bary([q20, q12, b2])));
+                        stack.push((m01, m12, m20, Vec2Bary([q01, q12, q20])));
+                        continue;
+                    }
+                    let area = 0.5 * (p1 - p0).cross(p2 - p0).length();
+                    let expected = area / (s * s);
+                    let count = expected.floor() as usize + usize::from(rng.f64() < expected.fract() as f64);
+                    for _ in 0..count {
+                        let (mut u, mut v) = (rng.f64() as f32, rng.f64() as f32);
+                        if u + v > 1.0 {
+                            (u, v) = (1.0 - u, 1.0 - v);
+                        }
+                        let p = p0 + (p1 - p0) * u + (p2 - p0) * v;
+                        let [b0, b1, b2] = bary.0;
+                        let uv = b0 + (b1 - b0) * u + (b2 - b0) * v;
+                        let base = scene.base_color(t, uv);
+                        // Each sample stands for s^2 of surface (the expected count is area / s^2).
+                        out.push((p, n, scene.triangle_material[t], base, s * s));
+                    }
+                }
+                out
+            })
+            .collect();
+        let total: usize = per_triangle.iter().map(Vec::len).sum();
+        if 2 * total > params.max_patches * 8 {
+            return Err(Error::Input(format!(
+                "bounce patches at {} m spacing: {total} surface samples, too many: give a larger spacing",
+                params.spacing
+            )));
+        }
+        let key_of = |p: Vec3, n: Vec3| {
+            let level = focus.level(p);
+            let c = cell(level);
+            Key {
+                level,
+                cell: [(p.x / c).floor() as i32, (p.y / c).floor() as i32, (p.z / c).floor() as i32],
+                class: axis_class(n),
+            }
+        };
+        let mut keys: HashMap<Key, u32> = HashMap::new();
+        let mut patches: Vec<Patch> = Vec::new();
+        let mut normal_sums: Vec<Vec3> = Vec::new();
+        for (p, n, m, base, area) in per_triangle.into_iter().flatten() {
+            for side in [n, -n] {
+                let k = key_of(p, side);
+                let id = *keys.entry(k).or_insert_with(|| {
+                    patches.push(Patch {
+                        points: Vec::new(),
+                        normal: Vec3::ZERO,
+                        materials: Vec::new(),
+                    });
+                    normal_sums.push(Vec3::ZERO);
+                    patches.len() as u32 - 1
+                }) as usize;
+                let patch = &mut patches[id];
+                if patch.points.len() < 4 {
+                    patch.points.push(p);
+                }
+                normal_sums[id] += side * area;
+                match patch.materials.iter_mut().find(|x| x.0 == m) {
+                    Some(x) => {
+                        let a = x.1 + area;
+                        for ch in 0..3 {
+                            x.2[ch] = (x.2[ch] * x.1 + base[ch] * area) / a.max(1e-30);
+                        }
+                        x.1 = a;
+                    }
+                    None => patch.materials.push((m, area, base)),
+                }
+            }
+        }
+        if patches.len() > params.max_patches {
+            return Err(Error::Input(format!(
+                "{} bounce patches at {} m spacing, more than {}: give a larger spacing",
+                patches.len(),
+                params.spacing,
+                params.max_patches
+            )));
+        }
+        for (patch, s) in patches.iter_mut().zip(normal_sums) {
+            patch.normal = s.normalize_or_zero();
+        }
+        let mut out = Self {
+            patches,
+            focus,
+            spacing,
+            keys,
+            transfer: Rows::default(),
+            sky: Rows::default(),
+            offset: scene.ray_offset(),
+            normals: (0..scene.triangles.len()).map(|t| scene.normal(t)).collect(),
+            params,
+        };
+        let origins: Vec<(Vec<Vec3>, Vec3)> = out
+            .patches
+            .iter()
+            .map(|p| (p.points.clone(), p.normal))
+            .collect();
+        let (transfer, sky) = out.trace(tracer, &origins, params.rays, true);
+        out.transfer = transfer;
+        out.sky = sky;
+        Ok(out)
+    }
+
+    /// The patch at a surface point whose side facing the ray has normal `n`.
+    fn patch_at(&self, p: Vec3, n: Vec3) -> Option<u32> {
+        let level = self.focus.level(p);
+        let c = self.spacing * (1u32 << level) as f32;
+        let class = axis_class(n);
+        let cell = [(p.x / c).floor() as i32, (p.y / c).floor() as i32, (p.z / c).floor() as i32];
+        if let Some(&id) = self.keys.get(&Key { level, cell, class }) {
+            return Some(id);
+        }
+        // A sliver without a sample of its own: the nearest cell around it with one.
+        let mut best: Option<(f32, u32)> = None;
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    let k = Key {
+                        level,
+                        cell: [cell[0] + dx, cell[1] + dy, cell[2] + dz],
+                        class,
+                    };
+                    if let Some(&id) = self.keys.get(&k) {
+                        let d = (self.patches[id as usize].points[0] - p).length_squared();
+                        if best.is_none_or(|b| d < b.0) {
+                            best = Some((d, id));
+                        }
+                    }
+                }
+            }
+        }
+        best.map(|b| b.1)
+    }
+
+    /// Rows of transfers from origins (points sharing an oriented normal): per origin, the
+    /// fraction of `rays` cosine rays hitting each patch, and (if `sky`) escaping into each bin.
+    fn trace(&self, tracer: &Tracer, origins: &[(Vec<Vec3>, Vec3)], rays: usize, sky: bool) -> (Rows, Rows) {
+        let starts = ring_starts();
+        let rows: Vec<(Vec<(u32, f32)>, Vec<(u32, f32)>)> = origins
+            .par_iter()
+            .enumerate()
+            .map(|(i, (points, n))| {
+                let mut rng = Rng::new(self.params.seed ^ 0xb0b ^ (i as u64).wrapping_mul(0x9e37_79b9));
+                let mut hits: HashMap<u32, u32> = HashMap::new();
+                let mut bins: HashMap<u32, u32> = HashMap::new();
+                let nd = n.as_dvec3();
+                if points.is_empty() || nd == DVec3::ZERO {
+                    return (Vec::new(), Vec::new());
+                }
+                for r in 0..rays {
+                    let p = points[r % points.len()];
+                    let (u, v) = stratified(r, rays, &mut rng);
+                    let dir = cosine_dir(nd, u, v);
+                    let origin = p + *n * self.offset;
+                    let d32 = dir.as_vec3();
+                    match tracer.closest(origin, d32) {
+                        Some(hit) => {
+                            let x = origin + d32 * hit.t;
+                            let tn = facing(self.normals[hit.triangle], d32);
+                            if let Some(id) = self.patch_at(x, tn) {
+                                *hits.entry(id).or_default() += 1;
+                            }
+                        }
+                        None if sky && dir.y > 0.0 => {
+                            *bins.entry(sky_bin(dir, &starts) as u32).or_default() += 1;
+                        }
+                        None => {}
+                    }
+                }
+                let norm = |m: HashMap<u32, u32>| {
+                    let mut v: Vec<(u32, f32)> = m.into_iter().map(|(k, c)| (k, c as f32 / rays as f32)).collect();
+                    v.sort_unstable_by_key(|x| x.0);
+                    v
+                };
+                (norm(hits), norm(bins))
+            })
+            .collect();
+        let (t, s): (Vec<_>, Vec<_>) = rows.into_iter().unzip();
+        (Rows::from_rows(t), Rows::from_rows(s))
+    }
+
+    /// Gather rows of receivers (point and unit normal): fractions of `rays` hitting each patch.
+    pub fn gather(&self, tracer: &Tracer, receivers: &[(Vec3, Vec3)], rays: usize) -> Rows {
+        let origins: Vec<(Vec<Vec3>, Vec3)> = receivers.iter().map(|(p, n)| (vec![*p], *n)).collect();
+        self.trace(tracer, &origins, rays, false).0
+    }
+
+    /// Each patch's diffuse albedo under `shadings` (per scene material).
+    pub fn albedo(&self, shadings: &[Shading]) -> Vec<[f32; 3]> {
+        self.patches
+            .iter()
+            .map(|p| {
+                let total: f32 = p.materials.iter().map(|m| m.1).sum();
+                let mut a = [0.0f32; 3];
+                for &(m, area, base) in &p.materials {
+                    let rho = shadings.get(m as usize).map_or([0.0; 3], |s| diffuse_albedo(s, base));
+                    for ch in 0..3 {
+                        a[ch] += rho[ch] * area / total.max(1e-30);
+                    }
+                }
+                a
+            })
+            .collect()
+    }
+
+    /// Direct irradiance (lux, linear sRGB) of every patch from the sky bins' luminance and
+    /// the sun (one shadow ray from each patch's first point).
+    pub fn direct(&self, tracer: &Tracer, bins: &[[f64; 3]], sun: Option<&SunLight>) -> Vec<[f32; 3]> {
+        (0..self.patches.len())
+            .into_par_iter()
+            .map(|i| {
+                let mut e = [0.0f64; 3];
+                for (b, w) in self.sky.row(i) {
+                    for ch in 0..3 {
+                        e[ch] += PI * w as f64 * bins[b][ch];
+                    }
+                }
+                let p = &self.patches[i];
+                if let (Some(s), Some(&x)) = (sun, p.points.first()) {
+                    let dir = s.sun.direction();
+                    let cos = p.normal.as_dvec3().dot(dir);
+                    if cos > 0.0 && tracer.sees_sky(Vec3A::from(x + p.normal * self.offset), Vec3A::from(dir.as_vec3())) {
+                        for v in &mut e {
+                            *v += s.illuminance * cos;
+                        }
+                    }
+                }
+                e.map(|v| v as f32)
+            })
+            .collect()
+    }
+
+    /// The exitance sources of the receivers: `rho_j Σ_{k<K} E_k` per patch for `bounces = K`
+    /// reflections (module docs); zero for `K = 0`.
+    pub fn sources(&self, direct: &[[f32; 3]], albedo: &[[f32; 3]], bounces: usize) -> Vec<[f32; 3]> {
+        let n = self.patches.len();
+        if bounces == 0 {
+            return vec![[0.0; 3]; n];
+        }
+        let mut total: Vec<[f32; 3]> = direct.to_vec();
+        let mut last: Vec<[f32; 3]> = direct.to_vec();
+        for _ in 1..bounces {
+            let reflected: Vec<[f32; 3]> = last.iter().zip(albedo).map(|(e, a)| [e[0] * a[0], e[1] * a[1], e[2] * a[2]]).collect();
+            last = (0..n)
+                .into_par_iter()
+                .map(|i| {
+                    let mut e = [0.0f32; 3];
+                    for (j, w) in self.transfer.row(i) {
+                        for ch in 0..3 {
+                            e[ch] += w * reflected[j][ch];
+                        }
+                    }
+                    e
+                })
+                .collect();
+            for (t, l) in total.iter_mut().zip(&last) {
+                for ch in 0..3 {
+                    t[ch] += l[ch];
+                }
+            }
+        }
+        total.iter().zip(albedo).map(|(e, a)| [e[0] * a[0], e[1] * a[1], e[2] * a[2]]).collect()
+    }
+
+    /// Indirect irradiance (lux, linear sRGB) of receivers with gather rows `gather`.
+    pub fn indirect(&self, gather: &Rows, sources: &[[f32; 3]]) -> Vec<[f32; 3]> {
+        (0..gather.start.len().saturating_sub(1))
+            .into_par_iter()
+            .map(|r| {
+                let mut e = [0.0f32; 3];
+                for (j, w) in gather.row(r) {
+                    for ch in 0..3 {
+                        e[ch] += w * sources[j][ch];
+                    }
+                }
+                e
+            })
+            .collect()
+    }
+
+    /// Bytes of the patches and transfers.
+    pub fn bytes(&self) -> usize {
+        self.transfer.bytes() + self.sky.bytes() + self.patches.len() * (64 + 24)
+    }
+}
+
+/// Barycentric corners of a sub-triangle (of the original's vertices 1 and 2, as `Vec2`).
+#[derive(Clone, Copy, Debug)]
+struct Vec2Bary([glam::Vec2; 3]);
+
+impl Vec2Bary {
+    fn corners() -> Self {
+        Self([glam::Vec2::ZERO, glam::Vec2::X, glam::Vec2::Y])
+    }
+}
+
+/// Unit normal `n` of a surface turned to the side a ray along `dir` hits.
+fn facing(n: Vec3, dir: Vec3) -> Vec3 {
+    if n.dot(dir) > 0.0 { -n } else { n }
+}
+
+/// Luminance of linear sRGB.
+pub fn luminance(c: [f32; 3]) -> f64 {
+    0.2126 * c[0] as f64 + 0.7152 * c[1] as f64 + 0.0722 * c[2] as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sky_bins_cover_the_hemisphere_once() {
+        let starts = ring_starts();
+        let n = *SKY_BINS;
+        assert_eq!(starts[RINGS], n);
+        let mut seen = vec![0usize; n];
+        let mut rng = Rng::new(1);
+        for _ in 0..200_000 {
+            let d = cosine_dir(DVec3::Y, rng.f64(), rng.f64());
+            seen[sky_bin(d, &starts)] += 1;
+        }
+        assert!(seen.iter().all(|&c| c > 0), "every bin is reachable");
+        // A uniform sky's bins all carry its luminance.
+        let sky = Sky::new(crate::sky::SkyModel::Uniform, crate::sky::Sun::from_degrees(30.0, 0.0).unwrap(), 1000.0).unwrap();
+        let sampling = crate::pipeline::light::default_sampling();
+        for b in bin_luminance(&sky, &sampling) {
+            assert!((b[1] - 1000.0).abs() < 1e-6, "{b:?}");
+        }
+    }
+
+    #[test]
+    fn cosine_directions_have_the_cosine_mean() {
+        let mut rng = Rng::new(7);
+        let n = DVec3::new(0.3, 0.8, -0.2).normalize();
+        let m = 100_000;
+        let mean: f64 = (0..m).map(|i| cosine_dir(n, stratified(i, m, &mut rng).0, rng.f64()).dot(n)).sum::<f64>() / m as f64;
+        // E[cos] under p = cos / pi is 2/3.
+        assert!((mean - 2.0 / 3.0).abs() < 2e-3, "{mean}");
+    }
+}
+
+/// Patches with the gather rows of a set of receivers and a bounce count: what a study needs
+/// to add interreflection to its receivers.
+#[derive(Clone, Debug)]
+pub struct Bounces {
+    pub patches: Patches,
+    pub gather: Rows,
+    pub bounces: usize,
+    /// Seconds: patches and their transfers, the receivers' gather.
+    pub precompute_s: (f64, f64),
+}
+
+/// The indirect illuminance of receivers, split by where the light came from (lux, luminance).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Indirect {
+    pub sky: Vec<f64>,
+    pub sun: Vec<f64>,
+}
+
+impl Bounces {
+    /// Patches around `receivers` (point, unit normal) and their gather rows.
+    pub fn new(
+        scene: &Scene,
+        tracer: &Tracer,
+        receivers: &[(Vec3, Vec3)],
+        params: BounceParams,
+        bounces: usize,
+    ) -> Result<Self> {
+        if bounces > MAX_BOUNCES {
+            return Err(Error::Input(format!(
+                "bounces {bounces} is invalid: 0 .. {MAX_BOUNCES}"
+            )));
+        }
+        let t = std::time::Instant::now();
+        let points: Vec<Vec3> = receivers.iter().map(|r| r.0).collect();
+        let patches = Patches::new(scene, tracer, &points, params)?;
+        let t_patches = t.elapsed().as_secs_f64();
+        let t = std::time::Instant::now();
+        let gather = patches.gather(tracer, receivers, params.gather_rays);
+        Ok(Self {
+            patches,
+            gather,
+            bounces,
+            precompute_s: (t_patches, t.elapsed().as_secs_f64()),
+        })
+    }
+
+    /// The receivers' indirect illuminance under `sky` and `sun` with the materials `shadings`
+    /// (per scene material): from the sky and from the sun, each carried through the bounces.
+    pub fn indirect(
+        &self,
+        tracer: &Tracer,
+        sky: &Sky,
+        sampling: &Sampling,
+        sun: Option<&SunLight>,
+        shadings: &[Shading],
+    ) -> Indirect {
+        let n = self.gather.start.len().saturating_sub(1);
+        if self.bounces == 0 {
+            return Indirect {
+                sky: vec![0.0; n],
+                sun: vec![0.0; n],
+            };
+        }
+        let albedo = self.patches.albedo(shadings);
+        let bins = bin_luminance(sky, sampling);
+        let dark = vec![[0.0; 3]; bins.len()];
+        let from_sky = self.patches.direct(tracer, &bins, None);
+        let from_sun = match sun {
+            Some(s) => self.patches.direct(tracer, &dark, Some(s)),
+            None => vec![[0.0; 3]; self.patches.patches.len()],
+        };
+        let go = |direct: &[[f32; 3]]| -> Vec<f64> {
+            let src = self.patches.sources(direct, &albedo, self.bounces);
+            self.patches.indirect(&self.gather, &src).into_iter().map(luminance).collect()
+        };
+        Indirect {
+            sky: go(&from_sky),
+            sun: go(&from_sun),
+        }
+    }
+}
+
+/// Most bounces.
+pub const MAX_BOUNCES: usize = 8;
+
+/// The brute-force indirect illuminance (lux, luminance) at a receiver by path tracing: `paths`
+/// cosine-distributed paths (stratified first directions, seed `seed`), each reflected
+/// Lambertianly ([`diffuse_albedo`] of the hit material at the hit's base colour) up to
+/// `bounces` times, the sun added at every hit by a shadow ray, the sky where a path escapes
+/// after at least one reflection. Returns the mean and its standard error. Independent of the
+/// patches: no binning, no voxels, exact geometry at every hit.
+#[allow(clippy::too_many_arguments)]
+pub fn path_traced_indirect(
+    scene: &Scene,
+    tracer: &Tracer,
+    shadings: &[Shading],
+    receiver: (Vec3, Vec3),
+    sky: &Sky,
+    sampling: &Sampling,
+    sun: Option<&SunLight>,
+    bounces: usize,
+    paths: usize,
+    seed: u64,
+) -> (f64, f64) {
+    if bounces == 0 || paths == 0 {
+        return (0.0, 0.0);
+    }
+    let offset = scene.ray_offset();
+    let (p0, n0) = (receiver.0, receiver.1.normalize());
+    let mut rng = Rng::new(seed ^ 0x7a7a);
+    let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+    let sun_dir = sun.map(|s| s.sun.direction());
+    for k in 0..paths {
+        let (u, v) = stratified(k, paths, &mut rng);
+        let mut dir = cosine_dir(n0.as_dvec3(), u, v);
+        let mut origin = p0 + n0 * offset;
+        let mut thr = [1.0f64; 3];
+        let mut acc = [0.0f64; 3];
+        for depth in 1..=bounces + 1 {
+            let d32 = dir.as_vec3();
+            let Some(hit) = tracer.closest(origin, d32) else {
+                if depth > 1 && dir.y > 0.0 {
+                    let l = sky.rgb(dir, sampling);
+                    for ch in 0..3 {
+                        acc[ch] += thr[ch] * PI * l[ch];
+                    }
+                }
+                break;
+            };
+            if depth > bounces {
+                break;
+            }
+            let x = origin + d32 * hit.t;
+            let n = facing(scene.normal(hit.triangle), d32);
+            if n == Vec3::ZERO {
+                break;
+            }
+            let m = scene.triangle_material[hit.triangle] as usize;
+            let rho = shadings.get(m).map_or([0.0; 3], |s| diffuse_albedo(s, scene.base_color(hit.triangle, hit.bary)));
+            for ch in 0..3 {
+                thr[ch] *= rho[ch] as f64;
+            }
+            if thr.iter().all(|&t| t == 0.0) {
+                break;
+            }
+            origin = x + n * offset;
+            if let (Some(s), Some(sd)) = (sun, sun_dir) {
+                let cos = n.as_dvec3().dot(sd);
+                if cos > 0.0 && tracer.sees_sky(Vec3A::from(origin), Vec3A::from(sd.as_vec3())) {
+                    for ch in 0..3 {
+                        acc[ch] += thr[ch] * s.illuminance * cos;
+                    }
+                }
+            }
+            dir = cosine_dir(n.as_dvec3(), rng.f64(), rng.f64());
+        }
+        let y = 0.2126 * acc[0] + 0.7152 * acc[1] + 0.0722 * acc[2];
+        sum += y;
+        sum2 += y * y;
+    }
+    let n = paths as f64;
+    let mean = sum / n;
+    let var = (sum2 / n - mean * mean).max(0.0);
+    (mean, (var / n).sqrt())
+}
