@@ -463,6 +463,8 @@ pub struct SensorsArgs {
     /// Sub-cells per dimension of reference cells on an edge.
     #[arg(long, default_value_t = 8, allow_hyphen_values = true)]
     pub refine: usize,
+    #[command(flatten)]
+    pub bounce: BounceArgs,
     /// Output CSV.
     #[arg(short, long)]
     pub output: PathBuf,
@@ -539,6 +541,28 @@ pub struct AnnualArgs {
     /// Print where the time went.
     #[arg(long)]
     pub timings: bool,
+}
+
+/// Interreflection (skycore::bounce).
+#[derive(Args, Debug, Clone)]
+pub struct BounceArgs {
+    /// Diffuse reflections off scene surfaces before the light reaches a sensor (0: direct
+    /// sky and sun only; Radiance's -ab K+1).
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
+    pub bounces: usize,
+    /// Patch spacing of the bounces near the sensors, metres (it doubles with each doubling of
+    /// the distance beyond).
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+    pub bounce_spacing: f64,
+    /// Rays per patch.
+    #[arg(long, default_value_t = 256, allow_hyphen_values = true)]
+    pub bounce_rays: usize,
+    /// Rays per sensor (each hit gets its own sun ray per sky and 32 sky rays).
+    #[arg(long, default_value_t = 16_384, allow_hyphen_values = true)]
+    pub gather_rays: usize,
+    /// With --method reference: paths per sensor of the path-traced bounces.
+    #[arg(long, default_value_t = 100_000, allow_hyphen_values = true)]
+    pub paths: usize,
 }
 
 #[derive(Args, Debug)]

@@ -2,6 +2,7 @@
 
 use anyhow::{Context, Result, bail};
 use glam::Vec3;
+use skycore::bounce::{BounceParams, Bounces, MAX_BOUNCES, path_traced_indirect};
 use skycore::display::{FalseColor, tick_label};
 use skycore::io::skyb::{BasisFile, write_atomic};
 use skycore::pipeline::brute::{self, BruteParams};
@@ -11,6 +12,7 @@ use skycore::pipeline::precompute::{
 };
 use skycore::pipeline::relight::Evaluation;
 use skycore::pipeline::sensors::{self, Method, Sensor};
+use skycore::sky::{Sky, UniformSky};
 use skycore::view::{
     Progress as ViewProgress, Quantize, Representation, View, ViewSpec, precompute_view,
 };
@@ -654,9 +656,13 @@ pub fn read_points(path: &Path, north_deg: f64) -> Result<Vec<Sensor>> {
 }
 
 pub fn sensors_cmd(a: SensorsArgs) -> Result<()> {
-    if !a.light.materials.is_empty() {
-        bail!("--material has no effect on sensors (they measure illuminance)");
+    let bounces = a.bounce.bounces;
+    if !a.light.materials.is_empty() && bounces == 0 {
+        bail!(
+            "--material has no effect on sensors without --bounces (they measure illuminance; materials reflect only in the bounces)"
+        );
     }
+    let bounce_params = bounce_params(&a.bounce)?;
     let light = lighting(&a.light, a.degree)?;
     if a.method == SensorMethod::Basis {
         let mut p = PrecomputeParams::new(a.degree, bands(&a.visibility));
@@ -666,6 +672,7 @@ pub fn sensors_cmd(a: SensorsArgs) -> Result<()> {
     image_io_check_parent(&a.output)?;
     let points = read_points(&a.points, a.north_deg)?;
     let (scene, tracer) = load_scene(&a.scene, a.north_deg)?;
+    let sh = shadings(&scene, &a.light.materials)?;
     let method = match a.method {
         SensorMethod::Basis => Method::Basis {
             degree: a.degree,
@@ -686,26 +693,119 @@ pub fn sensors_cmd(a: SensorsArgs) -> Result<()> {
         light.sun.as_ref(),
         method,
     )?;
-    let mut csv = String::from("x,y,z,nx,ny,nz,illuminance_lux,sky_lux,sun_lux\n");
-    for (p, r) in points.iter().zip(&readings) {
+    // The bounced light, split by source: patches for the method, paths for the reference.
+    let receivers: Vec<(Vec3, Vec3)> = points
+        .iter()
+        .map(|p| (p.pos, p.normal.normalize()))
+        .collect();
+    let indirect: Vec<(f64, f64)> = if bounces == 0 {
+        vec![(0.0, 0.0); points.len()]
+    } else if a.method == SensorMethod::Basis {
+        let b = Bounces::new(&scene, &tracer, &receivers, bounce_params, bounces)?;
+        let ind = b.indirect(
+            &tracer,
+            &light.sky,
+            &light.sampling,
+            light.sun.as_ref(),
+            &sh,
+        );
+        eprintln!(
+            "bounces: {bounces}, {} patches ({:.1} MB, gather {:.1} MB), precompute {:.2} s patches + {:.2} s gather",
+            b.patches.patches.len(),
+            b.patches.bytes() as f64 / 1e6,
+            b.gather.bytes() as f64 / 1e6,
+            b.precompute_s.0,
+            b.precompute_s.1
+        );
+        ind.sky.into_iter().zip(ind.sun).collect()
+    } else {
+        let paths = a.bounce.paths;
+        if !(1..=100_000_000).contains(&paths) {
+            bail!("--paths {paths} is invalid: 1 .. 100,000,000");
+        }
+        use rayon::prelude::*;
+        let sky_only = receivers
+            .par_iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let sky = path_traced_indirect(
+                    &scene,
+                    &tracer,
+                    &sh,
+                    *r,
+                    &light.sky,
+                    &light.sampling,
+                    None,
+                    bounces,
+                    paths,
+                    2 * i as u64,
+                );
+                let sun = match &light.sun {
+                    Some(s) => path_traced_indirect(
+                        &scene,
+                        &tracer,
+                        &sh,
+                        *r,
+                        &Sky::Uniform(UniformSky::new(0.0)),
+                        &light.sampling,
+                        Some(s),
+                        bounces,
+                        paths,
+                        2 * i as u64 + 1,
+                    ),
+                    None => (0.0, 0.0),
+                };
+                (sky, sun)
+            })
+            .collect::<Vec<_>>();
+        for (i, ((_, e1), (_, e2))) in sky_only.iter().enumerate() {
+            eprintln!(
+                "sensor {i}: path-traced bounces, standard error {:.3} lx (sky) / {:.3} lx (sun)",
+                e1, e2
+            );
+        }
+        sky_only
+            .into_iter()
+            .map(|((s, _), (u, _))| (s, u))
+            .collect()
+    };
+    let mut csv = String::from("x,y,z,nx,ny,nz,illuminance_lux,sky_lux,sun_lux,indirect_lux\n");
+    for ((p, r), (is, iu)) in points.iter().zip(&readings).zip(&indirect) {
         writeln!(
             csv,
-            "{},{},{},{},{},{},{:.6},{:.6},{:.6}",
+            "{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6}",
             p.pos.x,
             p.pos.y,
             p.pos.z,
             p.normal.x,
             p.normal.y,
             p.normal.z,
-            r.total(),
-            r.sky,
-            r.sun
+            r.total() + is + iu,
+            r.sky + is,
+            r.sun + iu,
+            is + iu
         )
         .expect("writing to a String");
     }
     write_atomic(&a.output, csv.as_bytes())
         .map_err(|e| anyhow::anyhow!("output '{}': {e}", a.output.display()))?;
     Ok(())
+}
+
+/// The bounce settings of the flags, checked.
+pub fn bounce_params(b: &crate::args::BounceArgs) -> Result<BounceParams> {
+    if b.bounces > MAX_BOUNCES {
+        bail!("--bounces {} is invalid: 0 .. {MAX_BOUNCES}", b.bounces);
+    }
+    let p = BounceParams {
+        spacing: b.bounce_spacing,
+        rays: b.bounce_rays,
+        gather_rays: b.gather_rays,
+        ..BounceParams::default()
+    };
+    p.check()
+        .context("--bounce-spacing, --bounce-rays or --gather-rays")?;
+    Ok(p)
 }
 
 pub fn sun_cmd(a: SunArgs) -> Result<()> {

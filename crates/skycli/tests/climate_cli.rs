@@ -299,6 +299,102 @@ fn bad_climate_input_is_refused_with_a_clear_line() {
         refuse(common_args(&a), needle, &out);
     }
     fails(&["sun", "--epw", &epw], "");
+    // Bounce flags.
+    for (extra, needle) in [
+        (vec!["--bounces", "9"], "bounces"),
+        (vec!["--bounces", "2", "--bounce-spacing", "0"], "spacing"),
+        (vec!["--bounces", "2", "--gather-rays", "3"], "rays"),
+        (vec!["--material", "paving=lambert:0.3"], "--bounces"),
+        (
+            vec!["--bounces", "1", "--method", "reference", "--paths", "0"],
+            "paths",
+        ),
+    ] {
+        let mut a = vec![
+            "sensors",
+            demo.as_str(),
+            "--points",
+            pts.as_str(),
+            "-o",
+            o,
+            "--sun-altitude",
+            "40",
+            "--sun-azimuth",
+            "180",
+        ];
+        a.extend(extra);
+        refuse(common_args(&a), needle, &out);
+    }
+}
+
+#[test]
+fn sensors_gain_their_bounced_light() {
+    let d = scratch("climate", "bounce");
+    let p = d.join("near.csv");
+    std::fs::write(
+        &p,
+        "x,y,z,nx,ny,nz\n-30,0.75,-10,0,1,0\n7,0.75,25,0,1,0\n-30,2,-17.95,0,0,1\n",
+    )
+    .unwrap();
+    let pts = p.display().to_string();
+    let run = |extra: &[&str]| -> Vec<Vec<f64>> {
+        let out = d.join("b.csv");
+        let demo = asset("demo.glb");
+        let o = out.to_str().unwrap().to_string();
+        let mut args = vec![
+            "sensors",
+            &demo,
+            "--points",
+            &pts,
+            "--degree",
+            "8",
+            "--sky",
+            "overcast",
+            "--sun-altitude",
+            "40",
+            "--sun-azimuth",
+            "180",
+            "--bounce-spacing",
+            "2",
+            "--gather-rays",
+            "1024",
+        ];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["-o", &o]);
+        let (code, stdout, err) = skycli(&args);
+        assert_eq!(code, 0, "{args:?}: {stdout}\n{err}");
+        let c = csv(&out);
+        assert_eq!(
+            c[0].join(","),
+            "x,y,z,nx,ny,nz,illuminance_lux,sky_lux,sun_lux,indirect_lux"
+        );
+        c[1..]
+            .iter()
+            .map(|r| r.iter().map(|x| x.parse().unwrap()).collect())
+            .collect()
+    };
+    let direct = run(&[]);
+    let bounced = run(&["--bounces", "2"]);
+    let brighter = run(&[
+        "--bounces",
+        "2",
+        "--material",
+        "brick=lambert:0.9",
+        "--material",
+        "paving=lambert:0.6",
+    ]);
+    for i in 0..3 {
+        assert_eq!(direct[i][9], 0.0);
+        assert!(bounced[i][9] > 0.0, "sensor {i} gets bounced light");
+        assert!((bounced[i][6] - direct[i][6] - bounced[i][9]).abs() < 0.01 * bounced[i][6]);
+        // Materials stay live: brighter walls and paving reflect more.
+        assert!(
+            brighter[i][9] > bounced[i][9],
+            "sensor {i}: {} vs {}",
+            brighter[i][9],
+            bounced[i][9]
+        );
+    }
 }
 
 fn common_args(a: &[&str]) -> Vec<String> {

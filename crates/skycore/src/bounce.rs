@@ -239,7 +239,11 @@ impl Focus {
     /// Level of a point: 0 within `reach` of the box, +1 each doubling beyond.
     fn level(&self, p: Vec3) -> u32 {
         let d = self.distance(p) / self.reach;
-        if d <= 1.0 { 0 } else { (d.log2().floor() as u32 + 1).min(20) }
+        if d <= 1.0 {
+            0
+        } else {
+            (d.log2().floor() as u32 + 1).min(20)
+        }
     }
 }
 
@@ -332,7 +336,12 @@ pub struct Patches {
 impl Patches {
     /// Samples the scene around the receivers' points, bins the samples into patches and traces
     /// the transfers (module docs).
-    pub fn new(scene: &Scene, tracer: &Tracer, receivers: &[Vec3], params: BounceParams) -> Result<Self> {
+    pub fn new(
+        scene: &Scene,
+        tracer: &Tracer,
+        receivers: &[Vec3],
+        params: BounceParams,
+    ) -> Result<Self> {
         params.check()?;
         if receivers.is_empty() {
             return Err(Error::Input("bounces need at least one receiver".into()));
@@ -362,13 +371,17 @@ impl Patches {
                     return Vec::new();
                 }
                 let mut out = Vec::new();
-                let mut rng = Rng::new(params.seed ^ (t as u64).wrapping_mul(0x2545_f491_4f6c_dd1d));
+                let mut rng =
+                    Rng::new(params.seed ^ (t as u64).wrapping_mul(0x2545_f491_4f6c_dd1d));
                 let [a, b, c] = scene.triangles[t];
                 let mut stack = vec![(a, b, c, Vec2Bary::corners())];
                 while let Some((p0, p1, p2, bary)) = stack.pop() {
                     let centroid = (p0 + p1 + p2) / 3.0;
                     let s = cell(focus.level(centroid));
-                    let longest = (p1 - p0).length().max((p2 - p1).length()).max((p0 - p2).length());
+                    let longest = (p1 - p0)
+                        .length()
+                        .max((p2 - p1).length())
+                        .max((p0 - p2).length());
                     if longest > 2.0 * s && stack.len() < 4096 && out.len() < 1 << 16 {
                         let (m01, m12, m20) = ((p0 + p1) / 2.0, (p1 + p2) / 2.0, (p2 + p0) / 2.0);
                         let [b0, b1, b2] = bary.0;
@@ -381,7 +394,12 @@ impl Patches {
                     }
                     let area = 0.5 * (p1 - p0).cross(p2 - p0).length();
                     let expected = area / (s * s);
-                    let count = expected.floor() as usize + usize::from(rng.f64() < expected.fract() as f64);
+                    // At least one sample on every piece, so that every surface a ray can
+                    // hit has a patch in its own cell (a cell without one would send its
+                    // hits to a neighbour, often another surface).
+                    let count = (expected.floor() as usize
+                        + usize::from(rng.f64() < expected.fract() as f64))
+                    .max(1);
                     for _ in 0..count {
                         let (mut u, mut v) = (rng.f64() as f32, rng.f64() as f32);
                         if u + v > 1.0 {
@@ -391,15 +409,15 @@ impl Patches {
                         let [b0, b1, b2] = bary.0;
                         let uv = b0 + (b1 - b0) * u + (b2 - b0) * v;
                         let base = scene.base_color(t, uv);
-                        // Each sample stands for s^2 of surface (the expected count is area / s^2).
-                        out.push((p, n, scene.triangle_material[t], base, s * s));
+                        // Each sample stands for its share of the piece's area.
+                        out.push((p, n, scene.triangle_material[t], base, area / count as f32));
                     }
                 }
                 out
             })
             .collect();
         let total: usize = per_triangle.iter().map(Vec::len).sum();
-        if 2 * total > params.max_patches * 8 {
+        if total > 20_000_000 {
             return Err(Error::Input(format!(
                 "bounce patches at {} m spacing: {total} surface samples, too many: give a larger spacing",
                 params.spacing
@@ -410,13 +428,18 @@ impl Patches {
             let c = cell(level);
             Key {
                 level,
-                cell: [(p.x / c).floor() as i32, (p.y / c).floor() as i32, (p.z / c).floor() as i32],
+                cell: [
+                    (p.x / c).floor() as i32,
+                    (p.y / c).floor() as i32,
+                    (p.z / c).floor() as i32,
+                ],
                 class: axis_class(n),
             }
         };
         let mut keys: HashMap<Key, u32> = HashMap::new();
         let mut patches: Vec<Patch> = Vec::new();
         let mut normal_sums: Vec<Vec3> = Vec::new();
+        let mut weight_sums: Vec<f32> = Vec::new();
         for (p, n, m, base, area) in per_triangle.into_iter().flatten() {
             for side in [n, -n] {
                 let k = key_of(p, side);
@@ -427,18 +450,30 @@ impl Patches {
                         materials: Vec::new(),
                     });
                     normal_sums.push(Vec3::ZERO);
+                    weight_sums.push(0.0);
                     patches.len() as u32 - 1
                 }) as usize;
                 let patch = &mut patches[id];
+                // Four points drawn by area from all of the patch's samples (reservoir).
+                weight_sums[id] += area;
                 if patch.points.len() < 4 {
                     patch.points.push(p);
+                } else {
+                    let mut h = (id as u64)
+                        ^ (weight_sums[id].to_bits() as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+                    h ^= h >> 29;
+                    let u =
+                        (h.wrapping_mul(0xbf58_476d_1ce4_e5b9) >> 11) as f64 / (1u64 << 53) as f64;
+                    if u < 4.0 * area as f64 / weight_sums[id] as f64 {
+                        patch.points[(h % 4) as usize] = p;
+                    }
                 }
                 normal_sums[id] += side * area;
                 match patch.materials.iter_mut().find(|x| x.0 == m) {
                     Some(x) => {
                         let a = x.1 + area;
-                        for ch in 0..3 {
-                            x.2[ch] = (x.2[ch] * x.1 + base[ch] * area) / a.max(1e-30);
+                        for (c, b) in x.2.iter_mut().zip(base) {
+                            *c = (*c * x.1 + b * area) / a.max(1e-30);
                         }
                         x.1 = a;
                     }
@@ -465,7 +500,9 @@ impl Patches {
             transfer: Rows::default(),
             sky: Rows::default(),
             offset: scene.ray_offset(),
-            normals: (0..scene.triangles.len()).map(|t| scene.normal(t)).collect(),
+            normals: (0..scene.triangles.len())
+                .map(|t| scene.normal(t))
+                .collect(),
             params,
         };
         let origins: Vec<(Vec<Vec3>, Vec3)> = out
@@ -480,11 +517,15 @@ impl Patches {
     }
 
     /// The patch at a surface point whose side facing the ray has normal `n`.
-    fn patch_at(&self, p: Vec3, n: Vec3) -> Option<u32> {
+    pub fn patch_at(&self, p: Vec3, n: Vec3) -> Option<u32> {
         let level = self.focus.level(p);
         let c = self.spacing * (1u32 << level) as f32;
         let class = axis_class(n);
-        let cell = [(p.x / c).floor() as i32, (p.y / c).floor() as i32, (p.z / c).floor() as i32];
+        let cell = [
+            (p.x / c).floor() as i32,
+            (p.y / c).floor() as i32,
+            (p.z / c).floor() as i32,
+        ];
         if let Some(&id) = self.keys.get(&Key { level, cell, class }) {
             return Some(id);
         }
@@ -512,13 +553,21 @@ impl Patches {
 
     /// Rows of transfers from origins (points sharing an oriented normal): per origin, the
     /// fraction of `rays` cosine rays hitting each patch, and (if `sky`) escaping into each bin.
-    fn trace(&self, tracer: &Tracer, origins: &[(Vec<Vec3>, Vec3)], rays: usize, sky: bool) -> (Rows, Rows) {
+    fn trace(
+        &self,
+        tracer: &Tracer,
+        origins: &[(Vec<Vec3>, Vec3)],
+        rays: usize,
+        sky: bool,
+    ) -> (Rows, Rows) {
         let starts = ring_starts();
-        let rows: Vec<(Vec<(u32, f32)>, Vec<(u32, f32)>)> = origins
+        type Row = (Vec<(u32, f32)>, Vec<(u32, f32)>);
+        let rows: Vec<Row> = origins
             .par_iter()
             .enumerate()
             .map(|(i, (points, n))| {
-                let mut rng = Rng::new(self.params.seed ^ 0xb0b ^ (i as u64).wrapping_mul(0x9e37_79b9));
+                let mut rng =
+                    Rng::new(self.params.seed ^ 0xb0b ^ (i as u64).wrapping_mul(0x9e37_79b9));
                 let mut hits: HashMap<u32, u32> = HashMap::new();
                 let mut bins: HashMap<u32, u32> = HashMap::new();
                 let nd = n.as_dvec3();
@@ -546,7 +595,10 @@ impl Patches {
                     }
                 }
                 let norm = |m: HashMap<u32, u32>| {
-                    let mut v: Vec<(u32, f32)> = m.into_iter().map(|(k, c)| (k, c as f32 / rays as f32)).collect();
+                    let mut v: Vec<(u32, f32)> = m
+                        .into_iter()
+                        .map(|(k, c)| (k, c as f32 / rays as f32))
+                        .collect();
                     v.sort_unstable_by_key(|x| x.0);
                     v
                 };
@@ -557,10 +609,96 @@ impl Patches {
         (Rows::from_rows(t), Rows::from_rows(s))
     }
 
-    /// Gather rows of receivers (point and unit normal): fractions of `rays` hitting each patch.
-    pub fn gather(&self, tracer: &Tracer, receivers: &[(Vec3, Vec3)], rays: usize) -> Rows {
-        let origins: Vec<(Vec<Vec3>, Vec3)> = receivers.iter().map(|(p, n)| (vec![*p], *n)).collect();
-        self.trace(tracer, &origins, rays, false).0
+    /// Gather of receivers (point and unit normal): the fractions of `rays` cosine rays that hit
+    /// each patch beyond the near field, and the near hits themselves (module docs).
+    pub fn gather(
+        &self,
+        scene: &Scene,
+        tracer: &Tracer,
+        receivers: &[(Vec3, Vec3)],
+        rays: usize,
+    ) -> Gather {
+        let starts = ring_starts();
+        type Row = (Vec<(u32, f32)>, (Vec<NearHit>, Vec<FirstSky>));
+        let per: Vec<Row> = receivers
+            .par_iter()
+            .enumerate()
+            .map(|(i, &(p, n))| {
+                let mut rng =
+                    Rng::new(self.params.seed ^ 0x9a7e ^ (i as u64).wrapping_mul(0x9e37_79b9));
+                let mut far: HashMap<u32, u32> = HashMap::new();
+                let mut near = Vec::new();
+                let mut first: HashMap<(u32, u32), (f32, [f32; 3])> = HashMap::new();
+                let w = 1.0 / rays as f32;
+                let origin = p + n * self.offset;
+                for r in 0..rays {
+                    let (u, v) = stratified(r, rays, &mut rng);
+                    let dir = cosine_dir(n.as_dvec3(), u, v).as_vec3();
+                    let Some(hit) = tracer.closest(origin, dir) else {
+                        continue;
+                    };
+                    let x = origin + dir * hit.t;
+                    let tn = facing(self.normals[hit.triangle], dir);
+                    // The hit's own sky (the first bounce of sky light, exact in geometry):
+                    // which sky bins its cosine rays reach, by material and base colour.
+                    let material = scene.triangle_material[hit.triangle];
+                    let base = scene.base_color(hit.triangle, hit.bary);
+                    let from = x + tn * self.offset;
+                    let ws = w / FIRST_SKY_RAYS as f32;
+                    for q in 0..FIRST_SKY_RAYS {
+                        let (a, c) = stratified(q, FIRST_SKY_RAYS, &mut rng);
+                        let d = cosine_dir(tn.as_dvec3(), a, c);
+                        if d.y > 0.0 && tracer.sees_sky(Vec3A::from(from), Vec3A::from(d.as_vec3()))
+                        {
+                            let e = first
+                                .entry((material, sky_bin(d, &starts) as u32))
+                                .or_insert((0.0, [0.0; 3]));
+                            e.0 += ws;
+                            for (c, b) in e.1.iter_mut().zip(base) {
+                                *c += ws * b;
+                            }
+                        }
+                    }
+                    let Some(id) = self.patch_at(x, tn) else {
+                        continue;
+                    };
+                    let cell = self.spacing * (1u32 << self.focus.level(x)) as f32;
+                    if hit.t < NEAR * cell {
+                        near.push(NearHit {
+                            pos: x + tn * self.offset,
+                            normal: tn,
+                            patch: id,
+                            material: scene.triangle_material[hit.triangle],
+                            base: scene.base_color(hit.triangle, hit.bary),
+                            weight: w,
+                        });
+                    } else {
+                        *far.entry(id).or_default() += 1;
+                    }
+                }
+                let mut f: Vec<(u32, f32)> =
+                    far.into_iter().map(|(k, c)| (k, c as f32 * w)).collect();
+                f.sort_unstable_by_key(|x| x.0);
+                let mut sky: Vec<FirstSky> = first
+                    .into_iter()
+                    .map(|((material, bin), (weight, weighted_base))| FirstSky {
+                        material,
+                        bin,
+                        weight,
+                        weighted_base,
+                    })
+                    .collect();
+                sky.sort_unstable_by_key(|x| (x.material, x.bin));
+                (f, (near, sky))
+            })
+            .collect();
+        let (far, rest): (Vec<_>, Vec<_>) = per.into_iter().unzip();
+        let (near, first_sky): (Vec<_>, Vec<_>) = rest.into_iter().unzip();
+        Gather {
+            far: Rows::from_rows(far),
+            near,
+            first_sky,
+        }
     }
 
     /// Each patch's diffuse albedo under `shadings` (per scene material).
@@ -571,7 +709,9 @@ impl Patches {
                 let total: f32 = p.materials.iter().map(|m| m.1).sum();
                 let mut a = [0.0f32; 3];
                 for &(m, area, base) in &p.materials {
-                    let rho = shadings.get(m as usize).map_or([0.0; 3], |s| diffuse_albedo(s, base));
+                    let rho = shadings
+                        .get(m as usize)
+                        .map_or([0.0; 3], |s| diffuse_albedo(s, base));
                     for ch in 0..3 {
                         a[ch] += rho[ch] * area / total.max(1e-30);
                     }
@@ -582,8 +722,13 @@ impl Patches {
     }
 
     /// Direct irradiance (lux, linear sRGB) of every patch from the sky bins' luminance and
-    /// the sun (one shadow ray from each patch's first point).
-    pub fn direct(&self, tracer: &Tracer, bins: &[[f64; 3]], sun: Option<&SunLight>) -> Vec<[f32; 3]> {
+    /// the sun (a shadow ray from each of the patch's sample points).
+    pub fn direct(
+        &self,
+        tracer: &Tracer,
+        bins: &[[f64; 3]],
+        sun: Option<&SunLight>,
+    ) -> Vec<[f32; 3]> {
         (0..self.patches.len())
             .into_par_iter()
             .map(|i| {
@@ -594,12 +739,23 @@ impl Patches {
                     }
                 }
                 let p = &self.patches[i];
-                if let (Some(s), Some(&x)) = (sun, p.points.first()) {
+                if let Some(s) = sun {
+                    // The fraction of the patch's sample points (up to four) the sun reaches.
                     let dir = s.sun.direction();
                     let cos = p.normal.as_dvec3().dot(dir);
-                    if cos > 0.0 && tracer.sees_sky(Vec3A::from(x + p.normal * self.offset), Vec3A::from(dir.as_vec3())) {
+                    if cos > 0.0 && !p.points.is_empty() {
+                        let lit = p
+                            .points
+                            .iter()
+                            .filter(|&&x| {
+                                tracer.sees_sky(
+                                    Vec3A::from(x + p.normal * self.offset),
+                                    Vec3A::from(dir.as_vec3()),
+                                )
+                            })
+                            .count();
                         for v in &mut e {
-                            *v += s.illuminance * cos;
+                            *v += s.illuminance * cos * lit as f64 / p.points.len() as f64;
                         }
                     }
                 }
@@ -608,17 +764,24 @@ impl Patches {
             .collect()
     }
 
-    /// The exitance sources of the receivers: `rho_j Σ_{k<K} E_k` per patch for `bounces = K`
-    /// reflections (module docs); zero for `K = 0`.
-    pub fn sources(&self, direct: &[[f32; 3]], albedo: &[[f32; 3]], bounces: usize) -> Vec<[f32; 3]> {
+    /// Irradiance of every patch summed over `E_0 .. E_{K-1}` (`K = bounces`; module docs),
+    /// and the same without `E_0` (what has bounced at least once).
+    pub fn irradiance(
+        &self,
+        direct: &[[f32; 3]],
+        albedo: &[[f32; 3]],
+        bounces: usize,
+    ) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
         let n = self.patches.len();
-        if bounces == 0 {
-            return vec![[0.0; 3]; n];
-        }
         let mut total: Vec<[f32; 3]> = direct.to_vec();
+        let mut bounced = vec![[0.0f32; 3]; n];
         let mut last: Vec<[f32; 3]> = direct.to_vec();
         for _ in 1..bounces {
-            let reflected: Vec<[f32; 3]> = last.iter().zip(albedo).map(|(e, a)| [e[0] * a[0], e[1] * a[1], e[2] * a[2]]).collect();
+            let reflected: Vec<[f32; 3]> = last
+                .iter()
+                .zip(albedo)
+                .map(|(e, a)| [e[0] * a[0], e[1] * a[1], e[2] * a[2]])
+                .collect();
             last = (0..n)
                 .into_par_iter()
                 .map(|i| {
@@ -631,24 +794,65 @@ impl Patches {
                     e
                 })
                 .collect();
-            for (t, l) in total.iter_mut().zip(&last) {
+            for ((t, b), l) in total.iter_mut().zip(&mut bounced).zip(&last) {
                 for ch in 0..3 {
                     t[ch] += l[ch];
+                    b[ch] += l[ch];
                 }
             }
         }
-        total.iter().zip(albedo).map(|(e, a)| [e[0] * a[0], e[1] * a[1], e[2] * a[2]]).collect()
+        (total, bounced)
     }
 
-    /// Indirect irradiance (lux, linear sRGB) of receivers with gather rows `gather`.
-    pub fn indirect(&self, gather: &Rows, sources: &[[f32; 3]]) -> Vec<[f32; 3]> {
-        (0..gather.start.len().saturating_sub(1))
+    /// Indirect irradiance (lux, linear sRGB) of receivers: far hits take their patch's
+    /// exitance `rho Σ_{k<K} E_k`; near hits their own albedo times their patch's irradiance,
+    /// with the direct sun (when `sun` is given, `irradiance` must exclude it) by their own
+    /// shadow ray.
+    /// `far` / `near`: the patch irradiance the far and the near hits take (`None`: leave
+    /// them out).
+    #[allow(clippy::too_many_arguments)]
+    pub fn indirect(
+        &self,
+        tracer: &Tracer,
+        gather: &Gather,
+        far: Option<&[[f32; 3]]>,
+        near: Option<&[[f32; 3]]>,
+        albedo: &[[f32; 3]],
+        shadings: &[Shading],
+        sun: Option<&SunLight>,
+    ) -> Vec<[f32; 3]> {
+        let sun_dir = sun.map(|s| (s.sun.direction(), s.illuminance));
+        (0..gather.near.len())
             .into_par_iter()
             .map(|r| {
                 let mut e = [0.0f32; 3];
-                for (j, w) in gather.row(r) {
+                if let Some(irradiance) = far {
+                    for (j, w) in gather.far.row(r) {
+                        for ch in 0..3 {
+                            e[ch] += w * irradiance[j][ch] * albedo[j][ch];
+                        }
+                    }
+                }
+                let Some(irradiance) = near else {
+                    return e;
+                };
+                for h in &gather.near[r] {
+                    let rho = shadings
+                        .get(h.material as usize)
+                        .map_or([0.0; 3], |s| diffuse_albedo(s, h.base));
+                    let mut irr = irradiance[h.patch as usize];
+                    if let Some((d, lux)) = sun_dir {
+                        let cos = h.normal.as_dvec3().dot(d);
+                        if cos > 0.0
+                            && tracer.sees_sky(Vec3A::from(h.pos), Vec3A::from(d.as_vec3()))
+                        {
+                            for v in &mut irr {
+                                *v += (lux * cos) as f32;
+                            }
+                        }
+                    }
                     for ch in 0..3 {
-                        e[ch] += w * sources[j][ch];
+                        e[ch] += h.weight * rho[ch] * irr[ch];
                     }
                 }
                 e
@@ -659,6 +863,91 @@ impl Patches {
     /// Bytes of the patches and transfers.
     pub fn bytes(&self) -> usize {
         self.transfer.bytes() + self.sky.bytes() + self.patches.len() * (64 + 24)
+    }
+}
+
+/// Hits closer than this many cells (of the hit's level) are the near field: their own
+/// material and sun visibility, not their patch's. Infinite: every hit is near, so a
+/// receiver's first bounce is exact in geometry (its own shadow ray per hit and move, its own
+/// sky rays) and the patches carry only light that has bounced at least once before. With 2
+/// cells, the first bounce of sun light in the Sponza atrium came out 1–16% low (docs/bounce.md).
+pub const NEAR: f32 = f32::INFINITY;
+
+/// A receiver's ray that hit a surface in its near field.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NearHit {
+    /// Already offset off the surface.
+    pub pos: Vec3,
+    pub normal: Vec3,
+    pub patch: u32,
+    pub material: u32,
+    pub base: [f32; 3],
+    pub weight: f32,
+}
+
+/// Cosine rays from each gather hit into the sky.
+pub const FIRST_SKY_RAYS: usize = 32;
+
+/// One term of a receiver's first bounce of sky light: the weight of the sky bin `bin` seen by
+/// the receiver's hits on material `material`, and that weight times their base colour (the
+/// albedo is linear in the base colour, so materials stay live).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FirstSky {
+    pub material: u32,
+    pub bin: u32,
+    pub weight: f32,
+    pub weighted_base: [f32; 3],
+}
+
+/// What receivers gather: far rows into the patches, near hits one by one, and the first bounce
+/// of sky light from their hits' own sky.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Gather {
+    pub far: Rows,
+    pub near: Vec<Vec<NearHit>>,
+    pub first_sky: Vec<Vec<FirstSky>>,
+}
+
+impl Gather {
+    pub fn bytes(&self) -> usize {
+        self.far.bytes()
+            + self.near.iter().map(|n| 40 * n.len() + 24).sum::<usize>()
+            + self
+                .first_sky
+                .iter()
+                .map(|n| 24 * n.len() + 24)
+                .sum::<usize>()
+    }
+
+    /// The first bounce of sky light (lux, linear sRGB) at every receiver under bin luminances
+    /// `bins` and materials `shadings`.
+    pub fn first_sky(&self, bins: &[[f64; 3]], shadings: &[Shading]) -> Vec<[f32; 3]> {
+        // diffuse_albedo(s, base) = slope * base + offset, per channel.
+        let linear: Vec<([f32; 3], [f32; 3])> = shadings
+            .iter()
+            .map(|s| {
+                let zero = diffuse_albedo(s, [0.0; 3]);
+                let one = diffuse_albedo(s, [1.0; 3]);
+                (std::array::from_fn(|c| one[c] - zero[c]), zero)
+            })
+            .collect();
+        self.first_sky
+            .par_iter()
+            .map(|terms| {
+                let mut e = [0.0f32; 3];
+                for t in terms {
+                    let Some((slope, offset)) = linear.get(t.material as usize) else {
+                        continue;
+                    };
+                    let l = bins[t.bin as usize];
+                    for ch in 0..3 {
+                        let rho_w = slope[ch] * t.weighted_base[ch] + offset[ch] * t.weight;
+                        e[ch] += (PI * l[ch]) as f32 * rho_w;
+                    }
+                }
+                e
+            })
+            .collect()
     }
 }
 
@@ -699,7 +988,12 @@ mod tests {
         }
         assert!(seen.iter().all(|&c| c > 0), "every bin is reachable");
         // A uniform sky's bins all carry its luminance.
-        let sky = Sky::new(crate::sky::SkyModel::Uniform, crate::sky::Sun::from_degrees(30.0, 0.0).unwrap(), 1000.0).unwrap();
+        let sky = Sky::new(
+            crate::sky::SkyModel::Uniform,
+            crate::sky::Sun::from_degrees(30.0, 0.0).unwrap(),
+            1000.0,
+        )
+        .unwrap();
         let sampling = crate::pipeline::light::default_sampling();
         for b in bin_luminance(&sky, &sampling) {
             assert!((b[1] - 1000.0).abs() < 1e-6, "{b:?}");
@@ -711,7 +1005,10 @@ mod tests {
         let mut rng = Rng::new(7);
         let n = DVec3::new(0.3, 0.8, -0.2).normalize();
         let m = 100_000;
-        let mean: f64 = (0..m).map(|i| cosine_dir(n, stratified(i, m, &mut rng).0, rng.f64()).dot(n)).sum::<f64>() / m as f64;
+        let mean: f64 = (0..m)
+            .map(|i| cosine_dir(n, stratified(i, m, &mut rng).0, rng.f64()).dot(n))
+            .sum::<f64>()
+            / m as f64;
         // E[cos] under p = cos / pi is 2/3.
         assert!((mean - 2.0 / 3.0).abs() < 2e-3, "{mean}");
     }
@@ -722,7 +1019,7 @@ mod tests {
 #[derive(Clone, Debug)]
 pub struct Bounces {
     pub patches: Patches,
-    pub gather: Rows,
+    pub gather: Gather,
     pub bounces: usize,
     /// Seconds: patches and their transfers, the receivers' gather.
     pub precompute_s: (f64, f64),
@@ -754,7 +1051,7 @@ impl Bounces {
         let patches = Patches::new(scene, tracer, &points, params)?;
         let t_patches = t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
-        let gather = patches.gather(tracer, receivers, params.gather_rays);
+        let gather = patches.gather(scene, tracer, receivers, params.gather_rays);
         Ok(Self {
             patches,
             gather,
@@ -773,7 +1070,7 @@ impl Bounces {
         sun: Option<&SunLight>,
         shadings: &[Shading],
     ) -> Indirect {
-        let n = self.gather.start.len().saturating_sub(1);
+        let n = self.gather.near.len();
         if self.bounces == 0 {
             return Indirect {
                 sky: vec![0.0; n],
@@ -784,17 +1081,57 @@ impl Bounces {
         let bins = bin_luminance(sky, sampling);
         let dark = vec![[0.0; 3]; bins.len()];
         let from_sky = self.patches.direct(tracer, &bins, None);
-        let from_sun = match sun {
-            Some(s) => self.patches.direct(tracer, &dark, Some(s)),
-            None => vec![[0.0; 3]; self.patches.patches.len()],
-        };
-        let go = |direct: &[[f32; 3]]| -> Vec<f64> {
-            let src = self.patches.sources(direct, &albedo, self.bounces);
-            self.patches.indirect(&self.gather, &src).into_iter().map(luminance).collect()
+        let (_, sky_bounced) = self.patches.irradiance(&from_sky, &albedo, self.bounces);
+        // The first bounce from the hits' own sky, the rest from the patches.
+        let first = self.gather.first_sky(&bins, shadings);
+        let rest = self.patches.indirect(
+            tracer,
+            &self.gather,
+            Some(&sky_bounced),
+            Some(&sky_bounced),
+            &albedo,
+            shadings,
+            None,
+        );
+        let sky_part: Vec<[f32; 3]> = first
+            .iter()
+            .zip(&rest)
+            .map(|(a, b)| [a[0] + b[0], a[1] + b[1], a[2] + b[2]])
+            .collect();
+        let sun_part = match sun {
+            Some(s) => {
+                let from_sun = self.patches.direct(tracer, &dark, Some(s));
+                let (total, bounced) = self.patches.irradiance(&from_sun, &albedo, self.bounces);
+                // Far hits: the patches' whole irradiance; near hits: what bounced, plus the
+                // sun by their own ray.
+                let a = self.patches.indirect(
+                    tracer,
+                    &self.gather,
+                    Some(&total),
+                    None,
+                    &albedo,
+                    shadings,
+                    None,
+                );
+                let b = self.patches.indirect(
+                    tracer,
+                    &self.gather,
+                    None,
+                    Some(&bounced),
+                    &albedo,
+                    shadings,
+                    Some(s),
+                );
+                a.iter()
+                    .zip(&b)
+                    .map(|(x, y)| [x[0] + y[0], x[1] + y[1], x[2] + y[2]])
+                    .collect()
+            }
+            None => vec![[0.0; 3]; n],
         };
         Indirect {
-            sky: go(&from_sky),
-            sun: go(&from_sun),
+            sky: sky_part.into_iter().map(luminance).collect(),
+            sun: sun_part.into_iter().map(luminance).collect(),
         }
     }
 }
@@ -855,7 +1192,9 @@ pub fn path_traced_indirect(
                 break;
             }
             let m = scene.triangle_material[hit.triangle] as usize;
-            let rho = shadings.get(m).map_or([0.0; 3], |s| diffuse_albedo(s, scene.base_color(hit.triangle, hit.bary)));
+            let rho = shadings.get(m).map_or([0.0; 3], |s| {
+                diffuse_albedo(s, scene.base_color(hit.triangle, hit.bary))
+            });
             for ch in 0..3 {
                 thr[ch] *= rho[ch] as f64;
             }
