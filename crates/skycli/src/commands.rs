@@ -702,6 +702,7 @@ pub fn sensors_cmd(a: SensorsArgs) -> Result<()> {
         vec![(0.0, 0.0); points.len()]
     } else if a.method == SensorMethod::Basis {
         let b = Bounces::new(&scene, &tracer, &receivers, bounce_params, bounces)?;
+        let t = Instant::now();
         let ind = b.indirect(
             &tracer,
             &light.sky,
@@ -710,12 +711,13 @@ pub fn sensors_cmd(a: SensorsArgs) -> Result<()> {
             &sh,
         );
         eprintln!(
-            "bounces: {bounces}, {} patches ({:.1} MB, gather {:.1} MB), precompute {:.2} s patches + {:.2} s gather",
+            "bounces: {bounces}, {} patches ({:.1} MB, gather {:.1} MB), precompute {:.2} s patches + {:.2} s gather, relight {:.1} ms",
             b.patches.patches.len(),
             b.patches.bytes() as f64 / 1e6,
             b.gather.bytes() as f64 / 1e6,
             b.precompute_s.0,
-            b.precompute_s.1
+            b.precompute_s.1,
+            1e3 * t.elapsed().as_secs_f64()
         );
         ind.sky.into_iter().zip(ind.sun).collect()
     } else {
