@@ -1,35 +1,39 @@
 //! Diffuse interreflection: the light of sky and sun that reaches a point after bouncing off
 //! scene surfaces, with the reflectances applied per slider move (materials stay live).
+//! Measurements and the alternative that was dropped: `docs/bounce.md`.
 //!
-//! ## Design ("patches and transfers")
+//! ## Design ("patches and transfers", receivers' first bounce exact)
 //!
 //! * **Patches** (precompute): the surfaces are sampled by area around a focus (the receivers'
-//!   bounds) — `spacing` metres apart inside it, twice as far each time the distance to it
-//!   doubles — and the samples are binned into patches by a voxel key (level, cell, the axis
-//!   class of the normal facing the side it lights); each sample gives a patch on either side
-//!   of its surface, so single-sided and badly wound meshes bounce from the side that is lit.
+//!   bounds) — `spacing` metres apart near it, twice as far each time the distance to it
+//!   doubles — with at least one sample on every piece, and the samples are binned into
+//!   patches by a voxel key (level, cell, the axis class of the normal facing the side it
+//!   lights); each sample gives a patch on either side of its surface, so single-sided and
+//!   badly wound meshes bounce from the side that is lit.
 //! * **Transfers** (precompute, Monte Carlo with a fixed seed): every patch casts `rays`
-//!   cosine-distributed rays from its samples; a ray that escapes counts towards one of the
-//!   sky bins (an equal-area grid of the upper hemisphere, [`SKY_BINS`] bins), a ray that hits a
-//!   surface counts towards the patch at the hit (same key). Patch `i`'s row of `T` holds the
-//!   fractions of its rays per patch, its sky row the fractions per bin. Receivers (sensors,
-//!   pixels) gather the same way with their own rays (surface hits only: their direct sky
-//!   comes from the basis, exactly).
-//! * **Per move**: the sky's luminance per bin, the sun's visibility at each patch (one shadow
-//!   ray), the patches' direct irradiance `E0 = pi Σ_b s_ib L_b + E_sun max(0, n·s) V`, then
-//!   `K - 1` bounces `E_k = T (rho E_{k-1})` among patches, and each receiver's indirect
-//!   irradiance `Σ_j t_rj rho_j Σ_{k<K} E_k`: `K` reflections off scene surfaces before the
-//!   light reaches the receiver (Radiance's `-ab K+1`).
+//!   cosine-distributed rays from its points; a ray that escapes counts towards one of the sky
+//!   bins (about equal solid angle, [`SKY_BINS`]), a ray that hits a surface towards the patch
+//!   at the hit (same key). Patch `i`'s row of `T` holds the fractions of its rays per patch,
+//!   its sky row the fractions per bin.
+//! * **Receivers** (precompute): each casts its own cosine rays ([`Patches::gather`]); every hit
+//!   keeps its point, normal, material, base colour and patch ([`NearHit`]) and casts
+//!   [`FIRST_SKY_RAYS`] rays of its own into the sky bins ([`FirstSky`]).
+//! * **Per move**: the sky's mean luminance per bin, each patch's direct irradiance
+//!   `E0 = pi Σ_b s_ib L_b + E_sun max(0, n·s) (lit fraction of its points)`, `K - 1` bounces
+//!   `E_k = T (rho E_{k-1})` among patches; a receiver's indirect irradiance is, per hit,
+//!   `rho_hit (E_sun cos V_hit + pi Σ_b s_hit,b L_b + Σ_{1<=k<K} E_k(patch))`: its first bounce
+//!   exact in geometry, later ones through the patches. `K` reflections off scene surfaces
+//!   before the light reaches the receiver (Radiance's `-ab K+1`).
 //!
 //! ## What is approximated
 //!
 //! * Lambertian bounces: a surface reflects its diffuse albedo ([`diffuse_albedo`]); glossy
 //!   and metallic parts (the specular lobe of glTF's BRDF, aluminium, glass) reflect nothing
 //!   into the bounces.
-//! * Piecewise-constant irradiance per patch (the patch size sets how sharp a sunlit spot on the
-//!   floor stays in the bounced light), and Monte Carlo transfers (noise falls as `1 / sqrt`
-//!   of the rays). The sky of a patch is binned ([`SKY_BINS`] bins, ~6° apart): its
-//!   circumsolar peak is spread over a bin.
+//! * Light that has bounced at least once is piecewise constant per patch (biased low where a
+//!   receiver sees a patch's exposed part only: docs/bounce.md), and every transfer is Monte
+//!   Carlo (noise falls as `1 / sqrt` of the rays). Skies are binned ([`SKY_BINS`], 573 bins,
+//!   6° rings): a circumsolar peak is spread over a bin.
 //! * Colour: reflectances and irradiance are linear sRGB; the sky's colour per bin, the sun
 //!   white (D65). Sensors report the luminance.
 
