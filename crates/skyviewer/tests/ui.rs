@@ -263,3 +263,48 @@ fn a_weather_file_drives_the_sky_and_its_hour_slider_relights() {
     );
     h.get_by_label("Perez sky and sun from the weather file");
 }
+
+#[test]
+fn the_year_on_a_floor_grid_draws_over_the_picture() {
+    let dir = common::scratch("study");
+    let mut opts = options(common::demo(), dir);
+    opts.epw = Some(common::assets().join("tmy_45.000_8.000_2005_2023.epw"));
+    let mut h = harness(opts);
+    settle(&mut h);
+    h.state_mut().weather.as_mut().unwrap().study.spacing = 4.0;
+    h.get_by_label("Compute the year").click();
+    h.step();
+    assert!(
+        h.state().weather.as_ref().unwrap().study.running.is_some(),
+        "the button starts the study"
+    );
+    let t0 = Instant::now();
+    while h.state().weather.as_ref().unwrap().study.result.is_none() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(300),
+            "the study did not finish"
+        );
+        let w = h.state().weather.as_ref().unwrap();
+        assert!(
+            w.study.running.is_some(),
+            "the study failed: {:?}",
+            h.state().error()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+        h.step();
+    }
+    let r = h
+        .state()
+        .weather
+        .as_ref()
+        .unwrap()
+        .study
+        .result
+        .clone()
+        .unwrap();
+    assert!(r.sensors.len() > 100 && r.metrics.len() == r.sensors.len());
+    // The open paving far from the buildings is daylit most occupied hours.
+    assert!(r.metrics.iter().any(|m| m.da300 > 0.85));
+    h.get_by_label("Show on the picture");
+    h.run();
+}

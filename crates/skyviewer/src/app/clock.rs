@@ -50,7 +50,7 @@ impl Clock {
 
 /// A weather file open in the viewer: a day of the year and an hour pick the record whose sun
 /// and Perez sky light the scene.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct Weather {
     pub epw: skycore::weather::Epw,
     pub path: PathBuf,
@@ -60,6 +60,8 @@ pub struct Weather {
     /// Hour-ending stamp, 1..=24.
     pub hour: u32,
     pub playing: bool,
+    /// The annual metrics on a floor grid.
+    pub study: super::study::Study,
 }
 
 impl Weather {
@@ -72,6 +74,7 @@ impl Weather {
             day: 172,
             hour: 13,
             playing: false,
+            study: Default::default(),
         })
     }
 

@@ -32,6 +32,7 @@ use crate::worker::{Frame, Request, Worker};
 mod clock;
 mod orbit;
 mod panels;
+pub mod study;
 
 pub use clock::{Clock, Weather};
 use orbit::Orbit;
@@ -640,6 +641,7 @@ impl App {
         let size = egui::vec2(w as f32 * scale, h as f32 * scale);
         let resp = ui.add(egui::Image::new((tex, size)).sense(egui::Sense::click_and_drag()));
         self.picture_rect = Some(resp.rect);
+        self.study_overlay(ui, resp.rect, w, h);
         if legend && let Some(img) = &self.image {
             let s = self.settings.false_color(img).unwrap_or(FalseColor {
                 min: 1.0,
@@ -738,6 +740,11 @@ impl App {
     }
 
     fn advance_clock(&mut self, ctx: &egui::Context) {
+        if let Some(w) = &mut self.weather
+            && let Err(e) = w.study.poll()
+        {
+            self.error = Some(e);
+        }
         match &mut self.weather {
             Some(w) if w.enabled => {
                 self.clock.enabled = false;

@@ -53,6 +53,7 @@ impl App {
                 w.playing = !w.playing;
             }
         }
+        self.study_controls(ui);
         ui.separator();
     }
 
