@@ -124,8 +124,7 @@ pub fn run(a: AnnualArgs) -> Result<()> {
     };
     let t_year = t2.elapsed().as_secs_f64();
     let t3 = Instant::now();
-    write_atomic(&a.output, hourly_csv(&hourly, &hours).as_bytes())
-        .map_err(|e| anyhow::anyhow!("output '{}': {e}", a.output.display()))?;
+    write_atomic(&a.output, hourly_csv(&hourly, &hours).as_bytes())?;
     let metrics = annual::metrics(&hourly, &hours, occupancy, occupied);
     if let Some(path) = &a.metrics {
         write(path, metrics_csv(&metrics).as_bytes())?;
@@ -221,7 +220,7 @@ fn points_csv(sensors: &[Sensor], north_deg: f64) -> String {
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<()> {
-    write_atomic(path, bytes).map_err(|e| anyhow::anyhow!("output '{}': {e}", path.display()))
+    Ok(write_atomic(path, bytes)?)
 }
 
 /// `month,day,hour,sensor,illuminance_lux,sky_lux,sun_lux`.

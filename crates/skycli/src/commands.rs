@@ -789,8 +789,7 @@ pub fn sensors_cmd(a: SensorsArgs) -> Result<()> {
         )
         .expect("writing to a String");
     }
-    write_atomic(&a.output, csv.as_bytes())
-        .map_err(|e| anyhow::anyhow!("output '{}': {e}", a.output.display()))?;
+    write_atomic(&a.output, csv.as_bytes())?;
     Ok(())
 }
 

@@ -294,8 +294,7 @@ pub fn glb() -> Result<Vec<u8>> {
 /// `skycli make-demo -o FILE`.
 pub fn run(out: &Path) -> Result<()> {
     let bytes = glb()?;
-    skycore::io::skyb::write_atomic(out, &bytes)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", out.display()))?;
+    skycore::io::skyb::write_atomic(out, &bytes)?;
     eprintln!("wrote {} ({} bytes)", out.display(), bytes.len());
     Ok(())
 }

@@ -131,10 +131,8 @@ pub fn write_maps(
                 ..*layer
             };
             let name = format!("{}{suffix}", layer.name);
-            write_atomic(&dir.join(format!("{name}.svg")), plan.svg(&one).as_bytes())
-                .map_err(|e| anyhow::anyhow!("map '{name}': {e}"))?;
-            write_atomic(&dir.join(format!("{name}.png")), &plan.png(&one)?)
-                .map_err(|e| anyhow::anyhow!("map '{name}': {e}"))?;
+            write_atomic(&dir.join(format!("{name}.svg")), plan.svg(&one).as_bytes())?;
+            write_atomic(&dir.join(format!("{name}.png")), &plan.png(&one)?)?;
         }
     }
     Ok(())

@@ -179,16 +179,14 @@ pub fn run(a: TimelapseArgs) -> Result<()> {
         for (i, img) in frames.iter().enumerate() {
             let px = tone_mapped(img, ev);
             let path = a.output.join(format!("frame_{i:04}.png"));
-            write_atomic(&path, &png_bytes(w, h, &px)?)
-                .map_err(|e| anyhow::anyhow!("output '{}': {e}", path.display()))?;
+            write_atomic(&path, &png_bytes(w, h, &px)?)?;
             let flat: Vec<u8> = px.iter().flatten().copied().collect();
             writer.write_image_data(&flat)?;
         }
         writer.finish()?;
     }
     let anim = a.output.join("timelapse.png");
-    write_atomic(&anim, &animation)
-        .map_err(|e| anyhow::anyhow!("output '{}': {e}", anim.display()))?;
+    write_atomic(&anim, &animation)?;
     eprintln!(
         "{} frames {w}x{h} at EV100 {ev:.2}, relit in {:.2} s ({:.0} ms a frame) from one basis: {}",
         frames.len(),

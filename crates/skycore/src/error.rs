@@ -45,6 +45,10 @@ pub enum Error {
         line: Option<usize>,
         reason: String,
     },
+    /// An output file could not be written (nothing is left behind: the temporary file is
+    /// removed).
+    #[error("output '{path}': cannot write: {reason}")]
+    Output { path: String, reason: String },
     /// Any other invalid input, described in full.
     #[error("{0}")]
     Input(String),

@@ -29,10 +29,8 @@ impl Table {
             csv += &(r.join(",") + "\n");
             md += &format!("| {} |\n", r.join(" | "));
         }
-        skycore::io::skyb::write_atomic(&out.join(format!("{name}.csv")), csv.as_bytes())
-            .map_err(anyhow::Error::msg)?;
-        skycore::io::skyb::write_atomic(&out.join(format!("{name}.md")), md.as_bytes())
-            .map_err(anyhow::Error::msg)?;
+        skycore::io::skyb::write_atomic(&out.join(format!("{name}.csv")), csv.as_bytes())?;
+        skycore::io::skyb::write_atomic(&out.join(format!("{name}.md")), md.as_bytes())?;
         Ok(())
     }
 }
@@ -186,6 +184,8 @@ pub(super) fn fmt_tick(v: f64) -> String {
 }
 
 pub(super) fn write_svg(out: &Path, name: &str, svg: &str) -> Result<()> {
-    skycore::io::skyb::write_atomic(&out.join(format!("{name}.svg")), svg.as_bytes())
-        .map_err(anyhow::Error::msg)
+    Ok(skycore::io::skyb::write_atomic(
+        &out.join(format!("{name}.svg")),
+        svg.as_bytes(),
+    )?)
 }

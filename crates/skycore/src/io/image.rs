@@ -39,7 +39,6 @@ pub fn format_of(path: &Path) -> Result<Format> {
 
 fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
     super::skyb::write_atomic(path, bytes)
-        .map_err(|e| Error::Input(format!("output '{}': {e}", path.display())))
 }
 
 /// PNG bytes of 8-bit RGB rows.

@@ -248,10 +248,7 @@ impl BasisFile {
 
     /// Writes atomically (temporary file, sync, rename).
     pub fn write(&self, path: &Path) -> Result<()> {
-        write_atomic(path, &self.to_bytes()).map_err(|reason| Error::Basis {
-            path: path.display().to_string(),
-            reason,
-        })
+        write_atomic(path, &self.to_bytes())
     }
 
     /// Reads and checks a basis file.
@@ -534,8 +531,9 @@ impl<'a> Reader<'a> {
     }
 }
 
-/// Writes `bytes` to `path` through a temporary sibling file that is synced and renamed.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::result::Result<(), String> {
+/// Writes `bytes` to `path` through a temporary sibling file that is synced and renamed
+/// ([`Error::Output`] names the path).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = temp_sibling(path);
     let result = (|| -> std::io::Result<()> {
         let mut f = fs::File::create(&tmp)?;
@@ -545,7 +543,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::result::Result<(), String
     })();
     result.map_err(|e| {
         let _ = fs::remove_file(&tmp);
-        format!("cannot write: {e}")
+        Error::Output {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        }
     })
 }
 
