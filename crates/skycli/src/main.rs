@@ -7,6 +7,9 @@
 //! * `sensors`: illuminance at points;
 //! * `make-demo`: the bundled demo scene from its generator.
 
+// The doc comments of `args` are clap's --help text (`[:SLOPE]` means optional), not rustdoc.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 mod annual;
 mod args;
 mod bench;

@@ -332,7 +332,7 @@ const UNIFORM: wgpu::BindingType = wgpu::BindingType::Buffer {
 
 impl GpuView {
     /// Uploads a view: its G-buffer's pixel map, the basis vectors the records index
-    /// ([`BasisImage::relight_vectors`]) and the pixel records of a [`Relighter`] of it.
+    /// ([`BasisImage::relight_vectors`]) and the pixel records of a [`Relighter`](skycore::pipeline::relight::Relighter) of it.
     ///
     /// [`BasisImage::relight_vectors`]: skycore::pipeline::precompute::BasisImage::relight_vectors
     pub fn new(
