@@ -119,9 +119,9 @@ fn an_open_sphere_under_a_uniform_sky_bounces_as_its_closed_form() {
     }
 }
 /// Sensors in the Sponza atrium (grey albedo 0.5, CIE clear sky, sun at 50° from 210°, two
-/// reflections): the patch method's indirect illuminance against the path tracer. Measured
-/// (docs/bounce.md): within 1–12% (the 3% is not met); this guards the method from
-/// getting worse than 15% and checks that both see the same ordering of bright and dim sensors.
+/// reflections): the patch method's indirect illuminance within the 3% of the path
+/// tracer, plus three of the path tracer's standard errors (100,000 paths a part); and both see
+/// the same ordering of bright and dim sensors. Measured: -3.8% .. -1.0% (docs/bounce.md).
 #[test]
 fn sponza_bounces_follow_the_path_tracer() {
     let scene = Scene::load(&skylight_tests::assets("sponza_lod4.glb"), 0.0).unwrap();
@@ -178,7 +178,11 @@ fn sponza_bounces_follow_the_path_tracer() {
             (ea * ea + ec * ec).sqrt(),
             100.0 * (x / y - 1.0)
         );
-        assert!((x - y).abs() < 0.15 * y, "receiver {i}: {x} vs {y}");
+        let se = (ea * ea + ec * ec).sqrt();
+        assert!(
+            (x - y).abs() <= 0.03 * y + 3.0 * se,
+            "receiver {i}: {x} vs {y} ± {se}"
+        );
         ours.push(x);
         theirs.push(y);
     }

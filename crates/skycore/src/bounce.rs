@@ -18,6 +18,10 @@
 //! * **Receivers** (precompute): each casts its own cosine rays ([`Patches::gather`]); every hit
 //!   keeps its point, normal, material, base colour and patch ([`NearHit`]) and casts
 //!   [`FIRST_SKY_RAYS`] rays of its own into the sky bins ([`FirstSky`]).
+//! * **Where patches are measured**: a patch a receiver sees takes its points from the
+//!   receivers' hits in it ([`Patches::adopt_points`]), and a patch those patches see from
+//!   their rays' hits ([`Patches::adopt_second`]), before the transfers are traced: a receiver
+//!   sees a patch's exposed part, brighter than its average (docs/bounce.md).
 //! * **Per move**: the sky's mean luminance per bin, each patch's direct irradiance
 //!   `E0 = pi Σ_b s_ib L_b + E_sun max(0, n·s) (lit fraction of its points)`, `K - 1` bounces
 //!   `E_k = T (rho E_{k-1})` among patches; a receiver's indirect irradiance is, per hit,
@@ -30,8 +34,8 @@
 //! * Lambertian bounces: a surface reflects its diffuse albedo ([`diffuse_albedo`]); glossy
 //!   and metallic parts (the specular lobe of glTF's BRDF, aluminium, glass) reflect nothing
 //!   into the bounces.
-//! * Light that has bounced at least once is piecewise constant per patch (biased low where a
-//!   receiver sees a patch's exposed part only: docs/bounce.md), and every transfer is Monte
+//! * Light that has bounced at least once is piecewise constant per patch, measured where the
+//!   receivers (and the patches they see) look at it; every transfer is Monte
 //!   Carlo (noise falls as `1 / sqrt` of the rays). Skies are binned ([`SKY_BINS`], 573 bins,
 //!   6° rings): a circumsolar peak is spread over a bin.
 //! * Colour: reflectances and irradiance are linear sRGB; the sky's colour per bin, the sun
@@ -346,6 +350,18 @@ impl Patches {
         receivers: &[Vec3],
         params: BounceParams,
     ) -> Result<Self> {
+        Self::build(scene, tracer, receivers, params, true)
+    }
+
+    /// [`Patches::new`], with the transfers traced or not (`trace`; then
+    /// [`Patches::trace_transfers`] must run before the patches are used).
+    pub fn build(
+        scene: &Scene,
+        tracer: &Tracer,
+        receivers: &[Vec3],
+        params: BounceParams,
+        trace: bool,
+    ) -> Result<Self> {
         params.check()?;
         if receivers.is_empty() {
             return Err(Error::Input("bounces need at least one receiver".into()));
@@ -509,15 +525,89 @@ impl Patches {
                 .collect(),
             params,
         };
-        let origins: Vec<(Vec<Vec3>, Vec3)> = out
+        if trace {
+            out.trace_transfers(tracer);
+        }
+        Ok(out)
+    }
+
+    /// Traces every patch's transfers and sky rows from its current points.
+    pub fn trace_transfers(&mut self, tracer: &Tracer) {
+        let origins: Vec<(Vec<Vec3>, Vec3)> = self
             .patches
             .iter()
             .map(|p| (p.points.clone(), p.normal))
             .collect();
-        let (transfer, sky) = out.trace(tracer, &origins, params.rays, true);
-        out.transfer = transfer;
-        out.sky = sky;
-        Ok(out)
+        let (transfer, sky) = self.trace(tracer, &origins, self.params.rays, true);
+        self.transfer = transfer;
+        self.sky = sky;
+    }
+
+    /// Moves the points of every patch the receivers see to where they see it: up to four of
+    /// their gather hits in it, evenly spread over the hits. A receiver sees a patch's exposed
+    /// part, brighter than the patch's average; light that reaches it from the patch after a
+    /// bounce is then measured there (docs/bounce.md).
+    pub fn adopt_points(&mut self, gather: &Gather) -> Vec<bool> {
+        let mut seen: Vec<Vec<Vec3>> = vec![Vec::new(); self.patches.len()];
+        for hits in &gather.near {
+            for h in hits {
+                seen[h.patch as usize].push(h.pos - h.normal * self.offset);
+            }
+        }
+        self.adopt(seen)
+    }
+
+    /// Gives every patch with points in `seen` up to four of them (evenly spread); returns
+    /// which patches took some.
+    fn adopt(&mut self, seen: Vec<Vec<Vec3>>) -> Vec<bool> {
+        let mut taken = vec![false; self.patches.len()];
+        for ((p, pts), t) in self.patches.iter_mut().zip(seen).zip(&mut taken) {
+            if pts.is_empty() {
+                continue;
+            }
+            let k = pts.len().min(4);
+            p.points = (0..k).map(|i| pts[i * pts.len() / k]).collect();
+            *t = true;
+        }
+        taken
+    }
+
+    /// One level further: the patches that the receivers' patches (`seen`) see take their
+    /// points where those see them (`rays` rays from each seen patch), unless they were seen
+    /// by a receiver themselves. The second bounce is then measured where it is reflected from.
+    pub fn adopt_second(&mut self, tracer: &Tracer, seen: &[bool], rays: usize) {
+        let found: Vec<Vec<(u32, Vec3)>> = (0..self.patches.len())
+            .into_par_iter()
+            .map(|i| {
+                let p = &self.patches[i];
+                if !seen[i] || p.points.is_empty() || p.normal == Vec3::ZERO {
+                    return Vec::new();
+                }
+                let mut rng =
+                    Rng::new(self.params.seed ^ 0x5ec0 ^ (i as u64).wrapping_mul(0x9e37_79b9));
+                let mut out = Vec::new();
+                for r in 0..rays {
+                    let (u, v) = stratified(r, rays, &mut rng);
+                    let d = cosine_dir(p.normal.as_dvec3(), u, v).as_vec3();
+                    let o = p.points[r % p.points.len()] + p.normal * self.offset;
+                    if let Some(hit) = tracer.closest(o, d) {
+                        let x = o + d * hit.t;
+                        let tn = facing(self.normals[hit.triangle], d);
+                        if let Some(id) = self.patch_at(x, tn)
+                            && !seen[id as usize]
+                        {
+                            out.push((id, x));
+                        }
+                    }
+                }
+                out
+            })
+            .collect();
+        let mut points: Vec<Vec<Vec3>> = vec![Vec::new(); self.patches.len()];
+        for (id, x) in found.into_iter().flatten() {
+            points[id as usize].push(x);
+        }
+        self.adopt(points);
     }
 
     /// The patch at a surface point whose side facing the ray has normal `n`.
@@ -1052,15 +1142,20 @@ impl Bounces {
         }
         let t = std::time::Instant::now();
         let points: Vec<Vec3> = receivers.iter().map(|r| r.0).collect();
-        let patches = Patches::new(scene, tracer, &points, params)?;
-        let t_patches = t.elapsed().as_secs_f64();
+        let mut patches = Patches::build(scene, tracer, &points, params, false)?;
+        let t_sample = t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
         let gather = patches.gather(scene, tracer, receivers, params.gather_rays);
+        let t_gather = t.elapsed().as_secs_f64();
+        let t = std::time::Instant::now();
+        let seen = patches.adopt_points(&gather);
+        patches.adopt_second(tracer, &seen, 64);
+        patches.trace_transfers(tracer);
         Ok(Self {
             patches,
             gather,
             bounces,
-            precompute_s: (t_patches, t.elapsed().as_secs_f64()),
+            precompute_s: (t_sample + t.elapsed().as_secs_f64(), t_gather),
         })
     }
 
