@@ -56,6 +56,8 @@ pub enum BenchPart {
     Colour,
     /// A year of the bundled weather file at sensor grids, stage by stage.
     Annual,
+    /// Interreflection at sensors: bounces against time and error vs path tracing.
+    Bounce,
 }
 
 #[derive(Args, Debug)]

@@ -160,7 +160,7 @@ impl Default for BounceParams {
         Self {
             spacing: 0.5,
             rays: 256,
-            gather_rays: 2048,
+            gather_rays: 16_384,
             max_patches: 400_000,
             seed: 0x5eed,
         }

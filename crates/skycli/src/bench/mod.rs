@@ -14,6 +14,8 @@
 //!   city of 1k .. 1M triangles) and N.
 //! * `annual` — a year of the bundled weather file at 250 .. 4000 sensors on the demo and in
 //!   Sponza, stage by stage (not in `all`: run it by name).
+//! * `bounce` — interreflection at sensors: K = 1..4 against a move's time and the error vs
+//!   path tracing (not in `all`).
 
 use std::f64::consts::PI;
 use std::fmt::Write as _;
@@ -94,6 +96,7 @@ pub fn bench_cmd(a: BenchArgs) -> Result<()> {
             BenchPart::Scaling => scaling(&a.out, &scene_path)?,
             BenchPart::Colour => colour(&a.out, &scene_path)?,
             BenchPart::Annual => annual_study(&a.out)?,
+            BenchPart::Bounce => bounce_study(&a.out)?,
             BenchPart::All => unreachable!("expanded above"),
         }
         eprintln!("bench {p:?}: {:.1} s", t0.elapsed().as_secs_f64());
@@ -102,6 +105,7 @@ pub fn bench_cmd(a: BenchArgs) -> Result<()> {
 }
 
 mod annual;
+mod bounce;
 mod colour;
 mod fig5;
 mod report;
@@ -111,6 +115,7 @@ mod sweep;
 mod table1;
 
 use annual::*;
+use bounce::*;
 use colour::*;
 use fig5::*;
 use report::*;
