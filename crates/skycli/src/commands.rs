@@ -400,7 +400,7 @@ pub fn reference_cmd(a: ReferenceArgs) -> Result<()> {
 
 /// Error statistics of `compare`.
 #[derive(Debug)]
-pub struct Stats {
+pub struct ErrorStats {
     /// Lit pixels (the relative statistics are over these).
     pub pixels: usize,
     /// Surface pixels of B darker than the floor (left out of the relative statistics).
@@ -421,7 +421,7 @@ pub struct Stats {
 /// that floor in [`Floored`] (the real-scene targets are stated in this metric).
 pub const JUDGE_FLOOR: f64 = 0.05;
 
-/// The floored relative error ([`Stats::floored`]).
+/// The floored relative error ([`ErrorStats::floored`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Floored {
     pub median: f64,
@@ -438,7 +438,7 @@ pub fn stats(
     a: &image_io::Luminance,
     b: &image_io::Luminance,
     floor: f64,
-) -> Result<(Stats, Vec<Option<f64>>)> {
+) -> Result<(ErrorStats, Vec<Option<f64>>)> {
     if (a.width, a.height) != (b.width, b.height) {
         bail!(
             "images differ in size: {}x{} vs {}x{}",
@@ -501,7 +501,7 @@ pub fn stats(
     let rms = (v.iter().map(|x| x.0 * x.0).sum::<f64>() / n as f64).sqrt();
     let p99 = v[((0.99 * n as f64).ceil() as usize).clamp(1, n) - 1].0;
     Ok((
-        Stats {
+        ErrorStats {
             pixels: n,
             dark: surface.len() - n,
             max,

@@ -7,7 +7,7 @@ use std::process::Command;
 use skycore::display::FalseColor;
 use skycore::material::Shading;
 use skyviewer::job::{self, Stage};
-use skyviewer::settings::{Exposure, Settings, View};
+use skyviewer::settings::{Exposure, Presentation, Settings};
 
 mod common;
 
@@ -48,7 +48,7 @@ fn viewer_exports_equal_skycli_render_with_the_reported_command() {
     s.sun_altitude_deg = 17.5;
     s.sun_azimuth_deg = 131.25;
     s.degree = 6;
-    s.view = View::Picture(Exposure::Ev100(13.5));
+    s.view = Presentation::Picture(Exposure::Ev100(13.5));
     s.materials[brick] = Some(Shading::GltfColor {
         base: [0.6, 0.25, 0.125],
         metallic: 0.0,
@@ -78,11 +78,11 @@ fn viewer_exports_equal_skycli_render_with_the_reported_command() {
     w.zenith_luminance = None;
     w.sun_illuminance = None;
     cases.push(("weather.png", w));
-    s.view = View::FalseColor(Some(FalseColor::new(100.0, 100_000.0).unwrap()));
+    s.view = Presentation::FalseColor(Some(FalseColor::new(100.0, 100_000.0).unwrap()));
     s.sky = skycore::sky::SkyModel::Cie(7);
     s.direct_sun = false;
     cases.push(("false.png", s.clone()));
-    s.view = View::FalseColor(None);
+    s.view = Presentation::FalseColor(None);
     cases.push(("false-auto.png", s));
     for (name, settings) in cases {
         let ours = dir.join(format!("viewer-{name}"));

@@ -37,7 +37,7 @@ pub fn export(path: &Path, img: &Image, settings: &Settings) -> Result<()> {
 pub fn export_view(view: &View, settings: &Settings, path: &Path) -> Result<String> {
     let mut s = settings.clone();
     if format_of(path)? == Format::Exr {
-        s.view = settings::View::Picture(settings::Exposure::Auto);
+        s.view = settings::Presentation::Picture(settings::Exposure::Auto);
     }
     let relighter = view.relighter(&s.shadings(&view.scene))?;
     let (img, _) = relighter.relight(&s.lighting()?)?;

@@ -23,28 +23,28 @@ pub enum Exposure {
 
 /// Tone-mapped picture or false-colour luminance.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum View {
+pub enum Presentation {
     Picture(Exposure),
     /// `None`: whole decades around the image ([`FalseColor::auto`]).
     FalseColor(Option<FalseColor>),
 }
 
-impl View {
+impl Presentation {
     /// EV100 of a picture (`None` in false colour).
     pub fn ev100(&self, img: &Image) -> Option<f64> {
         match *self {
-            View::Picture(Exposure::Auto) => Some(auto_exposure(img)),
-            View::Picture(Exposure::Ev100(ev)) => Some(ev),
-            View::FalseColor(_) => None,
+            Presentation::Picture(Exposure::Auto) => Some(auto_exposure(img)),
+            Presentation::Picture(Exposure::Ev100(ev)) => Some(ev),
+            Presentation::FalseColor(_) => None,
         }
     }
 
     /// The false-colour scale of a picture (`None` when tone mapped).
     pub fn false_color(&self, img: &Image) -> Option<FalseColor> {
         match *self {
-            View::FalseColor(Some(f)) => Some(f),
-            View::FalseColor(None) => Some(FalseColor::auto(img)),
-            View::Picture(_) => None,
+            Presentation::FalseColor(Some(f)) => Some(f),
+            Presentation::FalseColor(None) => Some(FalseColor::auto(img)),
+            Presentation::Picture(_) => None,
         }
     }
 }
@@ -80,7 +80,7 @@ pub struct Settings {
     pub sun_illuminance: Option<f64>,
     /// Degree n used to relight (1..=N of the basis).
     pub degree: usize,
-    pub view: View,
+    pub view: Presentation,
     /// Per scene material: `None` keeps the scene's own, else a preset.
     pub materials: Vec<Option<Shading>>,
     /// Parameters of the physical sky.
@@ -107,7 +107,7 @@ impl Settings {
             zenith_luminance: None,
             sun_illuminance: None,
             degree: n,
-            view: View::Picture(Exposure::Auto),
+            view: Presentation::Picture(Exposure::Auto),
             materials: vec![None; materials],
             atmosphere: Atmosphere::default(),
             sampling: SamplingMode::default(),
@@ -202,16 +202,16 @@ impl Settings {
             a.push(self.sampling.to_string());
         }
         match self.view {
-            View::Picture(Exposure::Auto) => {}
-            View::Picture(Exposure::Ev100(ev)) => {
+            Presentation::Picture(Exposure::Auto) => {}
+            Presentation::Picture(Exposure::Ev100(ev)) => {
                 a.push("--exposure".into());
                 a.push(format!("{ev}"));
             }
-            View::FalseColor(None) => {
+            Presentation::FalseColor(None) => {
                 a.push("--false-color".into());
                 a.push("auto".into());
             }
-            View::FalseColor(Some(f)) => {
+            Presentation::FalseColor(Some(f)) => {
                 a.push("--false-color".into());
                 a.push(format!("{}:{}", f.min, f.max));
             }

@@ -42,7 +42,7 @@ use skycore::vq;
 use skycore::weights::Integrand;
 
 use crate::args::{BenchArgs, BenchPart};
-use crate::commands::{Stats, stats};
+use crate::commands::{ErrorStats, stats};
 use crate::image_io::Luminance;
 
 /// The machine and date, for every table.

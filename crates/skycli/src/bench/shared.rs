@@ -63,7 +63,7 @@ pub(super) fn luminance(img: &Image) -> Luminance {
     }
 }
 
-pub(super) fn errors(img: &Image, reference: &Image) -> Result<Stats> {
+pub(super) fn errors(img: &Image, reference: &Image) -> Result<ErrorStats> {
     Ok(stats(&luminance(img), &luminance(reference), 0.01)?.0)
 }
 

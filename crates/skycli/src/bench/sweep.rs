@@ -35,7 +35,7 @@ pub(super) fn sweep(out: &Path, scene_path: &Path, w: usize, h: usize) -> Result
                 rel: f64,
                 entries: usize,
                 bytes: f64,
-                e: &Stats| {
+                e: &ErrorStats| {
         t.row(vec![
             knob.into(),
             value,

@@ -26,7 +26,7 @@ use skycore::view::{Representation, View};
 
 use crate::gpu::{DisplayMode, GpuView};
 use crate::job::{self, Event, Job};
-use crate::settings::{Exposure, Settings, View as Shown};
+use crate::settings::{Exposure, Presentation as Shown, Settings};
 use crate::worker::{Frame, Request, Worker};
 
 mod clock;
@@ -88,7 +88,7 @@ struct GpuState {
 
 /// Timings and sizes of the last frame (milliseconds, bytes).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Stats {
+pub struct FrameStats {
     pub setup_ms: f64,
     pub weights_ms: f64,
     pub direct_ms: f64,
@@ -141,7 +141,7 @@ pub struct App {
     next_id: u64,
     image: Option<Image>,
     shown: Option<Shown>,
-    pub stats: Stats,
+    pub stats: FrameStats,
     pub clock: Clock,
     /// A weather file, once one is open (`--epw`, or an `.epw` in the open field).
     pub weather: Option<Weather>,
@@ -210,7 +210,7 @@ impl App {
             next_id: 0,
             image: None,
             shown: None,
-            stats: Stats::default(),
+            stats: FrameStats::default(),
             clock: Clock::default(),
             weather: None,
             export_path: "skylight-export.png".into(),
