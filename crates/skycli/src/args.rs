@@ -70,14 +70,14 @@ pub struct BenchArgs {
     #[arg(long)]
     pub scene: Option<PathBuf>,
     /// Image size of the sweep (each reference image is a brute-force render of it).
-    #[arg(long, default_value_t = 128, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 128, allow_negative_numbers = true)]
     pub width: usize,
-    #[arg(long, default_value_t = 105, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 105, allow_negative_numbers = true)]
     pub height: usize,
     /// Image size of Table 1 (six brute-force renders).
-    #[arg(long, default_value_t = 256, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 256, allow_negative_numbers = true)]
     pub table_width: usize,
-    #[arg(long, default_value_t = 210, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 210, allow_negative_numbers = true)]
     pub table_height: usize,
     /// Output directory for the CSV, markdown and SVG files.
     #[arg(short, long, default_value = "docs/tradeoff")]
@@ -88,10 +88,10 @@ pub struct BenchArgs {
 #[derive(Args, Debug, Clone)]
 pub struct ClockArgs {
     /// Latitude, degrees north (-90..90).
-    #[arg(long, allow_hyphen_values = true, requires_all = ["lon", "date"])]
+    #[arg(long, allow_negative_numbers = true, requires_all = ["lon", "date"])]
     pub lat: Option<f64>,
     /// Longitude, degrees east (-180..180).
-    #[arg(long, allow_hyphen_values = true, requires = "lat")]
+    #[arg(long, allow_negative_numbers = true, requires = "lat")]
     pub lon: Option<f64>,
     /// Local date, YYYY-MM-DD (with --epw: MM-DD, the weather file's day).
     #[arg(long)]
@@ -131,16 +131,16 @@ pub struct ViewArgs {
     #[arg(long, allow_hyphen_values = true, requires = "eye", value_parser = xyz)]
     pub target: Option<String>,
     /// Vertical field of view, degrees (with --eye/--target).
-    #[arg(long, default_value_t = 60.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 60.0, allow_negative_numbers = true)]
     pub fov: f64,
     /// Image width, pixels.
-    #[arg(long, default_value_t = 512, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 512, allow_negative_numbers = true)]
     pub width: usize,
     /// Image height, pixels.
-    #[arg(long, default_value_t = 420, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 420, allow_negative_numbers = true)]
     pub height: usize,
     /// Azimuth of true north, degrees clockwise from the model's -Z axis seen from above.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub north_deg: f64,
 }
 
@@ -152,7 +152,7 @@ pub struct VisibilityArgs {
     #[arg(long, value_enum, default_value_t = AccuracyArg::Balanced)]
     pub accuracy: AccuracyArg,
     /// Initial number of bands (default: the accuracy's, 16 / 32 / 64).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_negative_numbers = true)]
     pub bands: Option<usize>,
     /// Visible sections of a line: `planes` (exact slicing with occlusion culling), `rays`
     /// (march and bisect: misses features narrower than the march step; for comparison), or
@@ -161,12 +161,12 @@ pub struct VisibilityArgs {
     pub lines: LineArg,
     /// March samples along each line with --lines rays (features narrower than 180/steps
     /// degrees may be missed).
-    #[arg(long, default_value_t = 64, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 64, allow_negative_numbers = true)]
     pub march_steps: usize,
     /// Uniform bands instead of adaptive ones: sections interpolated between lines at band
     /// edges over this many strips per band; 0 = one line at each band centre (the seed's
     /// band sources). Default: adaptive bands.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_negative_numbers = true)]
     pub strips: Option<usize>,
 }
 
@@ -194,39 +194,39 @@ pub struct LightArgs {
     #[arg(long)]
     pub sky: Option<String>,
     /// Sun altitude above the horizon, degrees.
-    #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["lat", "epw"])]
+    #[arg(long, allow_negative_numbers = true, conflicts_with_all = ["lat", "epw"])]
     pub sun_altitude: Option<f64>,
     /// Sun azimuth, degrees clockwise from north.
-    #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["lat", "epw"])]
+    #[arg(long, allow_negative_numbers = true, conflicts_with_all = ["lat", "epw"])]
     pub sun_azimuth: Option<f64>,
     /// Or the sun of a place and time (NREL SPA; geometric altitude).
     #[command(flatten)]
     pub clock: ClockArgs,
     /// Perez sky: direct normal irradiance, W/m^2.
-    #[arg(long, allow_hyphen_values = true, conflicts_with = "epw")]
+    #[arg(long, allow_negative_numbers = true, conflicts_with = "epw")]
     pub direct_normal: Option<f64>,
     /// Perez sky: diffuse horizontal irradiance, W/m^2.
-    #[arg(long, allow_hyphen_values = true, conflicts_with = "epw")]
+    #[arg(long, allow_negative_numbers = true, conflicts_with = "epw")]
     pub diffuse_horizontal: Option<f64>,
     /// Perez sky: surface dew point, °C, for the luminous efficacy (default 11, i.e. 2 cm of
     /// precipitable water).
-    #[arg(long, allow_hyphen_values = true, conflicts_with = "epw")]
+    #[arg(long, allow_negative_numbers = true, conflicts_with = "epw")]
     pub dew_point: Option<f64>,
     /// A weather file (EnergyPlus EPW): the site, and with --date MM-DD --hour H that hour's
     /// sun (at the middle of the hour, local standard time) and Perez sky.
     #[arg(long, conflicts_with = "lat")]
     pub epw: Option<std::path::PathBuf>,
     /// With --epw: the hour-ending stamp 1..24 (hour H covers H-1 to H).
-    #[arg(long, allow_hyphen_values = true, requires = "epw")]
+    #[arg(long, allow_negative_numbers = true, requires = "epw")]
     pub hour: Option<i64>,
     /// Leave out the direct sun (sky light only).
     #[arg(long)]
     pub no_sun: bool,
     /// Zenith luminance in cd/m^2 (default: skycore::sky::default_zenith_luminance).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_negative_numbers = true)]
     pub zenith_luminance: Option<f64>,
     /// Direct normal illuminance of the sun in lux (default: skycore::sun, clear atmosphere).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_negative_numbers = true)]
     pub sun_illuminance: Option<f64>,
     /// Replace a scene material: NAME=PRESET with PRESET lambert:A, gltf:B,M,R,
     /// gltf:R,G,B,M,R, aluminium[:SLOPE], glass[:ROUGHNESS], brick, concrete or tile;
@@ -234,16 +234,16 @@ pub struct LightArgs {
     #[arg(long = "material")]
     pub materials: Vec<String>,
     /// Physical sky: aerosol optical depth at 550 nm (0.05 very clear .. 1 polluted).
-    #[arg(long, default_value_t = 0.1, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
     pub aod: f64,
     /// Physical sky: ground albedo.
-    #[arg(long, default_value_t = 0.2, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.2, allow_negative_numbers = true)]
     pub albedo: f64,
     /// Physical sky: observer altitude above the ground, metres.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub site_altitude: f64,
     /// Physical sky: total ozone, Dobson units.
-    #[arg(long, default_value_t = 300.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 300.0, allow_negative_numbers = true)]
     pub ozone: f64,
     /// Wavelength samples: a count K (3..81, equally spaced over 380..780 nm) or `seed`
     /// (675/520/460 nm as R, G, B, the seed paper's choice).
@@ -258,19 +258,19 @@ pub struct PrecomputeArgs {
     #[command(flatten)]
     pub view: ViewArgs,
     /// Fourier degree N (N (N + 1) basis luminances per pixel).
-    #[arg(long, default_value_t = 10, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 10, allow_negative_numbers = true)]
     pub degree: usize,
     #[command(flatten)]
     pub visibility: VisibilityArgs,
     /// Snap normals to a grid of this spacing (degrees) so that curved or decimated meshes
     /// share weight entries (0: exact normals; axis-aligned normals always stay exact).
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub normal_tolerance: f64,
     /// Refuse bases larger than this many GiB.
-    #[arg(long, default_value_t = 8.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 8.0, allow_negative_numbers = true)]
     pub max_memory_gb: f64,
     /// Vector-quantize the basis into K codewords (LBG) and store the codebook.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_negative_numbers = true)]
     pub codebook: Option<usize>,
     #[command(flatten)]
     pub vq: CodebookArgs,
@@ -286,7 +286,7 @@ pub struct PrecomputeArgs {
 #[derive(Args, Debug, Clone)]
 pub struct CodebookArgs {
     /// Exponent p of the quantization metric's weights (l m)^-p (0: the seed's Euclidean).
-    #[arg(long, default_value_t = skycore::vq::SCALE_POWER, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = skycore::vq::SCALE_POWER, allow_negative_numbers = true)]
     pub metric_power: f32,
     /// Keep the raw basis (and the G-buffer) in the file too.
     #[arg(long)]
@@ -302,11 +302,11 @@ pub struct QuantizeArgs {
     /// Basis file with raw vectors.
     pub basis: PathBuf,
     /// Codebook size K.
-    #[arg(long, conflicts_with = "pca", allow_hyphen_values = true)]
+    #[arg(long, conflicts_with = "pca", allow_negative_numbers = true)]
     pub codebook: Option<usize>,
     /// Instead of VQ: project the raw basis on P principal components (kept raw, for
     /// comparing errors at equal memory).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_negative_numbers = true)]
     pub pca: Option<usize>,
     #[command(flatten)]
     pub vq: CodebookArgs,
@@ -328,7 +328,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub scene: Option<PathBuf>,
     /// Degree n to relight with (at most the basis's N; default N).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_negative_numbers = true)]
     pub degree: Option<usize>,
     /// Relight from the raw vectors even when the file holds a codebook too.
     #[arg(long)]
@@ -336,13 +336,13 @@ pub struct RenderArgs {
     /// Grouping lattice of glossy (view-dependent) weight entries, as a multiple of the default
     /// step (half the lobe width, 0.5 to 5 degrees): larger is faster and less exact
     /// (0.1..10, docs/pipeline.md measures the trade).
-    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub group_scale: f64,
     /// Print the time of each stage.
     #[arg(long)]
     pub timings: bool,
     /// PNG exposure EV100 (default: automatic, mean surface luminance at 18% grey).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_negative_numbers = true)]
     pub exposure: Option<f64>,
     /// Write a false-colour luminance PNG instead: `auto` (whole decades around the image)
     /// or MIN:MAX in cd/m^2, log scale, with a legend bar below the picture.
@@ -367,20 +367,20 @@ pub struct TimelapseArgs {
     #[arg(long, required_unless_present = "epw", conflicts_with = "epw")]
     pub to: Option<String>,
     /// Minutes between frames.
-    #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
     pub step: f64,
     /// Scene file (default: the one recorded in the basis).
     #[arg(long)]
     pub scene: Option<PathBuf>,
     /// Degree n to relight with (default: the basis's N).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_negative_numbers = true)]
     pub degree: Option<usize>,
     /// EV100 of every frame (default: the automatic exposure of the brightest frame, so
     /// that the sequence darkens towards dusk as the eye would see it).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_negative_numbers = true)]
     pub exposure: Option<f64>,
     /// Frames per second of the animated PNG.
-    #[arg(long, default_value_t = 6.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 6.0, allow_negative_numbers = true)]
     pub fps: f64,
     /// Output folder: frame_0000.png ... and timelapse.png (animated).
     #[arg(short, long)]
@@ -396,16 +396,16 @@ pub struct ReferenceArgs {
     #[command(flatten)]
     pub light: LightArgs,
     /// Polar samples K of the hemisphere grid (2 K^2 rays per pixel).
-    #[arg(long, default_value_t = 64, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 64, allow_negative_numbers = true)]
     pub samples: usize,
     /// Samples per dimension of narrow glossy lobes.
-    #[arg(long, default_value_t = 64, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 64, allow_negative_numbers = true)]
     pub lobe_samples: usize,
     /// Sub-cells per dimension of grid cells on a visibility or horizon edge.
-    #[arg(long, default_value_t = 8, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 8, allow_negative_numbers = true)]
     pub refine: usize,
     /// PNG exposure EV100 (default: automatic).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_negative_numbers = true)]
     pub exposure: Option<f64>,
     /// Output image: .exr or .png.
     #[arg(short, long)]
@@ -425,10 +425,10 @@ pub struct CompareArgs {
     #[arg(long)]
     pub heatmap: Option<PathBuf>,
     /// Relative error (percent) shown as full scale in the heat map.
-    #[arg(long, default_value_t = 5.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
     pub heatmap_scale: f64,
     /// Lit pixels are those of B at least this fraction of B's mean surface luminance.
-    #[arg(long, default_value_t = 0.01, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
     pub floor: f64,
     /// Also print both images' luminance at these pixels: X,Y (repeatable).
     #[arg(long = "at")]
@@ -451,19 +451,19 @@ pub struct SensorsArgs {
     #[command(flatten)]
     pub light: LightArgs,
     /// Azimuth of true north, degrees clockwise from the model's -Z axis.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub north_deg: f64,
-    #[arg(long, default_value_t = 16, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 16, allow_negative_numbers = true)]
     pub degree: usize,
     #[command(flatten)]
     pub visibility: VisibilityArgs,
     #[arg(long, value_enum, default_value_t = SensorMethod::Basis)]
     pub method: SensorMethod,
     /// Polar samples K of the reference's hemisphere grid.
-    #[arg(long, default_value_t = 128, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 128, allow_negative_numbers = true)]
     pub samples: usize,
     /// Sub-cells per dimension of reference cells on an edge.
-    #[arg(long, default_value_t = 8, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 8, allow_negative_numbers = true)]
     pub refine: usize,
     #[command(flatten)]
     pub bounce: BounceArgs,
@@ -487,10 +487,10 @@ pub struct AnnualArgs {
     #[arg(long)]
     pub grid: Option<String>,
     /// Grid spacing, metres.
-    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     pub spacing: f64,
     /// Grid height above the surface (the work plane), metres.
-    #[arg(long, default_value_t = 0.75, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.75, allow_negative_numbers = true)]
     pub height: f64,
     /// Limit the grid to the plan rectangle X0,Z0,X1,Z1 (the model's frame, metres; with
     /// --north-deg, the turned scene's).
@@ -520,9 +520,9 @@ pub struct AnnualArgs {
     #[arg(long, default_value = "8-18")]
     pub occupied: String,
     /// Azimuth of true north, degrees clockwise from the model's -Z axis.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub north_deg: f64,
-    #[arg(long, default_value_t = 16, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 16, allow_negative_numbers = true)]
     pub degree: usize,
     #[command(flatten)]
     pub visibility: VisibilityArgs,
@@ -532,13 +532,13 @@ pub struct AnnualArgs {
     pub method: SensorMethod,
     /// Keep every K-th hour of the year only (a quick reference run; K prime to 24, e.g. 7 or
     /// 25, walks through the hours of the day). Metrics count the kept hours.
-    #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     pub hour_step: usize,
     /// Reference: polar cells K of the hemisphere grid (2 K^2 rays a sensor).
-    #[arg(long, default_value_t = 128, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 128, allow_negative_numbers = true)]
     pub samples: usize,
     /// Reference: sub-cells per dimension of cells on a visibility edge.
-    #[arg(long, default_value_t = 8, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 8, allow_negative_numbers = true)]
     pub refine: usize,
     /// Print where the time went.
     #[arg(long)]
@@ -550,20 +550,20 @@ pub struct AnnualArgs {
 pub struct BounceArgs {
     /// Diffuse reflections off scene surfaces before the light reaches a sensor (0: direct
     /// sky and sun only; Radiance's -ab K+1).
-    #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub bounces: usize,
     /// Patch spacing of the bounces near the sensors, metres (it doubles with each doubling of
     /// the distance beyond).
-    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     pub bounce_spacing: f64,
     /// Rays per patch.
-    #[arg(long, default_value_t = 256, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 256, allow_negative_numbers = true)]
     pub bounce_rays: usize,
     /// Rays per sensor (each hit gets its own sun ray per sky and 32 sky rays).
-    #[arg(long, default_value_t = 16_384, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 16_384, allow_negative_numbers = true)]
     pub gather_rays: usize,
     /// With --method reference: paths per sensor of the path-traced bounces.
-    #[arg(long, default_value_t = 100_000, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 100_000, allow_negative_numbers = true)]
     pub paths: usize,
 }
 
@@ -587,32 +587,32 @@ pub struct PointArgs {
     #[arg(long, default_value = "cie:12")]
     pub sky: String,
     /// Sun altitude above the horizon, degrees.
-    #[arg(long, default_value_t = 45.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 45.0, allow_negative_numbers = true)]
     pub sun_altitude: f64,
     /// Sun azimuth, degrees clockwise from north.
-    #[arg(long, default_value_t = 180.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 180.0, allow_negative_numbers = true)]
     pub sun_azimuth: f64,
     /// Zenith luminance in cd/m^2 (default: see skycore::sky::default_zenith_luminance).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_negative_numbers = true)]
     pub zenith_luminance: Option<f64>,
     /// Reflectance: lambert:ALBEDO, gltf:BASE,METALLIC,ROUGHNESS or aluminium:SLOPE.
     #[arg(long, default_value = "lambert:0.6")]
     pub brdf: String,
     /// Wavelength in nm (used by aluminium's complex index).
-    #[arg(long, default_value_t = 675.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 675.0, allow_negative_numbers = true)]
     pub wavelength: f64,
     /// Degrees N to evaluate, comma separated.
     #[arg(long, default_value = "4,10,16,32")]
     pub degree: String,
     /// Weight grid M (default: the documented rule from N and the lobe width).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_negative_numbers = true)]
     pub grid: Option<usize>,
     /// Number of band sources.
-    #[arg(long, default_value_t = 32, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 32, allow_negative_numbers = true)]
     pub bands: usize,
     /// An occluding wall: the horizon is blocked below this elevation (degrees) over the
     /// azimuths facing the normal, as a street canyon would (0: open sky).
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub canyon_deg: f64,
 }
 
