@@ -208,6 +208,12 @@ pub struct LightArgs {
     /// Perez sky: diffuse horizontal irradiance, W/m^2.
     #[arg(long, allow_negative_numbers = true, conflicts_with = "epw")]
     pub diffuse_horizontal: Option<f64>,
+    /// Perez sky driven by illuminance instead: direct normal illuminance, lux.
+    #[arg(long, allow_negative_numbers = true, conflicts_with_all = ["epw", "direct_normal", "diffuse_horizontal"], requires = "diffuse_horizontal_illuminance")]
+    pub direct_normal_illuminance: Option<f64>,
+    /// Perez sky driven by illuminance: diffuse horizontal illuminance, lux.
+    #[arg(long, allow_negative_numbers = true, conflicts_with_all = ["epw", "direct_normal", "diffuse_horizontal"], requires = "direct_normal_illuminance")]
+    pub diffuse_horizontal_illuminance: Option<f64>,
     /// Perez sky: surface dew point, °C, for the luminous efficacy (default 11, i.e. 2 cm of
     /// precipitable water).
     #[arg(long, allow_negative_numbers = true, conflicts_with = "epw")]

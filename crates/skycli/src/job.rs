@@ -79,13 +79,16 @@ pub fn light_spec(light: &LightArgs, degree: usize) -> Result<LightSpec> {
         .clone()
         .unwrap_or_else(|| if weather.is_some() { "perez" } else { "cie:12" }.to_string());
     let perez = sky_name.trim().eq_ignore_ascii_case("perez");
+    let by_illuminance =
+        light.direct_normal_illuminance.is_some() || light.diffuse_horizontal_illuminance.is_some();
     if !perez
         && (light.direct_normal.is_some()
             || light.diffuse_horizontal.is_some()
-            || light.dew_point.is_some())
+            || light.dew_point.is_some()
+            || by_illuminance)
     {
         bail!(
-            "--direct-normal, --diffuse-horizontal and --dew-point drive the Perez sky: give --sky perez"
+            "--direct-normal, --diffuse-horizontal (or their -illuminance forms) and --dew-point drive the Perez sky: give --sky perez"
         );
     }
     let (alt, az) = match (&weather, light.sun_altitude, light.sun_azimuth) {
@@ -113,6 +116,28 @@ pub fn light_spec(light: &LightArgs, degree: usize) -> Result<LightSpec> {
     let sky = if perez {
         let input = match &weather {
             Some((input, _)) => *input,
+            None if by_illuminance => {
+                let (Some(dn), Some(dh)) = (
+                    light.direct_normal_illuminance,
+                    light.diffuse_horizontal_illuminance,
+                ) else {
+                    bail!(
+                        "give both --direct-normal-illuminance and --diffuse-horizontal-illuminance"
+                    );
+                };
+                let day = match (&light.clock.date, light.clock.lat) {
+                    (Some(d), Some(_)) => skycore::solar::parse_date(d)?.ordinal() as f64,
+                    _ => 172.0,
+                };
+                PerezInput::from_illuminance(
+                    dn,
+                    dh,
+                    light.dew_point.unwrap_or(DEFAULT_DEW_POINT),
+                    day,
+                    (90.0 - alt.max(0.0)).to_radians(),
+                )
+                .context("--direct-normal-illuminance or --diffuse-horizontal-illuminance")?
+            }
             None => {
                 let (Some(dn), Some(dh)) = (light.direct_normal, light.diffuse_horizontal) else {
                     bail!(

@@ -170,6 +170,21 @@ fn perez_and_weather_hours_drive_the_lit_commands() {
     // The open sensor sees the whole sky: diffuse illuminance (~120 W/m^2 x ~120 lm/W) plus
     // the sun on the horizontal (~600 x 100 x sin 40°).
     assert!((40_000.0..70_000.0).contains(&given[1]), "{given:?}");
+    // Driven by illuminance: the open sensor gets the diffuse illuminance back, plus the sun.
+    let lux = run(&[
+        "--sky",
+        "perez",
+        "--direct-normal-illuminance",
+        "60000",
+        "--diffuse-horizontal-illuminance",
+        "15000",
+        "--sun-altitude",
+        "40",
+        "--sun-azimuth",
+        "200",
+    ]);
+    let want = 15_000.0 + 60_000.0 * 40f64.to_radians().sin();
+    assert!((lux[1] - want).abs() < 0.01 * want, "{lux:?} vs {want}");
     // One hour of the weather file: 21 June, 13:00 (12:00-13:00 standard time).
     let hour = run(&["--epw", &asset(EPW), "--date", "06-21", "--hour", "13"]);
     assert!(hour[1] > 10_000.0, "{hour:?}");

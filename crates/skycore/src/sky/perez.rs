@@ -177,6 +177,57 @@ impl PerezInput {
         }
     }
 
+    /// The irradiances whose efficacy models give direct normal illuminance `direct_lux` and
+    /// diffuse horizontal illuminance `diffuse_lux` with the sun at zenith angle `zenith` (rad):
+    /// the efficacies depend on the sky condition, which depends on the irradiances, so a fixed
+    /// point is iterated from 93.3 lm/W (Radiance's 127.5 klx / 1367 W/m^2) until both change by
+    /// less than 1e-9 relative (at most 100 steps; a bin boundary can leave two neighbouring
+    /// solutions, and the last is kept).
+    pub fn from_illuminance(
+        direct_lux: f64,
+        diffuse_lux: f64,
+        dew_point: f64,
+        day_of_year: f64,
+        zenith: f64,
+    ) -> Result<Self> {
+        check_range(
+            "direct normal illuminance (lux)",
+            direct_lux,
+            0.0,
+            crate::sun::MAX_ILLUMINANCE,
+        )?;
+        check_range(
+            "diffuse horizontal illuminance (lux)",
+            diffuse_lux,
+            0.0,
+            crate::sun::MAX_ILLUMINANCE,
+        )?;
+        let start = 1000.0 * 127.5 / SOLAR_CONSTANT;
+        let mut input = Self {
+            direct_normal: direct_lux / start,
+            diffuse_horizontal: diffuse_lux / start,
+            dew_point,
+            day_of_year,
+        };
+        for _ in 0..100 {
+            let Some(p) = PerezParams::from_irradiance(&input, zenith) else {
+                break;
+            };
+            let d = diffuse_lux / p.diffuse_efficacy().max(1.0);
+            let e = p.direct_efficacy();
+            let i = if e > 0.1 { direct_lux / e } else { 0.0 };
+            let done = (d - input.diffuse_horizontal).abs() <= 1e-9 * d.max(1e-9)
+                && (i - input.direct_normal).abs() <= 1e-9 * i.max(1e-9);
+            input.diffuse_horizontal = d.min(1400.0);
+            input.direct_normal = i.min(1400.0);
+            if done {
+                break;
+            }
+        }
+        input.check()?;
+        Ok(input)
+    }
+
     /// Checks every field: irradiances finite, 0..=1400 W/m^2 (the solar constant is 1367);
     /// dew point -100..=60 °C; day 0..=366 (0: 31 December of the year before).
     pub fn check(&self) -> Result<()> {
@@ -537,6 +588,45 @@ mod tests {
                 "{dn} {dh}"
             );
         }
+    }
+
+    /// Radiance's `gendaylit -ang ALT 0 -L DN DH -d TD -O 1` (its illuminance input, which
+    /// iterates the same fixed point): the sky condition it reaches, to its 4 printed decimals
+    /// (it takes day 0 with -ang, as here).
+    #[test]
+    fn illuminance_input_reaches_gendaylits_sky_condition() {
+        let cases = [
+            (40.0, 50_000.0, 15_000.0, 11.0, 4.0556, 0.1058),
+            (60.0, 80_000.0, 12_000.0, 15.0, 8.4782, 0.0725),
+            (20.0, 20_000.0, 20_000.0, 5.0, 1.4572, 0.3531),
+            (10.0, 5_000.0, 8_000.0, 0.0, 1.2814, 0.2666),
+            (70.0, 90_000.0, 10_000.0, 18.0, 11.8975, 0.0562),
+            (30.0, 0.0, 25_000.0, 11.0, 1.0000, 0.3125),
+        ];
+        for (alt, dn, dh, td, eps, delta) in cases {
+            let z = (90.0f64 - alt).to_radians();
+            let input = PerezInput::from_illuminance(dn, dh, td, 0.0, z).unwrap();
+            let p = PerezParams::from_irradiance(&input, z).unwrap();
+            assert!(
+                (p.epsilon - eps).abs() < 2e-3 * eps,
+                "{alt} {dn} {dh}: epsilon {} vs {eps}",
+                p.epsilon
+            );
+            assert!(
+                (p.delta - delta).abs() < 2e-4,
+                "{alt} {dn} {dh}: delta {} vs {delta}",
+                p.delta
+            );
+            // And the round trip: the irradiances give back the illuminances.
+            let back_d = input.diffuse_horizontal * p.diffuse_efficacy();
+            let back_n = input.direct_normal * p.direct_efficacy();
+            assert!(
+                (back_d - dh).abs() < 1e-6 * dh.max(1.0)
+                    && (back_n - dn).abs() < 1e-6 * dn.max(1.0)
+            );
+        }
+        assert!(PerezInput::from_illuminance(-1.0, 100.0, 11.0, 1.0, 0.5).is_err());
+        assert!(PerezInput::from_illuminance(f64::NAN, 100.0, 11.0, 1.0, 0.5).is_err());
     }
 
     #[test]
