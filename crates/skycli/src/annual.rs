@@ -124,7 +124,7 @@ pub fn run(a: AnnualArgs) -> Result<()> {
     };
     let t_year = t2.elapsed().as_secs_f64();
     let t3 = Instant::now();
-    write_atomic(&a.output, hourly_csv(&hourly, &hours).as_bytes())?;
+    write_atomic(&a.output, &hourly_csv(&hourly, &hours))?;
     let metrics = annual::metrics(&hourly, &hours, occupancy, occupied);
     if let Some(path) = &a.metrics {
         write(path, metrics_csv(&metrics).as_bytes())?;
@@ -223,27 +223,70 @@ fn write(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(write_atomic(path, bytes)?)
 }
 
-/// `month,day,hour,sensor,illuminance_lux,sky_lux,sun_lux`.
-pub(crate) fn hourly_csv(h: &Hourly, hours: &[annual::Hour]) -> String {
-    let mut s = String::with_capacity(40 * h.sky.len() + 64);
-    s.push_str("month,day,hour,sensor,illuminance_lux,sky_lux,sun_lux\n");
-    for (i, stamp) in hours.iter().enumerate() {
-        for k in 0..h.sensors {
-            let (sky, sun) = (h.sky[i * h.sensors + k], h.sun[i * h.sensors + k]);
-            writeln!(
-                s,
-                "{},{},{},{k},{:.2},{:.2},{:.2}",
-                stamp.month,
-                stamp.day,
-                stamp.hour,
-                sky as f64 + sun as f64,
-                sky,
-                sun
-            )
-            .expect("writing to a String");
-        }
+/// `month,day,hour,sensor,illuminance_lux,sky_lux,sun_lux`, lux to two decimals (hours
+/// formatted in parallel, digits written directly: the text of a 4,000-sensor year is 17
+/// million rows).
+pub(crate) fn hourly_csv(h: &Hourly, hours: &[annual::Hour]) -> Vec<u8> {
+    use rayon::prelude::*;
+    let rows: Vec<Vec<u8>> = hours
+        .par_iter()
+        .enumerate()
+        .map(|(i, stamp)| {
+            let mut out = Vec::with_capacity(40 * h.sensors);
+            let prefix = format!("{},{},{},", stamp.month, stamp.day, stamp.hour);
+            for k in 0..h.sensors {
+                let (sky, sun) = (
+                    h.sky[i * h.sensors + k] as f64,
+                    h.sun[i * h.sensors + k] as f64,
+                );
+                out.extend_from_slice(prefix.as_bytes());
+                push_digits(&mut out, k as u64);
+                out.push(b',');
+                push_cents(&mut out, sky + sun);
+                out.push(b',');
+                push_cents(&mut out, sky);
+                out.push(b',');
+                push_cents(&mut out, sun);
+                out.push(b'\n');
+            }
+            out
+        })
+        .collect();
+    let header = b"month,day,hour,sensor,illuminance_lux,sky_lux,sun_lux\n";
+    let mut s = Vec::with_capacity(header.len() + rows.iter().map(Vec::len).sum::<usize>());
+    s.extend_from_slice(header);
+    for r in rows {
+        s.extend_from_slice(&r);
     }
     s
+}
+
+/// The decimal digits of `v`.
+fn push_digits(out: &mut Vec<u8>, mut v: u64) {
+    let mut buf = [0u8; 20];
+    let mut i = buf.len();
+    loop {
+        i -= 1;
+        buf[i] = b'0' + (v % 10) as u8;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    out.extend_from_slice(&buf[i..]);
+}
+
+/// A non-negative value to two decimals (negative and non-finite values write as 0.00).
+fn push_cents(out: &mut Vec<u8>, v: f64) {
+    let c = if v.is_finite() && v > 0.0 {
+        (v * 100.0).round() as u64
+    } else {
+        0
+    };
+    push_digits(out, c / 100);
+    out.push(b'.');
+    out.push(b'0' + (c % 100 / 10) as u8);
+    out.push(b'0' + (c % 10) as u8);
 }
 
 /// `sensor,da300,cda300,udi_fell_short,udi_autonomous,udi_exceeded,hours_ge_1000`.
@@ -260,4 +303,28 @@ fn metrics_csv(m: &[annual::Metrics]) -> String {
         .expect("writing to a String");
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_write_as_format_does() {
+        for v in [
+            0.0, 0.004, 0.006, 1.0, 12.345, 299.999, 1234.5678, 98765.43, 1e7,
+        ] {
+            let mut out = Vec::new();
+            push_cents(&mut out, v);
+            let ours = String::from_utf8(out).unwrap();
+            let theirs = format!("{v:.2}");
+            let (a, b): (f64, f64) = (ours.parse().unwrap(), theirs.parse().unwrap());
+            assert!((a - b).abs() <= 0.01 + 1e-9, "{v}: {ours} vs {theirs}");
+        }
+        let mut out = Vec::new();
+        push_cents(&mut out, f64::NAN);
+        push_digits(&mut out, 0);
+        push_digits(&mut out, 907);
+        assert_eq!(String::from_utf8(out).unwrap(), "0.000907");
+    }
 }
