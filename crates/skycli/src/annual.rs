@@ -11,7 +11,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-use crate::args::{AnnualArgs, SensorMethod};
+use crate::args::{AnnualArgs, HourlyFormat, SensorMethod};
 use crate::commands::{bands, image_io_check_parent, read_points, visibility};
 use crate::job::load_scene;
 
@@ -124,7 +124,11 @@ pub fn run(a: AnnualArgs) -> Result<()> {
     };
     let t_year = t2.elapsed().as_secs_f64();
     let t3 = Instant::now();
-    write_atomic(&a.output, &hourly_csv(&hourly, &hours))?;
+    let bytes = match a.format {
+        HourlyFormat::Csv => hourly_csv(&hourly, &hours),
+        HourlyFormat::Bin => hourly_bin(&hourly, &hours),
+    };
+    write_atomic(&a.output, &bytes)?;
     let metrics = annual::metrics(&hourly, &hours, occupancy, occupied);
     if let Some(path) = &a.metrics {
         write(path, metrics_csv(&metrics).as_bytes())?;
@@ -259,6 +263,28 @@ pub(crate) fn hourly_csv(h: &Hourly, hours: &[annual::Hour]) -> Vec<u8> {
         s.extend_from_slice(&r);
     }
     s
+}
+
+/// The compact hourly binary (little-endian): `b"SKYA"`, `u32` version 1, `u32` sensors `n`,
+/// `u32` daylight hours `h`; then per hour `u8` month, `u8` day, `u8` hour-ending stamp, `u8` 0,
+/// `n` `f32` sky illuminance (lux) and `n` `f32` sun illuminance (lux), sensors in input order.
+pub(crate) fn hourly_bin(h: &Hourly, hours: &[annual::Hour]) -> Vec<u8> {
+    let n = h.sensors;
+    let mut out = Vec::with_capacity(16 + hours.len() * (4 + 8 * n));
+    out.extend_from_slice(b"SKYA");
+    out.extend_from_slice(&1u32.to_le_bytes());
+    out.extend_from_slice(&(n as u32).to_le_bytes());
+    out.extend_from_slice(&(hours.len() as u32).to_le_bytes());
+    for (i, stamp) in hours.iter().enumerate() {
+        out.extend_from_slice(&[stamp.month as u8, stamp.day as u8, stamp.hour as u8, 0]);
+        for v in &h.sky[i * n..(i + 1) * n] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        for v in &h.sun[i * n..(i + 1) * n] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    out
 }
 
 /// The decimal digits of `v`.

@@ -546,9 +546,20 @@ pub struct AnnualArgs {
     /// Reference: sub-cells per dimension of cells on a visibility edge.
     #[arg(long, default_value_t = 8, allow_negative_numbers = true)]
     pub refine: usize,
+    /// Format of the hourly output: `csv` (long form) or `bin` (the compact binary of
+    /// docs/climate.md: a 16-byte header, then per daylight hour its stamp and the sky and sun
+    /// illuminance of every sensor as little-endian f32).
+    #[arg(long, value_enum, default_value_t = HourlyFormat::Csv)]
+    pub format: HourlyFormat,
     /// Print where the time went.
     #[arg(long)]
     pub timings: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum HourlyFormat {
+    Csv,
+    Bin,
 }
 
 /// Interreflection (skycore::bounce).

@@ -88,6 +88,56 @@ fn annual_writes_hourly_values_metrics_and_a_summary() {
 }
 
 #[test]
+fn the_binary_hourly_output_holds_what_the_csv_does() {
+    let d = scratch("climate", "bin");
+    let pts = points(&d);
+    let run = |out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "annual".to_string(),
+            asset("demo.glb"),
+            "--epw".into(),
+            asset(EPW),
+            "--points".into(),
+            pts.clone(),
+            "--hour-step".into(),
+            "97".into(),
+            "-o".into(),
+            out.display().to_string(),
+        ];
+        args.extend(extra.iter().map(|s| s.to_string()));
+        let (code, stdout, err) = skycli(&args);
+        assert_eq!(code, 0, "{stdout}\n{err}");
+    };
+    let (c, b) = (d.join("h.csv"), d.join("h.bin"));
+    run(&c, &[]);
+    run(&b, &["--format", "bin"]);
+    let rows = csv(&c);
+    let bytes = std::fs::read(&b).unwrap();
+    assert_eq!(&bytes[..4], b"SKYA");
+    let u = |i: usize| u32::from_le_bytes(bytes[i..i + 4].try_into().unwrap()) as usize;
+    let (version, n, hours) = (u(4), u(8), u(12));
+    assert_eq!((version, n), (1, 3));
+    assert_eq!(hours * n, rows.len() - 1);
+    assert_eq!(bytes.len(), 16 + hours * (4 + 8 * n));
+    for (k, r) in rows[1..].iter().enumerate() {
+        let (hour, s) = (k / n, k % n);
+        let at = 16 + hour * (4 + 8 * n);
+        assert_eq!(bytes[at] as usize, r[0].parse::<usize>().unwrap());
+        assert_eq!(bytes[at + 2] as usize, r[2].parse::<usize>().unwrap());
+        let f = |i: usize| f32::from_le_bytes(bytes[i..i + 4].try_into().unwrap()) as f64;
+        let (sky, sun) = (f(at + 4 + 4 * s), f(at + 4 + 4 * n + 4 * s));
+        assert!(
+            (sky - r[5].parse::<f64>().unwrap()).abs() <= 0.006,
+            "{r:?} vs {sky}"
+        );
+        assert!(
+            (sun - r[6].parse::<f64>().unwrap()).abs() <= 0.006,
+            "{r:?} vs {sun}"
+        );
+    }
+}
+
+#[test]
 fn a_grid_gets_maps_and_its_points() {
     let d = scratch("climate", "grid");
     let (out, pts, maps) = (d.join("h.csv"), d.join("p.csv"), d.join("maps"));
