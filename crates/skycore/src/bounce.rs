@@ -52,6 +52,7 @@ use crate::scene::{Scene, Tracer};
 use crate::sky::Sky;
 use crate::spectrum::Sampling;
 use crate::sun::SunLight;
+use crate::vq::Rng;
 use crate::{Error, Result};
 
 /// Rings of the sky bins (6° of altitude each).
@@ -185,27 +186,10 @@ impl BounceParams {
     }
 }
 
-/// A small deterministic generator (SplitMix64).
-#[derive(Clone, Debug)]
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Self(seed ^ 0x9e37_79b9_7f4a_7c15)
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[0, 1)`.
-    pub fn f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
+/// The generator of the bounces: the crate's SplitMix64 ([`crate::vq::Rng`]) with the seed
+/// offset by the golden-ratio increment, so that seed 0 does not start at the raw state.
+fn rng(seed: u64) -> Rng {
+    Rng::new(seed ^ 0x9e37_79b9_7f4a_7c15)
 }
 
 /// A cosine-distributed direction about unit `n` from `(u, v)` in the unit square.
@@ -221,12 +205,12 @@ pub fn cosine_dir(n: DVec3, u: f64, v: f64) -> DVec3 {
 pub fn stratified(i: usize, count: usize, rng: &mut Rng) -> (f64, f64) {
     let side = ((count as f64).sqrt().floor() as usize).max(1);
     if i >= side * side {
-        return (rng.f64(), rng.f64());
+        return (rng.uniform(), rng.uniform());
     }
     let (a, b) = (i % side, i / side);
     (
-        ((a as f64 + rng.f64()) / side as f64).min(1.0 - 1e-12),
-        ((b as f64 + rng.f64()) / side as f64).min(1.0 - 1e-12),
+        ((a as f64 + rng.uniform()) / side as f64).min(1.0 - 1e-12),
+        ((b as f64 + rng.uniform()) / side as f64).min(1.0 - 1e-12),
     )
 }
 
@@ -391,8 +375,7 @@ impl Patches {
                     return Vec::new();
                 }
                 let mut out = Vec::new();
-                let mut rng =
-                    Rng::new(params.seed ^ (t as u64).wrapping_mul(0x2545_f491_4f6c_dd1d));
+                let mut rng = rng(params.seed ^ (t as u64).wrapping_mul(0x2545_f491_4f6c_dd1d));
                 let [a, b, c] = scene.triangles[t];
                 let mut stack = vec![(a, b, c, Vec2Bary::corners())];
                 while let Some((p0, p1, p2, bary)) = stack.pop() {
@@ -418,10 +401,10 @@ impl Patches {
                     // hit has a patch in its own cell (a cell without one would send its
                     // hits to a neighbour, often another surface).
                     let count = (expected.floor() as usize
-                        + usize::from(rng.f64() < expected.fract() as f64))
+                        + usize::from(rng.uniform() < expected.fract() as f64))
                     .max(1);
                     for _ in 0..count {
-                        let (mut u, mut v) = (rng.f64() as f32, rng.f64() as f32);
+                        let (mut u, mut v) = (rng.uniform() as f32, rng.uniform() as f32);
                         if u + v > 1.0 {
                             (u, v) = (1.0 - u, 1.0 - v);
                         }
@@ -583,8 +566,7 @@ impl Patches {
                 if !seen[i] || p.points.is_empty() || p.normal == Vec3::ZERO {
                     return Vec::new();
                 }
-                let mut rng =
-                    Rng::new(self.params.seed ^ 0x5ec0 ^ (i as u64).wrapping_mul(0x9e37_79b9));
+                let mut rng = rng(self.params.seed ^ 0x5ec0 ^ (i as u64).wrapping_mul(0x9e37_79b9));
                 let mut out = Vec::new();
                 for r in 0..rays {
                     let (u, v) = stratified(r, rays, &mut rng);
@@ -660,8 +642,7 @@ impl Patches {
             .par_iter()
             .enumerate()
             .map(|(i, (points, n))| {
-                let mut rng =
-                    Rng::new(self.params.seed ^ 0xb0b ^ (i as u64).wrapping_mul(0x9e37_79b9));
+                let mut rng = rng(self.params.seed ^ 0xb0b ^ (i as u64).wrapping_mul(0x9e37_79b9));
                 let mut hits: HashMap<u32, u32> = HashMap::new();
                 let mut bins: HashMap<u32, u32> = HashMap::new();
                 let nd = n.as_dvec3();
@@ -718,8 +699,7 @@ impl Patches {
             .par_iter()
             .enumerate()
             .map(|(i, &(p, n))| {
-                let mut rng =
-                    Rng::new(self.params.seed ^ 0x9a7e ^ (i as u64).wrapping_mul(0x9e37_79b9));
+                let mut rng = rng(self.params.seed ^ 0x9a7e ^ (i as u64).wrapping_mul(0x9e37_79b9));
                 let mut far: HashMap<u32, u32> = HashMap::new();
                 let mut near = Vec::new();
                 let mut first: HashMap<(u32, u32), (f32, [f32; 3])> = HashMap::new();
@@ -1075,9 +1055,9 @@ mod tests {
         let n = *SKY_BINS;
         assert_eq!(starts[RINGS], n);
         let mut seen = vec![0usize; n];
-        let mut rng = Rng::new(1);
+        let mut rng = rng(1);
         for _ in 0..200_000 {
-            let d = cosine_dir(DVec3::Y, rng.f64(), rng.f64());
+            let d = cosine_dir(DVec3::Y, rng.uniform(), rng.uniform());
             seen[sky_bin(d, &starts)] += 1;
         }
         assert!(seen.iter().all(|&c| c > 0), "every bin is reachable");
@@ -1096,11 +1076,11 @@ mod tests {
 
     #[test]
     fn cosine_directions_have_the_cosine_mean() {
-        let mut rng = Rng::new(7);
+        let mut rng = rng(7);
         let n = DVec3::new(0.3, 0.8, -0.2).normalize();
         let m = 100_000;
         let mean: f64 = (0..m)
-            .map(|i| cosine_dir(n, stratified(i, m, &mut rng).0, rng.f64()).dot(n))
+            .map(|i| cosine_dir(n, stratified(i, m, &mut rng).0, rng.uniform()).dot(n))
             .sum::<f64>()
             / m as f64;
         // E[cos] under p = cos / pi is 2/3.
@@ -1262,7 +1242,7 @@ pub fn path_traced_indirect(
     }
     let offset = scene.ray_offset();
     let (p0, n0) = (receiver.0, receiver.1.normalize());
-    let mut rng = Rng::new(seed ^ 0x7a7a);
+    let mut rng = rng(seed ^ 0x7a7a);
     let (mut sum, mut sum2) = (0.0f64, 0.0f64);
     let sun_dir = sun.map(|s| s.sun.direction());
     for k in 0..paths {
@@ -1309,7 +1289,7 @@ pub fn path_traced_indirect(
                     }
                 }
             }
-            dir = cosine_dir(n.as_dvec3(), rng.f64(), rng.f64());
+            dir = cosine_dir(n.as_dvec3(), rng.uniform(), rng.uniform());
         }
         let y = 0.2126 * acc[0] + 0.7152 * acc[1] + 0.0722 * acc[2];
         sum += y;
