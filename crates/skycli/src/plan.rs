@@ -12,31 +12,9 @@ use std::collections::HashSet;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// Viridis at nine stops (matplotlib's, sampled at 0, 1/8, ..., 1): perceptually uniform and
-/// readable in grey and by colour-blind readers.
-const VIRIDIS: [[u8; 3]; 9] = [
-    [68, 1, 84],
-    [71, 44, 122],
-    [59, 81, 139],
-    [44, 113, 142],
-    [33, 144, 141],
-    [39, 173, 129],
-    [92, 200, 99],
-    [170, 220, 50],
-    [253, 231, 37],
-];
-
-fn colour(t: f64) -> [u8; 3] {
-    let t = if t.is_finite() {
-        t.clamp(0.0, 1.0)
-    } else {
-        0.0
-    } * 8.0;
-    let i = (t.floor() as usize).min(7);
-    let f = t - i as f64;
-    let (a, b) = (VIRIDIS[i], VIRIDIS[i + 1]);
-    std::array::from_fn(|k| (a[k] as f64 + (b[k] as f64 - a[k] as f64) * f).round() as u8)
-}
+#[cfg(test)]
+use skycore::display::VIRIDIS;
+use skycore::display::viridis as colour;
 
 /// One map: a title, its unit and scale, a value per sensor.
 #[derive(Clone)]

@@ -171,6 +171,34 @@ pub fn color_at(t: f32) -> [u8; 3] {
     std::array::from_fn(|c| (p[c] as f32 + (q[c] as f32 - p[c] as f32) * f).round() as u8)
 }
 
+/// Viridis at nine stops (matplotlib's, sampled at 0, 1/8, ..., 1): perceptually uniform and
+/// readable in grey and by colour-blind readers. The scale of metric maps (`skycli annual
+/// --maps`, the viewer's metric dots).
+pub const VIRIDIS: [[u8; 3]; 9] = [
+    [68, 1, 84],
+    [71, 44, 122],
+    [59, 81, 139],
+    [44, 113, 142],
+    [33, 144, 141],
+    [39, 173, 129],
+    [92, 200, 99],
+    [170, 220, 50],
+    [253, 231, 37],
+];
+
+/// [`VIRIDIS`] at `t` in `[0, 1]` (clamped; NaN reads as 0), linearly between the stops.
+pub fn viridis(t: f64) -> [u8; 3] {
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    } * 8.0;
+    let i = (t.floor() as usize).min(7);
+    let f = t - i as f64;
+    let (a, b) = (VIRIDIS[i], VIRIDIS[i + 1]);
+    std::array::from_fn(|k| (a[k] as f64 + (b[k] as f64 - a[k] as f64) * f).round() as u8)
+}
+
 /// Height in pixels of the legend bar [`false_color_rgb8`] adds below the image.
 pub const LEGEND_HEIGHT: usize = 24;
 

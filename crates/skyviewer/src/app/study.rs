@@ -188,30 +188,10 @@ pub fn seen_region(g: &skycore::pipeline::gbuffer::GBuffer) -> Option<[f64; 4]> 
     (r[0] < r[2] && r[1] < r[3]).then_some(r)
 }
 
-/// Viridis (the maps' scale) at `t` in `[0, 1]`.
+/// Viridis (the maps' scale, [`skycore::display::viridis`]) at `t` in `[0, 1]`.
 pub fn viridis(t: f64) -> egui::Color32 {
-    const STOPS: [[u8; 3]; 9] = [
-        [68, 1, 84],
-        [71, 44, 122],
-        [59, 81, 139],
-        [44, 113, 142],
-        [33, 144, 141],
-        [39, 173, 129],
-        [92, 200, 99],
-        [170, 220, 50],
-        [253, 231, 37],
-    ];
-    let t = if t.is_finite() {
-        t.clamp(0.0, 1.0)
-    } else {
-        0.0
-    } * 8.0;
-    let i = (t.floor() as usize).min(7);
-    let f = t - i as f64;
-    let c: [u8; 3] = std::array::from_fn(|k| {
-        (STOPS[i][k] as f64 + (STOPS[i + 1][k] as f64 - STOPS[i][k] as f64) * f).round() as u8
-    });
-    egui::Color32::from_rgb(c[0], c[1], c[2])
+    let [r, g, b] = skycore::display::viridis(t);
+    egui::Color32::from_rgb(r, g, b)
 }
 
 /// Where a world point falls in a `width x height` picture of `camera` (pixels), if in front.
