@@ -338,6 +338,7 @@ fn demo_file(
         gbuffer: g,
         store_gbuffer,
         basis: b,
+        bounces: None,
     }
 }
 
@@ -386,6 +387,66 @@ fn basis_files_round_trip_and_reject_damage() {
         e.contains("format version 3 is not supported") && e.contains("run precompute again"),
         "{e}"
     );
+}
+
+/// A file with bounces reads back equal, and damage to its bounce section is one clear error
+/// (never a panic), even when the checksum is made to match.
+#[test]
+fn basis_files_with_bounces_round_trip_and_reject_damage() {
+    use skycore::bounce::BounceParams;
+    use skycore::pipeline::indirect::{ImageBounces, ImageParams};
+    let (scene, tracer, g) = demo_view(24, 20);
+    let b = precompute(
+        &tracer,
+        &g,
+        scene.ray_offset(),
+        PrecomputeParams::new(4, 8),
+        &|_, _| {},
+    )
+    .unwrap();
+    let params = BounceParams {
+        spacing: 4.0,
+        rays: 32,
+        ..Default::default()
+    };
+    let image = ImageParams {
+        stride: 4,
+        rays: 32,
+    };
+    let (ib, _) = ImageBounces::new(&scene, &tracer, &g, params, image, 2).unwrap();
+    let mut file = demo_file(&scene, g, b, true);
+    file.bounces = Some(ib);
+    let bytes = file.to_bytes();
+    let mut back = BasisFile::from_bytes(&bytes).unwrap();
+    back.basis.rays = file.basis.rays;
+    assert_eq!(back, file);
+    let section = skycore::io::skyb::bounce_bytes(file.bounces.as_ref().unwrap()).len();
+    let start = bytes.len() - 4 - section;
+    let recrc = |b: &mut Vec<u8>| {
+        let head = u32::from_le_bytes(b[12..16].try_into().unwrap()) as usize;
+        let n = b.len();
+        let crc = crc32fast::hash(&b[20 + head..n - 4]);
+        b[n - 4..].copy_from_slice(&crc.to_le_bytes());
+    };
+    // Flips through the section with a matching checksum: refused or read, never a panic; a
+    // count or index made huge is refused.
+    let mut refused = 0;
+    for k in 0..400 {
+        let at = start + (k * 7919) % section;
+        let mut bad = bytes.clone();
+        bad[at] ^= 0xff;
+        recrc(&mut bad);
+        if let Err(e) = BasisFile::from_bytes(&bad) {
+            assert!(!e.is_empty());
+            refused += 1;
+        }
+    }
+    assert!(refused > 100, "{refused} of 400 damaged sections refused");
+    let mut bad = bytes.clone();
+    bad[start..start + 4].copy_from_slice(&99u32.to_le_bytes());
+    recrc(&mut bad);
+    let e = BasisFile::from_bytes(&bad).unwrap_err();
+    assert!(e.contains("bounces"), "{e}");
 }
 
 #[test]

@@ -280,6 +280,8 @@ pub struct PrecomputeArgs {
     pub codebook: Option<usize>,
     #[command(flatten)]
     pub vq: CodebookArgs,
+    #[command(flatten)]
+    pub bounce: ImageBounceArgs,
     /// Output basis file (.skyb).
     #[arg(short, long)]
     pub output: PathBuf,
@@ -339,6 +341,10 @@ pub struct RenderArgs {
     /// Relight from the raw vectors even when the file holds a codebook too.
     #[arg(long)]
     pub unquantized: bool,
+    /// Diffuse reflections to add (0: direct light only; default: all the basis file
+    /// prepared with `precompute --bounces`, and at most that).
+    #[arg(long, allow_negative_numbers = true)]
+    pub bounces: Option<usize>,
     /// Grouping lattice of glossy (view-dependent) weight entries, as a multiple of the default
     /// step (half the lobe width, 0.5 to 5 degrees): larger is faster and less exact
     /// (0.1..10, docs/pipeline.md measures the trade).
@@ -381,6 +387,9 @@ pub struct TimelapseArgs {
     /// Degree n to relight with (default: the basis's N).
     #[arg(long, allow_negative_numbers = true)]
     pub degree: Option<usize>,
+    /// Diffuse reflections to add (default: all the basis file prepared).
+    #[arg(long, allow_negative_numbers = true)]
+    pub bounces: Option<usize>,
     /// EV100 of every frame (default: the automatic exposure of the brightest frame, so
     /// that the sequence darkens towards dusk as the eye would see it).
     #[arg(long, allow_negative_numbers = true)]
@@ -410,6 +419,12 @@ pub struct ReferenceArgs {
     /// Sub-cells per dimension of grid cells on a visibility or horizon edge.
     #[arg(long, default_value_t = 8, allow_negative_numbers = true)]
     pub refine: usize,
+    /// Diffuse reflections of sky and sun light, path traced per pixel (0: direct only).
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
+    pub bounces: usize,
+    /// With --bounces: paths per surface pixel (deterministic seeds; the noise is printed).
+    #[arg(long, default_value_t = 256, allow_negative_numbers = true)]
+    pub paths: usize,
     /// PNG exposure EV100 (default: automatic).
     #[arg(long, allow_negative_numbers = true)]
     pub exposure: Option<f64>,
@@ -582,6 +597,28 @@ pub struct BounceArgs {
     /// With --method reference: paths per sensor of the path-traced bounces.
     #[arg(long, default_value_t = 100_000, allow_negative_numbers = true)]
     pub paths: usize,
+}
+
+/// Interreflection prepared by a precompute (skycore::pipeline::indirect).
+#[derive(Args, Debug, Clone)]
+pub struct ImageBounceArgs {
+    /// Prepare up to this many diffuse reflections off scene surfaces (0: none; Radiance's
+    /// -ab K+1); `render --bounces` applies at most that.
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
+    pub bounces: usize,
+    /// Patch spacing of the bounces around the view's surfaces, metres.
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
+    pub bounce_spacing: f64,
+    /// Rays per patch.
+    #[arg(long, default_value_t = 256, allow_negative_numbers = true)]
+    pub bounce_rays: usize,
+    /// Pixels between gather points (pixels whose grid corners lie on other surfaces gather
+    /// for themselves).
+    #[arg(long, default_value_t = 4, allow_negative_numbers = true)]
+    pub bounce_stride: usize,
+    /// Cosine rays per gather point.
+    #[arg(long, default_value_t = 512, allow_negative_numbers = true)]
+    pub gather_rays: usize,
 }
 
 #[derive(Args, Debug)]

@@ -7,6 +7,7 @@ use skycore::display::{FalseColor, tick_label};
 use skycore::io::skyb::{BasisFile, write_atomic};
 use skycore::pipeline::brute::{self, BruteParams};
 use skycore::pipeline::gbuffer::GBuffer;
+use skycore::pipeline::indirect::ImageParams;
 use skycore::pipeline::precompute::{
     Accuracy, BandSampling, LineMethod, PrecomputeParams, VisibilityParams,
 };
@@ -14,7 +15,7 @@ use skycore::pipeline::relight::Evaluation;
 use skycore::pipeline::sensors::{self, Method, Sensor};
 use skycore::sky::{Sky, UniformSky};
 use skycore::view::{
-    Progress as ViewProgress, Quantize, Representation, View, ViewSpec, precompute_view,
+    BounceSpec, Progress as ViewProgress, Quantize, Representation, View, ViewSpec, precompute_view,
 };
 use skycore::visibility::MarchParams;
 use skycore::vq::{self, LbgParams};
@@ -103,6 +104,7 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
         }
     };
 
+    let bounces = image_bounce_spec(&a.bounce)?;
     let (scene, tracer) = load_scene(&a.scene, a.view.north_deg)?;
     let cam = camera(&a.view, &scene)?;
     let t_load = t0.elapsed().as_secs_f64();
@@ -117,6 +119,7 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
         normal_tolerance_deg: a.normal_tolerance,
         params,
         codebook,
+        bounces,
     };
     let bar = progress(a.view.width * a.view.height, a.quiet, "precompute");
     let (file, report) = precompute_view(
@@ -131,10 +134,26 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
                 bar.set_length(max as u64);
                 bar.set_position(iteration as u64)
             }
+            ViewProgress::Bounces => bar.set_message("bounces"),
         },
         None,
     )?;
     bar.finish_and_clear();
+    if let (Some(b), Some(r)) = (&file.bounces, &report.bounces) {
+        eprintln!(
+            "bounces: up to {}, {} gather points ({} on the {}-pixel grid, {} own), {} patches, {:.1} MB: {:.2} s patches + {:.2} s gather + {:.2} s transfers",
+            b.bounces,
+            r.grid_points + r.own_points,
+            r.grid_points,
+            b.image.stride,
+            r.own_points,
+            r.patches,
+            b.bytes() as f64 / 1e6,
+            r.sample_s,
+            r.gather_s,
+            r.transfer_s
+        );
+    }
     let (t_setup, t_basis) = (t_load + report.setup, report.basis);
     let surfaces = report.surfaces;
     let rays = file.basis.rays;
@@ -311,6 +330,7 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
         );
     }
     light.degree = degree;
+    let bounces = view.bounces(a.bounces)?;
     let scene = &view.scene;
     let sh = shadings(scene, &a.light.materials)?;
     let t0 = Instant::now();
@@ -318,7 +338,7 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
         .relighter_scaled(&sh, a.group_scale)
         .with_context(|| format!("--group-scale {}", a.group_scale))?;
     let t_setup = t0.elapsed().as_secs_f64();
-    let (img, t) = relighter.relight(&light)?;
+    let (img, t) = view.relight(&relighter, &light, &sh, bounces)?;
     match false_color {
         None => image_io::write(&a.output, &img, a.exposure)?,
         Some(scale) => {
@@ -336,7 +356,7 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
     if a.timings {
         let (evaluation, products) = relighter.evaluation();
         eprintln!(
-            "render: {}x{}, n = {degree}, {} normals, {} weight entries, {:?} ({} dot products): setup {:.1} ms; relight {:.1} ms (weights {:.1} ms, {}pixels + sun {:.1} ms)",
+            "render: {}x{}, n = {degree}, {} normals, {} weight entries, {:?} ({} dot products), {bounces} bounces: setup {:.1} ms; relight {:.1} ms (weights {:.1} ms, direct sun + sky {:.1} ms, indirect {:.1} ms, {}pixels {:.1} ms)",
             img.width,
             img.height,
             relighter.normals(),
@@ -346,6 +366,8 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
             t_setup * 1e3,
             t.total * 1e3,
             t.weights * 1e3,
+            t.direct * 1e3,
+            t.indirect * 1e3,
             if evaluation == Evaluation::Pairs {
                 "pair dots + "
             } else {
@@ -367,6 +389,13 @@ pub fn reference_cmd(a: ReferenceArgs) -> Result<()> {
     };
     params.check()?;
     skycore::pipeline::gbuffer::check_size(a.view.width, a.view.height)?;
+    if a.bounces > MAX_BOUNCES || !(1..=1 << 24).contains(&a.paths) {
+        bail!(
+            "--bounces {} / --paths {} are invalid: 0 .. {MAX_BOUNCES} bounces, 1 .. 16777216 paths",
+            a.bounces,
+            a.paths
+        );
+    }
     let light = lighting(&a.light, 1)?;
     let (scene, tracer) = load_scene(&a.scene, a.view.north_deg)?;
     let sh = shadings(&scene, &a.light.materials)?;
@@ -385,6 +414,39 @@ pub fn reference_cmd(a: ReferenceArgs) -> Result<()> {
     )?;
     bar.finish_and_clear();
     let secs = t0.elapsed().as_secs_f64();
+    let mut img = img;
+    if a.bounces > 0 {
+        let t = Instant::now();
+        let bar = progress(g.surfaces.len(), a.quiet, "bounces");
+        let (extra, noise) = skycore::pipeline::indirect::path_traced_image(
+            &scene,
+            &tracer,
+            &g,
+            &sh,
+            &light,
+            a.bounces,
+            a.paths,
+            &|done, _| bar.set_position(done as u64),
+        )?;
+        bar.finish_and_clear();
+        for (px, e) in img.rgb.iter_mut().zip(&extra) {
+            for c in 0..3 {
+                px[c] += e[c];
+            }
+        }
+        let mut noise: Vec<f64> = noise.into_iter().filter(|&n| n > 0.0).collect();
+        noise.sort_by(f64::total_cmp);
+        let at =
+            |q: f64| noise.get(((noise.len() as f64 * q) as usize).min(noise.len().max(1) - 1));
+        eprintln!(
+            "reference bounces: {} reflections, {} paths a pixel: {:.2} s; standard error of the indirect light: median {:.1}%, p90 {:.1}% of its value",
+            a.bounces,
+            a.paths,
+            t.elapsed().as_secs_f64(),
+            100.0 * at(0.5).copied().unwrap_or(0.0),
+            100.0 * at(0.9).copied().unwrap_or(0.0)
+        );
+    }
     image_io::write(&a.output, &img, a.exposure)?;
     eprintln!(
         "reference: {}x{}, {} surfaces, {} directions per pixel, {:.0} rays per surface pixel: {:.2} s",
@@ -791,6 +853,31 @@ pub fn sensors_cmd(a: SensorsArgs) -> Result<()> {
     }
     write_atomic(&a.output, csv.as_bytes())?;
     Ok(())
+}
+
+/// The bounce precompute of `precompute`'s flags, checked (`None` for `--bounces 0`).
+pub fn image_bounce_spec(b: &crate::args::ImageBounceArgs) -> Result<Option<BounceSpec>> {
+    if b.bounces > MAX_BOUNCES {
+        bail!("--bounces {} is invalid: 0 .. {MAX_BOUNCES}", b.bounces);
+    }
+    let params = BounceParams {
+        spacing: b.bounce_spacing,
+        rays: b.bounce_rays,
+        ..BounceParams::default()
+    };
+    params
+        .check()
+        .context("--bounce-spacing or --bounce-rays")?;
+    let image = ImageParams {
+        stride: b.bounce_stride,
+        rays: b.gather_rays,
+    };
+    image.check().context("--bounce-stride or --gather-rays")?;
+    Ok((b.bounces > 0).then_some(BounceSpec {
+        bounces: b.bounces,
+        params,
+        image,
+    }))
 }
 
 /// The bounce settings of the flags, checked.

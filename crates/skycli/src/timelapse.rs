@@ -141,13 +141,14 @@ pub fn run(a: TimelapseArgs) -> Result<()> {
             view.file.basis.degree
         );
     }
+    let bounces = view.bounces(a.bounces)?;
     let sh = shadings(&view.scene, &a.light.materials)?;
     let relighter = view.relighter(&sh)?;
     let t0 = Instant::now();
     let mut frames = Vec::with_capacity(specs.len());
     for (t, angles, mut spec) in specs {
         spec.degree = degree;
-        let (img, _) = relighter.relight(&spec.lighting()?)?;
+        let (img, _) = view.relight(&relighter, &spec.lighting()?, &sh, bounces)?;
         let surfaces = img.surface.iter().filter(|&&s| s).count().max(1);
         let mean: f64 = (0..img.rgb.len())
             .filter(|&i| img.surface[i])

@@ -814,3 +814,111 @@ fn timelapse_writes_a_frame_per_step_and_an_animated_png_under_the_physical_sky(
         "no such file",
     );
 }
+
+/// `precompute --bounces` prepares interreflection, `render --bounces` applies up to that (more
+/// is refused by name), each bounce brightens the picture, and `reference --bounces` path
+/// traces the same light: the relit image and the reference agree on the mean.
+#[test]
+fn bounced_light_is_prepared_applied_and_checked_against_the_path_tracer() {
+    let d = scratch("bounces");
+    let p = |n: &str| d.join(n).display().to_string();
+    let demo = asset("demo.glb");
+    let view = ["--camera", "street", "--width", "40", "--height", "32"];
+    let sun = ["--sun-altitude", "50", "--sun-azimuth", "200"];
+    let basis = p("b.skyb");
+    let mut a = vec!["precompute", &demo];
+    a.extend(view);
+    a.extend([
+        "--bounces",
+        "2",
+        "--bounce-spacing",
+        "1",
+        "--gather-rays",
+        "256",
+    ]);
+    a.extend(["-o", &basis, "--quiet"]);
+    let (code, _, err) = skycli(&a);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("bounces: up to 2"), "{err}");
+    let mean = |path: &str| -> f64 {
+        let img = exr::prelude::read_first_rgba_layer_from_file(
+            path,
+            |res, _| vec![0f64; res.width() * res.height()],
+            |px: &mut Vec<f64>, pos, (r, g, b, _): (f32, f32, f32, f32)| {
+                px[pos.y() * 40 + pos.x()] =
+                    0.2126 * r as f64 + 0.7152 * g as f64 + 0.0722 * b as f64
+            },
+        )
+        .unwrap();
+        let px = img.layer_data.channel_data.pixels;
+        px.iter().sum::<f64>() / px.len() as f64
+    };
+    let mut means = Vec::new();
+    for k in ["0", "1", "2"] {
+        let out = p(&format!("k{k}.exr"));
+        let mut r = vec![
+            "render",
+            basis.as_str(),
+            "--bounces",
+            k,
+            "--timings",
+            "-o",
+            &out,
+        ];
+        r.extend(sun);
+        r.extend(DIFFUSE);
+        let (code, _, err) = skycli(&r);
+        assert_eq!(code, 0, "{err}");
+        assert!(err.contains(&format!("{k} bounces")), "{err}");
+        means.push(mean(&out));
+    }
+    assert!(
+        means[0] < means[1] && means[1] < means[2],
+        "each bounce adds light: {means:?}"
+    );
+    assert!(
+        means[2] - means[1] < means[1] - means[0],
+        "by less each time: {means:?}"
+    );
+    // The default applies all that was prepared.
+    let all = p("all.exr");
+    let mut r = vec!["render", basis.as_str(), "-o", &all];
+    r.extend(sun);
+    r.extend(DIFFUSE);
+    assert_eq!(skycli(&r).0, 0);
+    assert!((mean(&all) - means[2]).abs() < 1e-9 * means[2]);
+    let mut r = vec!["render", basis.as_str(), "--bounces", "3", "-o", &all];
+    r.extend(sun);
+    fails(&r, "--bounces 3 is more than the basis file");
+
+    // The path-traced reference with the same bounces.
+    let refx = p("ref.exr");
+    let mut f = vec![
+        "reference",
+        &demo,
+        "-o",
+        &refx,
+        "--quiet",
+        "--samples",
+        "32",
+    ];
+    f.extend(view);
+    f.extend(sun);
+    f.extend(DIFFUSE);
+    f.extend(["--bounces", "2", "--paths", "512"]);
+    let (code, _, err) = skycli(&f);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("standard error of the indirect light"),
+        "{err}"
+    );
+    let (m, r) = (means[2], mean(&refx));
+    assert!(
+        (m / r - 1.0).abs() < 0.02,
+        "mean luminance {m} vs reference {r}"
+    );
+    let mut f2 = f.clone();
+    let n = f2.len();
+    f2[n - 1] = "0";
+    fails(&f2, "--paths 0");
+}

@@ -228,9 +228,19 @@ impl Focus {
         (self.lo - p).max(p - self.hi).max(Vec3::ZERO).length()
     }
 
+    /// Level of the nearest point of the box `lo..hi` ([`Focus::level`]).
+    fn level_of_box(&self, lo: Vec3, hi: Vec3) -> u32 {
+        let gap = (self.lo - hi).max(lo - self.hi).max(Vec3::ZERO).length();
+        self.level_at(gap)
+    }
+
     /// Level of a point: 0 within `reach` of the box, +1 each doubling beyond.
     fn level(&self, p: Vec3) -> u32 {
-        let d = self.distance(p) / self.reach;
+        self.level_at(self.distance(p))
+    }
+
+    fn level_at(&self, distance: f32) -> u32 {
+        let d = distance / self.reach;
         if d <= 1.0 {
             0
         } else {
@@ -269,7 +279,8 @@ pub struct Rows {
 }
 
 impl Rows {
-    fn from_rows(rows: Vec<Vec<(u32, f32)>>) -> Self {
+    /// Rows from their `(column, weight)` lists.
+    pub fn from_rows(rows: Vec<Vec<(u32, f32)>>) -> Self {
         let mut out = Rows {
             start: Vec::with_capacity(rows.len() + 1),
             ..Default::default()
@@ -285,7 +296,23 @@ impl Rows {
         out
     }
 
-    fn row(&self, i: usize) -> impl Iterator<Item = (usize, f32)> + '_ {
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.start.len().saturating_sub(1)
+    }
+
+    /// Whether the row starts are a valid partition of the entries (a file's rows are checked
+    /// before use).
+    pub fn is_consistent(&self) -> bool {
+        !self.start.is_empty()
+            && self.start[0] == 0
+            && self.start.windows(2).all(|w| w[0] <= w[1])
+            && *self.start.last().expect("not empty") as usize == self.col.len()
+            && self.col.len() == self.weight.len()
+    }
+
+    /// Row `i`'s `(column, weight)` entries.
+    pub fn row(&self, i: usize) -> impl Iterator<Item = (usize, f32)> + '_ {
         let (a, b) = (self.start[i] as usize, self.start[i + 1] as usize);
         self.col[a..b]
             .iter()
@@ -362,6 +389,39 @@ impl Patches {
             hi,
             reach: (0.5 * extent).max(20.0 * params.spacing as f32).max(10.0),
         };
+        Self::build_focus(scene, tracer, focus, params, trace)
+    }
+
+    /// Patches around an eye: `spacing` apart within `reach` metres of it, twice as far apart
+    /// each time the distance doubles beyond (a view's patches, finest where it looks closest).
+    pub fn around(
+        scene: &Scene,
+        tracer: &Tracer,
+        eye: Vec3,
+        reach: f32,
+        params: BounceParams,
+    ) -> Result<Self> {
+        params.check()?;
+        if !(reach.is_finite() && reach > 0.0) {
+            return Err(Error::Input(format!(
+                "bounce patch reach {reach} m is invalid: it must be positive"
+            )));
+        }
+        let focus = Focus {
+            lo: eye,
+            hi: eye,
+            reach,
+        };
+        Self::build_focus(scene, tracer, focus, params, false)
+    }
+
+    fn build_focus(
+        scene: &Scene,
+        tracer: &Tracer,
+        focus: Focus,
+        params: BounceParams,
+        trace: bool,
+    ) -> Result<Self> {
         let spacing = params.spacing as f32;
         let cell = |level: u32| spacing * (1u32 << level) as f32;
         // Samples: triangles split until their edges are within twice the local spacing, then
@@ -379,13 +439,14 @@ impl Patches {
                 let [a, b, c] = scene.triangles[t];
                 let mut stack = vec![(a, b, c, Vec2Bary::corners())];
                 while let Some((p0, p1, p2, bary)) = stack.pop() {
-                    let centroid = (p0 + p1 + p2) / 3.0;
-                    let s = cell(focus.level(centroid));
+                    // The level of the piece's point nearest the focus (a large piece that
+                    // reaches into the focus is split as finely as its nearest part needs).
+                    let s = cell(focus.level_of_box(p0.min(p1).min(p2), p0.max(p1).max(p2)));
                     let longest = (p1 - p0)
                         .length()
                         .max((p2 - p1).length())
                         .max((p0 - p2).length());
-                    if longest > 2.0 * s && stack.len() < 4096 && out.len() < 1 << 16 {
+                    if longest > 2.0 * s && stack.len() < 1 << 20 && out.len() < 1 << 24 {
                         let (m01, m12, m20) = ((p0 + p1) / 2.0, (p1 + p2) / 2.0, (p2 + p0) / 2.0);
                         let [b0, b1, b2] = bary.0;
                         let (q01, q12, q20) = ((b0 + b1) / 2.0, (b1 + b2) / 2.0, (b2 + b0) / 2.0);
@@ -540,6 +601,11 @@ impl Patches {
         self.adopt(seen)
     }
 
+    /// [`Patches::adopt`] of the hits an image's gather kept ([`Patches::gather_rows`]).
+    pub fn adopt_seen(&mut self, seen: Vec<Vec<Vec3>>) -> Vec<bool> {
+        self.adopt(seen)
+    }
+
     /// Gives every patch with points in `seen` up to four of them (evenly spread); returns
     /// which patches took some.
     fn adopt(&mut self, seen: Vec<Vec<Vec3>>) -> Vec<bool> {
@@ -682,6 +748,59 @@ impl Patches {
             .collect();
         let (t, s): (Vec<_>, Vec<_>) = rows.into_iter().unzip();
         (Rows::from_rows(t), Rows::from_rows(s))
+    }
+
+    /// Gather rows of many receivers (point on the surface, unit normal): per receiver the
+    /// fraction of `rays` stratified cosine rays hitting each patch, and per patch the hit
+    /// points of every `keep`-th ray (where the receivers see it, for [`Patches::adopt_seen`]).
+    pub fn gather_rows(
+        &self,
+        tracer: &Tracer,
+        receivers: &[(Vec3, Vec3)],
+        rays: usize,
+        keep: usize,
+    ) -> (Rows, Vec<Vec<Vec3>>) {
+        type Row = (Vec<(u32, f32)>, Vec<(u32, Vec3)>);
+        let per: Vec<Row> = receivers
+            .par_iter()
+            .enumerate()
+            .map(|(i, &(p, n))| {
+                let mut rng = rng(self.params.seed ^ 0x1a6e ^ (i as u64).wrapping_mul(0x9e37_79b9));
+                let mut hits: HashMap<u32, u32> = HashMap::new();
+                let mut kept = Vec::new();
+                let origin = p + n * self.offset;
+                for r in 0..rays {
+                    let (u, v) = stratified(r, rays, &mut rng);
+                    let dir = cosine_dir(n.as_dvec3(), u, v).as_vec3();
+                    let Some(hit) = tracer.closest(origin, dir) else {
+                        continue;
+                    };
+                    let x = origin + dir * hit.t;
+                    let tn = facing(self.normals[hit.triangle], dir);
+                    if let Some(id) = self.patch_at(x, tn) {
+                        *hits.entry(id).or_default() += 1;
+                        if r % keep.max(1) == 0 {
+                            kept.push((id, x));
+                        }
+                    }
+                }
+                let mut row: Vec<(u32, f32)> = hits
+                    .into_iter()
+                    .map(|(k, c)| (k, c as f32 / rays as f32))
+                    .collect();
+                row.sort_unstable_by_key(|x| x.0);
+                (row, kept)
+            })
+            .collect();
+        let mut seen: Vec<Vec<Vec3>> = vec![Vec::new(); self.patches.len()];
+        let mut rows = Vec::with_capacity(per.len());
+        for (row, kept) in per {
+            for (id, x) in kept {
+                seen[id as usize].push(x);
+            }
+            rows.push(row);
+        }
+        (Rows::from_rows(rows), seen)
     }
 
     /// Gather of receivers (point and unit normal): the fractions of `rays` cosine rays that hit
@@ -932,6 +1051,49 @@ impl Patches {
                 e
             })
             .collect()
+    }
+
+    /// Patches for relighting only, from their stored parts (a basis file's): the patch
+    /// lookup of the precompute ([`Patches::patch_at`]) finds nothing in them.
+    pub fn from_parts(
+        patches: Vec<Patch>,
+        transfer: Rows,
+        sky: Rows,
+        offset: f32,
+        params: BounceParams,
+    ) -> Self {
+        Self {
+            patches,
+            focus: Focus {
+                lo: Vec3::ZERO,
+                hi: Vec3::ZERO,
+                reach: 1.0,
+            },
+            spacing: params.spacing as f32,
+            keys: HashMap::new(),
+            transfer,
+            sky,
+            offset,
+            normals: Vec::new(),
+            params,
+        }
+    }
+
+    /// Ray offset off the surfaces (metres).
+    pub fn offset(&self) -> f32 {
+        self.offset
+    }
+
+    /// Whether the transfers and sky rows are consistent with the patches.
+    pub fn fits(&self) -> bool {
+        let n = self.patches.len();
+        self.transfer.is_consistent()
+            && self.sky.is_consistent()
+            && self.transfer.rows() == n
+            && self.sky.rows() == n
+            && self.transfer.col.iter().all(|&j| (j as usize) < n)
+            && self.sky.col.iter().all(|&b| (b as usize) < *SKY_BINS)
+            && self.patches.iter().all(|p| p.points.len() <= 4)
     }
 
     /// Bytes of the patches and transfers.
@@ -1237,9 +1399,31 @@ pub fn path_traced_indirect(
     paths: usize,
     seed: u64,
 ) -> (f64, f64) {
+    let (rgb, se) = path_traced_rgb(
+        scene, tracer, shadings, receiver, sky, sampling, sun, bounces, paths, seed,
+    );
+    (luminance(rgb.map(|v| v as f32)), se)
+}
+
+/// [`path_traced_indirect`] in linear sRGB (lux per channel), with the standard error of
+/// its luminance.
+#[allow(clippy::too_many_arguments)]
+pub fn path_traced_rgb(
+    scene: &Scene,
+    tracer: &Tracer,
+    shadings: &[Shading],
+    receiver: (Vec3, Vec3),
+    sky: &Sky,
+    sampling: &Sampling,
+    sun: Option<&SunLight>,
+    bounces: usize,
+    paths: usize,
+    seed: u64,
+) -> ([f64; 3], f64) {
     if bounces == 0 || paths == 0 {
-        return (0.0, 0.0);
+        return ([0.0; 3], 0.0);
     }
+    let mut total = [0.0f64; 3];
     let offset = scene.ray_offset();
     let (p0, n0) = (receiver.0, receiver.1.normalize());
     let mut rng = rng(seed ^ 0x7a7a);
@@ -1294,9 +1478,12 @@ pub fn path_traced_indirect(
         let y = 0.2126 * acc[0] + 0.7152 * acc[1] + 0.0722 * acc[2];
         sum += y;
         sum2 += y * y;
+        for (t, a) in total.iter_mut().zip(acc) {
+            *t += a;
+        }
     }
     let n = paths as f64;
     let mean = sum / n;
     let var = (sum2 / n - mean * mean).max(0.0);
-    (mean, (var / n).sqrt())
+    (total.map(|t| t / n), (var / n).sqrt())
 }

@@ -6,9 +6,13 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
+use crate::bounce::BounceParams;
+use crate::image::Image;
 use crate::io::skyb::BasisFile;
 use crate::material::Shading;
 use crate::pipeline::gbuffer::GBuffer;
+use crate::pipeline::indirect::{ImageBounceReport, ImageBounces, ImageParams};
+use crate::pipeline::light::Lighting;
 use crate::pipeline::precompute::{PrecomputeParams, precompute_cancellable};
 use crate::pipeline::relight::Relighter;
 use crate::scene::{Camera, Scene, Tracer};
@@ -22,6 +26,21 @@ pub enum Representation {
     Stored,
     /// The raw vectors (an error when the file holds only a codebook).
     Unquantized,
+}
+
+/// Seconds of the stages of [`View::relight`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RelightTimings {
+    /// Sky grids and weight entries, and how many entries.
+    pub weights: f64,
+    pub entries: usize,
+    /// Direct sun (shadow rays) and sky pixels.
+    pub direct: f64,
+    /// The bounces (patch sun rays, bounces, gather and links).
+    pub indirect: f64,
+    /// Per-pixel dot products.
+    pub pixels: f64,
+    pub total: f64,
 }
 
 /// What to precompute for one view ([`precompute_view`]).
@@ -42,6 +61,18 @@ pub struct ViewSpec<'a> {
     /// Vector-quantize the basis into this codebook (the raw vectors then dropped, and the
     /// G-buffer left out of the file: it is traced again on load).
     pub codebook: Option<Quantize>,
+    /// Prepare interreflection for up to this many bounces
+    /// ([`crate::pipeline::indirect::ImageBounces`]).
+    pub bounces: Option<BounceSpec>,
+}
+
+/// The bounce precompute of a view.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BounceSpec {
+    /// Most reflections prepared (1 .. [`crate::bounce::MAX_BOUNCES`]).
+    pub bounces: usize,
+    pub params: BounceParams,
+    pub image: ImageParams,
 }
 
 /// How a view's basis is quantized ([`crate::pipeline::precompute::BasisImage::quantize`]).
@@ -63,6 +94,8 @@ pub enum Progress {
     Basis { done: usize, total: usize },
     /// LBG iteration of at most `max`.
     Quantize { iteration: usize, max: usize },
+    /// The bounce precompute started (it reports no finer progress).
+    Bounces,
 }
 
 /// What a precompute measured.
@@ -74,6 +107,8 @@ pub struct PrecomputeReport {
     pub basis: f64,
     /// Quantization, when asked for.
     pub quantize: Option<QuantizeReport>,
+    /// The bounce precompute, when asked for.
+    pub bounces: Option<ImageBounceReport>,
     /// Surface pixels.
     pub surfaces: usize,
 }
@@ -123,6 +158,23 @@ pub fn precompute_view(
     )?;
     let basis_s = t1.elapsed().as_secs_f64();
     let surfaces = g.surfaces.len();
+    let bounced = match spec.bounces {
+        None => None,
+        Some(b) => {
+            if cancel.is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed)) {
+                return Err(Error::Cancelled);
+            }
+            progress(Progress::Bounces);
+            Some(ImageBounces::new(
+                spec.scene,
+                spec.tracer,
+                &g,
+                b.params,
+                b.image,
+                b.bounces,
+            )?)
+        }
+    };
     let mut file = BasisFile::new(
         spec.scene,
         spec.scene_path,
@@ -132,6 +184,8 @@ pub fn precompute_view(
         g,
         basis,
     );
+    let bounce_report = bounced.as_ref().map(|b| b.1);
+    file.bounces = bounced.map(|b| b.0);
     let quantize = match spec.codebook {
         None => None,
         Some(q) => {
@@ -166,6 +220,7 @@ pub fn precompute_view(
             basis: basis_s,
             quantize,
             surfaces,
+            bounces: bounce_report,
         },
     ))
 }
@@ -247,6 +302,87 @@ impl View {
             shadings,
             scale,
         )
+    }
+
+    /// Reflections the file prepared (0: none).
+    pub fn bounces_prepared(&self) -> usize {
+        self.file.bounces.as_ref().map_or(0, |b| b.bounces)
+    }
+
+    /// The bounce count to apply: `asked` (default: all prepared), checked against what the
+    /// file prepared.
+    pub fn bounces(&self, asked: Option<usize>) -> Result<usize> {
+        let have = self.bounces_prepared();
+        match asked {
+            None => Ok(have),
+            Some(k) if k <= have => Ok(k),
+            Some(k) => Err(Error::Input(format!(
+                "--bounces {k} is more than the basis file '{}' prepared ({have}): precompute it with --bounces {k}",
+                self.path.display()
+            ))),
+        }
+    }
+
+    /// The bounced light of every pixel (cd/m^2, linear sRGB) after `bounces` reflections,
+    /// `None` for none.
+    pub fn indirect(
+        &self,
+        lighting: &Lighting,
+        shadings: &[Shading],
+        bounces: usize,
+    ) -> Result<Option<Vec<[f32; 3]>>> {
+        if bounces == 0 {
+            return Ok(None);
+        }
+        let b = self.file.bounces.as_ref().ok_or_else(|| {
+            Error::Input(format!(
+                "the basis file '{}' prepared no bounces: precompute it with --bounces K",
+                self.path.display()
+            ))
+        })?;
+        b.radiance(
+            &self.file.gbuffer,
+            &self.tracer,
+            lighting,
+            shadings,
+            bounces,
+        )
+        .map(Some)
+    }
+
+    /// One relight with `bounces` reflections added, timed by stage.
+    pub fn relight(
+        &self,
+        relighter: &Relighter<'_>,
+        lighting: &Lighting,
+        shadings: &[Shading],
+        bounces: usize,
+    ) -> Result<(Image, RelightTimings)> {
+        let t0 = Instant::now();
+        let table = relighter.weight_table(lighting)?;
+        let weights = t0.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let mut light = relighter.direct(lighting)?;
+        let direct = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        if let Some(extra) = self.indirect(lighting, shadings, bounces)? {
+            crate::pipeline::indirect::add(&mut light, &extra);
+        }
+        let indirect = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let image = relighter.combine(&table, &light)?;
+        let pixels = t.elapsed().as_secs_f64();
+        Ok((
+            image,
+            RelightTimings {
+                weights,
+                entries: relighter.entries(),
+                direct,
+                indirect,
+                pixels,
+                total: t0.elapsed().as_secs_f64(),
+            },
+        ))
     }
 
     /// The shadings the scene's materials ask for.

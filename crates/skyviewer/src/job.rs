@@ -15,10 +15,14 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
 use anyhow::{Context, Result};
+use skycore::bounce::BounceParams;
 use skycore::io::skyb::BasisFile;
+use skycore::pipeline::indirect::ImageParams;
 use skycore::pipeline::precompute::{Accuracy, PrecomputeParams};
 use skycore::scene::{Camera, Fnv, Scene, Tracer};
-use skycore::view::{Progress as ViewProgress, Quantize, View, ViewSpec, precompute_view};
+use skycore::view::{
+    BounceSpec, Progress as ViewProgress, Quantize, View, ViewSpec, precompute_view,
+};
 use skycore::vq;
 
 /// Parameters of one precompute.
@@ -32,6 +36,9 @@ pub struct Stage {
     pub accuracy: Accuracy,
     /// Codebook size (gain-shape LBG, the CLI's default metric), or raw vectors.
     pub codebook: Option<usize>,
+    /// Bounces prepared (0: none; the bounce patches cost seconds whatever the image size,
+    /// so the coarse stage has none).
+    pub bounces: usize,
 }
 
 /// The coarse and the full stage of a `width x height` view with codebook `codebook`.
@@ -44,6 +51,7 @@ pub fn stages(width: usize, height: usize, codebook: Option<usize>) -> [Stage; 2
             bands: 16,
             accuracy: Accuracy::Draft,
             codebook: None,
+            bounces: 0,
         },
         Stage {
             width,
@@ -52,6 +60,7 @@ pub fn stages(width: usize, height: usize, codebook: Option<usize>) -> [Stage; 2
             bands: 32,
             accuracy: Accuracy::Balanced,
             codebook,
+            bounces: crate::settings::MAX_VIEW_BOUNCES,
         },
     ]
 }
@@ -68,12 +77,13 @@ pub fn cache_name(scene: &Scene, camera: &Camera, stage: &Stage) -> String {
         stage.bands,
         stage.codebook.unwrap_or(0),
         stage.accuracy as usize,
+        stage.bounces,
     ] {
         h.u64(x as u64);
     }
     // The settings behind the stage that are not in it.
     h.u64(vq::SCALE_POWER.to_bits() as u64);
-    h.u64(3); // layout version of this key (3: shared frame, skyb version 4)
+    h.u64(4); // layout version of this key (4: with bounces; 3: shared frame, skyb version 4)
     format!("{:016x}.skyb", h.finish())
 }
 
@@ -119,6 +129,11 @@ pub fn compute(
             gain_shape: true,
             keep_raw: false,
         }),
+        bounces: (stage.bounces > 0).then(|| BounceSpec {
+            bounces: stage.bounces,
+            params: BounceParams::default(),
+            image: ImageParams::default(),
+        }),
     };
     // Precompute to 90% of the bar, the codebook the rest.
     let share = if stage.codebook.is_some() { 0.9 } else { 1.0 };
@@ -131,6 +146,7 @@ pub fn compute(
             ViewProgress::Quantize { iteration, max } => {
                 progress(share + (1.0 - share) * (iteration as f32 / max.max(1) as f32).min(1.0))
             }
+            ViewProgress::Bounces => {}
         },
         cancel,
     )?;

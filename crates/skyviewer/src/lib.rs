@@ -39,8 +39,11 @@ pub fn export_view(view: &View, settings: &Settings, path: &Path) -> Result<Stri
     if format_of(path)? == Format::Exr {
         s.view = settings::Presentation::Picture(settings::Exposure::Auto);
     }
-    let relighter = view.relighter(&s.shadings(&view.scene))?;
-    let (img, _) = relighter.relight(&s.lighting()?)?;
+    // The bounces the view can give (a coarse stage prepares none).
+    s.bounces = s.bounces.min(view.bounces_prepared());
+    let shadings = s.shadings(&view.scene);
+    let relighter = view.relighter(&shadings)?;
+    let (img, _) = view.relight(&relighter, &s.lighting()?, &shadings, s.bounces)?;
     export(path, &img, &s)?;
     let mut cmd = vec![
         "skycli".to_string(),

@@ -61,6 +61,12 @@ pub struct WeatherHour {
     pub input: PerezInput,
 }
 
+/// Bounces a view applies by default (Radiance's common annual-daylight `-ab 2` is 1 here;
+/// two reflections are what most interiors need, docs/bounce.md).
+pub const DEFAULT_BOUNCES: usize = 2;
+/// Most bounces the viewer prepares and offers.
+pub const MAX_VIEW_BOUNCES: usize = 4;
+
 /// Everything that decides one frame besides the stored basis.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
@@ -87,6 +93,8 @@ pub struct Settings {
     pub atmosphere: Atmosphere,
     /// Wavelength sampling.
     pub sampling: SamplingMode,
+    /// Diffuse reflections added (at most what the view's basis prepared; 0: direct only).
+    pub bounces: usize,
 }
 
 impl Settings {
@@ -111,6 +119,7 @@ impl Settings {
             materials: vec![None; materials],
             atmosphere: Atmosphere::default(),
             sampling: SamplingMode::default(),
+            bounces: DEFAULT_BOUNCES,
         }
     }
 
@@ -174,6 +183,8 @@ impl Settings {
         };
         a.push("--degree".into());
         a.push(self.degree.to_string());
+        a.push("--bounces".into());
+        a.push(self.bounces.to_string());
         if !self.direct_sun {
             a.push("--no-sun".into());
         }

@@ -44,6 +44,10 @@ pub struct Frame {
     pub setup_s: f64,
     pub weights_s: f64,
     pub direct_s: f64,
+    /// The bounces (0 when none are applied).
+    pub indirect_s: f64,
+    /// Bounces applied (the settings' count, at most what the view prepared).
+    pub bounces: usize,
     pub combine_s: f64,
 }
 
@@ -95,6 +99,11 @@ impl Worker {
     }
 }
 
+/// The shadings of the current relighter.
+fn shadings_of(current: &Option<(Vec<Shading>, Relighter<'_>)>) -> Vec<Shading> {
+    current.as_ref().map(|c| c.0.clone()).unwrap_or_default()
+}
+
 fn run<'v>(
     view: &'v View,
     current: &mut Option<(Vec<Shading>, Relighter<'v>)>,
@@ -117,8 +126,17 @@ fn run<'v>(
         .map_err(|e| e.to_string())?;
     let weights_s = t1.elapsed().as_secs_f64();
     let t2 = Instant::now();
-    let direct = relighter.direct(&lighting).map_err(|e| e.to_string())?;
+    let mut direct = relighter.direct(&lighting).map_err(|e| e.to_string())?;
     let direct_s = t2.elapsed().as_secs_f64();
+    let t_ind = Instant::now();
+    let bounces = req.settings.bounces.min(view.bounces_prepared());
+    if let Some(extra) = view
+        .indirect(&lighting, &shadings_of(current), bounces)
+        .map_err(|e| e.to_string())?
+    {
+        skycore::pipeline::indirect::add(&mut direct, &extra);
+    }
+    let indirect_s = t_ind.elapsed().as_secs_f64();
     let t3 = Instant::now();
     let image = if req.cpu_image {
         Some(
@@ -141,6 +159,8 @@ fn run<'v>(
         setup_s,
         weights_s,
         direct_s,
+        indirect_s,
+        bounces,
         combine_s: t3.elapsed().as_secs_f64(),
     })
 }

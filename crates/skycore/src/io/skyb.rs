@@ -15,7 +15,8 @@
 //!               1 interpolated strips, 2 adaptive), adaptive tolerance (sr/rad) f64,
 //!               narrowest adaptive band (rad) f64, camera [eye, forward, up, yfov] 10 x f64,
 //!               surface count S u32, flags u32 (1: G-buffer stored, 2: raw basis stored,
-//!               4: codebook stored, 8: gain-shape gains stored), G-buffer hash u64,
+//!               4: codebook stored, 8: gain-shape gains stored, 16: bounces stored),
+//!               G-buffer hash u64,
 //!               codebook size K u32,
 //!               scene path (u32 length + UTF-8)
 //! 16+H    4     CRC-32 of bytes 0 .. 16+H
@@ -25,7 +26,8 @@
 //!               raw basis: S x N (N + 1) f32;
 //!               codebook: K x N (N + 1) f16 (IEEE half: 11 significant bits, ample for basis
 //!               values of a few units), then S indices (u16 when K <= 65,536, else u32),
-//!               then, with flag 8, S gains f16
+//!               then, with flag 8, S gains f16;
+//!               bounces (flag 16): u64 length L, then L bytes ([`bounce_bytes`]'s layout)
 //! end-4   4     CRC-32 of the payload
 //!
 //! A file without its G-buffer (small quantized files: the G-buffer is 40 bytes a pixel, the
@@ -43,7 +45,9 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 
+use crate::bounce::{BounceParams, MAX_BOUNCES, Patch, Patches, Rows};
 use crate::pipeline::gbuffer::{GBuffer, SKY, Surface, check_size};
+use crate::pipeline::indirect::{ImageBounces, ImageParams};
 use crate::pipeline::precompute::{
     BandSampling, BasisImage, LineMethod, Storage, VisibilityParams,
 };
@@ -77,6 +81,8 @@ pub struct BasisFile {
     /// [`gbuffer_hash`] of the G-buffer the basis was computed for.
     pub gbuffer_hash: u64,
     pub basis: BasisImage,
+    /// The interreflection precompute of the view, when one was made (`--bounces`).
+    pub bounces: Option<ImageBounces>,
 }
 
 /// FNV-1a hash of a G-buffer's index and surfaces.
@@ -136,6 +142,7 @@ impl BasisFile {
             gbuffer,
             store_gbuffer: true,
             basis,
+            bounces: None,
         }
     }
 
@@ -148,7 +155,8 @@ impl BasisFile {
         let flags = self.store_gbuffer as u32
             | (raw as u32) << 1
             | (b.codebook().is_some() as u32) << 2
-            | (gains as u32) << 3;
+            | (gains as u32) << 3
+            | (self.bounces.is_some() as u32) << 4;
         let surfaces = b.surfaces();
         let mut head = Vec::new();
         head.extend_from_slice(&self.scene_hash.to_le_bytes());
@@ -222,6 +230,11 @@ impl BasisFile {
             for &g in cb.gains.iter().flatten() {
                 out.extend_from_slice(&half::f16::from_f32(g).to_le_bytes());
             }
+        }
+        if let Some(bounces) = &self.bounces {
+            let section = bounce_bytes(bounces);
+            out.extend_from_slice(&(section.len() as u64).to_le_bytes());
+            out.extend_from_slice(&section);
         }
         let crc = crc32fast::hash(&out[start..]);
         put_u32(&mut out, crc);
@@ -336,7 +349,8 @@ impl BasisFile {
         }
         let (has_g, has_raw, has_cb) = (flags & 1 != 0, flags & 2 != 0, flags & 4 != 0);
         let has_gains = flags & 8 != 0;
-        if flags > 15 || (has_gains && !has_cb) {
+        let has_bounces = flags & 16 != 0;
+        if flags > 31 || (has_gains && !has_cb) {
             return Err(format!("unknown flags {flags}"));
         }
         if !has_raw && !has_cb {
@@ -358,6 +372,17 @@ impl BasisFile {
             if has_gains {
                 payload += count as u64 * 2;
             }
+        }
+        if has_bounces {
+            // The section's length sits after the fixed parts.
+            let at = (20 + head_len) as u64 + payload;
+            let len = bytes.get(at as usize..at as usize + 8).ok_or_else(|| {
+                format!(
+                    "truncated: {} bytes, the bounces start at {at}",
+                    bytes.len()
+                )
+            })?;
+            payload += 8 + u64::from_le_bytes(len.try_into().unwrap());
         }
         let expected = (20 + head_len) as u64 + payload + 4;
         if (bytes.len() as u64) < expected {
@@ -483,6 +508,13 @@ impl BasisFile {
         };
         let basis = BasisImage::new(degree, bands, visibility, count, storage)
             .map_err(|e| e.to_string())?;
+        let bounces = if has_bounces {
+            let len = r.u64()? as usize;
+            let section = r.take(len)?;
+            Some(read_bounces(section, count, offset).map_err(|e| format!("bounces: {e}"))?)
+        } else {
+            None
+        };
         Ok(Self {
             scene_path,
             scene_hash,
@@ -499,8 +531,184 @@ impl BasisFile {
             store_gbuffer: has_g,
             gbuffer_hash,
             basis,
+            bounces,
         })
     }
+}
+
+/// The bounce section (all little-endian):
+///
+/// ```text
+/// bounces K u32, gather stride u32, gather rays u32, patch spacing f64, patch rays u32,
+/// patch gather rays u32, seed u64,
+/// patch count P u32, then per patch: point count (<= 4) u32, points 3 f32 each,
+///   normal 3 f32, material count u32, per material: index u32, area f32, base colour 3 f32;
+/// four sparse row sets: patch -> patch transfers, patch -> sky bin, gather point -> patch,
+///   surface -> gather point; each: rows u32, entries u32, row starts (rows + 1) u32,
+///   columns u32 x entries, weights f32 x entries;
+/// gather points: count u32, then their surface indices u32.
+/// ```
+pub fn bounce_bytes(b: &ImageBounces) -> Vec<u8> {
+    let mut out = Vec::new();
+    let p = &b.patches.params;
+    for x in [b.bounces, b.image.stride, b.image.rays] {
+        put_u32(&mut out, x as u32);
+    }
+    out.extend_from_slice(&p.spacing.to_le_bytes());
+    put_u32(&mut out, p.rays as u32);
+    put_u32(&mut out, p.gather_rays as u32);
+    out.extend_from_slice(&p.seed.to_le_bytes());
+    put_u32(&mut out, b.patches.patches.len() as u32);
+    for patch in &b.patches.patches {
+        put_u32(&mut out, patch.points.len() as u32);
+        for x in patch.points.iter().flat_map(|v| v.to_array()) {
+            put_f32(&mut out, x);
+        }
+        for x in patch.normal.to_array() {
+            put_f32(&mut out, x);
+        }
+        put_u32(&mut out, patch.materials.len() as u32);
+        for &(m, area, base) in &patch.materials {
+            put_u32(&mut out, m);
+            put_f32(&mut out, area);
+            for x in base {
+                put_f32(&mut out, x);
+            }
+        }
+    }
+    for rows in [&b.patches.transfer, &b.patches.sky, &b.gather, &b.links] {
+        put_u32(&mut out, rows.rows() as u32);
+        put_u32(&mut out, rows.col.len() as u32);
+        for &x in rows.start.iter().chain(&rows.col) {
+            put_u32(&mut out, x);
+        }
+        for &w in &rows.weight {
+            put_f32(&mut out, w);
+        }
+    }
+    put_u32(&mut out, b.points.len() as u32);
+    for &s in &b.points {
+        put_u32(&mut out, s);
+    }
+    out
+}
+
+/// Parses [`bounce_bytes`] for a view of `surfaces` surfaces (every count checked against
+/// the bytes left before anything is allocated for it).
+fn read_bounces(
+    bytes: &[u8],
+    surfaces: usize,
+    offset: f32,
+) -> std::result::Result<ImageBounces, String> {
+    let mut r = Reader { b: bytes, at: 0 };
+    let bounces = r.u32()? as usize;
+    let stride = r.u32()? as usize;
+    let rays = r.u32()? as usize;
+    let spacing = r.f64()?;
+    let patch_rays = r.u32()? as usize;
+    let gather_rays = r.u32()? as usize;
+    let seed = r.u64()?;
+    let image = ImageParams { stride, rays };
+    let params = BounceParams {
+        spacing,
+        rays: patch_rays,
+        gather_rays,
+        seed,
+        ..BounceParams::default()
+    };
+    image.check().map_err(|e| e.to_string())?;
+    params.check().map_err(|e| e.to_string())?;
+    if !(1..=MAX_BOUNCES).contains(&bounces) {
+        return Err(format!(
+            "{bounces} bounces prepared, not 1 .. {MAX_BOUNCES}"
+        ));
+    }
+    let left = |r: &Reader, n: usize, each: usize| -> std::result::Result<(), String> {
+        if n.saturating_mul(each) > r.b.len() - r.at {
+            return Err(format!("a count of {n} at byte {} runs past the end", r.at));
+        }
+        Ok(())
+    };
+    let count = r.u32()? as usize;
+    left(&r, count, 20)?;
+    let mut patches = Vec::with_capacity(count);
+    for _ in 0..count {
+        let k = r.u32()? as usize;
+        if k > 4 {
+            return Err(format!("a patch with {k} points (at most 4)"));
+        }
+        let points = (0..k)
+            .map(|_| Ok(Vec3::new(r.f32()?, r.f32()?, r.f32()?)))
+            .collect::<std::result::Result<Vec<_>, String>>()?;
+        let normal = Vec3::new(r.f32()?, r.f32()?, r.f32()?);
+        let m = r.u32()? as usize;
+        left(&r, m, 20)?;
+        let materials = (0..m)
+            .map(|_| Ok((r.u32()?, r.f32()?, [r.f32()?, r.f32()?, r.f32()?])))
+            .collect::<std::result::Result<Vec<_>, String>>()?;
+        let finite = points.iter().chain([&normal]).all(|v| v.is_finite())
+            && materials
+                .iter()
+                .all(|m| m.1.is_finite() && m.2.iter().all(|x| x.is_finite()));
+        if !finite {
+            return Err("a patch holds a non-finite value".into());
+        }
+        patches.push(Patch {
+            points,
+            normal,
+            materials,
+        });
+    }
+    let mut rows = || -> std::result::Result<Rows, String> {
+        let n = r.u32()? as usize;
+        let e = r.u32()? as usize;
+        left(&r, n.saturating_add(1).saturating_add(e), 4)?;
+        left(&r, e, 8)?;
+        let mut u32s = |k: usize| -> std::result::Result<Vec<u32>, String> {
+            (0..k).map(|_| r.u32()).collect()
+        };
+        let start = u32s(n + 1)?;
+        let col = u32s(e)?;
+        let weight = (0..e)
+            .map(|_| r.f32())
+            .collect::<std::result::Result<Vec<_>, String>>()?;
+        let rows = Rows { start, col, weight };
+        if !rows.is_consistent() || rows.weight.iter().any(|w| !w.is_finite()) {
+            return Err("a sparse row set is inconsistent".into());
+        }
+        Ok(rows)
+    };
+    let transfer = rows()?;
+    let sky = rows()?;
+    let gather = rows()?;
+    let links = rows()?;
+    let n = r.u32()? as usize;
+    left(&r, n, 4)?;
+    let points = (0..n)
+        .map(|_| r.u32())
+        .collect::<std::result::Result<Vec<_>, String>>()?;
+    if r.at != bytes.len() {
+        return Err(format!(
+            "{} unexpected bytes after the section",
+            bytes.len() - r.at
+        ));
+    }
+    let out = ImageBounces {
+        patches: Patches::from_parts(patches, transfer, sky, offset, params),
+        points,
+        gather,
+        links,
+        bounces,
+        image,
+    };
+    if out.links.rows() != surfaces {
+        return Err(format!(
+            "{} linked surfaces for {surfaces}",
+            out.links.rows()
+        ));
+    }
+    out.check_sizes().map_err(|e| e.to_string())?;
+    Ok(out)
 }
 
 struct Reader<'a> {

@@ -6,7 +6,8 @@
 //! 3. [`relight`]: weights for the current sky through a lazily filled table, three dot
 //!    products per pixel and term (its normal's components), plus direct sun with a shadow ray;
 //! 4. [`brute`]: the brute-force image every approximation is measured against;
-//! 5. [`sensors`]: illuminance at given points by either route.
+//! 5. [`sensors`]: illuminance at given points by either route;
+//! 6. [`indirect`]: the bounced light of a view's pixels ([`crate::bounce`]'s patches).
 //!
 //! [`light`] turns user settings into the lighting. Below this module: [`crate::material`]
 //! (materials as weight-table terms), [`crate::weights`], [`crate::basis`], [`crate::image`];
@@ -15,6 +16,7 @@
 
 pub mod brute;
 pub mod gbuffer;
+pub mod indirect;
 pub mod light;
 pub mod precompute;
 pub mod relight;

@@ -92,6 +92,9 @@ pub struct FrameStats {
     pub setup_ms: f64,
     pub weights_ms: f64,
     pub direct_ms: f64,
+    /// The bounces, and how many were applied.
+    pub indirect_ms: f64,
+    pub bounces: usize,
     /// GPU relight + display passes, upload to finish.
     pub gpu_ms: f64,
     /// CPU combine (CPU path).
@@ -475,6 +478,8 @@ impl App {
         self.stats.setup_ms = f.setup_s * 1e3;
         self.stats.weights_ms = f.weights_s * 1e3;
         self.stats.direct_ms = f.direct_s * 1e3;
+        self.stats.indirect_ms = f.indirect_s * 1e3;
+        self.stats.bounces = f.bounces;
         self.stats.entries = f.entries;
         self.stats.normals = f.normals;
         let Some(view) = self.view.clone() else {

@@ -178,6 +178,18 @@ impl App {
             egui::Slider::new(&mut self.settings.degree, 1..=max_n.max(1))
                 .text(format!("Degree n (stored N = {max_n})")),
         );
+        let prepared = self.view.as_ref().map_or(0, |v| v.bounces_prepared());
+        ui.add(
+            egui::Slider::new(
+                &mut self.settings.bounces,
+                0..=crate::settings::MAX_VIEW_BOUNCES,
+            )
+            .text(if prepared == 0 {
+                "Bounces (this stage prepared none)".to_string()
+            } else {
+                format!("Bounces (prepared {prepared})")
+            }),
+        );
         ui.separator();
         ui.heading("Display");
         let mut false_colour = matches!(self.settings.view, Shown::FalseColor(_));
@@ -412,12 +424,14 @@ impl App {
             let s = &self.stats;
             ui.separator();
             ui.label(format!(
-                "frame {:.1} ms · weights {:.1} ms ({} entries, {} normals) · sun {:.1} ms · {} {:.1} ms",
+                "frame {:.1} ms · weights {:.1} ms ({} entries, {} normals) · direct sun {:.1} ms · indirect {:.1} ms ({} bounces) · {} {:.1} ms",
                 s.frame_ms,
                 s.weights_ms,
                 s.entries,
                 s.normals,
                 s.direct_ms,
+                s.indirect_ms,
+                s.bounces,
                 if self.gpu.is_some() { "GPU" } else { "CPU combine" },
                 if self.gpu.is_some() { s.gpu_ms } else { s.combine_ms },
             ));

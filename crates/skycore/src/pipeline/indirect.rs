@@ -1,0 +1,500 @@
+//! Interreflection in images: the bounced light of sky and sun at every surface pixel of a
+//! view, relit per slider move with live materials ([`crate::bounce`] holds the patches and
+//! transfers it shares with the sensors; measurements in `docs/bounce.md`).
+//!
+//! ## Design ("sparse final gather", patches measured where the view sees them)
+//!
+//! * **Gather points** (precompute): the surface pixels on a grid every [`ImageParams::stride`]
+//!   pixels, plus every pixel whose grid corners all lie on other surfaces (a crease, an
+//!   edge, a gap: the corners' plane or normal disagrees with its own). Each casts
+//!   [`ImageParams::rays`] stratified cosine rays; the fractions of them hitting each patch
+//!   are its row of the gather ([`ImageBounces::gather`]).
+//! * **Links** (precompute): every surface pixel interpolates its grid corners bilinearly,
+//!   keeping only the corners on its own surface ([`compatible`]), or is a gather point itself.
+//! * **Patches** ([`crate::bounce::Patches::around`] the eye: finest within the median
+//!   distance of the gather points, twice as coarse each time the distance doubles beyond),
+//!   with their points moved
+//!   to where the gather rays hit them and one level further ([`Patches::adopt_points`]'s
+//!   reason: a view sees a patch's exposed part, brighter than its average), then their
+//!   transfers traced.
+//! * **Per move**: each patch's direct irradiance from the sky bins and the sun (a shadow ray
+//!   from each of its points), `K - 1` bounces among the patches, and per gather point
+//!   `E = Σ_j g_j rho_j Σ_{k<K} E_k(j)`; a pixel adds `rho_pixel / pi` times its links'
+//!   interpolation of `E` to the direct light ([`ImageBounces::radiance`]). `K` counts
+//!   reflections before the light reaches the pixel (Radiance's `-ab K+1`); `K = 0` adds
+//!   nothing.
+//!
+//! What this approximates beyond [`crate::bounce`]'s list: the first bounce too goes through
+//! the patches (a sensor's first bounce is exact per gather hit; per pixel that would cost a
+//! shadow ray per hit and move), and the indirect light is interpolated between gather points
+//! on the same surface.
+
+use std::f64::consts::PI;
+use std::time::Instant;
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::bounce::{
+    BounceParams, MAX_BOUNCES, Patches, Rows, bin_luminance, diffuse_albedo, path_traced_rgb,
+};
+use crate::material::Shading;
+use crate::pipeline::gbuffer::{GBuffer, SKY, Surface};
+use crate::pipeline::light::Lighting;
+use crate::scene::{Scene, Tracer};
+use crate::{Error, Result};
+
+/// Sampling of the gather points of an image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ImageParams {
+    /// Pixels between grid gather points (1: every surface pixel gathers).
+    pub stride: usize,
+    /// Cosine rays per gather point.
+    pub rays: usize,
+}
+
+impl Default for ImageParams {
+    fn default() -> Self {
+        Self {
+            stride: 4,
+            rays: 512,
+        }
+    }
+}
+
+impl ImageParams {
+    pub fn check(&self) -> Result<()> {
+        if !(1..=64).contains(&self.stride) {
+            return Err(Error::Input(format!(
+                "bounce gather stride {} is invalid: 1 .. 64 pixels",
+                self.stride
+            )));
+        }
+        if !(16..=1 << 16).contains(&self.rays) {
+            return Err(Error::Input(format!(
+                "bounce gather rays {} per point are invalid: 16 .. 65536",
+                self.rays
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Counts and seconds of an image's bounce precompute.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ImageBounceReport {
+    /// Patch spacing used within the reach (metres; the asked one, doubled until the patches
+    /// fit [`BounceParams::max_patches`]).
+    pub spacing: f64,
+    /// Distance from the eye within which patches are finest (the median gather distance).
+    pub reach: f64,
+    /// Gather points on the grid, and pixels that gather for themselves.
+    pub grid_points: usize,
+    pub own_points: usize,
+    pub patches: usize,
+    /// Seconds: sampling the patches, the gather, adopting points and tracing the transfers.
+    pub sample_s: f64,
+    pub gather_s: f64,
+    pub transfer_s: f64,
+}
+
+/// What a view needs to add bounced light to its pixels (module docs).
+#[derive(Clone, Debug)]
+pub struct ImageBounces {
+    pub patches: Patches,
+    /// Gather point per row of `gather`: surface index in the G-buffer.
+    pub points: Vec<u32>,
+    /// Per gather point: the fraction of its rays that hit each patch.
+    pub gather: Rows,
+    /// Per G-buffer surface: gather points (indices into `points`) and their weights (sum 1).
+    pub links: Rows,
+    /// Most bounces prepared (a relight may apply fewer).
+    pub bounces: usize,
+    pub image: ImageParams,
+}
+
+/// Whether a gather point at surface `b` may stand in for surface `a`: normals within 25°
+/// and `a` within 2% of its distance to the eye of `b`'s tangent plane (a crease, an edge or a
+/// gap between them fails one of the two).
+pub fn compatible(a: &Surface, b: &Surface, eye: Vec3) -> bool {
+    let depth = (a.pos - eye).length();
+    a.normal.dot(b.normal) > 0.906 && b.normal.dot(a.pos - b.pos).abs() <= 0.02 * depth
+}
+
+/// Gather points and links of a G-buffer (module docs): the points (surface indices), how
+/// many are on the grid, and the links per surface.
+fn links(g: &GBuffer, stride: usize) -> (Vec<u32>, usize, Rows) {
+    let eye = g.camera.eye.as_vec3();
+    let (w, h) = (g.width, g.height);
+    // Grid coordinates of a node along an axis of `len` pixels: multiples of the stride and
+    // the last pixel.
+    let nodes = |len: usize| -> Vec<usize> {
+        let mut v: Vec<usize> = (0..len).step_by(stride).collect();
+        if *v.last().expect("a side is at least 1") != len - 1 {
+            v.push(len - 1);
+        }
+        v
+    };
+    let (nx, ny) = (nodes(w), nodes(h));
+    let mut points: Vec<u32> = Vec::new();
+    // Gather point of each grid node (u32::MAX: the node shows the sky).
+    let mut node_point = vec![u32::MAX; nx.len() * ny.len()];
+    for (j, &y) in ny.iter().enumerate() {
+        for (i, &x) in nx.iter().enumerate() {
+            let s = g.index[y * w + x];
+            if s != SKY {
+                node_point[j * nx.len() + i] = points.len() as u32;
+                points.push(s);
+            }
+        }
+    }
+    let grid_points = points.len();
+    let mut rows: Vec<Vec<(u32, f32)>> = vec![Vec::new(); g.surfaces.len()];
+    let mut own: Vec<u32> = Vec::new();
+    for y in 0..h {
+        let j0 = (y / stride).min(ny.len() - 1);
+        let j1 = (j0 + 1).min(ny.len() - 1);
+        for x in 0..w {
+            let s = g.index[y * w + x];
+            if s == SKY {
+                continue;
+            }
+            let i0 = (x / stride).min(nx.len() - 1);
+            let i1 = (i0 + 1).min(nx.len() - 1);
+            let fx = if i1 == i0 {
+                0.0
+            } else {
+                (x - nx[i0]) as f32 / (nx[i1] - nx[i0]) as f32
+            };
+            let fy = if j1 == j0 {
+                0.0
+            } else {
+                (y - ny[j0]) as f32 / (ny[j1] - ny[j0]) as f32
+            };
+            let a = &g.surfaces[s as usize];
+            let mut row: Vec<(u32, f32)> = Vec::with_capacity(4);
+            for (i, j, wt) in [
+                (i0, j0, (1.0 - fx) * (1.0 - fy)),
+                (i1, j0, fx * (1.0 - fy)),
+                (i0, j1, (1.0 - fx) * fy),
+                (i1, j1, fx * fy),
+            ] {
+                let p = node_point[j * nx.len() + i];
+                if p == u32::MAX || !compatible(a, &g.surfaces[points[p as usize] as usize], eye) {
+                    continue;
+                }
+                // A corner at zero bilinear weight still counts when it is the only one.
+                let wt = wt.max(1e-4);
+                match row.iter_mut().find(|r| r.0 == p) {
+                    Some(r) => r.1 += wt,
+                    None => row.push((p, wt)),
+                }
+            }
+            let total: f32 = row.iter().map(|r| r.1).sum();
+            if total > 0.0 {
+                for r in &mut row {
+                    r.1 /= total;
+                }
+            } else {
+                own.push(s);
+            }
+            rows[s as usize] = row;
+        }
+    }
+    for s in own {
+        rows[s as usize] = vec![(points.len() as u32, 1.0)];
+        points.push(s);
+    }
+    (points, grid_points, Rows::from_rows(rows))
+}
+
+impl ImageBounces {
+    /// The bounce precompute of a view for up to `bounces` reflections (module docs).
+    pub fn new(
+        scene: &Scene,
+        tracer: &Tracer,
+        g: &GBuffer,
+        params: BounceParams,
+        image: ImageParams,
+        bounces: usize,
+    ) -> Result<(Self, ImageBounceReport)> {
+        image.check()?;
+        if !(1..=MAX_BOUNCES).contains(&bounces) {
+            return Err(Error::Input(format!(
+                "bounces {bounces} is invalid for a bounce precompute: 1 .. {MAX_BOUNCES}"
+            )));
+        }
+        if g.surfaces.is_empty() {
+            return Err(Error::Input(
+                "the view shows no surface: nothing to bounce light onto".into(),
+            ));
+        }
+        let t = Instant::now();
+        let (points, grid_points, links) = links(g, image.stride);
+        // Patches finest within the median distance the view sees, coarser beyond; the
+        // spacing doubled until they fit the budget (a wide view of a large scene).
+        let eye = g.camera.eye.as_vec3();
+        let mut distances: Vec<f32> = points
+            .iter()
+            .map(|&s| (g.surfaces[s as usize].pos - eye).length())
+            .collect();
+        distances.sort_by(f32::total_cmp);
+        let reach = distances[distances.len() / 2].max(20.0 * params.spacing as f32);
+        let mut params = params;
+        let mut patches = loop {
+            match Patches::around(scene, tracer, eye, reach, params) {
+                Ok(p) => break p,
+                Err(e) if params.spacing < 1e3 && e.to_string().contains("larger spacing") => {
+                    params.spacing *= 2.0;
+                }
+                Err(e) => return Err(e),
+            }
+        };
+        let sample_s = t.elapsed().as_secs_f64();
+
+        let t = Instant::now();
+        let origins: Vec<(Vec3, Vec3)> = points
+            .iter()
+            .map(|&s| {
+                let f = &g.surfaces[s as usize];
+                (f.pos, f.normal)
+            })
+            .collect();
+        let (gather, seen) = patches.gather_rows(tracer, &origins, image.rays, 4);
+        let gather_s = t.elapsed().as_secs_f64();
+
+        let t = Instant::now();
+        let taken = patches.adopt_seen(seen);
+        patches.adopt_second(tracer, &taken, 64);
+        patches.trace_transfers(tracer);
+        let transfer_s = t.elapsed().as_secs_f64();
+        let report = ImageBounceReport {
+            spacing: patches.params.spacing,
+            reach: reach as f64,
+            grid_points,
+            own_points: points.len() - grid_points,
+            patches: patches.patches.len(),
+            sample_s,
+            gather_s,
+            transfer_s,
+        };
+        Ok((
+            Self {
+                patches,
+                points,
+                gather,
+                links,
+                bounces,
+                image,
+            },
+            report,
+        ))
+    }
+
+    /// Checks that the parts fit each other (sizes and indices in range; a file's bounces are
+    /// checked so before use).
+    pub fn check_sizes(&self) -> Result<()> {
+        let n = self.patches.patches.len();
+        let surfaces = self.links.rows();
+        let fits = self.gather.rows() == self.points.len()
+            && self.gather.is_consistent()
+            && self.links.is_consistent()
+            && self.points.iter().all(|&s| (s as usize) < surfaces)
+            && self
+                .links
+                .col
+                .iter()
+                .all(|&p| (p as usize) < self.points.len())
+            && self.gather.col.iter().all(|&j| (j as usize) < n)
+            && self.patches.fits();
+        if !fits {
+            return Err(Error::Input(format!(
+                "the bounce data ({surfaces} linked surfaces, {} gather points, {n} patches) is inconsistent",
+                self.points.len(),
+            )));
+        }
+        Ok(())
+    }
+
+    /// Indirect irradiance (lux, linear sRGB) of every G-buffer surface after `bounces`
+    /// reflections (at most [`ImageBounces::bounces`]) under `lighting`, with `shadings[i]`
+    /// the shading of scene material `i`.
+    pub fn irradiance(
+        &self,
+        tracer: &Tracer,
+        lighting: &Lighting,
+        shadings: &[Shading],
+        bounces: usize,
+    ) -> Result<Vec<[f32; 3]>> {
+        if bounces > self.bounces {
+            return Err(Error::Input(format!(
+                "--bounces {bounces} is more than the {} the precompute prepared",
+                self.bounces
+            )));
+        }
+        let surfaces = self.links.rows();
+        if bounces == 0 {
+            return Ok(vec![[0.0; 3]; surfaces]);
+        }
+        let albedo = self.patches.albedo(shadings);
+        let bins = bin_luminance(&lighting.sky, &lighting.sampling);
+        let sun = lighting.sun.as_ref().filter(|s| s.sun.altitude > 0.0);
+        let direct = self.patches.direct(tracer, &bins, sun);
+        let (total, _) = self.patches.irradiance(&direct, &albedo, bounces);
+        let exitance: Vec<[f32; 3]> = total
+            .iter()
+            .zip(&albedo)
+            .map(|(e, a)| [e[0] * a[0], e[1] * a[1], e[2] * a[2]])
+            .collect();
+        let at_points: Vec<[f32; 3]> = (0..self.points.len())
+            .into_par_iter()
+            .map(|p| {
+                let mut e = [0.0f32; 3];
+                for (j, w) in self.gather.row(p) {
+                    for ch in 0..3 {
+                        e[ch] += w * exitance[j][ch];
+                    }
+                }
+                e
+            })
+            .collect();
+        Ok((0..surfaces)
+            .into_par_iter()
+            .map(|s| {
+                let mut e = [0.0f32; 3];
+                for (p, w) in self.links.row(s) {
+                    for ch in 0..3 {
+                        e[ch] += w * at_points[p][ch];
+                    }
+                }
+                e
+            })
+            .collect())
+    }
+
+    /// The bounced light as radiance (cd/m^2, linear sRGB) per image pixel of `g`: each
+    /// surface's diffuse albedo under `shadings` over pi times its indirect irradiance
+    /// ([`ImageBounces::irradiance`]); 0 where the sky shows.
+    pub fn radiance(
+        &self,
+        g: &GBuffer,
+        tracer: &Tracer,
+        lighting: &Lighting,
+        shadings: &[Shading],
+        bounces: usize,
+    ) -> Result<Vec<[f32; 3]>> {
+        let e = self.irradiance(tracer, lighting, shadings, bounces)?;
+        Ok(g.index
+            .par_iter()
+            .map(|&s| {
+                if s == SKY {
+                    return [0.0; 3];
+                }
+                let surf = &g.surfaces[s as usize];
+                let rho = shadings
+                    .get(surf.material as usize)
+                    .map_or([0.0; 3], |sh| diffuse_albedo(sh, surf.base));
+                let e = e[s as usize];
+                std::array::from_fn(|c| rho[c] * e[c] / PI as f32)
+            })
+            .collect())
+    }
+
+    /// Bytes held: patches and transfers, gather rows, links.
+    pub fn bytes(&self) -> usize {
+        self.patches.bytes() + self.gather.bytes() + self.links.bytes() + 4 * self.points.len()
+    }
+}
+
+/// Equal when everything a relight uses is equal (the precompute's patch lookup, which a file
+/// does not keep, is left out).
+impl PartialEq for ImageBounces {
+    fn eq(&self, o: &Self) -> bool {
+        let (a, b) = (&self.patches, &o.patches);
+        a.patches == b.patches
+            && a.transfer == b.transfer
+            && a.sky == b.sky
+            && a.offset() == b.offset()
+            && a.params == b.params
+            && self.points == o.points
+            && self.gather == o.gather
+            && self.links == o.links
+            && self.bounces == o.bounces
+            && self.image == o.image
+    }
+}
+
+/// The brute-force bounced light of every pixel of `g` (cd/m^2, linear sRGB): per surface,
+/// [`path_traced_rgb`] with `paths` paths (seed: the surface index) times its diffuse albedo
+/// over pi. Also returns each surface's relative standard error (of its indirect
+/// luminance; 0 where it is black). `progress(done, total)` as rows finish.
+pub fn path_traced_image(
+    scene: &Scene,
+    tracer: &Tracer,
+    g: &GBuffer,
+    shadings: &[Shading],
+    lighting: &Lighting,
+    bounces: usize,
+    paths: usize,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<(Vec<[f32; 3]>, Vec<f64>)> {
+    if bounces > MAX_BOUNCES || !(1..=1 << 24).contains(&paths) {
+        return Err(Error::Input(format!(
+            "{bounces} bounces with {paths} paths a pixel are invalid: 0 .. {MAX_BOUNCES} bounces, 1 .. 16M paths"
+        )));
+    }
+    let sun = lighting.sun.as_ref().filter(|s| s.sun.altitude > 0.0);
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let per: Vec<([f32; 3], f64)> = g
+        .surfaces
+        .par_iter()
+        .enumerate()
+        .map(|(i, surf)| {
+            let (e, se) = path_traced_rgb(
+                scene,
+                tracer,
+                shadings,
+                (surf.pos, surf.normal),
+                &lighting.sky,
+                &lighting.sampling,
+                sun,
+                bounces,
+                paths,
+                i as u64,
+            );
+            let rho = shadings
+                .get(surf.material as usize)
+                .map_or([0.0; 3], |sh| diffuse_albedo(sh, surf.base));
+            let y = crate::bounce::luminance(e.map(|v| v as f32));
+            let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            if d % 1024 == 0 || d == g.surfaces.len() {
+                progress(d, g.surfaces.len());
+            }
+            (
+                std::array::from_fn(|c| (rho[c] as f64 * e[c] / PI) as f32),
+                if y > 0.0 { se / y } else { 0.0 },
+            )
+        })
+        .collect();
+    let radiance = g
+        .index
+        .iter()
+        .map(|&s| {
+            if s == SKY {
+                [0.0; 3]
+            } else {
+                per[s as usize].0
+            }
+        })
+        .collect();
+    Ok((radiance, per.into_iter().map(|p| p.1).collect()))
+}
+
+/// Adds `extra` to `light` pixel by pixel (both per image pixel).
+pub fn add(light: &mut [[f32; 3]], extra: &[[f32; 3]]) {
+    for (l, e) in light.iter_mut().zip(extra) {
+        for c in 0..3 {
+            l[c] += e[c];
+        }
+    }
+}
