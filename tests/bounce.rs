@@ -414,6 +414,12 @@ fn image_bounces_measurement() {
             ib.bytes() as f64 / 1e6,
             t.elapsed().as_secs_f64()
         );
+        eprintln!(
+            "  bytes: {:.0} a patch (with its transfers), {:.0} a gather point (its row), {:.0} a surface (links)",
+            ib.patches.bytes() as f64 / ib.patches.patches.len() as f64,
+            ib.gather.bytes() as f64 / ib.points.len() as f64,
+            ib.links.bytes() as f64 / g.surfaces.len() as f64
+        );
         let sun = Sun::from_degrees(50.0, 210.0).unwrap();
         let sky = Sky::new(SkyModel::Cie(12), sun, 8000.0).unwrap();
         let sl =

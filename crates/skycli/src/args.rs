@@ -58,6 +58,9 @@ pub enum BenchPart {
     Annual,
     /// Interreflection at sensors: bounces against time and error vs path tracing.
     Bounce,
+    /// Interreflection in images (demo overview and Sponza atrium, 512 x 420): the bounce
+    /// precompute, memory, a move's time per K and the error at sample pixels.
+    BounceImage,
 }
 
 #[derive(Args, Debug)]

@@ -28,6 +28,7 @@ fn viewer_exports_equal_skycli_render_with_the_reported_command() {
         bands: 16,
         accuracy: skycore::pipeline::precompute::Accuracy::Balanced,
         codebook: Some(400),
+        bounces: 2,
     };
     let (view, _) = job::load_or_compute(
         Some(&dir),
@@ -57,6 +58,7 @@ fn viewer_exports_equal_skycli_render_with_the_reported_command() {
     s.materials[metal] = Some(Shading::Aluminium { slope: 0.2 });
     s.zenith_luminance = Some(6500.0);
     s.sun_illuminance = Some(72_000.0);
+    s.bounces = 1;
     cases.push(("fixed.png", s.clone()));
     cases.push(("linear.exr", s.clone()));
     // A weather file's hour: the Perez sky and sun of 21 June, hour 10.

@@ -23,7 +23,8 @@
 //!   their rays' hits ([`Patches::adopt_second`]), before the transfers are traced: a receiver
 //!   sees a patch's exposed part, brighter than its average (docs/bounce.md).
 //! * **Per move**: the sky's mean luminance per bin, each patch's direct irradiance
-//!   `E0 = pi Σ_b s_ib L_b + E_sun max(0, n·s) (lit fraction of its points)`, `K - 1` bounces
+//!   `E0 = pi Σ_b s_ib L_b + E_sun mean_j(max(0, n_j·s) V_j)` over its points `j` (each with
+//!   its own surface normal and shadow ray), `K - 1` bounces
 //!   `E_k = T (rho E_{k-1})` among patches; a receiver's indirect irradiance is, per hit,
 //!   `rho_hit (E_sun cos V_hit + pi Σ_b s_hit,b L_b + Σ_{1<=k<K} E_k(patch))`: its first bounce
 //!   exact in geometry, later ones through the patches. `K` reflections off scene surfaces
@@ -330,6 +331,9 @@ impl Rows {
 pub struct Patch {
     /// Up to four sample points (rays and the sun start here), with the oriented normal.
     pub points: Vec<Vec3>,
+    /// The surface's own unit normal at each point, on the patch's side (the sun's cosine
+    /// and shadow ray there: a mean normal would overstate the cosine of a bumpy surface).
+    pub normals: Vec<Vec3>,
     pub normal: Vec3,
     /// Area per material, and the area-weighted mean base colour per material.
     pub materials: Vec<(u32, f32, [f32; 3])>,
@@ -510,6 +514,7 @@ impl Patches {
                 let id = *keys.entry(k).or_insert_with(|| {
                     patches.push(Patch {
                         points: Vec::new(),
+                        normals: Vec::new(),
                         normal: Vec3::ZERO,
                         materials: Vec::new(),
                     });
@@ -522,6 +527,7 @@ impl Patches {
                 weight_sums[id] += area;
                 if patch.points.len() < 4 {
                     patch.points.push(p);
+                    patch.normals.push(side);
                 } else {
                     let mut h = (id as u64)
                         ^ (weight_sums[id].to_bits() as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
@@ -530,6 +536,7 @@ impl Patches {
                         (h.wrapping_mul(0xbf58_476d_1ce4_e5b9) >> 11) as f64 / (1u64 << 53) as f64;
                     if u < 4.0 * area as f64 / weight_sums[id] as f64 {
                         patch.points[(h % 4) as usize] = p;
+                        patch.normals[(h % 4) as usize] = side;
                     }
                 }
                 normal_sums[id] += side * area;
@@ -592,30 +599,33 @@ impl Patches {
     /// part, brighter than the patch's average; light that reaches it from the patch after a
     /// bounce is then measured there (docs/bounce.md).
     pub fn adopt_points(&mut self, gather: &Gather) -> Vec<bool> {
-        let mut seen: Vec<Vec<Vec3>> = vec![Vec::new(); self.patches.len()];
+        let mut seen: Vec<Vec<(Vec3, Vec3)>> = vec![Vec::new(); self.patches.len()];
         for hits in &gather.near {
             for h in hits {
-                seen[h.patch as usize].push(h.pos - h.normal * self.offset);
+                seen[h.patch as usize].push((h.pos - h.normal * self.offset, h.normal));
             }
         }
         self.adopt(seen)
     }
 
-    /// [`Patches::adopt`] of the hits an image's gather kept ([`Patches::gather_rows`]).
-    pub fn adopt_seen(&mut self, seen: Vec<Vec<Vec3>>) -> Vec<bool> {
+    /// Gives every patch up to four of the hits an image's gather kept in it
+    /// ([`Patches::gather_rows`]; point and surface normal, evenly spread); returns which
+    /// patches took some.
+    pub fn adopt_seen(&mut self, seen: Vec<Vec<(Vec3, Vec3)>>) -> Vec<bool> {
         self.adopt(seen)
     }
 
     /// Gives every patch with points in `seen` up to four of them (evenly spread); returns
     /// which patches took some.
-    fn adopt(&mut self, seen: Vec<Vec<Vec3>>) -> Vec<bool> {
+    fn adopt(&mut self, seen: Vec<Vec<(Vec3, Vec3)>>) -> Vec<bool> {
         let mut taken = vec![false; self.patches.len()];
         for ((p, pts), t) in self.patches.iter_mut().zip(seen).zip(&mut taken) {
             if pts.is_empty() {
                 continue;
             }
             let k = pts.len().min(4);
-            p.points = (0..k).map(|i| pts[i * pts.len() / k]).collect();
+            p.points = (0..k).map(|i| pts[i * pts.len() / k].0).collect();
+            p.normals = (0..k).map(|i| pts[i * pts.len() / k].1).collect();
             *t = true;
         }
         taken
@@ -625,7 +635,7 @@ impl Patches {
     /// points where those see them (`rays` rays from each seen patch), unless they were seen
     /// by a receiver themselves. The second bounce is then measured where it is reflected from.
     pub fn adopt_second(&mut self, tracer: &Tracer, seen: &[bool], rays: usize) {
-        let found: Vec<Vec<(u32, Vec3)>> = (0..self.patches.len())
+        let found: Vec<Vec<(u32, Vec3, Vec3)>> = (0..self.patches.len())
             .into_par_iter()
             .map(|i| {
                 let p = &self.patches[i];
@@ -644,16 +654,16 @@ impl Patches {
                         if let Some(id) = self.patch_at(x, tn)
                             && !seen[id as usize]
                         {
-                            out.push((id, x));
+                            out.push((id, x, tn));
                         }
                     }
                 }
                 out
             })
             .collect();
-        let mut points: Vec<Vec<Vec3>> = vec![Vec::new(); self.patches.len()];
-        for (id, x) in found.into_iter().flatten() {
-            points[id as usize].push(x);
+        let mut points: Vec<Vec<(Vec3, Vec3)>> = vec![Vec::new(); self.patches.len()];
+        for (id, x, n) in found.into_iter().flatten() {
+            points[id as usize].push((x, n));
         }
         self.adopt(points);
     }
@@ -759,8 +769,8 @@ impl Patches {
         receivers: &[(Vec3, Vec3)],
         rays: usize,
         keep: usize,
-    ) -> (Rows, Vec<Vec<Vec3>>) {
-        type Row = (Vec<(u32, f32)>, Vec<(u32, Vec3)>);
+    ) -> (Rows, Vec<Vec<(Vec3, Vec3)>>) {
+        type Row = (Vec<(u32, f32)>, Vec<(u32, Vec3, Vec3)>);
         let per: Vec<Row> = receivers
             .par_iter()
             .enumerate()
@@ -780,7 +790,7 @@ impl Patches {
                     if let Some(id) = self.patch_at(x, tn) {
                         *hits.entry(id).or_default() += 1;
                         if r % keep.max(1) == 0 {
-                            kept.push((id, x));
+                            kept.push((id, x, tn));
                         }
                     }
                 }
@@ -792,11 +802,11 @@ impl Patches {
                 (row, kept)
             })
             .collect();
-        let mut seen: Vec<Vec<Vec3>> = vec![Vec::new(); self.patches.len()];
+        let mut seen: Vec<Vec<(Vec3, Vec3)>> = vec![Vec::new(); self.patches.len()];
         let mut rows = Vec::with_capacity(per.len());
         for (row, kept) in per {
-            for (id, x) in kept {
-                seen[id as usize].push(x);
+            for (id, x, n) in kept {
+                seen[id as usize].push((x, n));
             }
             rows.push(row);
         }
@@ -922,34 +932,50 @@ impl Patches {
         bins: &[[f64; 3]],
         sun: Option<&SunLight>,
     ) -> Vec<[f32; 3]> {
+        self.direct_where(tracer, bins, sun, None)
+    }
+
+    /// [`Patches::direct`] of the patches `needed` marks (all when `None`; 0 elsewhere).
+    pub fn direct_where(
+        &self,
+        tracer: &Tracer,
+        bins: &[[f64; 3]],
+        sun: Option<&SunLight>,
+        needed: Option<&[bool]>,
+    ) -> Vec<[f32; 3]> {
         (0..self.patches.len())
             .into_par_iter()
             .map(|i| {
                 let mut e = [0.0f64; 3];
+                if needed.is_some_and(|n| !n[i]) {
+                    return [0.0; 3];
+                }
                 for (b, w) in self.sky.row(i) {
                     for ch in 0..3 {
                         e[ch] += PI * w as f64 * bins[b][ch];
                     }
                 }
                 let p = &self.patches[i];
-                if let Some(s) = sun {
-                    // The fraction of the patch's sample points (up to four) the sun reaches.
+                if let Some(s) = sun
+                    && !p.points.is_empty()
+                {
+                    // The mean over the patch's points (up to four) of the sun's cosine on
+                    // the surface there and its shadow ray.
                     let dir = s.sun.direction();
-                    let cos = p.normal.as_dvec3().dot(dir);
-                    if cos > 0.0 && !p.points.is_empty() {
-                        let lit = p
-                            .points
-                            .iter()
-                            .filter(|&&x| {
-                                tracer.sees_sky(
-                                    Vec3A::from(x + p.normal * self.offset),
-                                    Vec3A::from(dir.as_vec3()),
-                                )
-                            })
-                            .count();
-                        for v in &mut e {
-                            *v += s.illuminance * cos * lit as f64 / p.points.len() as f64;
+                    let mut sum = 0.0;
+                    for (x, n) in p.points.iter().zip(&p.normals) {
+                        let cos = n.as_dvec3().dot(dir);
+                        if cos > 0.0
+                            && tracer.sees_sky(
+                                Vec3A::from(*x + *n * self.offset),
+                                Vec3A::from(dir.as_vec3()),
+                            )
+                        {
+                            sum += cos;
                         }
+                    }
+                    for v in &mut e {
+                        *v += s.illuminance * sum / p.points.len() as f64;
                     }
                 }
                 e.map(|v| v as f32)
@@ -1093,7 +1119,10 @@ impl Patches {
             && self.sky.rows() == n
             && self.transfer.col.iter().all(|&j| (j as usize) < n)
             && self.sky.col.iter().all(|&b| (b as usize) < *SKY_BINS)
-            && self.patches.iter().all(|p| p.points.len() <= 4)
+            && self
+                .patches
+                .iter()
+                .all(|p| p.points.len() <= 4 && p.normals.len() == p.points.len())
     }
 
     /// Bytes of the patches and transfers.

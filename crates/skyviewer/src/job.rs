@@ -41,8 +41,9 @@ pub struct Stage {
     pub bounces: usize,
 }
 
-/// The coarse and the full stage of a `width x height` view with codebook `codebook`.
-pub fn stages(width: usize, height: usize, codebook: Option<usize>) -> [Stage; 2] {
+/// The coarse and the full stage of a `width x height` view with codebook `codebook`, the
+/// full one prepared for `bounces` reflections.
+pub fn stages(width: usize, height: usize, codebook: Option<usize>, bounces: usize) -> [Stage; 2] {
     [
         Stage {
             width: width.div_ceil(4).max(1),
@@ -60,7 +61,7 @@ pub fn stages(width: usize, height: usize, codebook: Option<usize>) -> [Stage; 2
             bands: 32,
             accuracy: Accuracy::Balanced,
             codebook,
-            bounces: crate::settings::MAX_VIEW_BOUNCES,
+            bounces,
         },
     ]
 }

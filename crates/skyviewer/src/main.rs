@@ -39,6 +39,10 @@ struct Args {
     /// A weather file (EPW): a day and an hour slider pick the Perez sky and sun of a record.
     #[arg(long)]
     epw: Option<PathBuf>,
+    /// Reflections of sky and sun light the full view prepares (0: none, which saves the
+    /// bounce precompute; the slider applies 0 up to this).
+    #[arg(long, default_value_t = skyviewer::settings::MAX_VIEW_BOUNCES)]
+    bounces: usize,
     /// Save a screenshot of the window (PNG) once the full-quality view shows, then quit.
     #[arg(long, value_name = "PNG")]
     screenshot: Option<PathBuf>,
@@ -60,6 +64,13 @@ fn demo_scene() -> PathBuf {
 
 fn options(a: &Args) -> anyhow::Result<Options> {
     skycore::pipeline::gbuffer::check_size(a.width, a.height)?;
+    if a.bounces > skyviewer::settings::MAX_VIEW_BOUNCES {
+        anyhow::bail!(
+            "--bounces {} is invalid: 0 .. {}",
+            a.bounces,
+            skyviewer::settings::MAX_VIEW_BOUNCES
+        );
+    }
     if a.codebook == 1 || a.codebook > 65_536 {
         anyhow::bail!(
             "--codebook {} is invalid: 0 (raw vectors) or 2..=65536",
@@ -83,6 +94,7 @@ fn options(a: &Args) -> anyhow::Result<Options> {
         cpu_only: a.cpu,
         screenshot: a.screenshot.clone(),
         epw: a.epw.clone(),
+        bounces: a.bounces,
     })
 }
 

@@ -23,6 +23,8 @@ fn options(input: PathBuf, cache: PathBuf) -> Options {
         cpu_only: false,
         screenshot: None,
         epw: None,
+        // No bounce precompute but where a test asks for it (it costs seconds a view).
+        bounces: 0,
     }
 }
 
@@ -157,6 +159,60 @@ fn switching_a_material_changes_only_its_pixels() {
     }
     assert_eq!(outside, 0, "pixels of other materials changed");
     assert!(inside > 100, "only {inside} brick pixels changed");
+}
+
+/// With bounces prepared, the bounces slider brightens the picture, and a material switch
+/// changes the light the material reflects onto others: pixels of other materials change too.
+#[test]
+fn the_bounces_slider_adds_light_and_materials_reflect_onto_others() {
+    let cache = common::scratch("ui-bounces");
+    let mut opts = options(common::demo(), cache);
+    opts.bounces = 2;
+    let mut h = harness(opts);
+    settle(&mut h);
+    assert_eq!(h.state().settings.bounces, 2, "the default applies two");
+    let with = image(&h);
+    h.get_by_role_and_label(Role::Slider, "Bounces (prepared 2)")
+        .set_value_accesskit(0.0);
+    h.step();
+    settle(&mut h);
+    let without = image(&h);
+    let lum = |p: &[f32; 3]| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2];
+    let surface = h.state().image().unwrap().surface.clone();
+    let brighter = (0..with.len())
+        .filter(|&i| surface[i] && lum(&with[i]) > lum(&without[i]))
+        .count();
+    let darker = (0..with.len())
+        .filter(|&i| surface[i] && lum(&with[i]) < lum(&without[i]) * (1.0 - 1e-5))
+        .count();
+    let surfaces = surface.iter().filter(|&&s| s).count();
+    // Measured: 81% brighter; the rest (roofs that see only the sky) unchanged.
+    assert!(
+        brighter > surfaces * 3 / 4 && darker == 0,
+        "{brighter} of {surfaces} surface pixels brighter with bounces, {darker} darker"
+    );
+    // Back to two bounces; brick to aluminium (no diffuse part): other pixels get less light.
+    h.get_by_role_and_label(Role::Slider, "Bounces (prepared 2)")
+        .set_value_accesskit(2.0);
+    h.step();
+    settle(&mut h);
+    let before = image(&h);
+    let view = h.state().view().unwrap().clone();
+    let m = view.scene.material_index("brick").unwrap() as u32;
+    let mask = material_mask(&view, m);
+    h.get_by_role_and_label(Role::ComboBox, "brick").click();
+    h.run_steps(2);
+    h.get_by_label("aluminium").click();
+    h.run_steps(2);
+    settle(&mut h);
+    let after = image(&h);
+    let dimmer_elsewhere = (0..before.len())
+        .filter(|&i| surface[i] && !mask[i] && lum(&after[i]) < lum(&before[i]))
+        .count();
+    assert!(
+        dimmer_elsewhere > 1000,
+        "only {dimmer_elsewhere} pixels of other materials lost the brick's reflected light"
+    );
 }
 
 #[test]

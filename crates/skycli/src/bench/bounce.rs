@@ -152,3 +152,188 @@ pub(super) fn bounce_study(out: &Path) -> Result<()> {
         "Interreflection at sensors: bounces K against a move's time and the indirect light's error vs path tracing (200k paths), sun 50° from 210°, Sponza at albedo 0.5, the demo's own materials",
     )
 }
+
+/// `bounce-image` (module docs of `bench`).
+pub(super) fn image_study(out: &Path) -> Result<()> {
+    use skycore::pipeline::gbuffer::SKY;
+    use skycore::pipeline::indirect::ImageParams;
+    use skycore::view::{BounceSpec, View, ViewSpec, precompute_view};
+    let assets = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets");
+    let mut table = Table::new(&[
+        "scene",
+        "K",
+        "pixels",
+        "gather points",
+        "patches",
+        "basis precompute s (draft)",
+        "bounce precompute s",
+        "bounce MB",
+        "bytes / pixel",
+        "move ms (indirect ms)",
+        "indirect / direct (median)",
+        "median |error|",
+        "p90 |error|",
+        "max |error|",
+    ]);
+    let (w, h) = (512, 420);
+    let sun = Sun::from_degrees(50.0, 210.0)?;
+    let sampling = default_sampling();
+    for (name, camera, lambert) in [
+        ("demo.glb", None, false),
+        (
+            "sponza_lod4.glb",
+            Some(Camera::look_at(
+                DVec3::new(7.0, 1.7, 0.05),
+                DVec3::new(-2.396926, 5.120201, 0.05),
+                60.0,
+            )?),
+            true,
+        ),
+    ] {
+        let path = assets.join(name);
+        let scene = std::sync::Arc::new(Scene::load(&path, 0.0)?);
+        let tracer = std::sync::Arc::new(Tracer::new(&scene)?);
+        let camera = match camera {
+            Some(c) => c,
+            None => *scene.camera("overview").context("the demo's overview")?,
+        };
+        let shadings: Vec<Shading> = if lambert {
+            vec![Shading::Lambert { albedo: 0.5 }; scene.materials.len()]
+        } else {
+            scene.materials.iter().map(Shading::from_material).collect()
+        };
+        let spec = ViewSpec {
+            scene: &scene,
+            tracer: &tracer,
+            scene_path: &path,
+            north_deg: 0.0,
+            camera,
+            width: w,
+            height: h,
+            normal_tolerance_deg: 0.0,
+            // The draft visibility: a move's time does not depend on it, and Sponza's
+            // balanced basis at this size takes half an hour on two cores.
+            params: {
+                let mut p = PrecomputeParams::new(10, 16);
+                p.visibility = skycore::pipeline::precompute::Accuracy::Draft.visibility();
+                p
+            },
+            codebook: None,
+            bounces: Some(BounceSpec {
+                bounces: 4,
+                params: BounceParams::default(),
+                image: ImageParams::default(),
+            }),
+        };
+        let (file, report) = precompute_view(&spec, &|_| {}, None)?;
+        let br = report.bounces.context("bounces were asked for")?;
+        let bounce_s = br.sample_s + br.gather_s + br.transfer_s;
+        let bytes = file.bounces.as_ref().map_or(0, |b| b.bytes());
+        let view = View::from_parts(scene.clone(), tracer.clone(), file, path.clone())?;
+        let g = &view.file.gbuffer;
+        let relighter = view.relighter(&shadings)?;
+        let sky = Sky::with_default_scale(SkyModel::Cie(12), sun)?;
+        let light = SunLight::for_sky(SkyModel::Cie(12), sun);
+        let lighting = Lighting::new(sky.clone(), light, 10);
+        let b = view.file.bounces.as_ref().expect("prepared");
+        // Sample pixels: an 8 x 6 lattice of surface pixels.
+        let samples: Vec<usize> = (0..6)
+            .flat_map(|yy| {
+                (0..8).map(move |xx| ((yy * 2 + 1) * h / 12) * w + (xx * 2 + 1) * w / 16)
+            })
+            .filter(|&i| g.index[i] != SKY)
+            .collect();
+        let direct = skycore::pipeline::sensors::read(
+            &tracer,
+            scene.ray_offset(),
+            &samples
+                .iter()
+                .map(|&i| {
+                    let s = &g.surfaces[g.index[i] as usize];
+                    skycore::pipeline::sensors::Sensor {
+                        pos: s.pos,
+                        normal: s.normal,
+                    }
+                })
+                .collect::<Vec<_>>(),
+            &sky,
+            light.as_ref(),
+            skycore::pipeline::sensors::Method::Basis {
+                degree: 16,
+                bands: 32,
+                visibility: VisibilityParams::standard(),
+            },
+        )?;
+        for k in [0usize, 1, 2, 4] {
+            let mut runs: Vec<(f64, f64)> = (0..3)
+                .map(|_| {
+                    view.relight(&relighter, &lighting, &shadings, k)
+                        .map(|(_, t)| (t.total * 1e3, t.indirect * 1e3))
+                })
+                .collect::<skycore::Result<_>>()?;
+            runs.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let (move_ms, indirect_ms) = runs[1];
+            let (mut errors, mut ratio) = (Vec::new(), Vec::new());
+            if k > 0 {
+                let e = b.irradiance(&tracer, &lighting, &shadings, k)?;
+                let found: Vec<(f64, f64)> = samples
+                    .par_iter()
+                    .map(|&i| {
+                        let si = g.index[i] as usize;
+                        let s = &g.surfaces[si];
+                        let (r, _) = path_traced_indirect(
+                            &scene,
+                            &tracer,
+                            &shadings,
+                            (s.pos, s.normal),
+                            &sky,
+                            &sampling,
+                            light.as_ref(),
+                            k,
+                            100_000,
+                            si as u64,
+                        );
+                        (skycore::bounce::luminance(e[si]), r)
+                    })
+                    .collect();
+                let floor = 0.05 * found.iter().map(|f| f.1).sum::<f64>() / found.len() as f64;
+                for (j, (m, r)) in found.iter().enumerate() {
+                    errors.push(100.0 * (m - r).abs() / r.max(floor));
+                    ratio.push(r / direct[j].total().max(1e-9));
+                }
+                errors.sort_by(f64::total_cmp);
+                ratio.sort_by(f64::total_cmp);
+            }
+            let q = |v: &[f64], f: f64| {
+                v.get(((v.len() as f64 * f) as usize).min(v.len().max(1) - 1))
+                    .copied()
+            };
+            let pct = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.1}%"));
+            table.row(vec![
+                name.trim_end_matches(".glb").to_string(),
+                k.to_string(),
+                g.surfaces.len().to_string(),
+                (br.grid_points + br.own_points).to_string(),
+                br.patches.to_string(),
+                format!("{:.1}", report.basis),
+                format!("{bounce_s:.1}"),
+                format!("{:.0}", bytes as f64 / 1e6),
+                format!("{:.0}", bytes as f64 / g.surfaces.len() as f64),
+                format!("{move_ms:.0} ({indirect_ms:.0})"),
+                q(&ratio, 0.5).map_or("-".into(), |x| format!("{x:.2}")),
+                pct(q(&errors, 0.5)),
+                pct(q(&errors, 0.9)),
+                pct(errors.last().copied()),
+            ]);
+            eprintln!(
+                "bounce-image {name} K {k}: move {move_ms:.0} ms (indirect {indirect_ms:.0} ms), median error {}",
+                pct(q(&errors, 0.5))
+            );
+        }
+    }
+    table.write(
+        out,
+        "bounce_image",
+        "Interreflection in images, 512 x 420: the bounce precompute (4 bounces prepared) against the basis, a move's time (sky + sun, CPU, median of 3) and the bounced light at 48 sample pixels vs path tracing (100k paths; a pixel judged against 5% of the samples' mean when dimmer), CIE clear sky, sun 50° from 210°; the demo's overview with its own materials, the Sponza atrium at albedo 0.5",
+    )
+}

@@ -16,6 +16,9 @@
 //!   Sponza, stage by stage (not in `all`: run it by name).
 //! * `bounce` — interreflection at sensors: K = 1..4 against a move's time and the error vs
 //!   path tracing (not in `all`).
+//! * `bounce-image` — interreflection in images: the demo's overview and the Sponza atrium at
+//!   512 x 420, the bounce precompute against the direct one, memory per pixel and patch, a
+//!   move's time for K = 0..4, the error at sample pixels vs path tracing (not in `all`).
 
 use std::f64::consts::PI;
 use std::fmt::Write as _;
@@ -97,6 +100,7 @@ pub fn bench_cmd(a: BenchArgs) -> Result<()> {
             BenchPart::Colour => colour(&a.out, &scene_path)?,
             BenchPart::Annual => annual_study(&a.out)?,
             BenchPart::Bounce => bounce_study(&a.out)?,
+            BenchPart::BounceImage => bounce::image_study(&a.out)?,
             BenchPart::All => unreachable!("expanded above"),
         }
         eprintln!("bench {p:?}: {:.1} s", t0.elapsed().as_secs_f64());

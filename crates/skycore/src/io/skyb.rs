@@ -541,8 +541,8 @@ impl BasisFile {
 /// ```text
 /// bounces K u32, gather stride u32, gather rays u32, patch spacing f64, patch rays u32,
 /// patch gather rays u32, seed u64,
-/// patch count P u32, then per patch: point count (<= 4) u32, points 3 f32 each,
-///   normal 3 f32, material count u32, per material: index u32, area f32, base colour 3 f32;
+/// patch count P u32, then per patch: point count (<= 4) u32, per point its position and
+///   its surface normal (3 + 3 f32), the patch's mean normal 3 f32, material count u32, per material: index u32, area f32, base colour 3 f32;
 /// four sparse row sets: patch -> patch transfers, patch -> sky bin, gather point -> patch,
 ///   surface -> gather point; each: rows u32, entries u32, row starts (rows + 1) u32,
 ///   columns u32 x entries, weights f32 x entries;
@@ -561,7 +561,12 @@ pub fn bounce_bytes(b: &ImageBounces) -> Vec<u8> {
     put_u32(&mut out, b.patches.patches.len() as u32);
     for patch in &b.patches.patches {
         put_u32(&mut out, patch.points.len() as u32);
-        for x in patch.points.iter().flat_map(|v| v.to_array()) {
+        for x in patch
+            .points
+            .iter()
+            .zip(&patch.normals)
+            .flat_map(|(p, n)| p.to_array().into_iter().chain(n.to_array()))
+        {
             put_f32(&mut out, x);
         }
         for x in patch.normal.to_array() {
@@ -637,16 +642,22 @@ fn read_bounces(
         if k > 4 {
             return Err(format!("a patch with {k} points (at most 4)"));
         }
-        let points = (0..k)
-            .map(|_| Ok(Vec3::new(r.f32()?, r.f32()?, r.f32()?)))
-            .collect::<std::result::Result<Vec<_>, String>>()?;
+        let (mut points, mut normals) = (Vec::with_capacity(k), Vec::with_capacity(k));
+        for _ in 0..k {
+            points.push(Vec3::new(r.f32()?, r.f32()?, r.f32()?));
+            normals.push(Vec3::new(r.f32()?, r.f32()?, r.f32()?));
+        }
         let normal = Vec3::new(r.f32()?, r.f32()?, r.f32()?);
         let m = r.u32()? as usize;
         left(&r, m, 20)?;
         let materials = (0..m)
             .map(|_| Ok((r.u32()?, r.f32()?, [r.f32()?, r.f32()?, r.f32()?])))
             .collect::<std::result::Result<Vec<_>, String>>()?;
-        let finite = points.iter().chain([&normal]).all(|v| v.is_finite())
+        let finite = points
+            .iter()
+            .chain(&normals)
+            .chain([&normal])
+            .all(|v| v.is_finite())
             && materials
                 .iter()
                 .all(|m| m.1.is_finite() && m.2.iter().all(|x| x.is_finite()));
@@ -655,6 +666,7 @@ fn read_bounces(
         }
         patches.push(Patch {
             points,
+            normals,
             normal,
             materials,
         });
@@ -700,6 +712,7 @@ fn read_bounces(
         links,
         bounces,
         image,
+        hops: std::sync::OnceLock::new(),
     };
     if out.links.rows() != surfaces {
         return Err(format!(
@@ -708,6 +721,7 @@ fn read_bounces(
         ));
     }
     out.check_sizes().map_err(|e| e.to_string())?;
+    out.hops();
     Ok(out)
 }
 

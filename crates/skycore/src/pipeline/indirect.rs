@@ -11,9 +11,9 @@
 //!   are its row of the gather ([`ImageBounces::gather`]).
 //! * **Links** (precompute): every surface pixel interpolates its grid corners bilinearly,
 //!   keeping only the corners on its own surface ([`compatible`]), or is a gather point itself.
-//! * **Patches** ([`crate::bounce::Patches::around`] the eye: finest within the median
-//!   distance of the gather points, twice as coarse each time the distance doubles beyond),
-//!   with their points moved
+//! * **Patches** ([`crate::bounce::Patches::build`] around the gather points within twice
+//!   their median distance from the eye, at least [`REACH_CELLS`] across that focus), with
+//!   their points moved
 //!   to where the gather rays hit them and one level further ([`Patches::adopt_points`]'s
 //!   reason: a view sees a patch's exposed part, brighter than its average), then their
 //!   transfers traced.
@@ -43,6 +43,11 @@ use crate::pipeline::gbuffer::{GBuffer, SKY, Surface};
 use crate::pipeline::light::Lighting;
 use crate::scene::{Scene, Tracer};
 use crate::{Error, Result};
+
+/// Patch cells across the focus at the finest level: a wide view of a large scene gets
+/// patches `focus / REACH_CELLS` apart when that is coarser than the asked spacing, so the
+/// bounce precompute follows what the view resolves, not the size of the model.
+pub const REACH_CELLS: f64 = 100.0;
 
 /// Sampling of the gather points of an image.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -86,7 +91,8 @@ pub struct ImageBounceReport {
     /// Patch spacing used within the reach (metres; the asked one, doubled until the patches
     /// fit [`BounceParams::max_patches`]).
     pub spacing: f64,
-    /// Distance from the eye within which patches are finest (the median gather distance).
+    /// Size of the focus (metres): the largest side of the box of the gather points within
+    /// twice their median distance from the eye.
     pub reach: f64,
     /// Gather points on the grid, and pixels that gather for themselves.
     pub grid_points: usize,
@@ -111,6 +117,10 @@ pub struct ImageBounces {
     /// Most bounces prepared (a relight may apply fewer).
     pub bounces: usize,
     pub image: ImageParams,
+    /// Per patch, the fewest transfers from a patch a gather point sees (capped at
+    /// [`MAX_BOUNCES`]; made with the precompute and on reading a file): with `K` bounces only patches within `K - 1` of
+    /// them carry light to the pixels, so a move computes the others' direct light not at all.
+    pub hops: std::sync::OnceLock<Vec<u8>>,
 }
 
 /// Whether a gather point at surface `b` may stand in for surface `a`: normals within 25°
@@ -231,18 +241,29 @@ impl ImageBounces {
         }
         let t = Instant::now();
         let (points, grid_points, links) = links(g, image.stride);
-        // Patches finest within the median distance the view sees, coarser beyond; the
-        // spacing doubled until they fit the budget (a wide view of a large scene).
+        // Patches finest around what the view sees (the gather points within twice their
+        // median distance from the eye: a far horizon does not widen the focus), coarser
+        // beyond; the spacing at least the focus's size over REACH_CELLS, and doubled until
+        // the patches fit the budget.
         let eye = g.camera.eye.as_vec3();
-        let mut distances: Vec<f32> = points
-            .iter()
-            .map(|&s| (g.surfaces[s as usize].pos - eye).length())
-            .collect();
+        let at: Vec<Vec3> = points.iter().map(|&s| g.surfaces[s as usize].pos).collect();
+        let mut distances: Vec<f32> = at.iter().map(|p| (*p - eye).length()).collect();
         distances.sort_by(f32::total_cmp);
-        let reach = distances[distances.len() / 2].max(20.0 * params.spacing as f32);
+        let near = 2.0 * distances[distances.len() / 2];
+        let focus: Vec<Vec3> = at
+            .iter()
+            .copied()
+            .filter(|p| (*p - eye).length() <= near)
+            .collect();
+        let (lo, hi) = focus.iter().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        );
+        let reach = (hi - lo).max_element() as f64;
         let mut params = params;
+        params.spacing = params.spacing.max(reach / REACH_CELLS);
         let mut patches = loop {
-            match Patches::around(scene, tracer, eye, reach, params) {
+            match Patches::build(scene, tracer, &focus, params, false) {
                 Ok(p) => break p,
                 Err(e) if params.spacing < 1e3 && e.to_string().contains("larger spacing") => {
                     params.spacing *= 2.0;
@@ -270,7 +291,7 @@ impl ImageBounces {
         let transfer_s = t.elapsed().as_secs_f64();
         let report = ImageBounceReport {
             spacing: patches.params.spacing,
-            reach: reach as f64,
+            reach,
             grid_points,
             own_points: points.len() - grid_points,
             patches: patches.patches.len(),
@@ -278,17 +299,17 @@ impl ImageBounces {
             gather_s,
             transfer_s,
         };
-        Ok((
-            Self {
-                patches,
-                points,
-                gather,
-                links,
-                bounces,
-                image,
-            },
-            report,
-        ))
+        let out = Self {
+            patches,
+            points,
+            gather,
+            links,
+            bounces,
+            image,
+            hops: std::sync::OnceLock::new(),
+        };
+        out.hops();
+        Ok((out, report))
     }
 
     /// Checks that the parts fit each other (sizes and indices in range; a file's bounces are
@@ -339,7 +360,12 @@ impl ImageBounces {
         let albedo = self.patches.albedo(shadings);
         let bins = bin_luminance(&lighting.sky, &lighting.sampling);
         let sun = lighting.sun.as_ref().filter(|s| s.sun.altitude > 0.0);
-        let direct = self.patches.direct(tracer, &bins, sun);
+        let needed: Vec<bool> = self
+            .hops()
+            .iter()
+            .map(|&h| (h as usize) < bounces)
+            .collect();
+        let direct = self.patches.direct_where(tracer, &bins, sun, Some(&needed));
         let (total, _) = self.patches.irradiance(&direct, &albedo, bounces);
         let exitance: Vec<[f32; 3]> = total
             .iter()
@@ -400,6 +426,38 @@ impl ImageBounces {
             .collect())
     }
 
+    /// [`ImageBounces::hops`], made on first use (a breadth-first walk of the transfers
+    /// backwards from the patches the gather points see).
+    pub fn hops(&self) -> &[u8] {
+        self.hops.get_or_init(|| {
+            let n = self.patches.patches.len();
+            let mut hops = vec![u8::MAX; n];
+            let mut frontier: Vec<usize> = Vec::new();
+            for &j in &self.gather.col {
+                if hops[j as usize] != 0 {
+                    hops[j as usize] = 0;
+                    frontier.push(j as usize);
+                }
+            }
+            // Patch i takes light from patch j when j is in i's transfer row: walk the rows
+            // of the patches reached so far.
+            let t = &self.patches.transfer;
+            for level in 1..=MAX_BOUNCES as u8 {
+                let mut next = Vec::new();
+                for &i in &frontier {
+                    for (j, _) in t.row(i) {
+                        if hops[j] == u8::MAX {
+                            hops[j] = level;
+                            next.push(j);
+                        }
+                    }
+                }
+                frontier = next;
+            }
+            hops
+        })
+    }
+
     /// Bytes held: patches and transfers, gather rows, links.
     pub fn bytes(&self) -> usize {
         self.patches.bytes() + self.gather.bytes() + self.links.bytes() + 4 * self.points.len()
@@ -428,6 +486,7 @@ impl PartialEq for ImageBounces {
 /// [`path_traced_rgb`] with `paths` paths (seed: the surface index) times its diffuse albedo
 /// over pi. Also returns each surface's relative standard error (of its indirect
 /// luminance; 0 where it is black). `progress(done, total)` as rows finish.
+#[allow(clippy::too_many_arguments)]
 pub fn path_traced_image(
     scene: &Scene,
     tracer: &Tracer,
@@ -467,7 +526,7 @@ pub fn path_traced_image(
                 .map_or([0.0; 3], |sh| diffuse_albedo(sh, surf.base));
             let y = crate::bounce::luminance(e.map(|v| v as f32));
             let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            if d % 1024 == 0 || d == g.surfaces.len() {
+            if d.is_multiple_of(1024) || d == g.surfaces.len() {
                 progress(d, g.surfaces.len());
             }
             (

@@ -55,6 +55,8 @@ pub struct Options {
     pub screenshot: Option<PathBuf>,
     /// A weather file to open with the scene.
     pub epw: Option<PathBuf>,
+    /// Reflections the full stage prepares (0: none; the slider offers up to this).
+    pub bounces: usize,
 }
 
 impl Options {
@@ -69,6 +71,7 @@ impl Options {
             cpu_only: false,
             screenshot: None,
             epw: None,
+            bounces: crate::settings::MAX_VIEW_BOUNCES,
         }
     }
 }
@@ -311,7 +314,12 @@ impl App {
 
     fn start_job(&mut self, camera: Camera) {
         let Some(src) = &self.source else { return };
-        let stages = job::stages(self.opts.width, self.opts.height, self.opts.codebook);
+        let stages = job::stages(
+            self.opts.width,
+            self.opts.height,
+            self.opts.codebook,
+            self.opts.bounces,
+        );
         self.job = Some(Job::start(
             src.scene.clone(),
             src.tracer.clone(),

@@ -180,15 +180,13 @@ impl App {
         );
         let prepared = self.view.as_ref().map_or(0, |v| v.bounces_prepared());
         ui.add(
-            egui::Slider::new(
-                &mut self.settings.bounces,
-                0..=crate::settings::MAX_VIEW_BOUNCES,
-            )
-            .text(if prepared == 0 {
-                "Bounces (this stage prepared none)".to_string()
-            } else {
-                format!("Bounces (prepared {prepared})")
-            }),
+            egui::Slider::new(&mut self.settings.bounces, 0..=self.opts.bounces.max(1)).text(
+                if prepared == 0 {
+                    "Bounces (this stage prepared none)".to_string()
+                } else {
+                    format!("Bounces (prepared {prepared})")
+                },
+            ),
         );
         ui.separator();
         ui.heading("Display");

@@ -43,6 +43,7 @@ pub fn demo_view(
         bands: 16,
         accuracy: skycore::pipeline::precompute::Accuracy::Draft,
         codebook: k,
+        bounces: 0,
     };
     let (v, _) = job::load_or_compute(
         Some(cache),
