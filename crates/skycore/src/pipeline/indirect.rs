@@ -366,7 +366,39 @@ impl ImageBounces {
             .map(|&h| (h as usize) < bounces)
             .collect();
         let direct = self.patches.direct_where(tracer, &bins, sun, Some(&needed));
-        let (total, _) = self.patches.irradiance(&direct, &albedo, bounces);
+        // E_k only where it still reaches the pixels: patches within K - 1 - k transfers of
+        // the gathered ones (the rest would be computed for nothing).
+        let hops = self.hops();
+        let n = self.patches.patches.len();
+        let mut total = direct.clone();
+        let mut last = direct;
+        for k in 1..bounces {
+            let reflected: Vec<[f32; 3]> = last
+                .iter()
+                .zip(&albedo)
+                .map(|(e, a)| [e[0] * a[0], e[1] * a[1], e[2] * a[2]])
+                .collect();
+            let reach = bounces - 1 - k;
+            last = (0..n)
+                .into_par_iter()
+                .map(|i| {
+                    let mut e = [0.0f32; 3];
+                    if (hops[i] as usize) <= reach {
+                        for (j, w) in self.patches.transfer.row(i) {
+                            for ch in 0..3 {
+                                e[ch] += w * reflected[j][ch];
+                            }
+                        }
+                    }
+                    e
+                })
+                .collect();
+            for (t, l) in total.iter_mut().zip(&last) {
+                for ch in 0..3 {
+                    t[ch] += l[ch];
+                }
+            }
+        }
         let exitance: Vec<[f32; 3]> = total
             .iter()
             .zip(&albedo)
