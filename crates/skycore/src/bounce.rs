@@ -23,8 +23,8 @@
 //!   their rays' hits ([`Patches::adopt_second`]), before the transfers are traced: a receiver
 //!   sees a patch's exposed part, brighter than its average (docs/bounce.md).
 //! * **Per move**: the sky's mean luminance per bin, each patch's direct irradiance
-//!   `E0 = pi Σ_b s_ib L_b + E_sun mean_j(max(0, n_j·s) V_j)` over its points `j` (each with
-//!   its own surface normal and shadow ray), `K - 1` bounces
+//!   `E0 = pi Σ_b s_ib L_b + E_sun max(0, n·s) mean_j V_j` over its points `j` (each shadow
+//!   ray leaving along the surface's own normal there), `K - 1` bounces
 //!   `E_k = T (rho E_{k-1})` among patches; a receiver's indirect irradiance is, per hit,
 //!   `rho_hit (E_sun cos V_hit + pi Σ_b s_hit,b L_b + Σ_{1<=k<K} E_k(patch))`: its first bounce
 //!   exact in geometry, later ones through the patches. `K` reflections off scene surfaces
@@ -331,8 +331,8 @@ impl Rows {
 pub struct Patch {
     /// Up to four sample points (rays and the sun start here), with the oriented normal.
     pub points: Vec<Vec3>,
-    /// The surface's own unit normal at each point, on the patch's side (the sun's cosine
-    /// and shadow ray there: a mean normal would overstate the cosine of a bumpy surface).
+    /// The surface's own unit normal at each point, on the patch's side (its shadow ray leaves
+    /// along it).
     pub normals: Vec<Vec3>,
     pub normal: Vec3,
     /// Area per material, and the area-weighted mean base colour per material.
@@ -959,19 +959,21 @@ impl Patches {
                 if let Some(s) = sun
                     && !p.points.is_empty()
                 {
-                    // The mean over the patch's points (up to four) of the sun's cosine on
-                    // the surface there and its shadow ray.
+                    // The sun's cosine on the patch's mean normal times the fraction of its
+                    // points (up to four) whose shadow ray, leaving along the surface's own
+                    // normal there, reaches the sky. (The cosine of each point's own normal
+                    // was measured worse: Sponza's sensors 4.2% off at K 2 against 3.6%.)
                     let dir = s.sun.direction();
+                    let cos = p.normal.as_dvec3().dot(dir);
                     let mut sum = 0.0;
-                    for (x, n) in p.points.iter().zip(&p.normals) {
-                        let cos = n.as_dvec3().dot(dir);
-                        if cos > 0.0
-                            && tracer.sees_sky(
+                    if cos > 0.0 {
+                        for (x, n) in p.points.iter().zip(&p.normals) {
+                            if tracer.sees_sky(
                                 Vec3A::from(*x + *n * self.offset),
                                 Vec3A::from(dir.as_vec3()),
-                            )
-                        {
-                            sum += cos;
+                            ) {
+                                sum += cos;
+                            }
                         }
                     }
                     for v in &mut e {
