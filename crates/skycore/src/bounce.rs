@@ -396,29 +396,6 @@ impl Patches {
         Self::build_focus(scene, tracer, focus, params, trace)
     }
 
-    /// Patches around an eye: `spacing` apart within `reach` metres of it, twice as far apart
-    /// each time the distance doubles beyond (a view's patches, finest where it looks closest).
-    pub fn around(
-        scene: &Scene,
-        tracer: &Tracer,
-        eye: Vec3,
-        reach: f32,
-        params: BounceParams,
-    ) -> Result<Self> {
-        params.check()?;
-        if !(reach.is_finite() && reach > 0.0) {
-            return Err(Error::Input(format!(
-                "bounce patch reach {reach} m is invalid: it must be positive"
-            )));
-        }
-        let focus = Focus {
-            lo: eye,
-            hi: eye,
-            reach,
-        };
-        Self::build_focus(scene, tracer, focus, params, false)
-    }
-
     fn build_focus(
         scene: &Scene,
         tracer: &Tracer,
@@ -608,16 +585,9 @@ impl Patches {
         self.adopt(seen)
     }
 
-    /// Gives every patch up to four of the hits an image's gather kept in it
-    /// ([`Patches::gather_rows`]; point and surface normal, evenly spread); returns which
-    /// patches took some.
-    pub fn adopt_seen(&mut self, seen: Vec<Vec<(Vec3, Vec3)>>) -> Vec<bool> {
-        self.adopt(seen)
-    }
-
     /// Gives every patch with points in `seen` up to four of them (evenly spread); returns
     /// which patches took some.
-    fn adopt(&mut self, seen: Vec<Vec<(Vec3, Vec3)>>) -> Vec<bool> {
+    pub(crate) fn adopt(&mut self, seen: Vec<Vec<(Vec3, Vec3)>>) -> Vec<bool> {
         let mut taken = vec![false; self.patches.len()];
         for ((p, pts), t) in self.patches.iter_mut().zip(seen).zip(&mut taken) {
             if pts.is_empty() {
@@ -762,7 +732,7 @@ impl Patches {
 
     /// Gather rows of many receivers (point on the surface, unit normal): per receiver the
     /// fraction of `rays` stratified cosine rays hitting each patch, and per patch the hit
-    /// points of every `keep`-th ray (where the receivers see it, for [`Patches::adopt_seen`]).
+    /// points of every `keep`-th ray (where the receivers see it, for the adoption of points).
     pub fn gather_rows(
         &self,
         tracer: &Tracer,
@@ -993,11 +963,26 @@ impl Patches {
         albedo: &[[f32; 3]],
         bounces: usize,
     ) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
+        self.irradiance_within(direct, albedo, bounces, None)
+    }
+
+    /// [`Patches::irradiance`], with bounce `k` computed only at patches whose `hops` (the
+    /// fewest transfers to where the light is gathered) are at most `bounces - 1 - k`: beyond,
+    /// its light would not reach the receivers within the bounce count (those patches' sums
+    /// then stop short; `None` computes every patch fully).
+    pub fn irradiance_within(
+        &self,
+        direct: &[[f32; 3]],
+        albedo: &[[f32; 3]],
+        bounces: usize,
+        hops: Option<&[u8]>,
+    ) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
         let n = self.patches.len();
         let mut total: Vec<[f32; 3]> = direct.to_vec();
         let mut bounced = vec![[0.0f32; 3]; n];
         let mut last: Vec<[f32; 3]> = direct.to_vec();
-        for _ in 1..bounces {
+        for k in 1..bounces {
+            let reach = bounces - 1 - k;
             let reflected: Vec<[f32; 3]> = last
                 .iter()
                 .zip(albedo)
@@ -1007,6 +992,9 @@ impl Patches {
                 .into_par_iter()
                 .map(|i| {
                     let mut e = [0.0f32; 3];
+                    if hops.is_some_and(|h| h[i] as usize > reach) {
+                        return e;
+                    }
                     for (j, w) in self.transfer.row(i) {
                         for ch in 0..3 {
                             e[ch] += w * reflected[j][ch];

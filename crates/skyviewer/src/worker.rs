@@ -99,11 +99,6 @@ impl Worker {
     }
 }
 
-/// The shadings of the current relighter.
-fn shadings_of(current: &Option<(Vec<Shading>, Relighter<'_>)>) -> Vec<Shading> {
-    current.as_ref().map(|c| c.0.clone()).unwrap_or_default()
-}
-
 fn run<'v>(
     view: &'v View,
     current: &mut Option<(Vec<Shading>, Relighter<'v>)>,
@@ -117,7 +112,7 @@ fn run<'v>(
         recipe = Some(Recipe::of(&r));
         *current = Some((shadings, r));
     }
-    let relighter = &current.as_ref().expect("set above").1;
+    let (shadings, relighter) = current.as_ref().expect("set above");
     let setup_s = t0.elapsed().as_secs_f64();
     let lighting = req.settings.lighting().map_err(|e| format!("{e:#}"))?;
     let t1 = Instant::now();
@@ -131,7 +126,7 @@ fn run<'v>(
     let t_ind = Instant::now();
     let bounces = req.settings.bounces.min(view.bounces_prepared());
     if let Some(extra) = view
-        .indirect(&lighting, &shadings_of(current), bounces)
+        .indirect(&lighting, shadings, bounces)
         .map_err(|e| e.to_string())?
     {
         skycore::pipeline::indirect::add(&mut direct, &extra);

@@ -705,23 +705,18 @@ fn read_bounces(
             bytes.len() - r.at
         ));
     }
-    let out = ImageBounces {
-        patches: Patches::from_parts(patches, transfer, sky, offset, params),
+    if links.rows() != surfaces {
+        return Err(format!("{} linked surfaces for {surfaces}", links.rows()));
+    }
+    let out = ImageBounces::from_parts(
+        Patches::from_parts(patches, transfer, sky, offset, params),
         points,
         gather,
         links,
         bounces,
         image,
-        hops: std::sync::OnceLock::new(),
-    };
-    if out.links.rows() != surfaces {
-        return Err(format!(
-            "{} linked surfaces for {surfaces}",
-            out.links.rows()
-        ));
-    }
-    out.check_sizes().map_err(|e| e.to_string())?;
-    out.hops();
+    )
+    .map_err(|e| e.to_string())?;
     Ok(out)
 }
 

@@ -117,10 +117,11 @@ pub struct ImageBounces {
     /// Most bounces prepared (a relight may apply fewer).
     pub bounces: usize,
     pub image: ImageParams,
-    /// Per patch, the fewest transfers from a patch a gather point sees (capped at
-    /// [`MAX_BOUNCES`]; made with the precompute and on reading a file): with `K` bounces only patches within `K - 1` of
-    /// them carry light to the pixels, so a move computes the others' direct light not at all.
-    pub hops: std::sync::OnceLock<Vec<u8>>,
+    /// Per patch, the fewest transfers from a patch a gather point sees (`u8::MAX` beyond
+    /// [`MAX_BOUNCES`]; derived from the gather and the transfers by
+    /// [`ImageBounces::from_parts`]): with `K` bounces only patches within `K - 1` of them carry
+    /// light to the pixels, so a move computes the others' light not at all.
+    hops: Vec<u8>,
 }
 
 /// Whether a gather point at surface `b` may stand in for surface `a`: normals within 25°
@@ -285,7 +286,7 @@ impl ImageBounces {
         let gather_s = t.elapsed().as_secs_f64();
 
         let t = Instant::now();
-        let taken = patches.adopt_seen(seen);
+        let taken = patches.adopt(seen);
         patches.adopt_second(tracer, &taken, 64);
         patches.trace_transfers(tracer);
         let transfer_s = t.elapsed().as_secs_f64();
@@ -299,22 +300,65 @@ impl ImageBounces {
             gather_s,
             transfer_s,
         };
-        let out = Self {
+        let out = Self::from_parts(patches, points, gather, links, bounces, image)?;
+        Ok((out, report))
+    }
+
+    /// The bounce data from its parts (a precompute's, or a file's), checked to fit together,
+    /// with [`ImageBounces::hops`] derived: a breadth-first walk of the transfers backwards
+    /// from the patches the gather points see.
+    pub fn from_parts(
+        patches: Patches,
+        points: Vec<u32>,
+        gather: Rows,
+        links: Rows,
+        bounces: usize,
+        image: ImageParams,
+    ) -> Result<Self> {
+        let mut out = Self {
             patches,
             points,
             gather,
             links,
             bounces,
             image,
-            hops: std::sync::OnceLock::new(),
+            hops: Vec::new(),
         };
-        out.hops();
-        Ok((out, report))
+        out.check_sizes()?;
+        let n = out.patches.patches.len();
+        let mut hops = vec![u8::MAX; n];
+        let mut frontier: Vec<usize> = Vec::new();
+        for &j in &out.gather.col {
+            if hops[j as usize] != 0 {
+                hops[j as usize] = 0;
+                frontier.push(j as usize);
+            }
+        }
+        // Patch i takes light from patch j when j is in i's transfer row: walk the rows of
+        // the patches reached so far.
+        for level in 1..=MAX_BOUNCES as u8 {
+            let mut next = Vec::new();
+            for &i in &frontier {
+                for (j, _) in out.patches.transfer.row(i) {
+                    if hops[j] == u8::MAX {
+                        hops[j] = level;
+                        next.push(j);
+                    }
+                }
+            }
+            frontier = next;
+        }
+        out.hops = hops;
+        Ok(out)
     }
 
-    /// Checks that the parts fit each other (sizes and indices in range; a file's bounces are
-    /// checked so before use).
-    pub fn check_sizes(&self) -> Result<()> {
+    /// Per patch, the fewest transfers from a patch a gather point sees.
+    pub fn hops(&self) -> &[u8] {
+        &self.hops
+    }
+
+    /// Checks that the parts fit each other (sizes and indices in range).
+    fn check_sizes(&self) -> Result<()> {
         let n = self.patches.patches.len();
         let surfaces = self.links.rows();
         let fits = self.gather.rows() == self.points.len()
@@ -360,45 +404,12 @@ impl ImageBounces {
         let albedo = self.patches.albedo(shadings);
         let bins = bin_luminance(&lighting.sky, &lighting.sampling);
         let sun = lighting.sun.as_ref().filter(|s| s.sun.altitude > 0.0);
-        let needed: Vec<bool> = self
-            .hops()
-            .iter()
-            .map(|&h| (h as usize) < bounces)
-            .collect();
+        let needed: Vec<bool> = self.hops.iter().map(|&h| (h as usize) < bounces).collect();
         let direct = self.patches.direct_where(tracer, &bins, sun, Some(&needed));
-        // E_k only where it still reaches the pixels: patches within K - 1 - k transfers of
-        // the gathered ones (the rest would be computed for nothing).
-        let hops = self.hops();
-        let n = self.patches.patches.len();
-        let mut total = direct.clone();
-        let mut last = direct;
-        for k in 1..bounces {
-            let reflected: Vec<[f32; 3]> = last
-                .iter()
-                .zip(&albedo)
-                .map(|(e, a)| [e[0] * a[0], e[1] * a[1], e[2] * a[2]])
-                .collect();
-            let reach = bounces - 1 - k;
-            last = (0..n)
-                .into_par_iter()
-                .map(|i| {
-                    let mut e = [0.0f32; 3];
-                    if (hops[i] as usize) <= reach {
-                        for (j, w) in self.patches.transfer.row(i) {
-                            for ch in 0..3 {
-                                e[ch] += w * reflected[j][ch];
-                            }
-                        }
-                    }
-                    e
-                })
-                .collect();
-            for (t, l) in total.iter_mut().zip(&last) {
-                for ch in 0..3 {
-                    t[ch] += l[ch];
-                }
-            }
-        }
+        // E_k only where it still reaches the pixels.
+        let (total, _) =
+            self.patches
+                .irradiance_within(&direct, &albedo, bounces, Some(&self.hops));
         let exitance: Vec<[f32; 3]> = total
             .iter()
             .zip(&albedo)
@@ -456,38 +467,6 @@ impl ImageBounces {
                 std::array::from_fn(|c| rho[c] * e[c] / PI as f32)
             })
             .collect())
-    }
-
-    /// [`ImageBounces::hops`], made on first use (a breadth-first walk of the transfers
-    /// backwards from the patches the gather points see).
-    pub fn hops(&self) -> &[u8] {
-        self.hops.get_or_init(|| {
-            let n = self.patches.patches.len();
-            let mut hops = vec![u8::MAX; n];
-            let mut frontier: Vec<usize> = Vec::new();
-            for &j in &self.gather.col {
-                if hops[j as usize] != 0 {
-                    hops[j as usize] = 0;
-                    frontier.push(j as usize);
-                }
-            }
-            // Patch i takes light from patch j when j is in i's transfer row: walk the rows
-            // of the patches reached so far.
-            let t = &self.patches.transfer;
-            for level in 1..=MAX_BOUNCES as u8 {
-                let mut next = Vec::new();
-                for &i in &frontier {
-                    for (j, _) in t.row(i) {
-                        if hops[j] == u8::MAX {
-                            hops[j] = level;
-                            next.push(j);
-                        }
-                    }
-                }
-                frontier = next;
-            }
-            hops
-        })
     }
 
     /// Bytes held: patches and transfers, gather rows, links.
