@@ -245,8 +245,9 @@ pub struct LightArgs {
     /// Physical sky: aerosol optical depth at 550 nm (0.05 very clear .. 1 polluted).
     #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
     pub aod: f64,
-    /// Physical sky: ground albedo.
-    #[arg(long, default_value_t = 0.2, allow_negative_numbers = true)]
+    /// Albedo of the ground: the picture shows it where a view ray leaves the model below
+    /// the horizon (lit by the same sky and sun), and the physical sky's atmosphere stands on it.
+    #[arg(long, visible_alias = "ground-albedo", default_value_t = skycore::sky::DEFAULT_GROUND_ALBEDO, allow_negative_numbers = true)]
     pub albedo: f64,
     /// Physical sky: observer altitude above the ground, metres.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]

@@ -196,8 +196,8 @@ impl Settings {
             a.push("--sun-illuminance".into());
             a.push(format!("{e}"));
         }
+        let at = self.atmosphere;
         if self.sky == SkyModel::Physical && self.weather.is_none() {
-            let at = self.atmosphere;
             for (flag, v) in [
                 ("--aod", at.aod),
                 ("--albedo", at.albedo),
@@ -207,6 +207,9 @@ impl Settings {
                 a.push(flag.into());
                 a.push(format!("{v}"));
             }
+        } else if at.albedo != skycore::sky::DEFAULT_GROUND_ALBEDO {
+            a.push("--albedo".into());
+            a.push(format!("{}", at.albedo));
         }
         if self.sampling != SamplingMode::default() {
             a.push("--spectral-samples".into());

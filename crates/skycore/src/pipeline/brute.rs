@@ -20,7 +20,7 @@ use glam::{DVec3, Vec3A};
 use rayon::prelude::*;
 
 use super::gbuffer::{GBuffer, SKY};
-use super::light::Lighting;
+use super::light::{Backdrop, Lighting};
 use super::relight::{SunColour, mix, sun_terms};
 use crate::frame::LocalFrame;
 use crate::image::Image;
@@ -242,6 +242,7 @@ pub fn render(
     }
     let (w, h) = (gbuffer.width, gbuffer.height);
     let sky = &lighting.sky;
+    let backdrop = Backdrop::new(lighting);
     let rays = AtomicU64::new(0);
     let done = AtomicUsize::new(0);
     let mut rgb = vec![[0f32; 3]; w * h];
@@ -254,7 +255,7 @@ pub fn render(
                 let i = y * w + x;
                 let si = gbuffer.index[i];
                 if si == SKY {
-                    row[x] = sky.rgb(gbuffer.ray(i), sampling).map(|v| v as f32);
+                    row[x] = backdrop.rgb(lighting, gbuffer.ray(i));
                     continue;
                 }
                 mask[x] = true;

@@ -13,7 +13,11 @@
 
 use std::sync::{Arc, Mutex, OnceLock};
 
-use crate::sky::{Atmosphere, HdrSky, PerezSky, PhysicalSky, Sky, SkyModel, SkySpec, Sun};
+use glam::DVec3;
+
+use crate::sky::{
+    Atmosphere, DEFAULT_GROUND_ALBEDO, HdrSky, PerezSky, PhysicalSky, Sky, SkyModel, SkySpec, Sun,
+};
 use crate::spectrum::{Sampling, SamplingMode};
 use crate::sun::SunLight;
 use crate::{Error, Result};
@@ -29,7 +33,8 @@ pub struct LightSpec {
     pub zenith_luminance: Option<f64>,
     /// Direct normal illuminance, lux (`None`: the default of the model).
     pub sun_illuminance: Option<f64>,
-    /// Parameters of the physical sky (ignored by the others).
+    /// Parameters of the physical sky (ignored by the others), and its `albedo`: the ground's,
+    /// under the atmosphere and beyond the model in the picture ([`Backdrop`]) for every sky.
     pub atmosphere: Atmosphere,
     pub sampling: SamplingMode,
     pub degree: usize,
@@ -52,6 +57,7 @@ impl LightSpec {
 
     /// The lighting (module docs).
     pub fn lighting(&self) -> Result<Lighting> {
+        let ground = check_ground_albedo(self.atmosphere.albedo)?;
         let sampling = sampling(self.sampling)?;
         let sun = self.sun;
         let sky = match &self.sky {
@@ -113,6 +119,7 @@ impl LightSpec {
             sun: sun_light,
             degree: self.degree,
             sampling,
+            ground,
         })
     }
 }
@@ -159,6 +166,8 @@ pub struct Lighting {
     pub degree: usize,
     /// Wavelengths of the spectral terms and skies (a physical sky's own).
     pub sampling: Arc<Sampling>,
+    /// Albedo of the ground beyond the model ([`Backdrop`]).
+    pub ground: f64,
 }
 
 impl Lighting {
@@ -170,6 +179,56 @@ impl Lighting {
             sun,
             degree,
             sampling,
+            ground: DEFAULT_GROUND_ALBEDO,
+        }
+    }
+}
+
+/// Checks a ground albedo (between 0 and 1).
+pub fn check_ground_albedo(a: f64) -> Result<f64> {
+    crate::error::check_range("ground albedo", a, 0.0, 1.0)
+}
+
+/// Quadrature cells in zenith angle for the ground's irradiance ([`Sky::horizontal_rgb`]).
+const GROUND_CELLS: usize = 96;
+
+/// What a view ray that leaves the model sees, in linear sRGB (cd/m^2): the sky above the
+/// horizon, and below it an infinite Lambertian ground of albedo [`Lighting::ground`] under
+/// the whole unobstructed sky and the unshadowed sun, of luminance
+/// `L = a / pi (E_sky + E_vn sin(altitude))` per channel. The ground lights only the picture
+/// beyond the model: the model's surfaces get their light from below from the model's own
+/// surfaces ([`crate::bounce`]), so a scene that needs a ground models one (the demo's 2 km
+/// paving).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Backdrop {
+    /// Luminance of the ground per channel.
+    pub ground: [f64; 3],
+}
+
+impl Backdrop {
+    /// The backdrop of a lighting (one sky quadrature, about 20k sky evaluations).
+    pub fn new(lighting: &Lighting) -> Self {
+        let sampling = &*lighting.sampling;
+        let mut e = lighting.sky.horizontal_rgb(sampling, GROUND_CELLS);
+        if let Some(sun) = lighting.sun.filter(|s| s.sun.altitude > 0.0) {
+            let rgb = sun.rgb(sampling, &sun.samples(sampling));
+            let sin = sun.sun.altitude.sin();
+            for k in 0..3 {
+                e[k] += rgb[k] * sin;
+            }
+        }
+        let k = lighting.ground / std::f64::consts::PI;
+        Self {
+            ground: e.map(|v| (v * k).max(0.0)),
+        }
+    }
+
+    /// Linear sRGB (cd/m^2) seen along the unit world direction `dir` of a ray that escaped.
+    pub fn rgb(&self, lighting: &Lighting, dir: DVec3) -> [f32; 3] {
+        if dir.y < 0.0 {
+            self.ground.map(|v| v as f32)
+        } else {
+            lighting.sky.rgb(dir, &lighting.sampling).map(|v| v as f32)
         }
     }
 }

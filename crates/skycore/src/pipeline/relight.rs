@@ -35,7 +35,7 @@ use glam::{DVec3, Vec3A};
 use rayon::prelude::*;
 
 use super::gbuffer::{GBuffer, SKY, Surface};
-use super::light::Lighting;
+use super::light::{Backdrop, Lighting};
 use super::precompute::BasisImage;
 use crate::basis::coefficients;
 use crate::brdf::Brdf;
@@ -567,12 +567,11 @@ impl<'a> Relighter<'a> {
         })
     }
 
-    /// Light that does not go through the basis, per image pixel, in linear sRGB: the sky
-    /// where the sky shows, and at surfaces the direct sun (one shadow ray) mixed by the
+    /// Light that does not go through the basis, per image pixel, in linear sRGB: the
+    /// [`Backdrop`] (sky or ground beyond the model) where a view ray leaves the model, and at surfaces the direct sun (one shadow ray) mixed by the
     /// pixel's colour coefficients; 0 in shadow or without a sun.
     pub fn direct(&self, lighting: &Lighting) -> Result<Vec<[f32; 3]>> {
         let g = self.gbuffer;
-        let sky = &lighting.sky;
         let sampling = &*lighting.sampling;
         let resolved: Vec<Resolved> = self
             .terms
@@ -583,6 +582,7 @@ impl<'a> Relighter<'a> {
             .sun
             .filter(|s| s.sun.altitude > 0.0)
             .map(|s| SunColour::new(s, sampling));
+        let backdrop = Backdrop::new(lighting);
         let mut out = vec![[0f32; 3]; g.width * g.height];
         out.par_chunks_mut(g.width)
             .enumerate()
@@ -591,7 +591,7 @@ impl<'a> Relighter<'a> {
                     let i = y * g.width + x;
                     let si = g.index[i];
                     if si == SKY {
-                        *o = sky.rgb(g.ray(i), sampling).map(|v| v as f32);
+                        *o = backdrop.rgb(lighting, g.ray(i));
                         continue;
                     }
                     let Some(s) = &sun else { continue };

@@ -10,8 +10,9 @@
 //! | Perez all-weather | `perez` with irradiances | Perez, Seals and Michalsky 1993 ([`perez`]) |
 //!
 //! Frame: world +Y up, sun given by [`Sun`] (altitude above the horizon, azimuth clockwise
-//! from north, radians). All models are zero below the horizon (no ground light: the method
-//! neglects inter-reflection, seed section 1). Absolute scale: the zenith luminance `Lz` in
+//! from north, radians). All models are zero below the horizon: light from below comes from the
+//! model's own surfaces (its bounces, [`crate::bounce`]); a view ray that leaves the model
+//! below the horizon sees the ground of [`crate::pipeline::light::Backdrop`]. Absolute scale: the zenith luminance `Lz` in
 //! cd/m^2 is an explicit input; [`default_zenith_luminance`] documents the default used when a
 //! user gives none; the physical sky has an absolute scale of its own (the solar spectrum).
 //!
@@ -45,6 +46,12 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use crate::error::check_range;
 use crate::frame::{EAST, NORTH, UP};
 use crate::{Error, Result};
+
+/// Albedo of the ground unless a user gives one: 0.2, the common default of daylight tools
+/// (Radiance's `gensky -g`). The physical sky's atmosphere stands on it
+/// ([`Atmosphere::albedo`]), and the picture shows it beyond the model
+/// ([`crate::pipeline::light::Backdrop`]).
+pub const DEFAULT_GROUND_ALBEDO: f64 = 0.2;
 
 /// Position of the sun.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -325,6 +332,31 @@ impl Sky {
             Sky::Hdr(s) => s.luminance(UP),
             Sky::Perez(s) => s.zenith_luminance(),
         }
+    }
+
+    /// Horizontal illuminance of the whole unobstructed sky per linear sRGB channel (lux), by
+    /// the midpoint rule on `nz` x `2 nz` cells in (zenith angle, azimuth). `nz = 96` agrees
+    /// with [`Sky::horizontal_illuminance`] (512 x 1024) to 0.1% for every CIE type at every
+    /// sun altitude (tested): what [`crate::pipeline::light::Backdrop`] lights its ground with.
+    pub fn horizontal_rgb(&self, sampling: &Sampling, nz: usize) -> [f64; 3] {
+        let nz = nz.max(1);
+        let naz = 2 * nz;
+        let (dz, daz) = (FRAC_PI_2 / nz as f64, 2.0 * PI / naz as f64);
+        let mut sum = [0.0; 3];
+        for i in 0..nz {
+            let z = (i as f64 + 0.5) * dz;
+            let (sz, cz) = z.sin_cos();
+            let w = cz * sz * dz * daz;
+            for j in 0..naz {
+                let phi = (j as f64 + 0.5) * daz;
+                let dir = UP * cz + (NORTH * phi.cos() + EAST * phi.sin()) * sz;
+                let c = self.rgb(dir, sampling);
+                for k in 0..3 {
+                    sum[k] += c[k] * w;
+                }
+            }
+        }
+        sum
     }
 
     /// Horizontal illuminance (lux) of the whole unobstructed sky, by dense quadrature.

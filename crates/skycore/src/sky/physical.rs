@@ -79,7 +79,7 @@ impl Default for Atmosphere {
     fn default() -> Self {
         Self {
             aod: 0.1,
-            albedo: 0.2,
+            albedo: super::DEFAULT_GROUND_ALBEDO,
             altitude: 0.0,
             ozone: 300.0,
         }

@@ -120,9 +120,13 @@ impl App {
             ui.add(
                 egui::Slider::new(&mut at.aod, 0.0..=1.5).text("aerosol optical depth (550 nm)"),
             );
-            ui.add(egui::Slider::new(&mut at.albedo, 0.0..=1.0).text("ground albedo"));
             ui.add(egui::Slider::new(&mut at.altitude, 0.0..=5000.0).text("site altitude (m)"));
         }
+        ui.add(
+            egui::Slider::new(&mut self.settings.atmosphere.albedo, 0.0..=1.0)
+                .text("ground albedo"),
+        )
+        .on_hover_text("the ground beyond the model, and under the physical sky's atmosphere");
         let mut k = match self.settings.sampling {
             skycore::spectrum::SamplingMode::Seed => 0,
             skycore::spectrum::SamplingMode::Uniform(k) => k,

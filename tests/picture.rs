@@ -1,0 +1,112 @@
+//! Pictures a designer would show (issue 19): what a view ray sees beyond the model, filtered
+//! textures and anti-aliasing, each against an independent answer.
+
+use skycore::io::image::tone_mapped;
+use skycore::material::Shading;
+use skycore::pipeline::gbuffer::{GBuffer, SKY};
+use skycore::pipeline::light::{Backdrop, Lighting};
+use skycore::pipeline::precompute::{PrecomputeParams, precompute};
+use skycore::pipeline::relight::Relighter;
+use skycore::scene::{Scene, Tracer};
+use skycore::sky::{CIE_TYPES, Sky, SkyModel, Sun};
+use skycore::sun::SunLight;
+use skylight_tests::assets;
+use std::f64::consts::PI;
+
+fn demo_view(width: usize, height: usize) -> (Scene, Tracer, GBuffer) {
+    let scene = Scene::load(&assets("demo.glb"), 0.0).unwrap();
+    let tracer = Tracer::new(&scene).unwrap();
+    let camera = *scene.camera("overview").unwrap();
+    let g = GBuffer::trace(&scene, &tracer, camera, width, height).unwrap();
+    (scene, tracer, g)
+}
+
+#[test]
+fn the_ground_is_lit_by_the_whole_sky_and_the_sun() {
+    // The ground's quadrature against the dense one, every CIE type, low to high suns.
+    let sampling = skycore::pipeline::light::default_sampling();
+    let mut worst: f64 = 0.0;
+    for k in 1..=CIE_TYPES.len() as u8 {
+        for alt in [2.0, 10.0, 30.0, 60.0, 89.0] {
+            let sun = Sun::from_degrees(alt, 135.0).unwrap();
+            let sky = Sky::with_default_scale(SkyModel::Cie(k), sun).unwrap();
+            let dense = sky.horizontal_illuminance();
+            let rgb = sky.horizontal_rgb(&sampling, 96);
+            for c in rgb {
+                worst = worst.max((c / dense - 1.0).abs());
+            }
+        }
+    }
+    assert!(
+        worst < 1e-3,
+        "ground irradiance off by {:.4}%",
+        100.0 * worst
+    );
+
+    // Closed form: a uniform sky of luminance L gives E = pi L, so the ground shows a L, plus
+    // a / pi E_vn sin(altitude) of an unshadowed sun.
+    let sun = Sun::from_degrees(30.0, 180.0).unwrap();
+    let (l, a, e_vn) = (1000.0, 0.3, 80_000.0);
+    let mut light = Lighting::new(Sky::new(SkyModel::Uniform, sun, l).unwrap(), None, 10);
+    light.ground = a;
+    let b = Backdrop::new(&light);
+    for c in b.ground {
+        assert!(
+            (c / (a * l) - 1.0).abs() < 1e-4,
+            "sky-lit ground {c} vs {}",
+            a * l
+        );
+    }
+    light.sun = SunLight::with_illuminance(sun, e_vn).unwrap();
+    let want = a * l + a / PI * e_vn * 0.5;
+    for c in Backdrop::new(&light).ground {
+        assert!(
+            (c / want - 1.0).abs() < 1e-4,
+            "sun-lit ground {c} vs {want}"
+        );
+    }
+    // Above the horizon the backdrop is the sky itself.
+    let up = glam::DVec3::new(0.3, 0.8, -0.2).normalize();
+    assert_eq!(b.rgb(&light, up), [l as f32; 3]);
+}
+
+#[test]
+fn the_demo_overview_has_no_black_beyond_the_ground() {
+    // The overview looks over the edge of the 2 km paving: below the horizon the picture shows
+    // the ground beyond, above it the sky; nothing is black (issue 19: <= 0.1% of the PNG).
+    let (scene, tracer, g) = demo_view(128, 105);
+    let escaped: Vec<usize> = (0..g.index.len()).filter(|&i| g.index[i] == SKY).collect();
+    let below = escaped.iter().filter(|&&i| g.ray(i).y < 0.0).count();
+    assert!(
+        below > 100,
+        "the view sees beyond the ground ({below} pixels)"
+    );
+    let b = precompute(
+        &tracer,
+        &g,
+        scene.ray_offset(),
+        PrecomputeParams::new(6, 16),
+        &|_, _| {},
+    )
+    .unwrap();
+    let shadings: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
+    let relighter = Relighter::new(&g, &b, &tracer, scene.ray_offset(), &shadings).unwrap();
+    let sun = Sun::from_degrees(40.0, 200.0).unwrap();
+    let light = Lighting::new(
+        Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
+        SunLight::for_sky(SkyModel::Cie(12), sun),
+        6,
+    );
+    let (img, _) = relighter.relight(&light).unwrap();
+    let backdrop = Backdrop::new(&light);
+    for &i in &escaped {
+        assert_eq!(img.rgb[i], backdrop.rgb(&light, g.ray(i)), "pixel {i}");
+    }
+    let png = tone_mapped(&img, skycore::display::auto_exposure(&img));
+    let black = png.iter().filter(|p| **p == [0, 0, 0]).count();
+    assert!(
+        black * 1000 <= png.len(),
+        "{black} of {} pixels are pure black",
+        png.len()
+    );
+}
