@@ -110,3 +110,115 @@ fn the_demo_overview_has_no_black_beyond_the_ground() {
         png.len()
     );
 }
+
+/// Base colour luminance (Rec. 709 weights) of a linear RGB triple.
+fn lum(c: [f32; 3]) -> f64 {
+    0.2126 * c[0] as f64 + 0.7152 * c[1] as f64 + 0.0722 * c[2] as f64
+}
+
+/// Per pixel of `g` that sees the demo's paving whole: the paving's base colour averaged over
+/// `s` x `s` sub-pixel rays, each traced through the BVH and sampled at full resolution
+/// without filtering (the box filter the footprint sampling approximates). `None` where a
+/// sub-ray meets anything but the paving.
+fn box_filtered_paving(scene: &Scene, tracer: &Tracer, g: &GBuffer, s: usize) -> Vec<Option<f64>> {
+    use rayon::prelude::*;
+    let paving = scene.material_index("paving").expect("the demo has paving");
+    let eye = g.camera.eye.as_vec3();
+    (0..g.index.len())
+        .into_par_iter()
+        .map(|i| {
+            let (x, y) = (i % g.width, i / g.width);
+            let mut sum = 0.0;
+            for j in 0..s * s {
+                let dir = g
+                    .camera
+                    .ray(x * s + j % s, y * s + j / s, g.width * s, g.height * s)
+                    .as_vec3();
+                let h = tracer.closest(eye, dir)?;
+                if scene.triangle_material[h.triangle] as usize != paving {
+                    return None;
+                }
+                sum += lum(scene.base_color(h.triangle, h.bary));
+            }
+            Some(sum / (s * s) as f64)
+        })
+        .collect()
+}
+
+/// Relative errors of `got` against `want` where both exist, sorted.
+fn sorted_errors(got: &[Option<f64>], want: &[Option<f64>]) -> Vec<f64> {
+    let mut e: Vec<f64> = got
+        .iter()
+        .zip(want)
+        .filter_map(|(a, b)| Some((a.as_ref()? / b.as_ref()? - 1.0).abs()))
+        .collect();
+    e.sort_by(f64::total_cmp);
+    e
+}
+
+fn rms(e: &[f64]) -> f64 {
+    (e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64).sqrt()
+}
+
+fn pct(e: &[f64], q: f64) -> f64 {
+    e[((e.len() - 1) as f64 * q).round() as usize]
+}
+
+#[test]
+fn textures_are_filtered_over_the_pixel_footprint() {
+    // The demo overview sees its paving from 30 m to the 1 km edge: near slabs span many
+    // pixels, far ones many slabs a pixel, where one sample per pixel gives moiré rings.
+    let (scene, tracer, g) = demo_view(128, 105);
+    let reference = box_filtered_paving(&scene, &tracer, &g, 32);
+    // The judge is converged: 32 x 32 sub-rays against 64 x 64.
+    let finer = box_filtered_paving(&scene, &tracer, &g, 64);
+    let judge = sorted_errors(&reference, &finer);
+    let filtered: Vec<Option<f64>> = (0..g.index.len())
+        .map(|i| {
+            reference[i]?;
+            Some(lum(g.surfaces[g.index[i] as usize].base))
+        })
+        .collect();
+    let eye = g.camera.eye.as_vec3();
+    let point: Vec<Option<f64>> = (0..g.index.len())
+        .map(|i| {
+            reference[i]?;
+            let h = tracer.closest(eye, g.ray(i).as_vec3())?;
+            Some(lum(scene.base_color(h.triangle, h.bary)))
+        })
+        .collect();
+    let (e, p) = (
+        sorted_errors(&filtered, &reference),
+        sorted_errors(&point, &reference),
+    );
+    eprintln!(
+        "{} paving pixels; judge 32 vs 64: rms {:.2}% p99 {:.2}%; filtered: rms {:.2}% p99 {:.2}% max {:.2}%; one point sample: rms {:.2}% p99 {:.2}% max {:.2}%",
+        e.len(),
+        100.0 * rms(&judge),
+        100.0 * pct(&judge, 0.99),
+        100.0 * rms(&e),
+        100.0 * pct(&e, 0.99),
+        100.0 * pct(&e, 1.0),
+        100.0 * rms(&p),
+        100.0 * pct(&p, 0.99),
+        100.0 * pct(&p, 1.0),
+    );
+    assert!(e.len() > 5000, "{} paving pixels", e.len());
+    assert!(
+        rms(&judge) < 0.01 && pct(&judge, 0.99) < 0.03,
+        "the judge is converged"
+    );
+    // One sample per pixel is what the test must catch (measured rms 35%, p99 67%).
+    assert!(
+        rms(&p) > 0.2,
+        "the view has texture detail finer than its pixels"
+    );
+    // Measured 2026-12-17: rms 1.0%, p99 3.2%, max 6.0% (the judge's own: 0.5%, 2.5%).
+    assert!(
+        rms(&e) < 0.02 && pct(&e, 0.99) < 0.06 && pct(&e, 1.0) < 0.10,
+        "filtered textures against the box filter: rms {:.2}%, p99 {:.2}%, max {:.2}%",
+        100.0 * rms(&e),
+        100.0 * pct(&e, 0.99),
+        100.0 * pct(&e, 1.0)
+    );
+}

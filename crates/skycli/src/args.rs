@@ -401,7 +401,8 @@ pub struct TimelapseArgs {
     /// Frames per second of the animated PNG.
     #[arg(long, default_value_t = 6.0, allow_negative_numbers = true)]
     pub fps: f64,
-    /// Output folder: frame_0000.png ... and timelapse.png (animated).
+    /// Output folder: frame_0000.png ..., strip.png (the frames in a row) and timelapse.png
+    /// (animated).
     #[arg(short, long)]
     pub output: PathBuf,
 }
@@ -458,6 +459,10 @@ pub struct CompareArgs {
     /// Also print both images' luminance at these pixels: X,Y (repeatable).
     #[arg(long = "at")]
     pub at: Vec<String>,
+    /// Box filter B by K x K first: B is a supersampled render of A's view at K times its
+    /// size (the judge of anti-aliasing).
+    #[arg(long = "box", default_value_t = 1, allow_negative_numbers = true)]
+    pub box_filter: usize,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]

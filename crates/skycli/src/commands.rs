@@ -595,6 +595,12 @@ pub fn compare_cmd(a: CompareArgs) -> Result<()> {
     }
     let ia = image_io::read_exr(&a.a)?;
     let ib = image_io::read_exr(&a.b)?;
+    let ib = if a.box_filter == 1 {
+        ib
+    } else {
+        ib.box_filtered(a.box_filter)
+            .with_context(|| format!("--box {} on '{}'", a.box_filter, a.b.display()))?
+    };
     if !(a.floor.is_finite() && (0.0..1.0).contains(&a.floor)) {
         bail!("--floor {} must be in [0, 1)", a.floor);
     }

@@ -5,7 +5,8 @@
 //! With `--epw FILE --date MM-DD` the frames are that day's daylight hours of the weather file,
 //! each under its own Perez sky and sun (at the middle of the hour).
 //!
-//! Output: `frame_0000.png` ... (one per step) and `timelapse.png`, an animated PNG (APNG,
+//! Output: `frame_0000.png` ... (one per step), `strip.png` (the frames in a row, scaled to fit
+//! 2048 pixels) and `timelapse.png`, an animated PNG (APNG,
 //! full colour, looping) of the same frames. All frames share one exposure (by default the
 //! automatic exposure of the brightest frame), so dusk darkens as it does to the eye.
 
@@ -188,6 +189,8 @@ pub fn run(a: TimelapseArgs) -> Result<()> {
     }
     let anim = a.output.join("timelapse.png");
     write_atomic(&anim, &animation)?;
+    let (sw, sh, strip_px) = strip(&frames, ev);
+    write_atomic(&a.output.join("strip.png"), &png_bytes(sw, sh, &strip_px)?)?;
     eprintln!(
         "{} frames {w}x{h} at EV100 {ev:.2}, relit in {:.2} s ({:.0} ms a frame) from one basis: {}",
         frames.len(),
@@ -196,4 +199,43 @@ pub fn run(a: TimelapseArgs) -> Result<()> {
         anim.display()
     );
     Ok(())
+}
+
+/// Widest strip written ([`strip`]).
+const STRIP_WIDTH: usize = 2048;
+
+/// The frames side by side in one row, each box filtered (in linear light, before tone
+/// mapping) by the smallest whole factor that keeps the row within [`STRIP_WIDTH`] pixels.
+fn strip(frames: &[skycore::image::Image], ev: f64) -> (usize, usize, Vec<[u8; 3]>) {
+    let (w, h) = (frames[0].width, frames[0].height);
+    let k = (frames.len() * w).div_ceil(STRIP_WIDTH).max(1);
+    let (fw, fh) = ((w / k).max(1), (h / k).max(1));
+    let sw = fw * frames.len();
+    let mut out = vec![[0u8; 3]; sw * fh];
+    for (f, img) in frames.iter().enumerate() {
+        let mut small = skycore::image::Image {
+            width: fw,
+            height: fh,
+            rgb: vec![[0.0; 3]; fw * fh],
+            surface: vec![true; fw * fh],
+        };
+        for y in 0..fh {
+            for x in 0..fw {
+                let mut sum = [0f32; 3];
+                for j in 0..k {
+                    for i in 0..k {
+                        let p = img.rgb[(y * k + j).min(h - 1) * w + (x * k + i).min(w - 1)];
+                        for c in 0..3 {
+                            sum[c] += p[c];
+                        }
+                    }
+                }
+                small.rgb[y * fw + x] = sum.map(|v| v / (k * k) as f32);
+            }
+        }
+        for (y, row) in tone_mapped(&small, ev).chunks(fw).enumerate() {
+            out[y * sw + f * fw..y * sw + (f + 1) * fw].copy_from_slice(row);
+        }
+    }
+    (sw, fh, out)
 }

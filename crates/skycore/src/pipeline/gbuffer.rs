@@ -1,6 +1,6 @@
 //! The G-buffer: one primary ray per pixel gives the visible surface point, its normal
 //! (geometric, turned towards the eye: surfaces are two-sided), its material and its base
-//! colour (texture sampled at the hit). Pixels whose ray escapes see the sky.
+//! colour (texture filtered over the pixel's footprint). Pixels whose ray escapes see the sky.
 
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
@@ -81,7 +81,9 @@ impl GBuffer {
                                     pos: eye + dir * h.t,
                                     normal: canonical(n),
                                     material: scene.triangle_material[h.triangle],
-                                    base: scene.base_color(h.triangle, h.bary),
+                                    base: footprint_color(
+                                        scene, &camera, h.triangle, h.bary, x, y, width, height,
+                                    ),
                                 };
                                 (Some(s), back)
                             }
@@ -162,6 +164,29 @@ impl GBuffer {
         self.camera
             .ray(i % self.width, i / self.width, self.width, self.height)
     }
+}
+
+/// The base colour at a primary hit, its texture filtered over the pixel's footprint (ray
+/// differentials: the next pixels' rays on the hit triangle's plane,
+/// [`Scene::base_color_footprint`]).
+#[allow(clippy::too_many_arguments)]
+fn footprint_color(
+    scene: &Scene,
+    camera: &Camera,
+    tri: usize,
+    bary: glam::Vec2,
+    x: usize,
+    y: usize,
+    width: usize,
+    height: usize,
+) -> [f32; 3] {
+    if !scene.is_textured(tri) {
+        return scene.base_color(tri, bary);
+    }
+    let eye = camera.eye.as_vec3();
+    let at =
+        |x: usize, y: usize| scene.plane_bary(tri, eye, camera.ray(x, y, width, height).as_vec3());
+    scene.base_color_footprint(tri, bary, at(x + 1, y), at(x, y + 1))
 }
 
 /// `n` with components below 1e-6 set to zero (then renormalised): the f32 noise of a flat

@@ -402,9 +402,5 @@ fn decode(img: &gltf::image::Data) -> std::result::Result<Texture, String> {
             }
         })
         .collect();
-    Ok(Texture {
-        width: w,
-        height: h,
-        texels,
-    })
+    Ok(Texture::new(w, h, texels))
 }

@@ -46,38 +46,158 @@ impl Material {
     }
 }
 
-/// A base colour texture, decoded to linear RGB.
+/// A base colour texture, decoded to linear RGB, with its mip pyramid.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Texture {
     pub width: usize,
     pub height: usize,
     /// Row-major, top row first, linear RGB.
     pub texels: Vec<[f32; 3]>,
+    /// Levels 1, 2, ... of the pyramid (each half the one before, box filtered in linear
+    /// light, down to 1 x 1).
+    mips: Vec<Level>,
 }
 
+/// One level of a mip pyramid.
+#[derive(Clone, Debug, PartialEq)]
+struct Level {
+    width: usize,
+    height: usize,
+    texels: Vec<[f32; 3]>,
+}
+
+/// Samples across a footprint's short side ([`Texture::sample_footprint`]).
+pub const FOOTPRINT_SAMPLES: usize = 4;
+
+/// Footprints longer than this many times their width are blurred across (as GPUs' 16x
+/// anisotropic filtering is), so that a footprint takes at most
+/// `FOOTPRINT_SAMPLES^2 MAX_ANISOTROPY` samples.
+pub const MAX_ANISOTROPY: usize = 16;
+
 impl Texture {
+    /// A texture and its mip pyramid.
+    pub fn new(width: usize, height: usize, texels: Vec<[f32; 3]>) -> Self {
+        let mut mips: Vec<Level> = Vec::new();
+        let (mut w, mut h) = (width, height);
+        while !texels.is_empty() && (w > 1 || h > 1) {
+            let src = mips.last().map_or(&texels[..], |l| &l.texels[..]);
+            let (nw, nh) = ((w / 2).max(1), (h / 2).max(1));
+            let mut out = Vec::with_capacity(nw * nh);
+            for y in 0..nh {
+                let (ya, yb) = ((2 * y) % h, (2 * y + 1) % h);
+                for x in 0..nw {
+                    let (xa, xb) = ((2 * x) % w, (2 * x + 1) % w);
+                    let t = |x: usize, y: usize| src[y * w + x];
+                    let q = [t(xa, ya), t(xb, ya), t(xa, yb), t(xb, yb)];
+                    out.push(std::array::from_fn(|c| {
+                        0.25 * (q[0][c] + q[1][c] + q[2][c] + q[3][c])
+                    }));
+                }
+            }
+            mips.push(Level {
+                width: nw,
+                height: nh,
+                texels: out,
+            });
+            (w, h) = (nw, nh);
+        }
+        Self {
+            width,
+            height,
+            texels,
+            mips,
+        }
+    }
+
     /// Bilinear sample with repeat wrapping (glTF's default sampler), `uv` in texture space
     /// (`v` down, as glTF defines it).
     pub fn sample(&self, uv: Vec2) -> [f32; 3] {
         if self.texels.is_empty() {
             return [1.0; 3];
         }
-        let x = uv.x * self.width as f32 - 0.5;
-        let y = uv.y * self.height as f32 - 0.5;
-        let (x0, y0) = (x.floor(), y.floor());
-        let (fx, fy) = (x - x0, y - y0);
-        let wrap = |i: f32, n: usize| (i as i64).rem_euclid(n as i64) as usize;
-        let (xa, xb) = (wrap(x0, self.width), wrap(x0 + 1.0, self.width));
-        let (ya, yb) = (wrap(y0, self.height), wrap(y0 + 1.0, self.height));
-        let t = |x: usize, y: usize| self.texels[y * self.width + x];
-        let mut out = [0.0; 3];
-        for (c, o) in out.iter_mut().enumerate() {
-            let top = t(xa, ya)[c] * (1.0 - fx) + t(xb, ya)[c] * fx;
-            let bottom = t(xa, yb)[c] * (1.0 - fx) + t(xb, yb)[c] * fx;
-            *o = top * (1.0 - fy) + bottom * fy;
-        }
-        out
+        bilinear(self.width, self.height, &self.texels, uv)
     }
+
+    /// Trilinear sample at level of detail `lod` (0: full resolution, each unit halves it).
+    pub fn sample_lod(&self, uv: Vec2, lod: f32) -> [f32; 3] {
+        if self.texels.is_empty() {
+            return [1.0; 3];
+        }
+        let top = self.mips.len() as f32;
+        let lod = lod.clamp(0.0, top);
+        let k = lod.floor() as usize;
+        let f = lod - k as f32;
+        let at = |k: usize| match k {
+            0 => bilinear(self.width, self.height, &self.texels, uv),
+            k => {
+                let l = &self.mips[(k - 1).min(self.mips.len() - 1)];
+                bilinear(l.width, l.height, &l.texels, uv)
+            }
+        };
+        let a = at(k);
+        if f <= 0.0 || k >= self.mips.len() {
+            return a;
+        }
+        let b = at(k + 1);
+        std::array::from_fn(|c| a[c] * (1.0 - f) + b[c] * f)
+    }
+
+    /// The texture averaged over a pixel's footprint: the parallelogram `uv + s dx + t dy`,
+    /// `s, t` in `[-1/2, 1/2]`, where `dx` and `dy` are the changes of `uv` from one pixel to
+    /// the next (ray differentials). A grid of trilinear samples over the parallelogram, at
+    /// the level whose texels are a [`FOOTPRINT_SAMPLES`]th of its short side (or of its long
+    /// side over [`MAX_ANISOTROPY`]), one sample per such texel: a box filter of the
+    /// footprint up to the blur of one such texel, so no moiré however far or grazing the
+    /// surface, and the full-resolution bilinear sample where a texel covers more than a pixel.
+    pub fn sample_footprint(&self, uv: Vec2, dx: Vec2, dy: Vec2) -> [f32; 3] {
+        let size = Vec2::new(self.width as f32, self.height as f32);
+        let (lx, ly) = ((dx * size).length(), (dy * size).length());
+        if !(lx.is_finite() && ly.is_finite()) {
+            return self.sample_lod(uv, f32::INFINITY);
+        }
+        let (major, minor) = (lx.max(ly), lx.min(ly));
+        if major <= 1.0 {
+            return self.sample(uv);
+        }
+        let k = FOOTPRINT_SAMPLES as f32;
+        let texel = (minor / k)
+            .max(major / (k * MAX_ANISOTROPY as f32))
+            .max(1.0 / k);
+        let lod = texel.max(1.0).log2();
+        let count = |l: f32| ((l / texel).ceil() as usize).max(1);
+        let (nx, ny) = (count(lx), count(ly));
+        let mut sum = [0.0f32; 3];
+        for j in 0..ny {
+            let t = (j as f32 + 0.5) / ny as f32 - 0.5;
+            for i in 0..nx {
+                let s = (i as f32 + 0.5) / nx as f32 - 0.5;
+                let c = self.sample_lod(uv + dx * s + dy * t, lod);
+                for k in 0..3 {
+                    sum[k] += c[k];
+                }
+            }
+        }
+        sum.map(|v| v / (nx * ny) as f32)
+    }
+}
+
+/// Bilinear sample of a `w` x `h` image with repeat wrapping.
+fn bilinear(w: usize, h: usize, texels: &[[f32; 3]], uv: Vec2) -> [f32; 3] {
+    let x = uv.x * w as f32 - 0.5;
+    let y = uv.y * h as f32 - 0.5;
+    let (x0, y0) = (x.floor(), y.floor());
+    let (fx, fy) = (x - x0, y - y0);
+    let wrap = |i: f32, n: usize| (i as i64).rem_euclid(n as i64) as usize;
+    let (xa, xb) = (wrap(x0, w), wrap(x0 + 1.0, w));
+    let (ya, yb) = (wrap(y0, h), wrap(y0 + 1.0, h));
+    let t = |x: usize, y: usize| texels[y * w + x];
+    let mut out = [0.0; 3];
+    for (c, o) in out.iter_mut().enumerate() {
+        let top = t(xa, ya)[c] * (1.0 - fx) + t(xb, ya)[c] * fx;
+        let bottom = t(xa, yb)[c] * (1.0 - fx) + t(xb, yb)[c] * fx;
+        *o = top * (1.0 - fy) + bottom * fy;
+    }
+    out
 }
 
 /// A camera defined by the scene file (glTF perspective camera at a node).
@@ -157,12 +277,66 @@ impl Scene {
 
     /// Base colour of triangle `tri` at barycentric `(u, v)` (of vertices 1 and 2).
     pub fn base_color(&self, tri: usize, bary: Vec2) -> [f32; 3] {
+        self.base_color_with(tri, |t| t.sample(self.uv(tri, bary)))
+    }
+
+    /// Base colour of triangle `tri` averaged over a pixel's footprint, from the barycentrics
+    /// of the pixel's ray and of its neighbours' rays (to the right and below) on the
+    /// triangle's plane ([`Scene::plane_bary`]); a neighbour whose ray misses the plane
+    /// gives the coarsest level ([`Texture::sample_footprint`]).
+    pub fn base_color_footprint(
+        &self,
+        tri: usize,
+        bary: Vec2,
+        right: Option<Vec2>,
+        below: Option<Vec2>,
+    ) -> [f32; 3] {
+        self.base_color_with(tri, |t| {
+            let uv = self.uv(tri, bary);
+            let inf = Vec2::splat(f32::INFINITY);
+            let d = |b: Option<Vec2>| b.map_or(inf, |b| self.uv(tri, b) - uv);
+            t.sample_footprint(uv, d(right), d(below))
+        })
+    }
+
+    /// Whether triangle `tri`'s material has a base colour texture.
+    pub fn is_textured(&self, tri: usize) -> bool {
+        let m = &self.materials[self.triangle_material[tri] as usize];
+        m.texture.is_some_and(|t| t < self.textures.len())
+    }
+
+    /// Texture coordinates of triangle `tri` at barycentric `bary`.
+    pub fn uv(&self, tri: usize, bary: Vec2) -> Vec2 {
+        let [a, b, d] = self.uvs[tri];
+        a * (1.0 - bary.x - bary.y) + b * bary.x + d * bary.y
+    }
+
+    /// Barycentrics (of vertices 1 and 2, unbounded) where the ray `origin + t dir`, `t > 0`,
+    /// meets the plane of triangle `tri`; `None` if it runs parallel to the plane or meets it
+    /// behind the origin.
+    pub fn plane_bary(&self, tri: usize, origin: Vec3, dir: Vec3) -> Option<Vec2> {
+        let [a, b, c] = self.triangles[tri];
+        let (e1, e2) = (b - a, c - a);
+        let p = dir.cross(e2);
+        let det = e1.dot(p);
+        if det.abs() < 1e-12 * e1.length_squared().max(e2.length_squared()) {
+            return None;
+        }
+        let inv = 1.0 / det;
+        let s = origin - a;
+        let u = s.dot(p) * inv;
+        let q = s.cross(e1);
+        let v = dir.dot(q) * inv;
+        let t = e2.dot(q) * inv;
+        (t > 0.0 && u.is_finite() && v.is_finite()).then_some(Vec2::new(u, v))
+    }
+
+    /// The base colour factor times what `sample` takes from the texture.
+    fn base_color_with(&self, tri: usize, sample: impl Fn(&Texture) -> [f32; 3]) -> [f32; 3] {
         let m = &self.materials[self.triangle_material[tri] as usize];
         let mut c = m.base_color;
         if let Some(t) = m.texture.and_then(|t| self.textures.get(t)) {
-            let [a, b, d] = self.uvs[tri];
-            let uv = a * (1.0 - bary.x - bary.y) + b * bary.x + d * bary.y;
-            let s = t.sample(uv);
+            let s = sample(t);
             for k in 0..3 {
                 c[k] *= s[k];
             }
