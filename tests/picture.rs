@@ -222,3 +222,104 @@ fn textures_are_filtered_over_the_pixel_footprint() {
         100.0 * pct(&e, 1.0)
     );
 }
+
+/// The demo overview at `w` x `h` relit at N = 4 (the judge and the judged share the degree)
+/// under a CIE clear sky and a 40° sun.
+fn demo_image(w: usize, h: usize, antialias: usize) -> (GBuffer, skycore::image::Image) {
+    let scene = Scene::load(&assets("demo.glb"), 0.0).unwrap();
+    let tracer = Tracer::new(&scene).unwrap();
+    let camera = *scene.camera("overview").unwrap();
+    let g = GBuffer::trace_antialiased(&scene, &tracer, camera, w, h, antialias).unwrap();
+    let b = precompute(
+        &tracer,
+        &g,
+        scene.ray_offset(),
+        PrecomputeParams::new(4, 8),
+        &|_, _| {},
+    )
+    .unwrap();
+    let shadings: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
+    let relighter = Relighter::new(&g, &b, &tracer, scene.ray_offset(), &shadings).unwrap();
+    let sun = Sun::from_degrees(40.0, 200.0).unwrap();
+    let light = Lighting::new(
+        Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
+        SunLight::for_sky(SkyModel::Cie(12), sun),
+        4,
+    );
+    let img = relighter.relight(&light).unwrap().0;
+    (g, img)
+}
+
+/// Relative luminance errors of `img` against `big` box filtered `k` x `k`, over the pixels
+/// where the filtered reference is mostly surface and at least 1% of its mean surface
+/// luminance (what `skycli compare --box` judges).
+fn against_supersampled(
+    img: &skycore::image::Image,
+    big: &skycore::image::Image,
+    k: usize,
+) -> Vec<f64> {
+    let (w, h) = (img.width, img.height);
+    assert_eq!((big.width, big.height), (w * k, h * k));
+    let mut reference = vec![(0f64, false); w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let (mut sum, mut n) = (0f64, 0usize);
+            for j in 0..k {
+                for i in 0..k {
+                    let s = (y * k + j) * big.width + x * k + i;
+                    sum += big.luminance(s) as f64;
+                    n += big.surface[s] as usize;
+                }
+            }
+            reference[y * w + x] = (sum / (k * k) as f64, 2 * n >= k * k);
+        }
+    }
+    let lit: Vec<usize> = (0..w * h).filter(|&i| reference[i].1).collect();
+    let mean = lit.iter().map(|&i| reference[i].0).sum::<f64>() / lit.len() as f64;
+    let mut e: Vec<f64> = lit
+        .iter()
+        .filter(|&&i| reference[i].0 >= 0.01 * mean)
+        .map(|&i| (img.luminance(i) as f64 / reference[i].0 - 1.0).abs())
+        .collect();
+    e.sort_by(f64::total_cmp);
+    e
+}
+
+#[test]
+fn edges_are_antialiased_like_a_supersampled_render() {
+    // Issue 19's judge at a quarter of its size: the overview at 128 x 105 against the same
+    // view rendered at 512 x 420 (one ray a pixel) and box filtered 4 x 4.
+    let (_, big) = demo_image(512, 420, 1);
+    let (g, aa) = demo_image(128, 105, 3);
+    let (_, plain) = demo_image(128, 105, 1);
+    let (ea, ep) = (
+        against_supersampled(&aa, &big, 4),
+        against_supersampled(&plain, &big, 4),
+    );
+    let centres = g.centre_surfaces();
+    eprintln!(
+        "{} edge pixels, {} further surfaces ({:.1}% more); anti-aliased: rms {:.2}% p99 {:.2}% max {:.2}%; one ray a pixel: rms {:.2}% p99 {:.2}% max {:.2}%",
+        g.edges.len(),
+        g.surfaces.len() - centres,
+        100.0 * (g.surfaces.len() - centres) as f64 / centres as f64,
+        100.0 * rms(&ea),
+        100.0 * pct(&ea, 0.99),
+        100.0 * pct(&ea, 1.0),
+        100.0 * rms(&ep),
+        100.0 * pct(&ep, 0.99),
+        100.0 * pct(&ep, 1.0),
+    );
+    // Measured 2026-12-17: anti-aliased rms 3.8%, p99 16.5%; one ray a pixel rms 11.2%, p99
+    // 73%. (At the full 512 x 420 against 2048 x 1680, where edges are a quarter of the
+    // share of pixels: rms 2.0%, p99 3.9%; docs/picture.md.)
+    assert!(
+        rms(&ep) > 0.08 && pct(&ep, 0.99) > 0.5,
+        "jagged edges are caught"
+    );
+    assert!(
+        rms(&ea) <= 0.045 && pct(&ea, 0.99) <= 0.2 && rms(&ea) < 0.5 * rms(&ep),
+        "anti-aliased against supersampled: rms {:.2}%, p99 {:.2}%",
+        100.0 * rms(&ea),
+        100.0 * pct(&ea, 0.99)
+    );
+}

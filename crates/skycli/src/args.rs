@@ -61,6 +61,8 @@ pub enum BenchPart {
     /// Interreflection in images (demo overview and Sponza atrium, 512 x 420): the bounce
     /// precompute, memory, a move's time per K and the error at sample pixels.
     BounceImage,
+    /// Anti-aliasing: error against a supersampled render and its cost, demo and Sponza.
+    Antialias,
 }
 
 #[derive(Args, Debug)]
@@ -145,6 +147,10 @@ pub struct ViewArgs {
     /// Azimuth of true north, degrees clockwise from the model's -Z axis seen from above.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub north_deg: f64,
+    /// Anti-aliasing: sub-samples per pixel side on edges of geometry, material, sky and
+    /// shadow (1: none). Default: the accuracy's, 2 draft, 3 balanced, 4 final (`reference`: 3).
+    #[arg(long, allow_negative_numbers = true)]
+    pub antialias: Option<usize>,
 }
 
 /// How band visibility is computed.

@@ -85,6 +85,12 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
     params.max_bytes = (a.max_memory_gb * (1u64 << 30) as f64) as u64;
     // Checks that need no scene first: fail in milliseconds.
     skycore::pipeline::gbuffer::check_size(a.view.width, a.view.height)?;
+    let antialias = skycore::pipeline::gbuffer::check_antialias(
+        a.view
+            .antialias
+            .unwrap_or(accuracy(&a.visibility).antialias()),
+    )
+    .context("--antialias")?;
     params.check(a.view.width * a.view.height)?;
     image_io_check_parent(&a.output)?;
 
@@ -116,6 +122,7 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
         camera: cam,
         width: a.view.width,
         height: a.view.height,
+        antialias,
         normal_tolerance_deg: a.normal_tolerance,
         params,
         codebook,
@@ -400,8 +407,10 @@ pub fn reference_cmd(a: ReferenceArgs) -> Result<()> {
     let (scene, tracer) = load_scene(&a.scene, a.view.north_deg)?;
     let sh = shadings(&scene, &a.light.materials)?;
     let cam = camera(&a.view, &scene)?;
-    let g = GBuffer::trace(&scene, &tracer, cam, a.view.width, a.view.height)?;
-    let bar = progress(g.height, a.quiet, "reference");
+    let antialias = a.view.antialias.unwrap_or(Accuracy::Balanced.antialias());
+    let g =
+        GBuffer::trace_antialiased(&scene, &tracer, cam, a.view.width, a.view.height, antialias)?;
+    let bar = progress(g.surfaces.len(), a.quiet, "reference");
     let t0 = Instant::now();
     let (img, rays) = brute::render(
         &tracer,

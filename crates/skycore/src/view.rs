@@ -55,6 +55,9 @@ pub struct ViewSpec<'a> {
     pub camera: Camera,
     pub width: usize,
     pub height: usize,
+    /// Sub-samples per pixel side on edges (1: none; [`GBuffer::trace_antialiased`],
+    /// [`crate::pipeline::precompute::Accuracy::antialias`]).
+    pub antialias: usize,
     /// Normals snapped to a grid of this spacing (degrees; 0 leaves them).
     pub normal_tolerance_deg: f64,
     pub params: PrecomputeParams,
@@ -137,12 +140,13 @@ pub fn precompute_view(
 ) -> Result<(BasisFile, PrecomputeReport)> {
     let t0 = Instant::now();
     spec.params.check(spec.width * spec.height)?;
-    let mut g = GBuffer::trace(
+    let mut g = GBuffer::trace_antialiased(
         spec.scene,
         spec.tracer,
         spec.camera,
         spec.width,
         spec.height,
+        spec.antialias,
     )?;
     g.snap_normals(spec.normal_tolerance_deg.to_radians())?;
     let setup = t0.elapsed().as_secs_f64();
@@ -274,7 +278,14 @@ impl View {
         }
         if !file.has_gbuffer() {
             let g = &file.gbuffer;
-            let mut fresh = GBuffer::trace(&scene, &tracer, g.camera, g.width, g.height)?;
+            let mut fresh = GBuffer::trace_antialiased(
+                &scene,
+                &tracer,
+                g.camera,
+                g.width,
+                g.height,
+                g.antialias,
+            )?;
             fresh.snap_normals(file.normal_tolerance_deg.to_radians())?;
             file.attach_gbuffer(fresh)?;
         }

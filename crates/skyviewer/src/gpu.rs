@@ -398,7 +398,7 @@ impl GpuView {
         let surface_of = storage(
             &device,
             "pixel surfaces",
-            bytemuck::cast_slice(&g.index),
+            bytemuck::cast_slice(&g.pixel_map()),
             wgpu::BufferUsages::empty(),
         );
         let weights = device.create_buffer(&wgpu::BufferDescriptor {
@@ -988,6 +988,10 @@ mod layout {
             &fields!(RelightParams: width, height, n, ns, use_pairs, pair_count),
         );
         assert_eq!(u32_const(&relight, "SKY"), skycore::pipeline::gbuffer::SKY);
+        assert_eq!(
+            u32_const(&relight, "EDGE"),
+            skycore::pipeline::gbuffer::EDGE
+        );
         assert_eq!(workgroup(&relight, "pair_dots"), [PAIR_GROUP, 1, 1]);
         assert_eq!(workgroup(&relight, "relight"), [TILE, TILE, 1]);
         // Twelve corners: three terms of four (PixelRecord's layout).

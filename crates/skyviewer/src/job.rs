@@ -121,6 +121,7 @@ pub fn compute(
         camera,
         width: stage.width,
         height: stage.height,
+        antialias: stage.accuracy.antialias(),
         normal_tolerance_deg: 0.0,
         params,
         // Small files: the G-buffer is traced again on load.

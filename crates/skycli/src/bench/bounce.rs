@@ -210,6 +210,7 @@ pub(super) fn image_study(out: &Path) -> Result<()> {
             camera,
             width: w,
             height: h,
+            antialias: skycore::pipeline::precompute::Accuracy::Draft.antialias(),
             normal_tolerance_deg: 0.0,
             // The draft visibility: a move's time does not depend on it, and Sponza's
             // balanced basis at this size takes half an hour on two cores.

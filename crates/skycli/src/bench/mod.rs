@@ -19,6 +19,8 @@
 //! * `bounce-image` — interreflection in images: the demo's overview and the Sponza atrium at
 //!   512 x 420, the bounce precompute against the direct one, memory per pixel and patch, a
 //!   move's time for K = 0..4, the error at sample pixels vs path tracing (not in `all`).
+//! * `antialias` — sub-samples a pixel side against the error vs a 4 x 4 supersampled render
+//!   and the precompute, memory and relight costs, on the demo and in Sponza (not in `all`).
 
 use std::f64::consts::PI;
 use std::fmt::Write as _;
@@ -101,6 +103,7 @@ pub fn bench_cmd(a: BenchArgs) -> Result<()> {
             BenchPart::Annual => annual_study(&a.out)?,
             BenchPart::Bounce => bounce_study(&a.out)?,
             BenchPart::BounceImage => bounce::image_study(&a.out)?,
+            BenchPart::Antialias => antialias::antialias_study(&a.out)?,
             BenchPart::All => unreachable!("expanded above"),
         }
         eprintln!("bench {p:?}: {:.1} s", t0.elapsed().as_secs_f64());
@@ -109,6 +112,7 @@ pub fn bench_cmd(a: BenchArgs) -> Result<()> {
 }
 
 mod annual;
+mod antialias;
 mod bounce;
 mod colour;
 mod fig5;

@@ -5,7 +5,7 @@
 //! ```text
 //! offset  size  field
 //! 0       8     magic "SKYB\r\n\x1a\n" (catches text-mode and truncating transfers)
-//! 8       4     version (u32) = 4 (4: shared-frame basis, METHOD.md section 9)
+//! 8       4     version (u32) = 5 (4: shared-frame basis, METHOD.md section 9; 5: edges)
 //! 12      4     header length H (u32)
 //! 16      H     header: scene hash u64, camera hash u64, north (deg) f64,
 //!               normal snapping tolerance (deg, 0 = none) f64, ray offset f32,
@@ -14,7 +14,9 @@
 //!               bisection tolerance f64, band sampling u32 (0 centre lines,
 //!               1 interpolated strips, 2 adaptive), adaptive tolerance (sr/rad) f64,
 //!               narrowest adaptive band (rad) f64, camera [eye, forward, up, yfov] 10 x f64,
-//!               surface count S u32, flags u32 (1: G-buffer stored, 2: raw basis stored,
+//!               surface count S u32, anti-aliasing grid side u32 (1: none),
+//!               edge section length E u32 (0 without a G-buffer),
+//!               flags u32 (1: G-buffer stored, 2: raw basis stored,
 //!               4: codebook stored, 8: gain-shape gains stored, 16: bounces stored),
 //!               G-buffer hash u64,
 //!               codebook size K u32,
@@ -22,7 +24,9 @@
 //! 16+H    4     CRC-32 of bytes 0 .. 16+H
 //! 20+H    ...   payload, each part present when its flag is set:
 //!               G-buffer: pixel index (width x height u32, u32::MAX = sky) and S surfaces
-//!               (position 3 f32, normal 3 f32, material u32, base colour 3 f32);
+//!               (position 3 f32, normal 3 f32, material u32, base colour 3 f32: the pixel
+//!               centres' in pixel order, then the edges' further surfaces), then E bytes of
+//!               edges (`edge_bytes`'s layout);
 //!               raw basis: S x N (N + 1) f32;
 //!               codebook: K x N (N + 1) f16 (IEEE half: 11 significant bits, ample for basis
 //!               values of a few units), then S indices (u16 when K <= 65,536, else u32),
@@ -46,7 +50,9 @@ use std::path::{Path, PathBuf};
 use glam::Vec3;
 
 use crate::bounce::{BounceParams, MAX_BOUNCES, Patch, Patches, Rows};
-use crate::pipeline::gbuffer::{GBuffer, SKY, Surface, check_size};
+use crate::pipeline::gbuffer::{
+    Edge, GBuffer, MAX_PARTS, SKY, Surface, check_antialias, check_size,
+};
 use crate::pipeline::indirect::{ImageBounces, ImageParams};
 use crate::pipeline::precompute::{
     BandSampling, BasisImage, LineMethod, Storage, VisibilityParams,
@@ -59,7 +65,7 @@ use crate::{Error, MAX_DEGREE, Result};
 /// File magic.
 pub const MAGIC: [u8; 8] = *b"SKYB\r\n\x1a\n";
 /// Format version written and read.
-pub const VERSION: u32 = 4;
+pub const VERSION: u32 = 5;
 
 /// A basis with its view and provenance.
 #[derive(Clone, Debug, PartialEq)]
@@ -96,6 +102,16 @@ pub fn gbuffer_hash(g: &GBuffer) -> u64 {
         h.f32s(&s.normal.to_array());
         h.u64(s.material as u64);
         h.f32s(&s.base);
+    }
+    h.u64(g.antialias as u64);
+    for e in &g.edges {
+        h.u64(e.pixel as u64);
+        for &(s, w) in &e.parts {
+            h.u64(s as u64);
+            h.f32s(&[w]);
+        }
+        h.f32s(&[e.sky]);
+        h.f32s(&e.sky_dir.to_array());
     }
     h.finish()
 }
@@ -184,6 +200,13 @@ impl BasisFile {
             head.extend_from_slice(&x.to_le_bytes());
         }
         put_u32(&mut head, surfaces as u32);
+        put_u32(&mut head, g.antialias as u32);
+        let edges = if self.store_gbuffer {
+            edge_bytes(g)
+        } else {
+            Vec::new()
+        };
+        put_u32(&mut head, edges.len() as u32);
         put_u32(&mut head, flags);
         head.extend_from_slice(&self.gbuffer_hash.to_le_bytes());
         put_u32(&mut head, b.codebook().map_or(0, |c| c.len()) as u32);
@@ -211,6 +234,7 @@ impl BasisFile {
                     put_f32(&mut out, x);
                 }
             }
+            out.extend_from_slice(&edges);
         }
         for &x in b.raw().unwrap_or(&[]) {
             put_f32(&mut out, x);
@@ -281,6 +305,11 @@ impl BasisFile {
         }
         let mut r = Reader { b: bytes, at: 8 };
         let version = r.u32()?;
+        if version == 4 {
+            return Err(format!(
+                "format version 4 is not supported (this build reads version {VERSION}): it predates anti-aliased views (edge pixels with their sub-samples' surfaces); run precompute again"
+            ));
+        }
         if version < VERSION {
             return Err(format!(
                 "format version {version} is not supported (this build reads version {VERSION}): it holds a basis in the older per-normal local frame, which this build no longer relights; run precompute again"
@@ -327,6 +356,8 @@ impl BasisFile {
             *c = r.f64()?;
         }
         let count = r.u32()? as usize;
+        let antialias = r.u32()? as usize;
+        let edges_len = r.u32()? as usize;
         let flags = r.u32()?;
         let gbuffer_hash = r.u64()?;
         let k = r.u32()? as usize;
@@ -344,9 +375,10 @@ impl BasisFile {
         if camera_hash(&camera, width, height) != cam_hash {
             return Err("camera hash does not match the stored camera".into());
         }
-        if count > width * height {
+        if count > width * height * (1 + MAX_PARTS) {
             return Err(format!("{count} surfaces for {width}x{height} pixels"));
         }
+        check_antialias(antialias).map_err(|e| e.to_string())?;
         let (has_g, has_raw, has_cb) = (flags & 1 != 0, flags & 2 != 0, flags & 4 != 0);
         let has_gains = flags & 8 != 0;
         let has_bounces = flags & 16 != 0;
@@ -362,7 +394,9 @@ impl BasisFile {
         let dim = crate::basis::coefficients(degree) as u64;
         let mut payload = 0u64;
         if has_g {
-            payload += (width * height) as u64 * 4 + count as u64 * 40;
+            payload += (width * height) as u64 * 4 + count as u64 * 40 + edges_len as u64;
+        } else if edges_len != 0 {
+            return Err("edges without a G-buffer".into());
         }
         if has_raw {
             payload += count as u64 * dim * 4;
@@ -419,7 +453,7 @@ impl BasisFile {
                 }
                 index.push(i);
             }
-            if next as usize != count {
+            if next as usize > count {
                 return Err(format!(
                     "pixel index names {next} surfaces, header says {count}"
                 ));
@@ -438,6 +472,13 @@ impl BasisFile {
                 });
             }
         }
+        let edges = if has_g {
+            let section = r.take(edges_len)?;
+            read_edges(section, &index, count, next_centre(&index))
+                .map_err(|e| format!("edges: {e}"))?
+        } else {
+            Vec::new()
+        };
         let floats = |r: &mut Reader, n: usize| -> std::result::Result<Vec<f32>, String> {
             Ok(r.take(n * 4)?
                 .chunks_exact(4)
@@ -527,6 +568,8 @@ impl BasisFile {
                 camera,
                 index,
                 surfaces,
+                antialias,
+                edges,
             },
             store_gbuffer: has_g,
             gbuffer_hash,
@@ -534,6 +577,104 @@ impl BasisFile {
             bounces,
         })
     }
+}
+
+/// The edges of a G-buffer (all little-endian): edge count u32, then per edge its pixel u32,
+/// part count u32, per part its surface u32 and coverage f32, its sky coverage f32 and sky
+/// direction 3 f32.
+fn edge_bytes(g: &GBuffer) -> Vec<u8> {
+    let mut out = Vec::new();
+    put_u32(&mut out, g.edges.len() as u32);
+    for e in &g.edges {
+        put_u32(&mut out, e.pixel);
+        put_u32(&mut out, e.parts.len() as u32);
+        for &(s, w) in &e.parts {
+            put_u32(&mut out, s);
+            put_f32(&mut out, w);
+        }
+        put_f32(&mut out, e.sky);
+        for x in e.sky_dir.to_array() {
+            put_f32(&mut out, x);
+        }
+    }
+    out
+}
+
+/// The number of surfaces the pixel centres name (they come first).
+fn next_centre(index: &[u32]) -> usize {
+    index.iter().filter(|&&i| i != SKY).count()
+}
+
+/// Reads [`edge_bytes`]: pixels in increasing order, at most [`MAX_PARTS`] parts each, every
+/// surface either the pixel's own or one of the further surfaces (each used once), coverages
+/// finite, in `[0, 1]` and summing to 1, and every further surface used.
+fn read_edges(
+    bytes: &[u8],
+    index: &[u32],
+    count: usize,
+    centres: usize,
+) -> std::result::Result<Vec<Edge>, String> {
+    let mut r = Reader { b: bytes, at: 0 };
+    let n = r.u32()? as usize;
+    if n > index.len() {
+        return Err(format!("{n} edges for {} pixels", index.len()));
+    }
+    let mut edges = Vec::with_capacity(n);
+    let mut next_extra = centres;
+    let mut last: Option<u32> = None;
+    for _ in 0..n {
+        let pixel = r.u32()?;
+        if pixel as usize >= index.len() || last.is_some_and(|l| pixel <= l) {
+            return Err(format!("edge pixel {pixel} out of order or range"));
+        }
+        last = Some(pixel);
+        let parts_n = r.u32()? as usize;
+        if parts_n > MAX_PARTS {
+            return Err(format!("{parts_n} parts on one pixel"));
+        }
+        let mut parts = Vec::with_capacity(parts_n);
+        let mut sum = 0f32;
+        for _ in 0..parts_n {
+            let s = r.u32()?;
+            let w = r.f32()?;
+            let own = s == index[pixel as usize];
+            if !own {
+                if s as usize != next_extra {
+                    return Err(format!("edge surface {s} out of order"));
+                }
+                next_extra += 1;
+            }
+            if !(w.is_finite() && (0.0..=1.0).contains(&w)) {
+                return Err(format!("coverage {w}"));
+            }
+            sum += w;
+            parts.push((s, w));
+        }
+        let sky = r.f32()?;
+        let sky_dir = Vec3::new(r.f32()?, r.f32()?, r.f32()?);
+        if !(sky.is_finite() && (0.0..=1.0).contains(&sky) && sky_dir.is_finite()) {
+            return Err(format!("sky coverage {sky}"));
+        }
+        if ((sum + sky) - 1.0).abs() > 1e-4 {
+            return Err(format!("coverages sum to {}", sum + sky));
+        }
+        edges.push(Edge {
+            pixel,
+            parts,
+            sky,
+            sky_dir,
+        });
+    }
+    if next_extra != count {
+        return Err(format!(
+            "edges name {} surfaces, header says {count}",
+            next_extra
+        ));
+    }
+    if r.at != bytes.len() {
+        return Err("edge section length does not match its edges".into());
+    }
+    Ok(edges)
 }
 
 /// The bounce section (all little-endian):

@@ -21,7 +21,7 @@ use rayon::prelude::*;
 
 use super::gbuffer::{GBuffer, SKY};
 use super::light::{Backdrop, Lighting};
-use super::relight::{SunColour, mix, sun_terms};
+use super::relight::{SunColour, mix, shadow_fractions, sun_unshadowed};
 use crate::frame::LocalFrame;
 use crate::image::Image;
 use crate::material::{Resolved, Shading};
@@ -209,7 +209,8 @@ pub fn point_terms(
     (acc, rays)
 }
 
-/// The brute-force image of a G-buffer; `progress(done, total)` as rows finish. Also returns
+/// The brute-force image of a G-buffer (edge pixels mix their parts, shadow edges as
+/// [`shadow_fractions`]); `progress(done, total)` as surfaces finish. Also returns
 /// the number of rays traced.
 pub fn render(
     tracer: &Tracer,
@@ -245,54 +246,60 @@ pub fn render(
     let backdrop = Backdrop::new(lighting);
     let rays = AtomicU64::new(0);
     let done = AtomicUsize::new(0);
-    let mut rgb = vec![[0f32; 3]; w * h];
-    let mut surface = vec![false; w * h];
-    rgb.par_chunks_mut(w)
-        .zip(surface.par_chunks_mut(w))
-        .enumerate()
-        .try_for_each(|(y, (row, mask))| -> Result<()> {
-            for x in 0..w {
-                let i = y * w + x;
-                let si = gbuffer.index[i];
-                if si == SKY {
-                    row[x] = backdrop.rgb(lighting, gbuffer.ray(i));
-                    continue;
-                }
-                mask[x] = true;
-                let s = &gbuffer.surfaces[si as usize];
-                let m = s.material as usize;
-                let frame = LocalFrame::new(s.normal.as_dvec3())?;
-                let view_world = gbuffer.view(s);
-                let refs: Vec<&Resolved> = terms[m].iter().collect();
-                let origin = Vec3A::from(s.pos + s.normal * offset);
-                let (mut j, r) = point_terms(
-                    tracer,
-                    origin,
-                    &frame,
-                    frame.to_local(view_world),
-                    sky,
-                    sampling,
-                    &refs,
-                    params,
-                );
-                rays.fetch_add(r, Ordering::Relaxed);
-                if let Some(sun) = &sun {
-                    let e = sun_terms(tracer, offset, s, &frame, view_world, refs.into_iter(), sun);
-                    for (a, b) in j.iter_mut().zip(e) {
-                        for ch in 0..3 {
-                            a[ch] += b[ch];
-                        }
-                    }
-                }
-                let c = shadings[m].coefs(s.base);
-                let mut e = [[0.0; 3]; 3];
-                e[..j.len().min(3)].copy_from_slice(&j[..j.len().min(3)]);
-                let v = mix(&c, &e, j.len().min(3));
-                row[x] = v.map(|v| v.max(0.0) as f32);
+    let total = gbuffer.surfaces.len();
+    // Per surface: sky light, and the sun unshadowed (mixed to linear sRGB).
+    let per: Vec<([f32; 3], [f32; 3])> = (0..total)
+        .into_par_iter()
+        .map(|si| -> Result<([f32; 3], [f32; 3])> {
+            let s = &gbuffer.surfaces[si];
+            let m = s.material as usize;
+            let frame = LocalFrame::new(s.normal.as_dvec3())?;
+            let view_world = gbuffer.view(s);
+            let refs: Vec<&Resolved> = terms[m].iter().collect();
+            let origin = Vec3A::from(s.pos + s.normal * offset);
+            let (j, r) = point_terms(
+                tracer,
+                origin,
+                &frame,
+                frame.to_local(view_world),
+                sky,
+                sampling,
+                &refs,
+                params,
+            );
+            rays.fetch_add(r, Ordering::Relaxed);
+            let c = shadings[m].coefs(s.base);
+            let n = j.len().min(3);
+            let mut e = [[0.0; 3]; 3];
+            e[..n].copy_from_slice(&j[..n]);
+            let sky_rgb = mix(&c, &e, n).map(|v| v as f32);
+            let sun_rgb = sun.as_ref().map_or([0.0; 3], |sun| {
+                let e = sun_unshadowed(s, &frame, view_world, refs.into_iter(), sun);
+                mix(&c, &e, n).map(|v| v as f32)
+            });
+            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+            if d.is_multiple_of(256) || d == total {
+                progress(d, total);
             }
-            progress(done.fetch_add(1, Ordering::Relaxed) + 1, h);
-            Ok(())
-        })?;
+            Ok((sky_rgb, sun_rgb))
+        })
+        .collect::<Result<_>>()?;
+    let mut per_surface: Vec<[f32; 3]> = per.iter().map(|p| p.0).collect();
+    if let Some(sun) = &sun {
+        let facing: Vec<bool> = per.iter().map(|p| p.1.iter().any(|&v| v != 0.0)).collect();
+        let lit = shadow_fractions(gbuffer, tracer, offset, sun.light.sun.direction(), &facing);
+        for ((o, p), f) in per_surface.iter_mut().zip(&per).zip(lit) {
+            for (v, sun) in o.iter_mut().zip(p.1) {
+                *v += sun * f;
+            }
+        }
+    }
+    let rgb: Vec<[f32; 3]> = gbuffer
+        .resolve_rgb(&per_surface, |d| backdrop.rgb(lighting, d))
+        .into_iter()
+        .map(|c| c.map(|v| v.max(0.0)))
+        .collect();
+    let surface = gbuffer.index.iter().map(|&s| s != SKY).collect();
     Ok((
         Image {
             width: w,

@@ -14,6 +14,9 @@ pub const MAX_SIDE: usize = 16384;
 /// Marks a sky pixel in [`GBuffer::index`].
 pub const SKY: u32 = u32::MAX;
 
+/// Marks an edge pixel in [`GBuffer::pixel_map`] (with the offset of its mix below it).
+pub const EDGE: u32 = 1 << 31;
+
 /// A visible surface point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Surface {
@@ -32,9 +35,37 @@ pub struct GBuffer {
     pub width: usize,
     pub height: usize,
     pub camera: Camera,
-    /// Per pixel (row-major, top row first): index into `surfaces`, or [`SKY`].
+    /// Per pixel (row-major, top row first): index into `surfaces` of what the pixel's
+    /// centre sees, or [`SKY`]. These surfaces come first in `surfaces`, in pixel order.
     pub index: Vec<u32>,
+    /// The centres' surfaces, then the further surfaces of edge pixels.
     pub surfaces: Vec<Surface>,
+    /// Sub-samples per pixel side on edges (1: none; [`GBuffer::trace_antialiased`]).
+    pub antialias: usize,
+    /// Pixels on edges, in pixel order: what their sub-samples see. A pixel shows the
+    /// coverage-weighted mean of its parts ([`GBuffer::resolve`]).
+    pub edges: Vec<Edge>,
+}
+
+/// Most surfaces an edge pixel keeps (besides the sky): sub-samples on further ones count
+/// towards its largest part.
+pub const MAX_PARTS: usize = 4;
+
+/// Largest sub-sample grid side ([`GBuffer::trace_antialiased`]).
+pub const MAX_ANTIALIAS: usize = 8;
+
+/// A pixel on an edge (of geometry, material or sky) and what its `antialias^2` sub-samples
+/// see: up to [`MAX_PARTS`] surfaces, each standing for the sub-samples on the same plane
+/// and material, and the sky.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Edge {
+    pub pixel: u32,
+    /// Index into [`GBuffer::surfaces`] and the fraction of the sub-samples it covers.
+    pub parts: Vec<(u32, f32)>,
+    /// Fraction of the sub-samples that leave the model.
+    pub sky: f32,
+    /// Their mean direction (unit; any unit vector when `sky` is 0).
+    pub sky_dir: Vec3,
 }
 
 /// Checks an image size.
@@ -48,8 +79,7 @@ pub fn check_size(width: usize, height: usize) -> Result<()> {
 }
 
 impl GBuffer {
-    /// Traces the primary rays. Fails on a bad size, and on a camera inside geometry (under 5%
-    /// of the pixels see the sky and more than 90% of the hits are back faces).
+    /// Traces one primary ray per pixel ([`GBuffer::trace_antialiased`] with 1).
     pub fn trace(
         scene: &Scene,
         tracer: &Tracer,
@@ -57,37 +87,34 @@ impl GBuffer {
         width: usize,
         height: usize,
     ) -> Result<Self> {
+        Self::trace_antialiased(scene, tracer, camera, width, height, 1)
+    }
+
+    /// Traces the primary rays: one through each pixel's centre, and on pixels whose
+    /// neighbours see another surface (another plane or material, or the sky) a grid of
+    /// `antialias` x `antialias` sub-samples, grouped by plane and material into an [`Edge`]
+    /// ([`MAX_PARTS`] surfaces at most) so that the pixel shows the mean of its sub-samples.
+    /// Sub-samples of one surface share one point, so the basis grows only by the further
+    /// surfaces of edge pixels. Fails on a bad size or grid, and on a camera inside geometry
+    /// (under 5% of the pixels see the sky and more than 90% of the hits are back faces).
+    pub fn trace_antialiased(
+        scene: &Scene,
+        tracer: &Tracer,
+        camera: Camera,
+        width: usize,
+        height: usize,
+        antialias: usize,
+    ) -> Result<Self> {
         check_size(width, height)?;
-        let eye = camera.eye.as_vec3();
+        check_antialias(antialias)?;
         let rows: Vec<Vec<(Option<Surface>, bool)>> = (0..height)
             .into_par_iter()
             .map(|y| {
                 (0..width)
                     .map(|x| {
-                        let dir = camera.ray(x, y, width, height).as_vec3();
-                        match tracer.closest(eye, dir) {
-                            None => (None, false),
-                            Some(h) => {
-                                let n = scene.normal(h.triangle);
-                                let back = n.dot(dir) > 0.0;
-                                let n = if n == Vec3::ZERO {
-                                    -dir
-                                } else if back {
-                                    -n
-                                } else {
-                                    n
-                                };
-                                let s = Surface {
-                                    pos: eye + dir * h.t,
-                                    normal: canonical(n),
-                                    material: scene.triangle_material[h.triangle],
-                                    base: footprint_color(
-                                        scene, &camera, h.triangle, h.bary, x, y, width, height,
-                                    ),
-                                };
-                                (Some(s), back)
-                            }
-                        }
+                        let (fx, fy) = (x as f64 + 0.5, y as f64 + 0.5);
+                        sample(scene, tracer, &camera, (fx, fy, 1.0), width, height)
+                            .map_or((None, false), |(s, back)| (Some(s), back))
                     })
                     .collect()
             })
@@ -119,13 +146,184 @@ impl GBuffer {
                 ),
             });
         }
-        Ok(Self {
+        let mut g = Self {
             width,
             height,
             camera,
             index,
             surfaces,
-        })
+            antialias,
+            edges: Vec::new(),
+        };
+        if antialias > 1 {
+            g.add_edges(scene, tracer);
+        }
+        Ok(g)
+    }
+
+    /// Finds the edge pixels and traces their sub-samples.
+    fn add_edges(&mut self, scene: &Scene, tracer: &Tracer) {
+        let (w, h, k) = (self.width, self.height, self.antialias);
+        let eye = self.camera.eye.as_vec3();
+        let at = |x: usize, y: usize| match self.index[y * w + x] {
+            SKY => None,
+            s => Some(&self.surfaces[s as usize]),
+        };
+        let on_edge: Vec<usize> = (0..w * h)
+            .into_par_iter()
+            .filter(|&i| {
+                let (x, y) = (i % w, i / w);
+                let me = at(x, y);
+                (y.saturating_sub(1)..(y + 2).min(h)).any(|ny| {
+                    (x.saturating_sub(1)..(x + 2).min(w)).any(|nx| match (me, at(nx, ny)) {
+                        (None, None) => false,
+                        (Some(a), Some(b)) => !same_surface(a, b, eye),
+                        _ => true,
+                    })
+                })
+            })
+            .collect();
+        let camera = self.camera;
+        let n = (k * k) as f32;
+        let found: Vec<(u32, Vec<Part>, f32, Vec3)> = on_edge
+            .par_iter()
+            .map(|&i| {
+                let (x, y) = (i % w, i / w);
+                let mut parts: Vec<Part> = Vec::new();
+                let (mut sky, mut sky_dir) = (0usize, Vec3::ZERO);
+                let step = 1.0 / k as f64;
+                for b in 0..k {
+                    for a in 0..k {
+                        let fx = x as f64 + (a as f64 + 0.5) * step;
+                        let fy = y as f64 + (b as f64 + 0.5) * step;
+                        match sample(scene, tracer, &camera, (fx, fy, step), w, h) {
+                            None => {
+                                sky += 1;
+                                sky_dir += camera.ray_at(fx, fy, w, h).as_vec3();
+                            }
+                            Some((s, _)) => {
+                                match parts.iter_mut().find(|p| same_surface(&p.first, &s, eye)) {
+                                    Some(p) => p.add(&s),
+                                    None => parts.push(Part::new(s)),
+                                }
+                            }
+                        }
+                    }
+                }
+                // The largest parts, the rest counted towards the largest.
+                parts.sort_by_key(|p| std::cmp::Reverse(p.count));
+                let extra: usize = parts.iter().skip(MAX_PARTS).map(|p| p.count).sum();
+                parts.truncate(MAX_PARTS);
+                if let Some(p) = parts.first_mut() {
+                    p.count += extra;
+                }
+                (
+                    i as u32,
+                    parts,
+                    sky as f32 / n,
+                    sky_dir.try_normalize().unwrap_or(Vec3::Y),
+                )
+            })
+            .collect();
+        for (pixel, parts, sky, sky_dir) in found {
+            let own = self.index[pixel as usize];
+            let mut out = Vec::with_capacity(parts.len());
+            for p in parts {
+                let s = p.surface();
+                let mine = own != SKY && same_surface(&self.surfaces[own as usize], &s, eye);
+                let id = if mine {
+                    own
+                } else {
+                    self.surfaces.push(s);
+                    (self.surfaces.len() - 1) as u32
+                };
+                out.push((id, p.count as f32 / n));
+            }
+            // A pixel whose sub-samples all see its own surface needs no mix.
+            if sky == 0.0 && out.len() == 1 && out[0].0 == own {
+                continue;
+            }
+            self.edges.push(Edge {
+                pixel,
+                parts: out,
+                sky,
+                sky_dir,
+            });
+        }
+    }
+
+    /// Per image pixel, what it shows from a value per surface (`per_surface`, indexed like
+    /// [`GBuffer::surfaces`]) and `backdrop(direction)` where rays leave the model: the
+    /// centre's surface, or on edges the coverage-weighted mean of the parts and the sky.
+    pub fn resolve_rgb(
+        &self,
+        per_surface: &[[f32; 3]],
+        backdrop: impl Fn(DVec3) -> [f32; 3] + Sync,
+    ) -> Vec<[f32; 3]> {
+        let mut out: Vec<[f32; 3]> = (0..self.index.len())
+            .into_par_iter()
+            .map(|i| match self.index[i] {
+                SKY => backdrop(self.ray(i)),
+                s => per_surface[s as usize],
+            })
+            .collect();
+        let mixed: Vec<[f32; 3]> = self
+            .edges
+            .par_iter()
+            .map(|e| self.mix(e, per_surface, &backdrop))
+            .collect();
+        for (e, v) in self.edges.iter().zip(mixed) {
+            out[e.pixel as usize] = v;
+        }
+        out
+    }
+
+    /// An edge pixel's coverage-weighted mean of its parts' values and the backdrop.
+    pub fn mix(
+        &self,
+        e: &Edge,
+        per_surface: &[[f32; 3]],
+        backdrop: impl Fn(DVec3) -> [f32; 3],
+    ) -> [f32; 3] {
+        let mut v = [0f32; 3];
+        if e.sky > 0.0 {
+            let b = backdrop(e.sky_dir.as_dvec3());
+            for c in 0..3 {
+                v[c] += e.sky * b[c];
+            }
+        }
+        for &(s, w) in &e.parts {
+            let p = per_surface[s as usize];
+            for c in 0..3 {
+                v[c] += w * p[c];
+            }
+        }
+        v
+    }
+
+    /// The pixel map a GPU evaluates [`GBuffer::resolve_rgb`] with: per pixel its surface,
+    /// [`SKY`], or [`EDGE`] | `o` for an edge pixel whose mix starts at word `o` of the same
+    /// array, after the pixels: `parts | own << 16` (`own` 1 when the centre sees a surface),
+    /// then per part its surface and its coverage's f32 bits. The sky's share is not in the
+    /// map: the direct light carries it.
+    pub fn pixel_map(&self) -> Vec<u32> {
+        let mut map = self.index.clone();
+        for e in &self.edges {
+            let o = map.len() as u32;
+            map[e.pixel as usize] = EDGE | o;
+            let own = (self.index[e.pixel as usize] != SKY) as u32;
+            map.push(e.parts.len() as u32 | own << 16);
+            for &(s, w) in &e.parts {
+                map.push(s);
+                map.push(w.to_bits());
+            }
+        }
+        map
+    }
+
+    /// The number of surfaces the pixels' centres see (the first ones of `surfaces`).
+    pub fn centre_surfaces(&self) -> usize {
+        self.index.iter().filter(|&&i| i != SKY).count()
     }
 
     /// Unit direction from a surface point towards the eye.
@@ -166,27 +364,116 @@ impl GBuffer {
     }
 }
 
-/// The base colour at a primary hit, its texture filtered over the pixel's footprint (ray
-/// differentials: the next pixels' rays on the hit triangle's plane,
-/// [`Scene::base_color_footprint`]).
-#[allow(clippy::too_many_arguments)]
-fn footprint_color(
+/// Checks a sub-sample grid side.
+pub fn check_antialias(k: usize) -> Result<usize> {
+    if !(1..=MAX_ANTIALIAS).contains(&k) {
+        return Err(Error::Input(format!(
+            "anti-aliasing {k} is invalid: between 1 (none) and {MAX_ANTIALIAS} sub-samples a pixel side"
+        )));
+    }
+    Ok(k)
+}
+
+/// Whether two visible points lie on one surface: the same material and normal, and each on
+/// the other's plane to within 1e-3 of its distance from the eye.
+fn same_surface(a: &Surface, b: &Surface, eye: Vec3) -> bool {
+    a.material == b.material
+        && a.normal.dot(b.normal) > 0.9995
+        && a.normal.dot(b.pos - a.pos).abs() <= 1e-3 * (a.pos - eye).length()
+}
+
+/// The sub-samples of an edge pixel that see one surface.
+struct Part {
+    first: Surface,
+    count: usize,
+    pos: Vec3,
+    base: [f32; 3],
+    points: Vec<Vec3>,
+}
+
+impl Part {
+    fn new(s: Surface) -> Self {
+        Self {
+            first: s,
+            count: 1,
+            pos: s.pos,
+            base: s.base,
+            points: vec![s.pos],
+        }
+    }
+
+    fn add(&mut self, s: &Surface) {
+        self.count += 1;
+        self.pos += s.pos;
+        for c in 0..3 {
+            self.base[c] += s.base[c];
+        }
+        self.points.push(s.pos);
+    }
+
+    /// The part as one surface: at its sub-sample nearest to their mean (a point on the
+    /// geometry), with their mean base colour.
+    fn surface(&self) -> Surface {
+        let mean = self.pos / self.count as f32;
+        let pos = *self
+            .points
+            .iter()
+            .min_by(|a, b| {
+                a.distance_squared(mean)
+                    .total_cmp(&b.distance_squared(mean))
+            })
+            .expect("a part has a sub-sample");
+        Surface {
+            pos,
+            normal: self.first.normal,
+            material: self.first.material,
+            base: self.base.map(|v| v / self.count as f32),
+        }
+    }
+}
+
+/// What the ray through image point `(fx, fy)` sees, with whether it hit a back face;
+/// `step` is the spacing (in pixels) of the samples around it, the footprint its texture is
+/// filtered over (ray differentials: the rays `step` to the right and below on the hit
+/// triangle's plane, [`Scene::base_color_footprint`]).
+fn sample(
     scene: &Scene,
+    tracer: &Tracer,
     camera: &Camera,
-    tri: usize,
-    bary: glam::Vec2,
-    x: usize,
-    y: usize,
+    (fx, fy, step): (f64, f64, f64),
     width: usize,
     height: usize,
-) -> [f32; 3] {
-    if !scene.is_textured(tri) {
-        return scene.base_color(tri, bary);
-    }
+) -> Option<(Surface, bool)> {
     let eye = camera.eye.as_vec3();
-    let at =
-        |x: usize, y: usize| scene.plane_bary(tri, eye, camera.ray(x, y, width, height).as_vec3());
-    scene.base_color_footprint(tri, bary, at(x + 1, y), at(x, y + 1))
+    let dir = camera.ray_at(fx, fy, width, height).as_vec3();
+    let h = tracer.closest(eye, dir)?;
+    let n = scene.normal(h.triangle);
+    let back = n.dot(dir) > 0.0;
+    let n = if n == Vec3::ZERO {
+        -dir
+    } else if back {
+        -n
+    } else {
+        n
+    };
+    let tri = h.triangle;
+    let base = if scene.is_textured(tri) {
+        let at = |fx: f64, fy: f64| {
+            scene.plane_bary(tri, eye, camera.ray_at(fx, fy, width, height).as_vec3())
+        };
+        scene.base_color_footprint(tri, h.bary, at(fx + step, fy), at(fx, fy + step))
+    } else {
+        scene.base_color(tri, h.bary)
+    };
+    Some((
+        Surface {
+            pos: eye + dir * h.t,
+            normal: canonical(n),
+            material: scene.triangle_material[tri],
+            base,
+        },
+        back,
+    ))
 }
 
 /// `n` with components below 1e-6 set to zero (then renormalised): the f32 noise of a flat

@@ -212,6 +212,29 @@ fn links(g: &GBuffer, stride: usize) -> (Vec<u32>, usize, Rows) {
             rows[s as usize] = row;
         }
     }
+    // The edges' further surfaces borrow the links of a compatible centre surface in the
+    // 3 x 3 pixels around (one exists across most edges), else get a gather point.
+    for e in &g.edges {
+        let (x, y) = (e.pixel as usize % w, e.pixel as usize / w);
+        for &(s, _) in &e.parts {
+            if !rows[s as usize].is_empty() || own.contains(&s) {
+                continue;
+            }
+            let a = &g.surfaces[s as usize];
+            let near = (y.saturating_sub(1)..(y + 2).min(h))
+                .flat_map(|ny| (x.saturating_sub(1)..(x + 2).min(w)).map(move |nx| ny * w + nx))
+                .map(|i| g.index[i])
+                .find(|&c| {
+                    c != SKY
+                        && !rows[c as usize].is_empty()
+                        && compatible(a, &g.surfaces[c as usize], eye)
+                });
+            match near {
+                Some(c) => rows[s as usize] = rows[c as usize].clone(),
+                None => own.push(s),
+            }
+        }
+    }
     for s in own {
         rows[s as usize] = vec![(points.len() as u32, 1.0)];
         points.push(s);
@@ -453,20 +476,18 @@ impl ImageBounces {
         bounces: usize,
     ) -> Result<Vec<[f32; 3]>> {
         let e = self.irradiance(tracer, lighting, shadings, bounces)?;
-        Ok(g.index
+        let per_surface: Vec<[f32; 3]> = g
+            .surfaces
             .par_iter()
-            .map(|&s| {
-                if s == SKY {
-                    return [0.0; 3];
-                }
-                let surf = &g.surfaces[s as usize];
+            .zip(&e)
+            .map(|(surf, e)| {
                 let rho = shadings
                     .get(surf.material as usize)
                     .map_or([0.0; 3], |sh| diffuse_albedo(sh, surf.base));
-                let e = e[s as usize];
                 std::array::from_fn(|c| rho[c] * e[c] / PI as f32)
             })
-            .collect())
+            .collect();
+        Ok(g.resolve_rgb(&per_surface, |_| [0.0; 3]))
     }
 
     /// Bytes held: patches and transfers, gather rows, links.
@@ -546,17 +567,8 @@ pub fn path_traced_image(
             )
         })
         .collect();
-    let radiance = g
-        .index
-        .iter()
-        .map(|&s| {
-            if s == SKY {
-                [0.0; 3]
-            } else {
-                per[s as usize].0
-            }
-        })
-        .collect();
+    let radiance: Vec<[f32; 3]> = per.iter().map(|p| p.0).collect();
+    let radiance = g.resolve_rgb(&radiance, |_| [0.0; 3]);
     Ok((radiance, per.into_iter().map(|p| p.1).collect()))
 }
 

@@ -450,6 +450,16 @@ pub enum Accuracy {
 }
 
 impl Accuracy {
+    /// Sub-samples per pixel side on edges ([`crate::pipeline::gbuffer::GBuffer::trace_antialiased`]):
+    /// 2 x 2, 3 x 3 (the default) and 4 x 4.
+    pub fn antialias(&self) -> usize {
+        match self {
+            Accuracy::Draft => 2,
+            Accuracy::Balanced => 3,
+            Accuracy::Final => 4,
+        }
+    }
+
     /// Initial (uniform) band count.
     pub fn bands(&self) -> usize {
         match self {

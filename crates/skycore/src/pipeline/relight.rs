@@ -31,7 +31,7 @@ use std::collections::HashMap;
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use std::time::Instant;
 
-use glam::{DVec3, Vec3A};
+use glam::{DVec3, Vec3, Vec3A};
 use rayon::prelude::*;
 
 use super::gbuffer::{GBuffer, SKY, Surface};
@@ -568,8 +568,10 @@ impl<'a> Relighter<'a> {
     }
 
     /// Light that does not go through the basis, per image pixel, in linear sRGB: the
-    /// [`Backdrop`] (sky or ground beyond the model) where a view ray leaves the model, and at surfaces the direct sun (one shadow ray) mixed by the
-    /// pixel's colour coefficients; 0 in shadow or without a sun.
+    /// [`Backdrop`] (sky or ground beyond the model) where a view ray leaves the model, and at
+    /// surfaces the direct sun mixed by the pixel's colour coefficients, times the fraction of
+    /// the pixel that sees the sun ([`shadow_fractions`]); 0 without a sun. Edge pixels mix
+    /// their parts ([`GBuffer::resolve_rgb`]).
     pub fn direct(&self, lighting: &Lighting) -> Result<Vec<[f32; 3]>> {
         let g = self.gbuffer;
         let sampling = &*lighting.sampling;
@@ -583,37 +585,33 @@ impl<'a> Relighter<'a> {
             .filter(|s| s.sun.altitude > 0.0)
             .map(|s| SunColour::new(s, sampling));
         let backdrop = Backdrop::new(lighting);
-        let mut out = vec![[0f32; 3]; g.width * g.height];
-        out.par_chunks_mut(g.width)
-            .enumerate()
-            .for_each(|(y, row)| {
-                for (x, o) in row.iter_mut().enumerate() {
-                    let i = y * g.width + x;
-                    let si = g.index[i];
-                    if si == SKY {
-                        *o = backdrop.rgb(lighting, g.ray(i));
-                        continue;
-                    }
-                    let Some(s) = &sun else { continue };
-                    let si = si as usize;
-                    let px = &self.pixels[si];
-                    let surf = &g.surfaces[si];
-                    let frame = &self.frames[px.frame as usize];
-                    let tids = &self.material_terms[px.material as usize];
-                    let terms = tids.iter().map(|&t| &resolved[t as usize]);
-                    let e = sun_terms(
-                        self.tracer,
-                        self.offset,
-                        surf,
-                        frame,
-                        g.view(surf),
-                        terms,
-                        s,
-                    );
-                    *o = mix(&px.coefs, &e, tids.len()).map(|v| v as f32);
-                }
+        let mut per_surface = vec![[0f32; 3]; g.surfaces.len()];
+        if let Some(s) = &sun {
+            per_surface.par_iter_mut().enumerate().for_each(|(si, o)| {
+                let px = &self.pixels[si];
+                let surf = &g.surfaces[si];
+                let frame = &self.frames[px.frame as usize];
+                let tids = &self.material_terms[px.material as usize];
+                let terms = tids.iter().map(|&t| &resolved[t as usize]);
+                let e = sun_unshadowed(surf, frame, g.view(surf), terms, s);
+                *o = mix(&px.coefs, &e, tids.len()).map(|v| v as f32);
             });
-        Ok(out)
+            let facing: Vec<bool> = per_surface
+                .iter()
+                .map(|c| c.iter().any(|&v| v != 0.0))
+                .collect();
+            let lit = shadow_fractions(
+                g,
+                self.tracer,
+                self.offset,
+                s.light.sun.direction(),
+                &facing,
+            );
+            for (o, f) in per_surface.iter_mut().zip(lit) {
+                *o = o.map(|v| v * f);
+            }
+        }
+        Ok(g.resolve_rgb(&per_surface, |d| backdrop.rgb(lighting, d)))
     }
 
     /// The image from a weight table and the direct light: per surface pixel, term and
@@ -666,44 +664,35 @@ impl<'a> Relighter<'a> {
                 .map(|&(k, e)| dots(e, cb.codeword(k as usize)))
                 .collect()
         });
-        let mut rgb = vec![[0f32; 3]; g.width * g.height];
-        let mut surface = vec![false; g.width * g.height];
-        rgb.par_chunks_mut(g.width)
-            .zip(surface.par_chunks_mut(g.width))
-            .enumerate()
-            .for_each(|(y, (row, mask))| {
-                for x in 0..g.width {
-                    let i = y * g.width + x;
-                    let si = g.index[i];
-                    if si == SKY {
-                        row[x] = direct[i];
-                        continue;
-                    }
-                    mask[x] = true;
-                    let si = si as usize;
-                    let px = &self.pixels[si];
-                    let (b, gain) = self.basis.vector_gain(si);
-                    let terms = self.material_terms[px.material as usize].len();
-                    let mut j = [[0f32; 3]; 3];
-                    for (k, jk) in j.iter_mut().enumerate().take(terms) {
-                        for (ci, c) in px.corners[k][..px.count[k] as usize].iter().enumerate() {
-                            if c.weight != 0.0 {
-                                let d = match (&pair_dots, &self.pairs) {
-                                    (Some(d), Some(p)) => d[p.ids[si][k * 4 + ci] as usize],
-                                    _ => dots(c.entry, b),
-                                };
-                                for ch in 0..3 {
-                                    jk[ch] += c.weight * gain * d[ch];
-                                }
+        // Sky light per surface, then per pixel (edge pixels mix their parts).
+        let per_surface: Vec<[f32; 3]> = (0..g.surfaces.len())
+            .into_par_iter()
+            .map(|si| {
+                let px = &self.pixels[si];
+                let (b, gain) = self.basis.vector_gain(si);
+                let terms = self.material_terms[px.material as usize].len();
+                let mut j = [[0f32; 3]; 3];
+                for (k, jk) in j.iter_mut().enumerate().take(terms) {
+                    for (ci, c) in px.corners[k][..px.count[k] as usize].iter().enumerate() {
+                        if c.weight != 0.0 {
+                            let d = match (&pair_dots, &self.pairs) {
+                                (Some(d), Some(p)) => d[p.ids[si][k * 4 + ci] as usize],
+                                _ => dots(c.entry, b),
+                            };
+                            for ch in 0..3 {
+                                jk[ch] += c.weight * gain * d[ch];
                             }
                         }
                     }
-                    row[x] = std::array::from_fn(|ch| {
-                        let v: f32 = (0..terms).map(|t| px.coefs[ch][t] * j[t][ch]).sum();
-                        (v + direct[i][ch]).max(0.0)
-                    });
                 }
-            });
+                std::array::from_fn(|ch| (0..terms).map(|t| px.coefs[ch][t] * j[t][ch]).sum())
+            })
+            .collect();
+        let mut rgb = g.resolve_rgb(&per_surface, |_| [0.0; 3]);
+        rgb.par_iter_mut().zip(direct).for_each(|(o, d)| {
+            *o = std::array::from_fn(|ch| (o[ch] + d[ch]).max(0.0));
+        });
+        let surface = g.index.iter().map(|&s| s != SKY).collect();
         Ok(Image {
             width: g.width,
             height: g.height,
@@ -822,14 +811,33 @@ pub fn sun_terms<'b>(
     terms: impl Iterator<Item = &'b Resolved>,
     sun: &SunColour<'_>,
 ) -> [[f64; 3]; 3] {
+    let out = sun_unshadowed(surf, frame, view_world, terms, sun);
+    if out == [[0.0; 3]; 3]
+        || !sees_sun(
+            tracer,
+            offset,
+            surf.pos,
+            surf.normal,
+            sun.light.sun.direction(),
+        )
+    {
+        return [[0.0; 3]; 3];
+    }
+    out
+}
+
+/// [`sun_terms`] without the shadow ray: 0 only where the sun is down or behind the surface.
+pub fn sun_unshadowed<'b>(
+    surf: &Surface,
+    frame: &LocalFrame,
+    view_world: DVec3,
+    terms: impl Iterator<Item = &'b Resolved>,
+    sun: &SunColour<'_>,
+) -> [[f64; 3]; 3] {
     let mut out = [[0.0; 3]; 3];
     let l = sun.light.sun.direction();
     let cos = surf.normal.as_dvec3().dot(l);
     if sun.light.sun.altitude <= 0.0 || cos <= 0.0 {
-        return out;
-    }
-    let origin = Vec3A::from(surf.pos + surf.normal * offset);
-    if !tracer.sees_sky(origin, Vec3A::from(l.as_vec3())) {
         return out;
     }
     let (ll, vl) = (frame.to_local(l), frame.to_local(view_world));
@@ -839,6 +847,81 @@ pub fn sun_terms<'b>(
             .map(|x| x * cos);
     }
     out
+}
+
+/// Whether the shadow ray from `pos`, offset along `normal`, reaches the sun at `l`.
+fn sees_sun(tracer: &Tracer, offset: f32, pos: Vec3, normal: Vec3, l: DVec3) -> bool {
+    let origin = Vec3A::from(pos + normal * offset);
+    tracer.sees_sky(origin, Vec3A::from(l.as_vec3()))
+}
+
+/// The fraction of each surface of `g` that sees the sun at `l` (0 where `facing` is false):
+/// one shadow ray from its point, and with anti-aliasing (`g.antialias = k > 1`) on pixels
+/// where a neighbour's shadow ray disagrees, `k^2` rays from where the pixel's sub-sample
+/// rays meet the surface's plane, so shadow edges are as smooth as geometric ones.
+pub fn shadow_fractions(
+    g: &GBuffer,
+    tracer: &Tracer,
+    offset: f32,
+    l: DVec3,
+    facing: &[bool],
+) -> Vec<f32> {
+    let mut lit: Vec<f32> = (0..g.surfaces.len())
+        .into_par_iter()
+        .map(|si| {
+            let s = &g.surfaces[si];
+            (facing[si] && sees_sun(tracer, offset, s.pos, s.normal, l)) as u8 as f32
+        })
+        .collect();
+    let k = g.antialias;
+    if k <= 1 {
+        return lit;
+    }
+    let (w, h) = (g.width, g.height);
+    let eye = g.camera.eye.as_vec3();
+    let refined: Vec<(usize, f32)> = (0..w * h)
+        .into_par_iter()
+        .filter_map(|i| {
+            let si = g.index[i];
+            if si == SKY || !facing[si as usize] {
+                return None;
+            }
+            let (x, y) = (i % w, i / w);
+            let me = lit[si as usize];
+            let differs = [(0, -1), (-1, 0), (1, 0), (0, 1)].iter().any(|&(dx, dy)| {
+                let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
+                    return false;
+                }
+                let o = g.index[ny as usize * w + nx as usize];
+                o != SKY && facing[o as usize] && lit[o as usize] != me
+            });
+            if !differs {
+                return None;
+            }
+            let s = &g.surfaces[si as usize];
+            let mut seen = 0usize;
+            for b in 0..k {
+                for a in 0..k {
+                    let fx = x as f64 + (a as f64 + 0.5) / k as f64;
+                    let fy = y as f64 + (b as f64 + 0.5) / k as f64;
+                    let dir = g.camera.ray_at(fx, fy, w, h).as_vec3();
+                    let t = s.normal.dot(s.pos - eye) / s.normal.dot(dir);
+                    let p = if t.is_finite() && t > 0.0 {
+                        eye + dir * t
+                    } else {
+                        s.pos
+                    };
+                    seen += sees_sun(tracer, offset, p, s.normal, l) as usize;
+                }
+            }
+            Some((si as usize, seen as f32 / (k * k) as f32))
+        })
+        .collect();
+    for (si, f) in refined {
+        lit[si] = f;
+    }
+    lit
 }
 
 /// `Σ_{l,m <= n} w_lm g_lm` with `w` of degree `n` and `g` of degree `ns >= n`.

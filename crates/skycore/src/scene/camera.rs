@@ -62,10 +62,16 @@ impl Camera {
     /// Unit direction of the ray through the centre of pixel `(x, y)` of a `width x height`
     /// image.
     pub fn ray(&self, x: usize, y: usize, width: usize, height: usize) -> DVec3 {
+        self.ray_at(x as f64 + 0.5, y as f64 + 0.5, width, height)
+    }
+
+    /// Unit direction of the ray through the point `(fx, fy)` of the image plane, in pixels
+    /// from the top left corner (`(x + 0.5, y + 0.5)` is pixel `(x, y)`'s centre).
+    pub fn ray_at(&self, fx: f64, fy: f64, width: usize, height: usize) -> DVec3 {
         let t = (0.5 * self.yfov).tan();
         let aspect = width as f64 / height as f64;
-        let sx = (2.0 * (x as f64 + 0.5) / width as f64 - 1.0) * t * aspect;
-        let sy = (1.0 - 2.0 * (y as f64 + 0.5) / height as f64) * t;
+        let sx = (2.0 * fx / width as f64 - 1.0) * t * aspect;
+        let sy = (1.0 - 2.0 * fy / height as f64) * t;
         let right = self.forward.cross(self.up);
         (self.forward + right * sx + self.up * sy).normalize()
     }

@@ -7,7 +7,9 @@
 // by the pixel's normal, and its residual's entry with weight 1: the normal is applied here,
 // per pixel. Vectors and weights hold n (n + 1) values, index (l - 1)(n + 1) + m. Then
 // rgb[ch] = max(sum_t coefs[ch][t] J[t][ch] + direct[ch], 0), where direct is the sun already
-// mixed to linear sRGB. Sky pixels take their direct value (the sky's colour).
+// mixed to linear sRGB. Sky pixels take their direct value (the sky's colour). An edge pixel
+// (`skycore::pipeline::gbuffer::GBuffer::pixel_map`) sums its parts' sky light weighted by
+// their coverage, then adds its direct value (which holds the sun and the sky's share).
 //
 // With a codebook, pixels that share a codeword and a weight entry share the product: the
 // `pair_dots` pass computes one dot product per distinct (codeword, entry) pair, and
@@ -39,6 +41,7 @@ struct Pixel {
 }
 
 const SKY: u32 = 0xffffffffu;
+const EDGE: u32 = 0x80000000u;
 
 @group(0) @binding(0) var<uniform> params: Params;
 // Basis vectors (codewords, or raw vectors), ns (ns + 1) each.
@@ -47,7 +50,8 @@ const SKY: u32 = 0xffffffffu;
 // (3 e + ch) n (n + 1).
 @group(0) @binding(2) var<storage, read> weights: array<f32>;
 @group(0) @binding(3) var<storage, read> pixels: array<Pixel>;
-// Per image pixel: its surface, or SKY.
+// Per image pixel: its surface, SKY, or EDGE | the offset of its mix in the same array
+// (parts | own << 16, then per part its surface and its coverage's bits).
 @group(0) @binding(4) var<storage, read> surface_of: array<u32>;
 // Per image pixel, linear sRGB: the sun at surfaces, the sky elsewhere.
 @group(0) @binding(5) var<storage, read> direct: array<f32>;
@@ -88,18 +92,8 @@ fn pair_dots(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgrou
     }
 }
 
-@compute @workgroup_size(8, 8, 1)
-fn relight(@builtin(global_invocation_id) id: vec3<u32>) {
-    if (id.x >= params.width || id.y >= params.height) {
-        return;
-    }
-    let i = id.y * params.width + id.x;
-    let d = vec3<f32>(direct[3u * i], direct[3u * i + 1u], direct[3u * i + 2u]);
-    let s = surface_of[i];
-    if (s == SKY) {
-        linear[i] = vec4<f32>(d, 0.0);
-        return;
-    }
+// Sky light of surface s per channel: sum over its terms of coefs * J.
+fn shade(s: u32) -> vec3<f32> {
     let gain = pixels[s].gain;
     let vector = pixels[s].vector;
     let terms = min(pixels[s].terms, 3u);
@@ -127,7 +121,37 @@ fn relight(@builtin(global_invocation_id) id: vec3<u32>) {
         for (var t = 0u; t < terms; t = t + 1u) {
             v = v + pixels[s].coefs[ch * 3u + t] * j[t][ch];
         }
-        rgb[ch] = max(v + d[ch], 0.0);
+        rgb[ch] = v;
     }
-    linear[i] = vec4<f32>(rgb, 1.0);
+    return rgb;
+}
+
+@compute @workgroup_size(8, 8, 1)
+fn relight(@builtin(global_invocation_id) id: vec3<u32>) {
+    if (id.x >= params.width || id.y >= params.height) {
+        return;
+    }
+    let i = id.y * params.width + id.x;
+    let d = vec3<f32>(direct[3u * i], direct[3u * i + 1u], direct[3u * i + 2u]);
+    let s = surface_of[i];
+    if (s == SKY) {
+        linear[i] = vec4<f32>(d, 0.0);
+        return;
+    }
+    var sky = vec3<f32>(0.0);
+    var alpha = 1.0;
+    if ((s & EDGE) != 0u) {
+        let o = s & ~EDGE;
+        let head = surface_of[o];
+        let parts = head & 0xffffu;
+        alpha = f32(head >> 16u);
+        for (var k = 0u; k < parts; k = k + 1u) {
+            let part = surface_of[o + 1u + 2u * k];
+            let w = bitcast<f32>(surface_of[o + 2u + 2u * k]);
+            sky = sky + w * shade(part);
+        }
+    } else {
+        sky = shade(s);
+    }
+    linear[i] = vec4<f32>(max(sky + d, vec3<f32>(0.0)), alpha);
 }
