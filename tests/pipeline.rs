@@ -449,6 +449,71 @@ fn basis_files_with_bounces_round_trip_and_reject_damage() {
     assert!(e.contains("bounces"), "{e}");
 }
 
+/// An anti-aliased view's edges read back equal; damage to them, checksum made to match, is
+/// one clear error or a consistent read (never a panic); a version 4 file (no edges) is
+/// refused by name.
+#[test]
+fn basis_files_with_edges_round_trip_and_reject_damage() {
+    let scene = Scene::load(&assets("demo.glb"), 0.0).unwrap();
+    let tracer = Tracer::new(&scene).unwrap();
+    let camera = *scene.camera("overview").unwrap();
+    let g = GBuffer::trace_antialiased(&scene, &tracer, camera, 32, 26, 3).unwrap();
+    assert!(!g.edges.is_empty(), "the overview has edges");
+    let edges_bytes: usize = 4 + g
+        .edges
+        .iter()
+        .map(|e| 4 * (2 + 2 * e.parts.len() + 4))
+        .sum::<usize>();
+    let b = precompute(
+        &tracer,
+        &g,
+        scene.ray_offset(),
+        PrecomputeParams::new(4, 8),
+        &|_, _| {},
+    )
+    .unwrap();
+    let file = demo_file(&scene, g, b, true);
+    let bytes = file.to_bytes();
+    let mut back = BasisFile::from_bytes(&bytes).unwrap();
+    back.basis.rays = file.basis.rays;
+    assert_eq!(back, file);
+    // The edges sit right after the surfaces.
+    let head = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let g = &file.gbuffer;
+    let start = 20 + head + 4 * g.index.len() + 40 * g.surfaces.len();
+    let recrc = |b: &mut Vec<u8>| {
+        let n = b.len();
+        let crc = crc32fast::hash(&b[20 + head..n - 4]);
+        b[n - 4..].copy_from_slice(&crc.to_le_bytes());
+    };
+    let mut refused = 0;
+    for k in 0..300 {
+        let at = start + (k * 7919) % edges_bytes;
+        let mut bad = bytes.clone();
+        bad[at] ^= 0xff;
+        recrc(&mut bad);
+        match BasisFile::from_bytes(&bad) {
+            Err(e) => {
+                assert!(e.contains("edges"), "{e}");
+                refused += 1;
+            }
+            // A flip that keeps the edges consistent (a direction's low bits) still reads.
+            Ok(f) => assert_eq!(f.gbuffer.edges.len(), file.gbuffer.edges.len()),
+        }
+    }
+    assert!(
+        refused > 100,
+        "{refused} of 300 damaged edge sections refused"
+    );
+    let mut old = bytes.clone();
+    old[8..12].copy_from_slice(&4u32.to_le_bytes());
+    let e = BasisFile::from_bytes(&old).unwrap_err();
+    assert!(
+        e.contains("format version 4 is not supported") && e.contains("run precompute again"),
+        "{e}"
+    );
+}
+
 #[test]
 fn north_rotation_turns_the_scene() {
     let a = Scene::load(&assets("demo.glb"), 0.0).unwrap();
