@@ -27,6 +27,7 @@ fn viewer_exports_equal_skycli_render_with_the_reported_command() {
         degree: 8,
         bands: 16,
         accuracy: skycore::pipeline::precompute::Accuracy::Balanced,
+        antialias: skycore::pipeline::precompute::Accuracy::Balanced.antialias(),
         codebook: Some(400),
         bounces: 2,
     };

@@ -30,7 +30,7 @@ pub fn run(opts: &Options, repeats: usize) -> Result<()> {
         .or_else(|| scene.cameras.first().map(|c| &c.camera))
         .copied()
         .context("the scene defines no camera")?;
-    let stage = job::stages(opts.width, opts.height, opts.codebook, opts.bounces)[1];
+    let stage = job::stages(opts.width, opts.height, opts.codebook, opts.bounces)[2];
     let t0 = Instant::now();
     let (view, cached) = job::load_or_compute(
         opts.cache.as_deref(),

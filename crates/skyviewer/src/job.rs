@@ -1,9 +1,10 @@
 //! Precompute in the background, cached on disk, coarse first and refined after.
 //!
 //! A view is a scene, a camera and an image size. Opening one starts a [`Job`] on its own
-//! thread that runs the [`Stage`]s of [`stages`] in order: a quick coarse basis (a quarter of
-//! the pixels in each direction, N = 6, 16 bands) so a picture appears within a second or
-//! two, then the full one (N = 10, 32 bands, vector-quantized). Each stage's `.skyb` is cached
+//! thread that runs the [`Stage`]s of [`stages`] in order: a preview (an eighth of the pixels
+//! in each direction, N = 4, 8 bands, no anti-aliasing) so a picture appears within a second
+//! or two even on a real model, a coarse basis (a quarter, N = 6, 16 bands), then the full one
+//! (N = 10, 32 bands, vector-quantized). Each stage's `.skyb` is cached
 //! under a key of the scene hash, the camera, the size and the parameters, so reopening a view
 //! costs only the file read. A job is cancelled when the user moves on; the precompute stops
 //! within one chunk of pixels.
@@ -34,6 +35,8 @@ pub struct Stage {
     pub bands: usize,
     /// Visibility accuracy (the coarse stage drafts, the full one is the CLI's default).
     pub accuracy: Accuracy,
+    /// Sub-samples a pixel side on edges (the accuracy's, 1 for the preview).
+    pub antialias: usize,
     /// Codebook size (gain-shape LBG, the CLI's default metric), or raw vectors.
     pub codebook: Option<usize>,
     /// Bounces prepared (0: none; the bounce patches cost seconds whatever the image size,
@@ -41,16 +44,27 @@ pub struct Stage {
     pub bounces: usize,
 }
 
-/// The coarse and the full stage of a `width x height` view with codebook `codebook`, the
-/// full one prepared for `bounces` reflections.
-pub fn stages(width: usize, height: usize, codebook: Option<usize>, bounces: usize) -> [Stage; 2] {
+/// The preview, coarse and full stages of a `width x height` view with codebook `codebook`,
+/// the full one prepared for `bounces` reflections.
+pub fn stages(width: usize, height: usize, codebook: Option<usize>, bounces: usize) -> [Stage; 3] {
     [
+        Stage {
+            width: width.div_ceil(8).max(1),
+            height: height.div_ceil(8).max(1),
+            degree: 4,
+            bands: 8,
+            accuracy: Accuracy::Draft,
+            antialias: 1,
+            codebook: None,
+            bounces: 0,
+        },
         Stage {
             width: width.div_ceil(4).max(1),
             height: height.div_ceil(4).max(1),
             degree: 6,
             bands: 16,
             accuracy: Accuracy::Draft,
+            antialias: Accuracy::Draft.antialias(),
             codebook: None,
             bounces: 0,
         },
@@ -60,6 +74,7 @@ pub fn stages(width: usize, height: usize, codebook: Option<usize>, bounces: usi
             degree: 10,
             bands: 32,
             accuracy: Accuracy::Balanced,
+            antialias: Accuracy::Balanced.antialias(),
             codebook,
             bounces,
         },
@@ -78,13 +93,14 @@ pub fn cache_name(scene: &Scene, camera: &Camera, stage: &Stage) -> String {
         stage.bands,
         stage.codebook.unwrap_or(0),
         stage.accuracy as usize,
+        stage.antialias,
         stage.bounces,
     ] {
         h.u64(x as u64);
     }
     // The settings behind the stage that are not in it.
     h.u64(vq::SCALE_POWER.to_bits() as u64);
-    h.u64(4); // layout version of this key (4: with bounces; 3: shared frame, skyb version 4)
+    h.u64(5); // layout version of this key (5: anti-aliasing, skyb 5; 4: bounces; 3: shared frame)
     format!("{:016x}.skyb", h.finish())
 }
 
@@ -121,7 +137,7 @@ pub fn compute(
         camera,
         width: stage.width,
         height: stage.height,
-        antialias: stage.accuracy.antialias(),
+        antialias: stage.antialias,
         normal_tolerance_deg: 0.0,
         params,
         // Small files: the G-buffer is traced again on load.
@@ -213,7 +229,8 @@ pub struct Job {
     /// Number of stages.
     stages: usize,
     cancel: Arc<AtomicBool>,
-    progress: Arc<Mutex<(usize, f32)>>,
+    /// Stage, fraction of it done, and when it started.
+    progress: Arc<Mutex<(usize, f32, std::time::Instant)>>,
     events: Receiver<Event>,
     handle: Option<JoinHandle<()>>,
 }
@@ -230,7 +247,7 @@ impl Job {
         wake: Arc<dyn Fn() + Send + Sync>,
     ) -> Self {
         let cancel = Arc::new(AtomicBool::new(false));
-        let progress = Arc::new(Mutex::new((0usize, 0f32)));
+        let progress = Arc::new(Mutex::new((0usize, 0f32, std::time::Instant::now())));
         let (tx, events): (Sender<Event>, Receiver<Event>) = channel();
         let (c, p) = (cancel.clone(), progress.clone());
         let count = stages.len();
@@ -243,9 +260,12 @@ impl Job {
                         return;
                     }
                     let t0 = std::time::Instant::now();
+                    if let Ok(mut g) = p.lock() {
+                        *g = (i, 0.0, t0);
+                    }
                     let report = |f: f32| {
                         if let Ok(mut g) = p.lock() {
-                            *g = (i, f);
+                            *g = (i, f, t0);
                         }
                         wake();
                     };
@@ -290,7 +310,16 @@ impl Job {
 
     /// (stage, fraction done) of the running stage.
     pub fn progress(&self) -> (usize, f32) {
-        self.progress.lock().map(|g| *g).unwrap_or((0, 0.0))
+        self.progress.lock().map(|g| (g.0, g.1)).unwrap_or((0, 0.0))
+    }
+
+    /// Seconds the current stage still needs, from its pace so far (`None` until 2% of it
+    /// is done: a pace from less says little).
+    pub fn time_left(&self) -> Option<f64> {
+        let (_, f, t0) = *self.progress.lock().ok()?;
+        (0.02..1.0)
+            .contains(&f)
+            .then(|| t0.elapsed().as_secs_f64() * f64::from(1.0 - f) / f64::from(f))
     }
 
     /// Number of stages the job runs.

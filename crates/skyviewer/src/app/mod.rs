@@ -118,6 +118,8 @@ pub enum Status {
         stage: usize,
         of: usize,
         done: f32,
+        /// Seconds the stage still needs at its pace so far ([`crate::job::Job::time_left`]).
+        left: Option<f64>,
     },
     /// Showing stage `stage` of `of`.
     Ready {
@@ -366,6 +368,7 @@ impl App {
                 stage,
                 of: j.stages(),
                 done,
+                left: j.time_left(),
             };
         }
         match self.stage {
@@ -844,8 +847,19 @@ impl eframe::App for App {
 /// Pixels of scene material `m` in a view (tests: a material switch must change only these).
 pub fn material_mask(view: &View, m: u32) -> Vec<bool> {
     let g = &view.file.gbuffer;
-    g.index
+    let mut mask: Vec<bool> = g
+        .index
         .iter()
         .map(|&s| s != SKY && g.surfaces[s as usize].material == m)
-        .collect()
+        .collect();
+    // An anti-aliased edge pixel shows every part it covers.
+    for e in &g.edges {
+        if e.parts
+            .iter()
+            .any(|&(s, _)| g.surfaces[s as usize].material == m)
+        {
+            mask[e.pixel as usize] = true;
+        }
+    }
+    mask
 }

@@ -412,9 +412,21 @@ impl App {
     pub(super) fn top_bar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
             match self.status() {
-                Status::Precomputing { stage, of, done } => {
+                Status::Precomputing {
+                    stage,
+                    of,
+                    done,
+                    left,
+                } => {
                     ui.label(format!("Precomputing stage {}/{of}", stage + 1));
-                    ui.add(egui::ProgressBar::new(done).desired_width(200.0).show_percentage());
+                    let text = match left {
+                        Some(s) if s >= 90.0 => {
+                            format!("{:.0}% · {:.0} min left", 100.0 * done, s / 60.0)
+                        }
+                        Some(s) => format!("{:.0}% · {:.0} s left", 100.0 * done, s.ceil()),
+                        None => format!("{:.0}%", 100.0 * done),
+                    };
+                    ui.add(egui::ProgressBar::new(done).desired_width(200.0).text(text));
                 }
                 Status::Ready { stage, of } => {
                     ui.label(format!("Stage {}/{of}", stage + 1));

@@ -42,6 +42,8 @@ pub fn demo_view(
         degree: n,
         bands: 16,
         accuracy: skycore::pipeline::precompute::Accuracy::Draft,
+        // Edge pixels too, so the GPU's mix of parts is compared with the CPU's.
+        antialias: 2,
         codebook: k,
         bounces: 0,
     };
