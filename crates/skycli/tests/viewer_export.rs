@@ -28,6 +28,7 @@ fn viewer_exports_equal_skycli_render_with_the_reported_command() {
         bands: 16,
         accuracy: skycore::pipeline::precompute::Accuracy::Balanced,
         antialias: skycore::pipeline::precompute::Accuracy::Balanced.antialias(),
+        march: false,
         codebook: Some(400),
         bounces: 2,
     };

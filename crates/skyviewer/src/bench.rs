@@ -1,6 +1,7 @@
 //! `skyviewer --bench R`: what a slider move costs, without a window.
 //!
-//! Opens the view the viewer would (full stage, from the cache when there), then moves the
+//! Opens the view the viewer would (the full stage, or `--bench-stage S`, from the cache when
+//! there; the load or precompute is timed), then moves the
 //! sun through ten positions, `R` times each, and reports medians of: the weight table, the
 //! direct sun (shadow rays), the CPU combine (the CPU path's dot products), the GPU passes
 //! (upload of weights and direct light, relight and display compute passes, wait for the
@@ -21,16 +22,18 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// Runs the benchmark and prints the results.
-pub fn run(opts: &Options, repeats: usize) -> Result<()> {
+/// Runs the benchmark on stage `stage` of [`job::stages`] and prints the results.
+pub fn run(opts: &Options, repeats: usize, stage: usize) -> Result<()> {
     let input = opts.input.as_ref().context("no scene to benchmark")?;
     let (scene, tracer) = job::load_scene(input)?;
-    let camera = scene
-        .camera("overview")
-        .or_else(|| scene.cameras.first().map(|c| &c.camera))
-        .copied()
-        .context("the scene defines no camera")?;
-    let stage = job::stages(opts.width, opts.height, opts.codebook, opts.bounces)[2];
+    let (_, camera) = crate::app::initial_camera(&scene)?;
+    let stages = job::stages(opts.width, opts.height, opts.codebook, opts.bounces);
+    let stage = *stages.get(stage).with_context(|| {
+        format!(
+            "--bench-stage {stage}: the viewer has stages 0 .. {}",
+            stages.len() - 1
+        )
+    })?;
     let t0 = Instant::now();
     let (view, cached) = job::load_or_compute(
         opts.cache.as_deref(),

@@ -50,6 +50,9 @@ struct Args {
     /// print the numbers; repeats each measurement this many times.
     #[arg(long, value_name = "REPEATS")]
     bench: Option<usize>,
+    /// With --bench: the stage measured (0 preview, 1 coarse, 2 full).
+    #[arg(long, default_value_t = 2, requires = "bench")]
+    bench_stage: usize,
 }
 
 fn demo_scene() -> PathBuf {
@@ -114,7 +117,7 @@ fn main() -> ExitCode {
         }
     };
     if let Some(repeats) = args.bench {
-        return match skyviewer::bench::run(&opts, repeats.max(1)) {
+        return match skyviewer::bench::run(&opts, repeats.max(1), args.bench_stage) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("skyviewer: {e:#}");

@@ -121,6 +121,58 @@ fn moving_the_sun_slider_changes_the_picture() {
     );
 }
 
+/// A real model: Sponza (187k triangles) shows its preview stage and relights a sun move
+/// there while the later stages are still computing (their precompute takes minutes; the
+/// harness drops, and cancels them, once the preview has answered).
+#[test]
+fn sponza_shows_a_preview_and_relights_it_while_the_full_stage_computes() {
+    let cache = common::scratch("ui-sponza");
+    let mut opts = options(common::sponza(), cache);
+    (opts.width, opts.height) = (256, 210);
+    let t0 = Instant::now();
+    let mut h = harness(opts);
+    let step_until = |h: &mut Harness<'static, App>, what: &str, done: &dyn Fn(&App) -> bool| {
+        while !done(h.state()) {
+            assert!(
+                t0.elapsed() < Duration::from_secs(300),
+                "{what}: {:?}, error {:?}",
+                h.state().status(),
+                h.state().error()
+            );
+            assert!(
+                h.state().error().is_none(),
+                "error: {:?}",
+                h.state().error()
+            );
+            h.step();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    };
+    step_until(&mut h, "no first picture", &|a| a.current());
+    eprintln!(
+        "Sponza: first picture after {:.2} s, {:?}",
+        t0.elapsed().as_secs_f64(),
+        h.state().status()
+    );
+    let img = h.state().image().expect("a picture").clone();
+    assert_eq!(
+        (img.width, img.height),
+        (32, 27),
+        "the preview stage (1/8 of 256 x 210)"
+    );
+    let before = img.rgb.clone();
+    h.get_by_role_and_label(Role::Slider, "Sun altitude (°)")
+        .set_value_accesskit(15.0);
+    h.step();
+    step_until(&mut h, "the sun move did not show", &|a| {
+        a.current() && a.image().is_some_and(|i| i.rgb != before)
+    });
+    assert!(
+        !h.state().settled(),
+        "the full stage is still computing: the move was answered on an earlier one"
+    );
+}
+
 #[test]
 fn switching_a_material_changes_only_its_pixels() {
     let cache = common::scratch("ui-material");

@@ -272,25 +272,7 @@ impl App {
             }
             "glb" | "gltf" => {
                 let (scene, tracer) = job::load_scene(path)?;
-                // A camera named "overview" (the demo's), else the scene's first.
-                let first = scene
-                    .cameras
-                    .iter()
-                    .find(|c| c.name == "overview")
-                    .or(scene.cameras.first());
-                let (name, camera) = match first {
-                    Some(c) => (c.name.clone(), c.camera),
-                    None => {
-                        let (lo, hi) = scene.bounds();
-                        let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
-                        let c = (lo + hi) * 0.5;
-                        let d = (hi - lo).length().max(1.0);
-                        (
-                            "orbit".to_string(),
-                            Camera::look_at(c + DVec3::new(0.6, 0.5, 0.8) * d, c, 50.0)?,
-                        )
-                    }
-                };
+                let (name, camera) = initial_camera(&scene)?;
                 self.settings = Settings::new(&scene, 10);
                 self.orbit = Some(Orbit::from_camera(&camera, &scene));
                 self.camera_name = name;
@@ -381,7 +363,12 @@ impl App {
 
     /// Whether the picture shows the current settings on the final stage.
     pub fn settled(&self) -> bool {
-        matches!(self.status(), Status::Ready { stage, of } if stage + 1 == of)
+        matches!(self.status(), Status::Ready { stage, of } if stage + 1 == of) && self.current()
+    }
+
+    /// Whether the picture shows the current settings, on whichever stage is up.
+    pub fn current(&self) -> bool {
+        (self.image.is_some() || self.gpu.is_some())
             && self.in_flight.is_none()
             && self.sent.as_ref() == Some(&self.settings)
             && self.shown == Some(self.settings.view)
@@ -842,6 +829,29 @@ impl eframe::App for App {
             ctx.request_repaint_after(std::time::Duration::from_millis(30));
         }
     }
+}
+
+/// The camera a scene opens with: one named "overview" (the demo's), else the scene's first,
+/// else an orbit view of the whole model from above its south-east corner.
+pub fn initial_camera(scene: &skycore::scene::Scene) -> Result<(String, Camera)> {
+    let first = scene
+        .cameras
+        .iter()
+        .find(|c| c.name == "overview")
+        .or(scene.cameras.first());
+    Ok(match first {
+        Some(c) => (c.name.clone(), c.camera),
+        None => {
+            let (lo, hi) = scene.bounds();
+            let (lo, hi) = (lo.as_dvec3(), hi.as_dvec3());
+            let c = (lo + hi) * 0.5;
+            let d = (hi - lo).length().max(1.0);
+            (
+                "orbit".to_string(),
+                Camera::look_at(c + DVec3::new(0.6, 0.5, 0.8) * d, c, 50.0)?,
+            )
+        }
+    })
 }
 
 /// Pixels of scene material `m` in a view (tests: a material switch must change only these).

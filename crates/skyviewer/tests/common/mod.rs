@@ -17,6 +17,10 @@ pub fn demo() -> PathBuf {
     assets().join("demo.glb")
 }
 
+pub fn sponza() -> PathBuf {
+    assets().join("sponza_lod4.glb")
+}
+
 /// A fresh directory under the target's temporary directory.
 pub fn scratch(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("skyviewer-test-{name}-{}", std::process::id()));
@@ -44,6 +48,7 @@ pub fn demo_view(
         accuracy: skycore::pipeline::precompute::Accuracy::Draft,
         // Edge pixels too, so the GPU's mix of parts is compared with the CPU's.
         antialias: 2,
+        march: false,
         codebook: k,
         bounces: 0,
     };
