@@ -43,7 +43,7 @@ pub struct GBuffer {
     /// Sub-samples per pixel side on edges (1: none; [`GBuffer::trace_antialiased`]).
     pub antialias: usize,
     /// Pixels on edges, in pixel order: what their sub-samples see. A pixel shows the
-    /// coverage-weighted mean of its parts ([`GBuffer::resolve`]).
+    /// coverage-weighted mean of its parts ([`GBuffer::resolve_rgb`]).
     pub edges: Vec<Edge>,
 }
 
