@@ -41,19 +41,37 @@ fn run(
     })
 }
 
-/// The median of five relights' times (ms) and the last image.
-fn relight(scene: &Scene, tracer: &Tracer, r: &Run, light: &Lighting) -> Result<(f64, Image)> {
+/// One relight of a run with the scene's materials.
+fn relight(scene: &Scene, tracer: &Tracer, r: &Run, light: &Lighting) -> Result<Image> {
     let shadings: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
     let relighter = Relighter::new(&r.gbuffer, &r.basis, tracer, scene.ray_offset(), &shadings)?;
-    let mut times = Vec::new();
-    let mut img = None;
-    for _ in 0..5 {
-        let t0 = Instant::now();
-        img = Some(relighter.relight(light)?.0);
-        times.push(t0.elapsed().as_secs_f64() * 1e3);
+    Ok(relighter.relight(light)?.0)
+}
+
+/// Medians (ms) of seven relights of `a` and of `b`, taken in turns so that the machine's
+/// drift falls on both alike.
+fn relight_times(
+    scene: &Scene,
+    tracer: &Tracer,
+    (a, b): (&Run, &Run),
+    light: &Lighting,
+) -> Result<(f64, f64)> {
+    let shadings: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
+    let ra = Relighter::new(&a.gbuffer, &a.basis, tracer, scene.ray_offset(), &shadings)?;
+    let rb = Relighter::new(&b.gbuffer, &b.basis, tracer, scene.ray_offset(), &shadings)?;
+    let (mut ta, mut tb) = (Vec::new(), Vec::new());
+    for _ in 0..7 {
+        for (r, t) in [(&ra, &mut ta), (&rb, &mut tb)] {
+            let t0 = Instant::now();
+            r.relight(light)?;
+            t.push(t0.elapsed().as_secs_f64() * 1e3);
+        }
     }
-    times.sort_by(f64::total_cmp);
-    Ok((times[2], img.expect("five relights")))
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    Ok((median(ta), median(tb)))
 }
 
 fn luminance(img: &Image) -> Luminance {
@@ -85,38 +103,50 @@ fn scene_rows(
         h * JUDGE
     );
     let judge = run(scene, tracer, camera, w * JUDGE, h * JUDGE, 1)?;
-    let (_, big) = relight(scene, tracer, &judge, light)?;
+    let big = relight(scene, tracer, &judge, light)?;
+    drop(judge);
     let reference = luminance(&big).box_filtered(JUDGE)?;
-    let mut base: Option<(f64, f64, usize, f64)> = None;
+    // The costs' baseline: one ray a pixel at the cost size.
+    let mut base: Option<Run> = None;
     for &k in counts {
         eprintln!("antialias: {name}, {k} x {k}");
         let small = run(scene, tracer, camera, w, h, k)?;
-        let (_, img) = relight(scene, tracer, &small, light)?;
+        let img = relight(scene, tracer, &small, light)?;
         let (e, _) = stats(&luminance(&img), &reference, 0.01)?;
         // Costs at the cost size (the error size for the demo).
         let cost = if (cost_w, cost_h) == (w, h) {
             small
         } else {
+            drop(small);
             run(scene, tracer, camera, cost_w, cost_h, k)?
         };
-        let (ms, _) = relight(scene, tracer, &cost, light)?;
-        let surfaces = cost.basis.surfaces();
-        let pre = cost.trace_s + cost.basis_s;
-        let b = *base.get_or_insert((pre, ms, surfaces, cost.trace_s));
+        let kept = if base.is_none() {
+            base = Some(cost);
+            None
+        } else {
+            Some(cost)
+        };
+        let b = base.as_ref().expect("set on the first count");
+        let c = kept.as_ref().unwrap_or(b);
+        let (ms_b, ms) = relight_times(scene, tracer, (b, c), light)?;
+        let surfaces = c.basis.surfaces();
+        let (pre_b, pre) = (b.trace_s + b.basis_s, c.trace_s + c.basis_s);
         t.row(vec![
             name.to_string(),
             format!("{k} x {k}"),
             format!("{:.2}", 100.0 * e.rms),
             format!("{:.2}", 100.0 * e.p99),
             format!("{:.1}", 100.0 * e.max),
-            cost.gbuffer.edges.len().to_string(),
+            format!("{:.2}", 100.0 * e.floored.median),
+            format!("{:.2}", 100.0 * e.floored.p99),
+            c.gbuffer.edges.len().to_string(),
             surfaces.to_string(),
-            format!("{:.3}", surfaces as f64 / b.2 as f64),
-            format!("{:.2}", cost.trace_s),
-            format!("{:.1}", pre),
-            format!("{:.2}", pre / b.0),
+            format!("{:.3}", surfaces as f64 / b.basis.surfaces() as f64),
+            format!("{:.2}", c.trace_s),
+            format!("{pre:.1}"),
+            format!("{:.2}", pre / pre_b),
             format!("{ms:.0}"),
-            format!("{:.2}", ms / b.1),
+            format!("{:.2}", ms / ms_b),
         ]);
     }
     Ok(())
@@ -136,6 +166,8 @@ pub(super) fn antialias_study(out: &Path) -> Result<()> {
         "rms %",
         "p99 %",
         "max %",
+        "floored median %",
+        "floored p99 %",
         "edge pixels",
         "surfaces",
         "basis memory (x)",
@@ -143,7 +175,7 @@ pub(super) fn antialias_study(out: &Path) -> Result<()> {
         "precompute s",
         "precompute (x)",
         "relight ms",
-        "relight (x)",
+        "relight (x, interleaved with 1 x 1)",
     ]);
     let demo = Scene::load(&root.join("assets/demo.glb"), 0.0)?;
     let demo_tracer = Tracer::new(&demo)?;
