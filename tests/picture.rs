@@ -65,6 +65,17 @@ fn the_ground_is_lit_by_the_whole_sky_and_the_sun() {
             "sun-lit ground {c} vs {want}"
         );
     }
+    // An albedo outside [0, 1] is refused by name.
+    let mut spec = skycore::pipeline::light::LightSpec::new(
+        skycore::sky::SkySpec::Model(SkyModel::Cie(12)),
+        sun,
+        10,
+    );
+    for bad in [1.5, -0.1, f64::NAN] {
+        spec.atmosphere.albedo = bad;
+        let e = spec.lighting().unwrap_err().to_string();
+        assert!(e.contains("ground albedo"), "{bad}: {e}");
+    }
     // Above the horizon the backdrop is the sky itself.
     let up = glam::DVec3::new(0.3, 0.8, -0.2).normalize();
     assert_eq!(b.rgb(&light, up), [l as f32; 3]);

@@ -403,11 +403,14 @@ pub fn reference_cmd(a: ReferenceArgs) -> Result<()> {
             a.paths
         );
     }
+    let antialias = skycore::pipeline::gbuffer::check_antialias(
+        a.view.antialias.unwrap_or(Accuracy::Balanced.antialias()),
+    )
+    .context("--antialias")?;
     let light = lighting(&a.light, 1)?;
     let (scene, tracer) = load_scene(&a.scene, a.view.north_deg)?;
     let sh = shadings(&scene, &a.light.materials)?;
     let cam = camera(&a.view, &scene)?;
-    let antialias = a.view.antialias.unwrap_or(Accuracy::Balanced.antialias());
     let g =
         GBuffer::trace_antialiased(&scene, &tracer, cam, a.view.width, a.view.height, antialias)?;
     let bar = progress(g.surfaces.len(), a.quiet, "reference");

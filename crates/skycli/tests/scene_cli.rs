@@ -240,6 +240,8 @@ fn bad_scene_input_is_one_line_and_nonzero() {
         (with(&["--north-deg", "nan"]), "north"),
         (with(&["--eye", "0,1,0", "--target", "0,1,0"]), "target"),
         (with(&["--strips", "100"]), "strips"),
+        (with(&["--antialias", "0"]), "anti-aliasing"),
+        (with(&["--antialias", "9"]), "anti-aliasing"),
     ];
     for (args, needle) in &cases {
         let a: Vec<&str> = args.iter().map(String::as_str).collect();
