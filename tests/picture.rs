@@ -82,6 +82,63 @@ fn the_ground_is_lit_by_the_whole_sky_and_the_sun() {
 }
 
 #[test]
+fn a_full_sphere_hdr_sky_shows_its_own_lower_half_beyond_the_model() {
+    use skycore::sky::HdrSky;
+    use skycore::sky::hdr::Mapping;
+    // A 2:1 image: rows above the middle 1000 cd/m^2, below it 50 (a photographed ground).
+    let (w, h) = (16, 8);
+    let rgb: Vec<[f32; 3]> = (0..w * h)
+        .map(|i| {
+            if i / w < h / 2 {
+                [1000.0; 3]
+            } else {
+                [50.0; 3]
+            }
+        })
+        .collect();
+    let full = HdrSky::from_pixels(
+        "full.exr".into(),
+        w,
+        h,
+        rgb,
+        Some(Mapping::Equirect),
+        1.0,
+        0.0,
+    )
+    .unwrap();
+    let light = Lighting::new(Sky::Hdr(full.clone()), None, 6);
+    let b = Backdrop::new(&light);
+    let down = glam::DVec3::new(0.2, -0.7, 0.3).normalize();
+    let up = glam::DVec3::new(0.2, 0.7, 0.3).normalize();
+    assert!(
+        (b.rgb(&light, down)[1] - 50.0).abs() < 1e-3,
+        "{:?}",
+        b.rgb(&light, down)
+    );
+    assert!((b.rgb(&light, up)[1] - 1000.0).abs() < 1e-3);
+    // It lights nothing: the sky is still 0 below the horizon.
+    assert_eq!(light.sky.luminance(down), 0.0);
+    // An upper-hemisphere image (4:1) has no lower half: the ground of stated albedo shows.
+    let (w, h) = (16, 4);
+    let half = HdrSky::from_pixels(
+        "half.exr".into(),
+        w,
+        h,
+        vec![[1000.0; 3]; w * h],
+        Some(Mapping::Equirect),
+        1.0,
+        0.0,
+    )
+    .unwrap();
+    assert!(!half.has_lower_half());
+    let light = Lighting::new(Sky::Hdr(half), None, 6);
+    let b = Backdrop::new(&light);
+    // Uniform 1000 cd/m^2: the ground shows 0.2 x 1000 (within the image's bilinear edge).
+    let g = b.rgb(&light, down)[1];
+    assert!((g / 200.0 - 1.0).abs() < 0.01, "{g}");
+}
+
+#[test]
 fn the_demo_overview_has_no_black_beyond_the_ground() {
     // The overview looks over the edge of the 2 km paving: below the horizon the picture shows
     // the ground beyond, above it the sky; nothing is black (issue 19: <= 0.1% of the PNG).

@@ -193,7 +193,8 @@ pub fn check_ground_albedo(a: f64) -> Result<f64> {
 const GROUND_CELLS: usize = 96;
 
 /// What a view ray that leaves the model sees, in linear sRGB (cd/m^2): the sky above the
-/// horizon, and below it an infinite Lambertian ground of albedo [`Lighting::ground`] under
+/// horizon, and below it the lower half of a full-sphere HDR sky (what its camera saw) or else
+/// an infinite Lambertian ground of albedo [`Lighting::ground`] under
 /// the whole unobstructed sky and the unshadowed sun, of luminance
 /// `L = a / pi (E_sky + E_vn sin(altitude))` per channel. The ground lights only the picture
 /// beyond the model: the model's surfaces get their light from below from the model's own
@@ -223,10 +224,16 @@ impl Backdrop {
         }
     }
 
-    /// Linear sRGB (cd/m^2) seen along the unit world direction `dir` of a ray that escaped.
+    /// Linear sRGB (cd/m^2) seen along the unit world direction `dir` of a ray that escaped:
+    /// below the horizon a full-sphere HDR sky's own lower half, else the ground.
     pub fn rgb(&self, lighting: &Lighting, dir: DVec3) -> [f32; 3] {
         if dir.y < 0.0 {
-            self.ground.map(|v| v as f32)
+            match &lighting.sky {
+                Sky::Hdr(h) if h.has_lower_half() => {
+                    h.below(dir).unwrap_or_default().map(|v| v as f32)
+                }
+                _ => self.ground.map(|v| v as f32),
+            }
         } else {
             lighting.sky.rgb(dir, &lighting.sampling).map(|v| v as f32)
         }

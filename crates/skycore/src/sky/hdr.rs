@@ -14,7 +14,8 @@
 //!   (the sky as seen from below, as all-sky cameras record it).
 //! * **rotate=DEG** turns the image clockwise: the image's north then points to azimuth DEG.
 //! * Below the horizon the sky is 0, as every sky in this crate (the scene's ground takes
-//!   that part). Sampling is bilinear between pixel centres.
+//!   that part); a full-sphere image's lower half is only drawn, where a view ray leaves the
+//!   model below the horizon ([`HdrSky::below`]). Sampling is bilinear between pixel centres.
 
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use std::path::Path;
@@ -158,6 +159,24 @@ impl HdrSky {
         if dir.y <= 0.0 {
             return [0.0; 3];
         }
+        self.sample(dir)
+    }
+
+    /// Whether the image covers the whole sphere (a 2:1 equirectangular map): its lower half
+    /// is what the camera saw below the horizon.
+    pub fn has_lower_half(&self) -> bool {
+        self.mapping == Mapping::Equirect && self.width != 4 * self.height
+    }
+
+    /// The image's lower half along a unit world direction below the horizon (cd/m^2 after
+    /// `scale`), when it has one ([`HdrSky::has_lower_half`]): the picture's ground beyond
+    /// the model ([`crate::pipeline::light::Backdrop`]), never light on the model.
+    pub fn below(&self, dir: DVec3) -> Option<[f64; 3]> {
+        (self.has_lower_half() && dir.y < 0.0).then(|| self.sample(dir))
+    }
+
+    /// The bilinear sample of the image along `dir` (any direction its mapping covers).
+    fn sample(&self, dir: DVec3) -> [f64; 3] {
         let az = (dir.dot(EAST).atan2(dir.dot(NORTH)) - self.rotate).rem_euclid(TAU);
         let zen = dir.y.clamp(-1.0, 1.0).acos();
         let (w, h) = (self.width as f64, self.height as f64);
