@@ -10,16 +10,8 @@ use skycore::pipeline::relight::Relighter;
 use skycore::scene::{Scene, Tracer};
 use skycore::sky::{CIE_TYPES, Sky, SkyModel, Sun};
 use skycore::sun::SunLight;
-use skylight_tests::assets;
+use skylight_tests::{demo_view, demo_view_antialiased};
 use std::f64::consts::PI;
-
-fn demo_view(width: usize, height: usize) -> (Scene, Tracer, GBuffer) {
-    let scene = Scene::load(&assets("demo.glb"), 0.0).unwrap();
-    let tracer = Tracer::new(&scene).unwrap();
-    let camera = *scene.camera("overview").unwrap();
-    let g = GBuffer::trace(&scene, &tracer, camera, width, height).unwrap();
-    (scene, tracer, g)
-}
 
 #[test]
 fn the_ground_is_lit_by_the_whole_sky_and_the_sun() {
@@ -49,8 +41,7 @@ fn the_ground_is_lit_by_the_whole_sky_and_the_sun() {
     let (l, a, e_vn) = (1000.0, 0.3, 80_000.0);
     let mut light = Lighting::new(Sky::new(SkyModel::Uniform, sun, l).unwrap(), None, 10);
     light.ground = a;
-    let b = Backdrop::new(&light);
-    for c in b.ground {
+    for c in Backdrop::new(&light).ground() {
         assert!(
             (c / (a * l) - 1.0).abs() < 1e-4,
             "sky-lit ground {c} vs {}",
@@ -59,7 +50,7 @@ fn the_ground_is_lit_by_the_whole_sky_and_the_sun() {
     }
     light.sun = SunLight::with_illuminance(sun, e_vn).unwrap();
     let want = a * l + a / PI * e_vn * 0.5;
-    for c in Backdrop::new(&light).ground {
+    for c in Backdrop::new(&light).ground() {
         assert!(
             (c / want - 1.0).abs() < 1e-4,
             "sun-lit ground {c} vs {want}"
@@ -78,7 +69,7 @@ fn the_ground_is_lit_by_the_whole_sky_and_the_sun() {
     }
     // Above the horizon the backdrop is the sky itself.
     let up = glam::DVec3::new(0.3, 0.8, -0.2).normalize();
-    assert_eq!(b.rgb(&light, up), [l as f32; 3]);
+    assert_eq!(Backdrop::new(&light).rgb(up), [l as f32; 3]);
 }
 
 #[test]
@@ -110,12 +101,8 @@ fn a_full_sphere_hdr_sky_shows_its_own_lower_half_beyond_the_model() {
     let b = Backdrop::new(&light);
     let down = glam::DVec3::new(0.2, -0.7, 0.3).normalize();
     let up = glam::DVec3::new(0.2, 0.7, 0.3).normalize();
-    assert!(
-        (b.rgb(&light, down)[1] - 50.0).abs() < 1e-3,
-        "{:?}",
-        b.rgb(&light, down)
-    );
-    assert!((b.rgb(&light, up)[1] - 1000.0).abs() < 1e-3);
+    assert!((b.rgb(down)[1] - 50.0).abs() < 1e-3, "{:?}", b.rgb(down));
+    assert!((b.rgb(up)[1] - 1000.0).abs() < 1e-3);
     // It lights nothing: the sky is still 0 below the horizon.
     assert_eq!(light.sky.luminance(down), 0.0);
     // An upper-hemisphere image (4:1) has no lower half: the ground of stated albedo shows.
@@ -134,7 +121,7 @@ fn a_full_sphere_hdr_sky_shows_its_own_lower_half_beyond_the_model() {
     let light = Lighting::new(Sky::Hdr(half), None, 6);
     let b = Backdrop::new(&light);
     // Uniform 1000 cd/m^2: the ground shows 0.2 x 1000 (within the image's bilinear edge).
-    let g = b.rgb(&light, down)[1];
+    let g = b.rgb(down)[1];
     assert!((g / 200.0 - 1.0).abs() < 0.01, "{g}");
 }
 
@@ -168,7 +155,7 @@ fn the_demo_overview_has_no_black_beyond_the_ground() {
     let (img, _) = relighter.relight(&light).unwrap();
     let backdrop = Backdrop::new(&light);
     for &i in &escaped {
-        assert_eq!(img.rgb[i], backdrop.rgb(&light, g.ray(i)), "pixel {i}");
+        assert_eq!(img.rgb[i], backdrop.rgb(g.ray(i)), "pixel {i}");
     }
     let png = tone_mapped(&img, skycore::display::auto_exposure(&img));
     let black = png.iter().filter(|p| **p == [0, 0, 0]).count();
@@ -294,10 +281,7 @@ fn textures_are_filtered_over_the_pixel_footprint() {
 /// The demo overview at `w` x `h` relit at N = 4 (the judge and the judged share the degree)
 /// under a CIE clear sky and a 40° sun.
 fn demo_image(w: usize, h: usize, antialias: usize) -> (GBuffer, skycore::image::Image) {
-    let scene = Scene::load(&assets("demo.glb"), 0.0).unwrap();
-    let tracer = Tracer::new(&scene).unwrap();
-    let camera = *scene.camera("overview").unwrap();
-    let g = GBuffer::trace_antialiased(&scene, &tracer, camera, w, h, antialias).unwrap();
+    let (scene, tracer, g) = demo_view_antialiased(w, h, antialias);
     let b = precompute(
         &tracer,
         &g,

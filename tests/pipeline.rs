@@ -20,7 +20,7 @@ use skycore::sun::SunLight;
 use skycore::test_util::{Aabb, box_triangles};
 use skycore::visibility::MarchParams;
 use skycore::vq;
-use skylight_tests::assets;
+use skylight_tests::{assets, demo_view, demo_view_antialiased};
 use std::f64::consts::PI;
 
 fn basis(degree: usize) -> Method {
@@ -275,14 +275,6 @@ fn sensors_agree_between_basis_and_reference_among_occluders() {
     }
 }
 
-fn demo_view(width: usize, height: usize) -> (Scene, Tracer, GBuffer) {
-    let scene = Scene::load(&assets("demo.glb"), 0.0).unwrap();
-    let tracer = Tracer::new(&scene).unwrap();
-    let camera = *scene.camera("overview").unwrap();
-    let g = GBuffer::trace(&scene, &tracer, camera, width, height).unwrap();
-    (scene, tracer, g)
-}
-
 #[test]
 fn demo_image_matches_the_brute_force_reference() {
     let (scene, tracer, g) = demo_view(64, 52);
@@ -342,6 +334,23 @@ fn demo_file(
     }
 }
 
+/// The file's bytes, checked to read back equal to it (the ray count is not stored).
+fn round_trip(file: &BasisFile) -> Vec<u8> {
+    let bytes = file.to_bytes();
+    let mut back = BasisFile::from_bytes(&bytes).unwrap();
+    back.basis.rays = file.basis.rays;
+    assert_eq!(&back, file);
+    bytes
+}
+
+/// Makes a damaged file's payload checksum match again, so the damage reaches the readers.
+fn recrc(b: &mut [u8]) {
+    let head = u32::from_le_bytes(b[12..16].try_into().unwrap()) as usize;
+    let n = b.len();
+    let crc = crc32fast::hash(&b[20 + head..n - 4]);
+    b[n - 4..].copy_from_slice(&crc.to_le_bytes());
+}
+
 #[test]
 fn basis_files_round_trip_and_reject_damage() {
     let (scene, tracer, g) = demo_view(24, 20);
@@ -354,10 +363,7 @@ fn basis_files_round_trip_and_reject_damage() {
     )
     .unwrap();
     let file = demo_file(&scene, g, b, true);
-    let bytes = file.to_bytes();
-    let mut back = BasisFile::from_bytes(&bytes).unwrap();
-    back.basis.rays = file.basis.rays;
-    assert_eq!(back, file);
+    let bytes = round_trip(&file);
     // Truncated anywhere, a flipped byte anywhere, trailing bytes: each a clear error.
     for cut in [0, 7, 15, 40, bytes.len() / 2, bytes.len() - 1] {
         let e = BasisFile::from_bytes(&bytes[..cut]).unwrap_err();
@@ -416,18 +422,9 @@ fn basis_files_with_bounces_round_trip_and_reject_damage() {
     let (ib, _) = ImageBounces::new(&scene, &tracer, &g, params, image, 2).unwrap();
     let mut file = demo_file(&scene, g, b, true);
     file.bounces = Some(ib);
-    let bytes = file.to_bytes();
-    let mut back = BasisFile::from_bytes(&bytes).unwrap();
-    back.basis.rays = file.basis.rays;
-    assert_eq!(back, file);
+    let bytes = round_trip(&file);
     let section = skycore::io::skyb::bounce_bytes(file.bounces.as_ref().unwrap()).len();
     let start = bytes.len() - 4 - section;
-    let recrc = |b: &mut Vec<u8>| {
-        let head = u32::from_le_bytes(b[12..16].try_into().unwrap()) as usize;
-        let n = b.len();
-        let crc = crc32fast::hash(&b[20 + head..n - 4]);
-        b[n - 4..].copy_from_slice(&crc.to_le_bytes());
-    };
     // Flips through the section with a matching checksum: refused or read, never a panic; a
     // count or index made huge is refused.
     let mut refused = 0;
@@ -454,10 +451,7 @@ fn basis_files_with_bounces_round_trip_and_reject_damage() {
 /// refused by name.
 #[test]
 fn basis_files_with_edges_round_trip_and_reject_damage() {
-    let scene = Scene::load(&assets("demo.glb"), 0.0).unwrap();
-    let tracer = Tracer::new(&scene).unwrap();
-    let camera = *scene.camera("overview").unwrap();
-    let g = GBuffer::trace_antialiased(&scene, &tracer, camera, 32, 26, 3).unwrap();
+    let (scene, tracer, g) = demo_view_antialiased(32, 26, 3);
     assert!(!g.edges.is_empty(), "the overview has edges");
     let edges_bytes: usize = 4 + g
         .edges
@@ -473,19 +467,11 @@ fn basis_files_with_edges_round_trip_and_reject_damage() {
     )
     .unwrap();
     let file = demo_file(&scene, g, b, true);
-    let bytes = file.to_bytes();
-    let mut back = BasisFile::from_bytes(&bytes).unwrap();
-    back.basis.rays = file.basis.rays;
-    assert_eq!(back, file);
+    let bytes = round_trip(&file);
     // The edges sit right after the surfaces.
     let head = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
     let g = &file.gbuffer;
     let start = 20 + head + 4 * g.index.len() + 40 * g.surfaces.len();
-    let recrc = |b: &mut Vec<u8>| {
-        let n = b.len();
-        let crc = crc32fast::hash(&b[20 + head..n - 4]);
-        b[n - 4..].copy_from_slice(&crc.to_le_bytes());
-    };
     let mut refused = 0;
     for k in 0..300 {
         let at = start + (k * 7919) % edges_bytes;

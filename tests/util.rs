@@ -115,3 +115,36 @@ pub fn assets(name: &str) -> PathBuf {
         .join("assets")
         .join(name)
 }
+
+/// The demo scene's `overview` camera at `width` x `height`, traced with `antialias`
+/// sub-samples a side on edges (1: one ray a pixel).
+pub fn demo_view_antialiased(
+    width: usize,
+    height: usize,
+    antialias: usize,
+) -> (
+    skycore::scene::Scene,
+    skycore::scene::Tracer,
+    skycore::pipeline::gbuffer::GBuffer,
+) {
+    let scene = skycore::scene::Scene::load(&assets("demo.glb"), 0.0).unwrap();
+    let tracer = skycore::scene::Tracer::new(&scene).unwrap();
+    let camera = *scene.camera("overview").unwrap();
+    let g = skycore::pipeline::gbuffer::GBuffer::trace_antialiased(
+        &scene, &tracer, camera, width, height, antialias,
+    )
+    .unwrap();
+    (scene, tracer, g)
+}
+
+/// [`demo_view_antialiased`] with one ray a pixel.
+pub fn demo_view(
+    width: usize,
+    height: usize,
+) -> (
+    skycore::scene::Scene,
+    skycore::scene::Tracer,
+    skycore::pipeline::gbuffer::GBuffer,
+) {
+    demo_view_antialiased(width, height, 1)
+}

@@ -35,13 +35,13 @@ fn harness(opts: Options) -> Harness<'static, App> {
         .build_eframe(move |cc| App::new(cc, opts))
 }
 
-/// Steps the UI until the final stage shows the current settings.
-fn settle(h: &mut Harness<'static, App>) {
-    let t0 = Instant::now();
-    while !h.state().settled() {
+/// Steps the UI until `done` holds, failing on an error or, with `what`, five minutes after
+/// `t0`.
+fn step_until(h: &mut Harness<'static, App>, t0: Instant, what: &str, done: &dyn Fn(&App) -> bool) {
+    while !done(h.state()) {
         assert!(
             t0.elapsed() < Duration::from_secs(300),
-            "viewer did not settle: {:?}, error {:?}",
+            "{what}: {:?}, error {:?}",
             h.state().status(),
             h.state().error()
         );
@@ -53,6 +53,11 @@ fn settle(h: &mut Harness<'static, App>) {
         h.step();
         std::thread::sleep(Duration::from_millis(10));
     }
+}
+
+/// Steps the UI until the final stage shows the current settings.
+fn settle(h: &mut Harness<'static, App>) {
+    step_until(h, Instant::now(), "viewer did not settle", &|a| a.settled());
     // One more pass paints the settled texture.
     h.step();
 }
@@ -131,24 +136,7 @@ fn sponza_shows_a_preview_and_relights_it_while_the_full_stage_computes() {
     (opts.width, opts.height) = (256, 210);
     let t0 = Instant::now();
     let mut h = harness(opts);
-    let step_until = |h: &mut Harness<'static, App>, what: &str, done: &dyn Fn(&App) -> bool| {
-        while !done(h.state()) {
-            assert!(
-                t0.elapsed() < Duration::from_secs(300),
-                "{what}: {:?}, error {:?}",
-                h.state().status(),
-                h.state().error()
-            );
-            assert!(
-                h.state().error().is_none(),
-                "error: {:?}",
-                h.state().error()
-            );
-            h.step();
-            std::thread::sleep(Duration::from_millis(10));
-        }
-    };
-    step_until(&mut h, "no first picture", &|a| a.current());
+    step_until(&mut h, t0, "no first picture", &|a| a.current());
     eprintln!(
         "Sponza: first picture after {:.2} s, {:?}",
         t0.elapsed().as_secs_f64(),
@@ -164,7 +152,7 @@ fn sponza_shows_a_preview_and_relights_it_while_the_full_stage_computes() {
     h.get_by_role_and_label(Role::Slider, "Sun altitude (°)")
         .set_value_accesskit(15.0);
     h.step();
-    step_until(&mut h, "the sun move did not show", &|a| {
+    step_until(&mut h, t0, "the sun move did not show", &|a| {
         a.current() && a.image().is_some_and(|i| i.rgb != before)
     });
     assert!(

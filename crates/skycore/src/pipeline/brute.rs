@@ -295,7 +295,7 @@ pub fn render(
         }
     }
     let rgb: Vec<[f32; 3]> = gbuffer
-        .resolve_rgb(&per_surface, |d| backdrop.rgb(lighting, d))
+        .resolve_rgb(&per_surface, |d| backdrop.rgb(d))
         .into_iter()
         .map(|c| c.map(|v| v.max(0.0)))
         .collect();

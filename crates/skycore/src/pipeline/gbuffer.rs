@@ -165,21 +165,18 @@ impl GBuffer {
     fn add_edges(&mut self, scene: &Scene, tracer: &Tracer) {
         let (w, h, k) = (self.width, self.height, self.antialias);
         let eye = self.camera.eye.as_vec3();
-        let at = |x: usize, y: usize| match self.index[y * w + x] {
+        let at = |i: usize| match self.index[i] {
             SKY => None,
             s => Some(&self.surfaces[s as usize]),
         };
         let on_edge: Vec<usize> = (0..w * h)
             .into_par_iter()
             .filter(|&i| {
-                let (x, y) = (i % w, i / w);
-                let me = at(x, y);
-                (y.saturating_sub(1)..(y + 2).min(h)).any(|ny| {
-                    (x.saturating_sub(1)..(x + 2).min(w)).any(|nx| match (me, at(nx, ny)) {
-                        (None, None) => false,
-                        (Some(a), Some(b)) => !same_surface(a, b, eye),
-                        _ => true,
-                    })
+                let me = at(i);
+                self.around(i).any(|j| match (me, at(j)) {
+                    (None, None) => false,
+                    (Some(a), Some(b)) => !same_surface(a, b, eye),
+                    _ => true,
                 })
             })
             .collect();
@@ -188,24 +185,19 @@ impl GBuffer {
         let found: Vec<(u32, Vec<Part>, f32, Vec3)> = on_edge
             .par_iter()
             .map(|&i| {
-                let (x, y) = (i % w, i / w);
                 let mut parts: Vec<Part> = Vec::new();
                 let (mut sky, mut sky_dir) = (0usize, Vec3::ZERO);
                 let step = 1.0 / k as f64;
-                for b in 0..k {
-                    for a in 0..k {
-                        let fx = x as f64 + (a as f64 + 0.5) * step;
-                        let fy = y as f64 + (b as f64 + 0.5) * step;
-                        match sample(scene, tracer, &camera, (fx, fy, step), w, h) {
-                            None => {
-                                sky += 1;
-                                sky_dir += camera.ray_at(fx, fy, w, h).as_vec3();
-                            }
-                            Some((s, _)) => {
-                                match parts.iter_mut().find(|p| same_surface(&p.first, &s, eye)) {
-                                    Some(p) => p.add(&s),
-                                    None => parts.push(Part::new(s)),
-                                }
+                for (fx, fy) in self.sub_pixels(i) {
+                    match sample(scene, tracer, &camera, (fx, fy, step), w, h) {
+                        None => {
+                            sky += 1;
+                            sky_dir += camera.ray_at(fx, fy, w, h).as_vec3();
+                        }
+                        Some((s, _)) => {
+                            match parts.iter_mut().find(|p| same_surface(&p.first, &s, eye)) {
+                                Some(p) => p.add(&s),
+                                None => parts.push(Part::new(s)),
                             }
                         }
                     }
@@ -252,6 +244,28 @@ impl GBuffer {
         }
     }
 
+    /// The pixels of the 3 x 3 block around pixel `i` (itself included) that lie in the image.
+    pub fn around(&self, i: usize) -> impl Iterator<Item = usize> + use<> {
+        let (w, h) = (self.width, self.height);
+        let (x, y) = (i % w, i / w);
+        (y.saturating_sub(1)..(y + 2).min(h))
+            .flat_map(move |ny| (x.saturating_sub(1)..(x + 2).min(w)).map(move |nx| ny * w + nx))
+    }
+
+    /// The image points (in pixels, [`Camera::ray_at`]) of pixel `i`'s `antialias` x
+    /// `antialias` sub-samples: a grid at `(a + 1/2) / antialias` across the pixel, row by row.
+    pub fn sub_pixels(&self, i: usize) -> impl Iterator<Item = (f64, f64)> + use<> {
+        let k = self.antialias;
+        let (x, y) = ((i % self.width) as f64, (i / self.width) as f64);
+        let step = 1.0 / k as f64;
+        (0..k * k).map(move |j| {
+            (
+                x + ((j % k) as f64 + 0.5) * step,
+                y + ((j / k) as f64 + 0.5) * step,
+            )
+        })
+    }
+
     /// Per image pixel, what it shows from a value per surface (`per_surface`, indexed like
     /// [`GBuffer::surfaces`]) and `backdrop(direction)` where rays leave the model: the
     /// centre's surface, or on edges the coverage-weighted mean of the parts and the sky.
@@ -279,7 +293,7 @@ impl GBuffer {
     }
 
     /// An edge pixel's coverage-weighted mean of its parts' values and the backdrop.
-    pub fn mix(
+    fn mix(
         &self,
         e: &Edge,
         per_surface: &[[f32; 3]],

@@ -212,23 +212,21 @@ fn links(g: &GBuffer, stride: usize) -> (Vec<u32>, usize, Rows) {
             rows[s as usize] = row;
         }
     }
-    // The edges' further surfaces borrow the links of a compatible centre surface in the
-    // 3 x 3 pixels around (one exists across most edges), else get a gather point.
+    // The edges' further surfaces (after the centres', each in one edge) borrow the links of
+    // a compatible centre surface in the 3 x 3 pixels around (one exists across most edges),
+    // else get a gather point. The centres' own surfaces were linked above.
+    let centres = g.centre_surfaces();
     for e in &g.edges {
-        let (x, y) = (e.pixel as usize % w, e.pixel as usize / w);
         for &(s, _) in &e.parts {
-            if !rows[s as usize].is_empty() || own.contains(&s) {
+            if (s as usize) < centres {
                 continue;
             }
             let a = &g.surfaces[s as usize];
-            let near = (y.saturating_sub(1)..(y + 2).min(h))
-                .flat_map(|ny| (x.saturating_sub(1)..(x + 2).min(w)).map(move |nx| ny * w + nx))
-                .map(|i| g.index[i])
-                .find(|&c| {
-                    c != SKY
-                        && !rows[c as usize].is_empty()
-                        && compatible(a, &g.surfaces[c as usize], eye)
-                });
+            let near = g.around(e.pixel as usize).map(|i| g.index[i]).find(|&c| {
+                c != SKY
+                    && !rows[c as usize].is_empty()
+                    && compatible(a, &g.surfaces[c as usize], eye)
+            });
             match near {
                 Some(c) => rows[s as usize] = rows[c as usize].clone(),
                 None => own.push(s),

@@ -200,43 +200,56 @@ const GROUND_CELLS: usize = 96;
 /// beyond the model: the model's surfaces get their light from below from the model's own
 /// surfaces ([`crate::bounce`]), so a scene that needs a ground models one (the demo's 2 km
 /// paving).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Backdrop {
-    /// Luminance of the ground per channel.
-    pub ground: [f64; 3],
+#[derive(Debug)]
+pub struct Backdrop<'l> {
+    lighting: &'l Lighting,
+    /// The ground's luminance, computed on the first ray that needs it (most views of an
+    /// interior never look below the horizon, and a sun move should not pay for it).
+    ground: OnceLock<[f64; 3]>,
 }
 
-impl Backdrop {
-    /// The backdrop of a lighting (one sky quadrature, about 20k sky evaluations).
-    pub fn new(lighting: &Lighting) -> Self {
-        let sampling = &*lighting.sampling;
-        let mut e = lighting.sky.horizontal_rgb(sampling, GROUND_CELLS);
-        if let Some(sun) = lighting.sun.filter(|s| s.sun.altitude > 0.0) {
-            let rgb = sun.rgb(sampling, &sun.samples(sampling));
-            let sin = sun.sun.altitude.sin();
-            for k in 0..3 {
-                e[k] += rgb[k] * sin;
-            }
-        }
-        let k = lighting.ground / std::f64::consts::PI;
+impl<'l> Backdrop<'l> {
+    /// The backdrop of a lighting.
+    pub fn new(lighting: &'l Lighting) -> Self {
         Self {
-            ground: e.map(|v| (v * k).max(0.0)),
+            lighting,
+            ground: OnceLock::new(),
         }
+    }
+
+    /// Luminance of the ground per channel (one sky quadrature of about 20k sky evaluations,
+    /// the first time).
+    pub fn ground(&self) -> [f64; 3] {
+        *self.ground.get_or_init(|| {
+            let lighting = self.lighting;
+            let sampling = &*lighting.sampling;
+            let mut e = lighting.sky.horizontal_rgb(sampling, GROUND_CELLS);
+            if let Some(sun) = lighting.sun.filter(|s| s.sun.altitude > 0.0) {
+                let rgb = sun.rgb(sampling, &sun.samples(sampling));
+                let sin = sun.sun.altitude.sin();
+                for k in 0..3 {
+                    e[k] += rgb[k] * sin;
+                }
+            }
+            let k = lighting.ground / std::f64::consts::PI;
+            e.map(|v| (v * k).max(0.0))
+        })
     }
 
     /// Linear sRGB (cd/m^2) seen along the unit world direction `dir` of a ray that escaped:
     /// below the horizon a full-sphere HDR sky's own lower half, else the ground.
-    pub fn rgb(&self, lighting: &Lighting, dir: DVec3) -> [f32; 3] {
-        if dir.y < 0.0 {
-            match &lighting.sky {
-                Sky::Hdr(h) if h.has_lower_half() => {
-                    h.below(dir).unwrap_or_default().map(|v| v as f32)
-                }
-                _ => self.ground.map(|v| v as f32),
-            }
+    pub fn rgb(&self, dir: DVec3) -> [f32; 3] {
+        let sky = &self.lighting.sky;
+        let c = if dir.y >= 0.0 {
+            sky.rgb(dir, &self.lighting.sampling)
+        } else if let Sky::Hdr(h) = sky
+            && let Some(c) = h.below(dir)
+        {
+            c
         } else {
-            lighting.sky.rgb(dir, &lighting.sampling).map(|v| v as f32)
-        }
+            self.ground()
+        };
+        c.map(|v| v as f32)
     }
 }
 

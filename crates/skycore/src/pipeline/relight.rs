@@ -611,7 +611,7 @@ impl<'a> Relighter<'a> {
                 *o = o.map(|v| v * f);
             }
         }
-        Ok(g.resolve_rgb(&per_surface, |d| backdrop.rgb(lighting, d)))
+        Ok(g.resolve_rgb(&per_surface, |d| backdrop.rgb(d)))
     }
 
     /// The image from a weight table and the direct light: per surface pixel, term and
@@ -900,11 +900,9 @@ pub fn shadow_fractions(
                 return None;
             }
             let s = &g.surfaces[si as usize];
-            let mut seen = 0usize;
-            for b in 0..k {
-                for a in 0..k {
-                    let fx = x as f64 + (a as f64 + 0.5) / k as f64;
-                    let fy = y as f64 + (b as f64 + 0.5) / k as f64;
+            let seen = g
+                .sub_pixels(i)
+                .filter(|&(fx, fy)| {
                     let dir = g.camera.ray_at(fx, fy, w, h).as_vec3();
                     let t = s.normal.dot(s.pos - eye) / s.normal.dot(dir);
                     let p = if t.is_finite() && t > 0.0 {
@@ -912,9 +910,9 @@ pub fn shadow_fractions(
                     } else {
                         s.pos
                     };
-                    seen += sees_sun(tracer, offset, p, s.normal, l) as usize;
-                }
-            }
+                    sees_sun(tracer, offset, p, s.normal, l)
+                })
+                .count();
             Some((si as usize, seen as f32 / (k * k) as f32))
         })
         .collect();
