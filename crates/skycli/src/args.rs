@@ -2,6 +2,7 @@
 //! work starts, so bad input fails in milliseconds.
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use skycore::pipeline::relight::LobeRule;
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
@@ -360,6 +361,11 @@ pub struct RenderArgs {
     /// (0.1..10, docs/pipeline.md measures the trade).
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub group_scale: f64,
+    /// How glossy weight entries are integrated: `auto` (node tables for broad lobes, the
+    /// direct grid rule for narrow ones) or `direct` (the grid rule everywhere; slower, the
+    /// reference the node tables are measured against).
+    #[arg(long, default_value = "auto", value_parser = parse_lobe_rule)]
+    pub lobe_rule: LobeRule,
     /// Print the time of each stage.
     #[arg(long)]
     pub timings: bool,
@@ -697,5 +703,14 @@ fn xyz(s: &str) -> Result<String, String> {
         Ok(s.to_string())
     } else {
         Err(format!("expected three finite numbers X,Y,Z, got '{s}'"))
+    }
+}
+
+/// `--lobe-rule`: `auto` or `direct`.
+fn parse_lobe_rule(s: &str) -> std::result::Result<LobeRule, String> {
+    match s {
+        "auto" => Ok(LobeRule::Auto),
+        "direct" => Ok(LobeRule::Direct),
+        _ => Err(format!("'{s}' is not a lobe rule: use auto or direct")),
     }
 }

@@ -341,9 +341,10 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
     let scene = &view.scene;
     let sh = shadings(scene, &a.light.materials)?;
     let t0 = Instant::now();
-    let relighter = view
+    let mut relighter = view
         .relighter_scaled(&sh, a.group_scale)
         .with_context(|| format!("--group-scale {}", a.group_scale))?;
+    relighter.set_lobe_rule(a.lobe_rule);
     let t_setup = t0.elapsed().as_secs_f64();
     let (img, t) = view.relight(&relighter, &light, &sh, bounces)?;
     match false_color {

@@ -292,6 +292,7 @@ fn bad_scene_input_is_one_line_and_nonzero() {
         (render(&out, &["--material", "brick=velvet"]), "preset"),
         (render(&out, &["--material", "brick=lambert:1.5"]), "albedo"),
         (render(&out, &["--degree", "5"]), "degree"),
+        (render(&out, &["--lobe-rule", "fast"]), "lobe rule"),
         (render(&out, &["--zenith-luminance", "nan"]), "zenith"),
         (
             render(&out, &["--sun-illuminance", "-1"]),

@@ -16,7 +16,7 @@ use skycore::material::Shading;
 use skycore::pipeline::gbuffer::GBuffer;
 use skycore::pipeline::light::Lighting;
 use skycore::pipeline::precompute::{Accuracy, LineMethod, PrecomputeParams, precompute};
-use skycore::pipeline::relight::Relighter;
+use skycore::pipeline::relight::{LobeRule, Relighter};
 use skycore::scene::{Scene, Tracer};
 use skycore::sky::{Sky, SkyModel, Sun};
 use skycore::sun::SunLight;
@@ -87,10 +87,14 @@ fn bench(c: &mut Criterion) {
     p.visibility.lines = LineMethod::Planes;
     let basis = precompute(&tracer, &full, scene.ray_offset(), p, &|_, _| {}).unwrap();
     let shadings: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
-    let relighter = Relighter::new(&full, &basis, &tracer, scene.ray_offset(), &shadings).unwrap();
+    let mut relighter =
+        Relighter::new(&full, &basis, &tracer, scene.ray_offset(), &shadings).unwrap();
     let mut g = c.benchmark_group("relight");
     g.sample_size(20);
     relight_bench(&mut g, "512x420_N10", &relighter);
+    // The same with every glossy entry on the sky grid (the node tables' baseline).
+    relighter.set_lobe_rule(LobeRule::Direct);
+    relight_bench(&mut g, "512x420_N10_direct", &relighter);
 
     // Sponza, 512 x 420.
     let big = GBuffer::trace(&sponza, &sponza_tracer, atrium, 512, 420).unwrap();
@@ -119,8 +123,13 @@ fn bench(c: &mut Criterion) {
         ),
     ] {
         let shadings = vec![shading; sponza.materials.len().max(1)];
-        let r = Relighter::new(&big, &sb, &sponza_tracer, sponza.ray_offset(), &shadings).unwrap();
+        let mut r =
+            Relighter::new(&big, &sb, &sponza_tracer, sponza.ray_offset(), &shadings).unwrap();
         relight_bench(&mut g, &format!("sponza_512x420_N10_{name}"), &r);
+        if name == "gltf_default" {
+            r.set_lobe_rule(LobeRule::Direct);
+            relight_bench(&mut g, "sponza_512x420_N10_gltf_default_direct", &r);
+        }
     }
     g.finish();
 }

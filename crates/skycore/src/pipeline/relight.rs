@@ -45,7 +45,8 @@ use crate::material::{Resolved, Shading, Term};
 use crate::scene::Tracer;
 use crate::spectrum::Sampling;
 use crate::sun::SunLight;
-use crate::weights::{ColourGrid, Part, compute_colour, compute_cosines, quadrature};
+use crate::weights::nodes::{self, NodeTable};
+use crate::weights::{ColourGrid, Part, compute_colour, compute_cosines, quadrature, shared_local};
 use crate::{Error, Result};
 
 /// Largest view polar angle a residual entry uses (radians): grazing views are clamped here,
@@ -57,6 +58,13 @@ const MAX_VIEW_THETA: f64 = 89.5 * PI / 180.0;
 /// planar architecture, where a facet covers many pixels and the view varies smoothly across
 /// it (docs/pipeline.md measures both on the demo and Sponza).
 pub const FACET_PIXELS: usize = 256;
+
+/// One job of a weight table: its first entry, and its slices of the table's values and mono
+/// flags.
+type TableJob<'t> = (usize, &'t mut [f32], &'t mut [bool]);
+
+/// Node-table entries computed together ([`NodeTable::batch`]).
+const NODE_BATCH: usize = 32;
 
 /// The normal lattice of view-dependent groups, in steps of the mirror-direction lattice
 /// (docs/pipeline.md measures coarser ones).
@@ -130,6 +138,20 @@ pub struct Relighter<'a> {
     pairs: Option<Pairs>,
     /// Weight grid M for every entry (`None`: [`quadrature`]'s default for the degree).
     grid: Option<usize>,
+    /// How view-dependent entries are integrated.
+    lobe_rule: LobeRule,
+}
+
+/// How a view-dependent entry's weights are integrated ([`crate::weights`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LobeRule {
+    /// Node tables ([`crate::weights::nodes`]) for grey terms whose lobe is broad enough, the
+    /// direct grid rule for the rest.
+    #[default]
+    Auto,
+    /// The direct grid rule for every entry (the reference the node tables are measured
+    /// against).
+    Direct,
 }
 
 /// How a quantized basis is relit.
@@ -369,6 +391,7 @@ impl<'a> Relighter<'a> {
             pixels,
             pairs: None,
             grid: None,
+            lobe_rule: LobeRule::Auto,
         };
         if basis.is_quantized() {
             relighter.set_evaluation(Evaluation::Pairs)?;
@@ -389,6 +412,11 @@ impl<'a> Relighter<'a> {
     /// against the degree at [`Relighter::weight_table`].
     pub fn set_grid(&mut self, m: Option<usize>) {
         self.grid = m;
+    }
+
+    /// Sets how view-dependent entries are integrated.
+    pub fn set_lobe_rule(&mut self, rule: LobeRule) {
+        self.lobe_rule = rule;
     }
 
     /// Dot products a per-pixel relight does (pixels x terms x corners).
@@ -509,8 +537,32 @@ impl<'a> Relighter<'a> {
             Part::Lambert(_) => lambert_quad,
             _ => quads[e.term as usize],
         };
+        // Node tables for grey terms whose lobe is broad enough (nodes::nodes_for), on the
+        // grid the sky alone needs (the Lambertian rule's).
+        let node_p: Vec<Option<usize>> = resolved
+            .iter()
+            .zip(&quads)
+            .map(|(t, q)| match (self.lobe_rule, t) {
+                (LobeRule::Auto, Resolved::Grey(b)) if q.lobe_q.is_none() => {
+                    b.lobe_width().and_then(nodes::nodes_for)
+                }
+                _ => None,
+            })
+            .collect();
+        let uses_nodes =
+            |e: &Entry| !matches!(e.part, Part::Lambert(_)) && node_p[e.term as usize].is_some();
         // One shared sky grid per grid size M.
-        let mut sizes: Vec<usize> = self.entries.iter().map(|e| quad(e).m).collect();
+        let mut sizes: Vec<usize> = self
+            .entries
+            .iter()
+            .map(|e| {
+                if uses_nodes(e) {
+                    lambert_quad.m
+                } else {
+                    quad(e).m
+                }
+            })
+            .collect();
         sizes.sort_unstable();
         sizes.dedup();
         let spectral = resolved.iter().any(|t| !t.is_grey());
@@ -518,46 +570,141 @@ impl<'a> Relighter<'a> {
             .par_iter()
             .map(|&m| ColourGrid::new(sky, sampling, m, spectral))
             .collect();
-        let nn = coefficients(n);
-        // Lambertian entries one by one; cosine entries three at a time (from their first).
-        let jobs: Vec<usize> = (0..self.entries.len())
-            .filter(|&e| !matches!(self.entries[e].part, Part::Cosine(1) | Part::Cosine(2)))
+        let mut node_sizes: Vec<usize> = self
+            .entries
+            .iter()
+            .filter(|e| uses_nodes(e))
+            .filter_map(|e| node_p[e.term as usize])
             .collect();
-        type Computed = Vec<([Vec<f64>; 3], bool)>;
-        let computed: Vec<(usize, Computed)> = jobs
-            .par_iter()
-            .map(|&ei| {
-                let e = &self.entries[ei];
+        node_sizes.sort_unstable();
+        node_sizes.dedup();
+        let lambert_grid = sizes.binary_search(&lambert_quad.m).ok().map(|i| &grids[i]);
+        let tables: Vec<NodeTable> = match lambert_grid {
+            Some(grid) => node_sizes
+                .par_iter()
+                .map(|&p| NodeTable::new(grid, n, p))
+                .collect::<Result<_>>()?,
+            None => Vec::new(),
+        };
+        let nn = coefficients(n);
+        // Jobs: Lambertian and whole-BRDF entries one by one, cosine entries three at a time
+        // (from their first), each with its own slice of the table.
+        let mut values = vec![0f32; self.entries.len() * 3 * nn];
+        let mut mono = vec![false; self.entries.len()];
+        let mut direct_jobs = Vec::new();
+        let mut node_jobs: Vec<Vec<TableJob<'_>>> = node_sizes.iter().map(|_| Vec::new()).collect();
+        let (mut rest, mut rest_mono) = (&mut values[..], &mut mono[..]);
+        let mut ei = 0;
+        while ei < self.entries.len() {
+            let e = &self.entries[ei];
+            let count = if matches!(e.part, Part::Cosine(_)) {
+                3
+            } else {
+                1
+            };
+            let (v, r) = std::mem::take(&mut rest).split_at_mut(count * 3 * nn);
+            let (mo, rm) = std::mem::take(&mut rest_mono).split_at_mut(count);
+            (rest, rest_mono) = (r, rm);
+            match node_p[e.term as usize].filter(|_| uses_nodes(e)) {
+                Some(p) => {
+                    let i = node_sizes.binary_search(&p).expect("a table per size");
+                    node_jobs[i].push((ei, v, mo));
+                }
+                None => direct_jobs.push((ei, v, mo)),
+            }
+            ei += count;
+        }
+        let write = |out: &mut [f32], w: &[Vec<f64>]| {
+            for (o, wc) in out.chunks_exact_mut(nn).zip(w) {
+                o.iter_mut().zip(wc).for_each(|(o, &x)| *o = x as f32);
+            }
+        };
+        direct_jobs
+            .par_iter_mut()
+            .try_for_each(|(ei, out, mo)| -> Result<()> {
+                let e = &self.entries[*ei];
                 let q = quad(e);
                 let grid = &grids[sizes.binary_search(&q.m).expect("a grid per size")];
                 let frame = LocalFrame::new(e.normal)?;
                 let view = clamp_view(frame.to_local(e.view));
                 let t = &resolved[e.term as usize];
-                let out = match e.part {
+                match e.part {
                     Part::Cosine(_) => {
-                        let (w, mono) =
+                        let (w, is_mono) =
                             compute_cosines(grid, sky, sampling, t, &frame, view, n, q)?;
-                        w.into_iter().map(|wc| (wc, mono)).collect()
+                        for (c, wc) in w.iter().enumerate() {
+                            write(&mut out[c * 3 * nn..(c + 1) * 3 * nn], wc);
+                            mo[c] = is_mono;
+                        }
                     }
-                    part => vec![compute_colour(
-                        grid, sky, sampling, t, part, &frame, view, n, q,
-                    )?],
-                };
-                Ok((ei, out))
-            })
-            .collect::<Result<_>>()?;
-        let mut values = vec![0f32; self.entries.len() * 3 * nn];
-        let mut mono = vec![false; self.entries.len()];
-        for (first, ws) in computed {
-            for (j, (w, is_mono)) in ws.into_iter().enumerate() {
-                let e = first + j;
-                mono[e] = is_mono;
-                for (c, wc) in w.iter().enumerate() {
-                    let out = &mut values[(e * 3 + c) * nn..(e * 3 + c + 1) * nn];
-                    for (o, x) in out.iter_mut().zip(wc) {
-                        *o = *x as f32;
+                    part => {
+                        let (w, is_mono) =
+                            compute_colour(grid, sky, sampling, t, part, &frame, view, n, q)?;
+                        write(out, &w);
+                        mo[0] = is_mono;
                     }
                 }
+                Ok(())
+            })?;
+        // Node entries in batches of one term (a batch reads its table once).
+        for (table, jobs) in tables.iter().zip(&mut node_jobs) {
+            let chs = table.channels();
+            let row = 3 * nn;
+            let mut by_term: HashMap<u32, Vec<&mut TableJob<'_>>> = HashMap::new();
+            for job in jobs.iter_mut() {
+                by_term
+                    .entry(self.entries[job.0].term)
+                    .or_default()
+                    .push(job);
+            }
+            for (term, mut jobs) in by_term {
+                let brdf = resolved[term as usize].reference();
+                jobs.par_chunks_mut(NODE_BATCH)
+                    .try_for_each(|batch| -> Result<()> {
+                        let mut items = Vec::with_capacity(batch.len());
+                        for job in batch.iter() {
+                            let e = &self.entries[job.0];
+                            let frame = LocalFrame::new(e.normal)?;
+                            items.push((shared_local(&frame), clamp_view(frame.to_local(e.view))));
+                        }
+                        let acc = table.batch(brdf, &items);
+                        for (b, job) in batch.iter_mut().enumerate() {
+                            let e = &self.entries[job.0];
+                            // acc[(b * chs + ch) * row + c * nn + i] -> entry c, channel ch.
+                            let get = |ch: usize, c: usize, i: usize| {
+                                acc[(b * chs + ch.min(chs - 1)) * row + c * nn + i]
+                            };
+                            let (_, out, mo) = &mut **job;
+                            match e.part {
+                                Part::Cosine(_) => {
+                                    for c in 0..3 {
+                                        for ch in 0..3 {
+                                            let o =
+                                                &mut out[(c * 3 + ch) * nn..(c * 3 + ch + 1) * nn];
+                                            for (i, x) in o.iter_mut().enumerate() {
+                                                *x = get(ch, c, i);
+                                            }
+                                        }
+                                        mo[c] = chs == 1;
+                                    }
+                                }
+                                _ => {
+                                    // Whole = Σ_c n_c Cosine(c) at the entry's own normal.
+                                    let ns = shared(e.normal.normalize()).as_vec3();
+                                    for ch in 0..3 {
+                                        let o = &mut out[ch * nn..(ch + 1) * nn];
+                                        for (i, x) in o.iter_mut().enumerate() {
+                                            *x = ns.x * get(ch, 0, i)
+                                                + ns.y * get(ch, 1, i)
+                                                + ns.z * get(ch, 2, i);
+                                        }
+                                    }
+                                    mo[0] = chs == 1;
+                                }
+                            }
+                        }
+                        Ok(())
+                    })?;
             }
         }
         Ok(WeightTable {

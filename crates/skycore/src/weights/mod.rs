@@ -55,6 +55,8 @@ use crate::sky::Sky;
 use crate::spectrum::Sampling;
 use crate::{Error, MAX_DEGREE, Result};
 
+pub mod nodes;
+
 /// Grid size below which the default rule never goes.
 pub const MIN_GRID: usize = 64;
 /// Largest grid the default rule uses to resolve a lobe; narrower lobes are sampled.
@@ -76,7 +78,7 @@ pub enum Part {
 /// The normal's local frame with its axes in shared-frame components, so that
 /// `local.to_local(s)` turns a shared-frame direction into the BRDF's local one.
 #[inline]
-fn shared_local(frame: &LocalFrame) -> LocalFrame {
+pub fn shared_local(frame: &LocalFrame) -> LocalFrame {
     LocalFrame {
         x: SHARED.to_local(frame.x),
         y: SHARED.to_local(frame.y),
