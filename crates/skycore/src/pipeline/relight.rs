@@ -538,8 +538,8 @@ impl<'a> Relighter<'a> {
             _ => quads[e.term as usize],
         };
         // Node tables for grey terms whose lobe is broad enough (nodes::nodes_for), on the
-        // grid the sky alone needs (the Lambertian rule's).
-        let node_p: Vec<Option<usize>> = resolved
+        // grid the sky alone needs (the Lambertian rule's): each term's nodes per axis.
+        let term_nodes: Vec<Option<usize>> = resolved
             .iter()
             .zip(&quads)
             .map(|(t, q)| match (self.lobe_rule, t) {
@@ -549,18 +549,18 @@ impl<'a> Relighter<'a> {
                 _ => None,
             })
             .collect();
-        let uses_nodes =
-            |e: &Entry| !matches!(e.part, Part::Lambert(_)) && node_p[e.term as usize].is_some();
+        // An entry's nodes per axis, or `None` on the direct rule.
+        let entry_nodes = |e: &Entry| match e.part {
+            Part::Lambert(_) => None,
+            _ => term_nodes[e.term as usize],
+        };
         // One shared sky grid per grid size M.
         let mut sizes: Vec<usize> = self
             .entries
             .iter()
-            .map(|e| {
-                if uses_nodes(e) {
-                    lambert_quad.m
-                } else {
-                    quad(e).m
-                }
+            .map(|e| match entry_nodes(e) {
+                Some(_) => lambert_quad.m,
+                None => quad(e).m,
             })
             .collect();
         sizes.sort_unstable();
@@ -570,29 +570,22 @@ impl<'a> Relighter<'a> {
             .par_iter()
             .map(|&m| ColourGrid::new(sky, sampling, m, spectral))
             .collect();
-        let mut node_sizes: Vec<usize> = self
-            .entries
-            .iter()
-            .filter(|e| uses_nodes(e))
-            .filter_map(|e| node_p[e.term as usize])
-            .collect();
+        let grid_of = |m: usize| &grids[sizes.binary_search(&m).expect("a grid per size")];
+        let mut node_sizes: Vec<usize> = self.entries.iter().filter_map(entry_nodes).collect();
         node_sizes.sort_unstable();
         node_sizes.dedup();
-        let lambert_grid = sizes.binary_search(&lambert_quad.m).ok().map(|i| &grids[i]);
-        let tables: Vec<NodeTable> = match lambert_grid {
-            Some(grid) => node_sizes
-                .par_iter()
-                .map(|&p| NodeTable::new(grid, n, p))
-                .collect::<Result<_>>()?,
-            None => Vec::new(),
-        };
+        let tables: Vec<NodeTable> = node_sizes
+            .par_iter()
+            .map(|&p| NodeTable::new(grid_of(lambert_quad.m), n, p))
+            .collect::<Result<_>>()?;
         let nn = coefficients(n);
         // Jobs: Lambertian and whole-BRDF entries one by one, cosine entries three at a time
-        // (from their first), each with its own slice of the table.
+        // (from their first), each with its own slice of the table; node jobs by table and
+        // term, so that a batch shares both.
         let mut values = vec![0f32; self.entries.len() * 3 * nn];
         let mut mono = vec![false; self.entries.len()];
         let mut direct_jobs = Vec::new();
-        let mut node_jobs: Vec<Vec<TableJob<'_>>> = node_sizes.iter().map(|_| Vec::new()).collect();
+        let mut node_jobs: HashMap<(usize, u32), Vec<TableJob<'_>>> = HashMap::new();
         let (mut rest, mut rest_mono) = (&mut values[..], &mut mono[..]);
         let mut ei = 0;
         while ei < self.entries.len() {
@@ -605,10 +598,13 @@ impl<'a> Relighter<'a> {
             let (v, r) = std::mem::take(&mut rest).split_at_mut(count * 3 * nn);
             let (mo, rm) = std::mem::take(&mut rest_mono).split_at_mut(count);
             (rest, rest_mono) = (r, rm);
-            match node_p[e.term as usize].filter(|_| uses_nodes(e)) {
+            match entry_nodes(e) {
                 Some(p) => {
-                    let i = node_sizes.binary_search(&p).expect("a table per size");
-                    node_jobs[i].push((ei, v, mo));
+                    let table = node_sizes.binary_search(&p).expect("a table per size");
+                    node_jobs
+                        .entry((table, e.term))
+                        .or_default()
+                        .push((ei, v, mo));
                 }
                 None => direct_jobs.push((ei, v, mo)),
             }
@@ -624,7 +620,7 @@ impl<'a> Relighter<'a> {
             .try_for_each(|(ei, out, mo)| -> Result<()> {
                 let e = &self.entries[*ei];
                 let q = quad(e);
-                let grid = &grids[sizes.binary_search(&q.m).expect("a grid per size")];
+                let grid = grid_of(q.m);
                 let frame = LocalFrame::new(e.normal)?;
                 let view = clamp_view(frame.to_local(e.view));
                 let t = &resolved[e.term as usize];
@@ -646,66 +642,55 @@ impl<'a> Relighter<'a> {
                 }
                 Ok(())
             })?;
-        // Node entries in batches of one term (a batch reads its table once).
-        for (table, jobs) in tables.iter().zip(&mut node_jobs) {
+        // Node entries in batches (a batch reads its table once).
+        let row = 3 * nn;
+        for ((table, term), mut jobs) in node_jobs {
+            let table = &tables[table];
             let chs = table.channels();
-            let row = 3 * nn;
-            let mut by_term: HashMap<u32, Vec<&mut TableJob<'_>>> = HashMap::new();
-            for job in jobs.iter_mut() {
-                by_term
-                    .entry(self.entries[job.0].term)
-                    .or_default()
-                    .push(job);
-            }
-            for (term, mut jobs) in by_term {
-                let brdf = resolved[term as usize].reference();
-                jobs.par_chunks_mut(NODE_BATCH)
-                    .try_for_each(|batch| -> Result<()> {
-                        let mut items = Vec::with_capacity(batch.len());
-                        for job in batch.iter() {
-                            let e = &self.entries[job.0];
-                            let frame = LocalFrame::new(e.normal)?;
-                            items.push((shared_local(&frame), clamp_view(frame.to_local(e.view))));
-                        }
-                        let acc = table.batch(brdf, &items);
-                        for (b, job) in batch.iter_mut().enumerate() {
-                            let e = &self.entries[job.0];
-                            // acc[(b * chs + ch) * row + c * nn + i] -> entry c, channel ch.
-                            let get = |ch: usize, c: usize, i: usize| {
-                                acc[(b * chs + ch.min(chs - 1)) * row + c * nn + i]
-                            };
-                            let (_, out, mo) = &mut **job;
-                            match e.part {
-                                Part::Cosine(_) => {
-                                    for c in 0..3 {
-                                        for ch in 0..3 {
-                                            let o =
-                                                &mut out[(c * 3 + ch) * nn..(c * 3 + ch + 1) * nn];
-                                            for (i, x) in o.iter_mut().enumerate() {
-                                                *x = get(ch, c, i);
-                                            }
-                                        }
-                                        mo[c] = chs == 1;
-                                    }
-                                }
-                                _ => {
-                                    // Whole = Σ_c n_c Cosine(c) at the entry's own normal.
-                                    let ns = shared(e.normal.normalize()).as_vec3();
+            let brdf = resolved[term as usize].reference();
+            jobs.par_chunks_mut(NODE_BATCH)
+                .try_for_each(|batch| -> Result<()> {
+                    let mut items = Vec::with_capacity(batch.len());
+                    for (ei, ..) in batch.iter() {
+                        let e = &self.entries[*ei];
+                        let frame = LocalFrame::new(e.normal)?;
+                        items.push((shared_local(&frame), clamp_view(frame.to_local(e.view))));
+                    }
+                    let acc = table.batch(brdf, &items);
+                    for (b, (ei, out, mo)) in batch.iter_mut().enumerate() {
+                        // Component c of channel ch (an achromatic table's one channel for
+                        // all three).
+                        let part = |ch: usize, c: usize| {
+                            let at = (b * chs + ch.min(chs - 1)) * row + c * nn;
+                            &acc[at..at + nn]
+                        };
+                        let e = &self.entries[*ei];
+                        match e.part {
+                            Part::Cosine(_) => {
+                                for c in 0..3 {
                                     for ch in 0..3 {
-                                        let o = &mut out[ch * nn..(ch + 1) * nn];
-                                        for (i, x) in o.iter_mut().enumerate() {
-                                            *x = ns.x * get(ch, 0, i)
-                                                + ns.y * get(ch, 1, i)
-                                                + ns.z * get(ch, 2, i);
-                                        }
+                                        out[(c * 3 + ch) * nn..(c * 3 + ch + 1) * nn]
+                                            .copy_from_slice(part(ch, c));
                                     }
-                                    mo[0] = chs == 1;
+                                    mo[c] = chs == 1;
                                 }
                             }
+                            _ => {
+                                // Whole = Σ_c n_c Cosine(c) at the entry's own normal.
+                                let ns = shared(e.normal.normalize()).as_vec3();
+                                for ch in 0..3 {
+                                    let o = &mut out[ch * nn..(ch + 1) * nn];
+                                    let (x, y, z) = (part(ch, 0), part(ch, 1), part(ch, 2));
+                                    for (i, v) in o.iter_mut().enumerate() {
+                                        *v = ns.x * x[i] + ns.y * y[i] + ns.z * z[i];
+                                    }
+                                }
+                                mo[0] = chs == 1;
+                            }
                         }
-                        Ok(())
-                    })?;
-            }
+                    }
+                    Ok(())
+                })?;
         }
         Ok(WeightTable {
             degree: n,

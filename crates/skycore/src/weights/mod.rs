@@ -432,6 +432,29 @@ fn grey_fill<'a>(
     }
 }
 
+/// `||sin l||^2 ||cos m||^2`, the divisor of the L2 projection (module docs): `pi^2 / 2` for
+/// `m = 0`, `pi^2 / 4` otherwise.
+#[inline]
+fn projection_norm(m: usize) -> f64 {
+    FRAC_PI_2 * if m == 0 { PI } else { FRAC_PI_2 }
+}
+
+/// The value and `h` times the slope of a function at the start of its midpoint samples `t`
+/// (at `h / 2`, `3 h / 2`, `5 h / 2`: the quadratic through the first three), or at their end
+/// when `at_end` (the slope still along increasing `x`). `t` holds at least three samples.
+#[inline]
+fn end_estimate(t: &[f64], at_end: bool) -> (f64, f64) {
+    let m = t.len();
+    let (t0, t1, t2) = if at_end {
+        (t[m - 1], t[m - 2], t[m - 3])
+    } else {
+        (t[0], t[1], t[2])
+    };
+    let value = 1.875 * t0 - 1.25 * t1 + 0.375 * t2;
+    let slope = -2.0 * t0 + 3.0 * t1 - t2;
+    (value, if at_end { -slope } else { slope })
+}
+
 /// The transform that turns integrand values into weights (module docs), for `C` channels
 /// at once: `fill(k, row)` writes `f_c(a_j, d_k)` into `row[j][c]` on the `M x M` midpoints,
 /// and `samples` holds point samples `(a, d, value_c)` (the lobe core). Returns the
@@ -486,10 +509,7 @@ pub fn transform<const C: usize>(
             let tl = &t[c][l * m..(l + 1) * m];
             // h T_l'(0) and h T_l'(pi).
             let (d0, dpi) = if ends {
-                (
-                    -2.0 * tl[0] + 3.0 * tl[1] - tl[2],
-                    2.0 * tl[m - 1] - 3.0 * tl[m - 2] + tl[m - 3],
-                )
+                (end_estimate(tl, false).1, end_estimate(tl, true).1)
             } else {
                 (0.0, 0.0)
             };
@@ -522,8 +542,7 @@ pub fn transform<const C: usize>(
     for values in &mut out {
         for l in 0..n {
             for mm in 0..w {
-                let norm = FRAC_PI_2 * if mm == 0 { PI } else { FRAC_PI_2 };
-                values[l * w + mm] /= norm;
+                values[l * w + mm] /= projection_norm(mm);
             }
         }
     }

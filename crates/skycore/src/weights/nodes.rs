@@ -31,7 +31,7 @@
 use glam::DVec3;
 use std::f64::consts::{FRAC_PI_2, PI};
 
-use super::{ColourGrid, sin_multiples};
+use super::{ColourGrid, end_estimate, projection_norm, sin_multiples};
 use crate::basis::{coefficients, cos_multiples};
 use crate::brdf::Brdf;
 use crate::frame::{LocalFrame, SHARED};
@@ -165,7 +165,6 @@ impl NodeTable {
                 .collect(),
         };
         let nn = coefficients(n);
-        let norm = |mm: usize| FRAC_PI_2 * if mm == 0 { PI } else { FRAC_PI_2 };
         let tables = channels
             .iter()
             .map(|y| {
@@ -199,17 +198,15 @@ impl NodeTable {
                             }
                         }
                     }
+                    let mut column = vec![0.0; m];
                     for li in 0..np {
-                        let at = |k: usize| a_rows[k * np + li];
                         // A and h A' at d = 0 and pi from the three nearest rows (quadratic).
-                        let (a0, da0) = (
-                            1.875 * at(0) - 1.25 * at(1) + 0.375 * at(2),
-                            -2.0 * at(0) + 3.0 * at(1) - at(2),
-                        );
-                        let (api, dapi) = (
-                            1.875 * at(m - 1) - 1.25 * at(m - 2) + 0.375 * at(m - 3),
-                            2.0 * at(m - 1) - 3.0 * at(m - 2) + at(m - 3),
-                        );
+                        column
+                            .iter_mut()
+                            .enumerate()
+                            .for_each(|(k, x)| *x = a_rows[k * np + li]);
+                        let (a0, da0) = end_estimate(&column, false);
+                        let (api, dapi) = end_estimate(&column, true);
                         let (l, ia) = (li / p, li % p);
                         for mm in 0..w {
                             let sign = if mm % 2 == 0 { 1.0 } else { -1.0 };
@@ -218,7 +215,7 @@ impl NodeTable {
                                 let g0 = da0 * l0[jd] + a0 * h * dl0[jd];
                                 let gpi = sign * (dapi * lpi[jd] + api * h * dlpi[jd]);
                                 let v = (lam[li * wp + mm * p + jd] + (gpi - g0) / 24.0) * h * h
-                                    / norm(mm);
+                                    / projection_norm(mm);
                                 let node = jd * p + ia;
                                 out[(node * 3 + c) * nn + l * w + mm] = v;
                             }
