@@ -312,20 +312,15 @@ fn against_supersampled(
 ) -> Vec<f64> {
     let (w, h) = (img.width, img.height);
     assert_eq!((big.width, big.height), (w * k, h * k));
-    let mut reference = vec![(0f64, false); w * h];
-    for y in 0..h {
-        for x in 0..w {
-            let (mut sum, mut n) = (0f64, 0usize);
-            for j in 0..k {
-                for i in 0..k {
-                    let s = (y * k + j) * big.width + x * k + i;
-                    sum += big.luminance(s) as f64;
-                    n += big.surface[s] as usize;
-                }
-            }
-            reference[y * w + x] = (sum / (k * k) as f64, 2 * n >= k * k);
-        }
-    }
+    let (mean, covered) = skycore::image::box_filter(
+        big.width,
+        big.height,
+        k,
+        |s| big.luminance(s) as f64,
+        &big.surface,
+    )
+    .unwrap();
+    let reference: Vec<(f64, bool)> = mean.into_iter().zip(covered).collect();
     let lit: Vec<usize> = (0..w * h).filter(|&i| reference[i].1).collect();
     let mean = lit.iter().map(|&i| reference[i].0).sum::<f64>() / lit.len() as f64;
     let mut e: Vec<f64> = lit

@@ -30,34 +30,17 @@ impl Luminance {
     /// The image box filtered `k` x `k` (each side must divide by `k`): mean luminance, and a
     /// surface wherever at least half the sub-pixels are.
     pub fn box_filtered(&self, k: usize) -> Result<Self> {
-        if k == 0 || !self.width.is_multiple_of(k) || !self.height.is_multiple_of(k) {
-            bail!(
-                "cannot box filter a {}x{} image by {k}: each side must be a multiple of it",
-                self.width,
-                self.height
-            );
-        }
-        let (w, h) = (self.width / k, self.height / k);
-        let mut y = vec![0f32; w * h];
-        let mut surface = vec![false; w * h];
-        for oy in 0..h {
-            for ox in 0..w {
-                let (mut sum, mut n) = (0f64, 0usize);
-                for j in 0..k {
-                    for i in 0..k {
-                        let s = (oy * k + j) * self.width + ox * k + i;
-                        sum += self.y[s] as f64;
-                        n += self.surface[s] as usize;
-                    }
-                }
-                y[oy * w + ox] = (sum / (k * k) as f64) as f32;
-                surface[oy * w + ox] = 2 * n >= k * k;
-            }
-        }
+        let (y, surface) = skycore::image::box_filter(
+            self.width,
+            self.height,
+            k,
+            |s| self.y[s] as f64,
+            &self.surface,
+        )?;
         Ok(Self {
-            width: w,
-            height: h,
-            y,
+            width: self.width / k,
+            height: self.height / k,
+            y: y.into_iter().map(|v| v as f32).collect(),
             surface,
         })
     }

@@ -18,3 +18,44 @@ impl Image {
         0.2126 * r + 0.7152 * g + 0.0722 * b
     }
 }
+
+/// A `width x height` image box filtered `k x k` (each side must divide by `k`): per output
+/// pixel the mean of `value` over its sub-pixels, and whether at least half of them show a
+/// surface (`surface`, `width x height` long). The judge of a render at `k` times the size.
+pub fn box_filter(
+    width: usize,
+    height: usize,
+    k: usize,
+    value: impl Fn(usize) -> f64,
+    surface: &[bool],
+) -> crate::Result<(Vec<f64>, Vec<bool>)> {
+    if k == 0 || !width.is_multiple_of(k) || !height.is_multiple_of(k) {
+        return Err(crate::Error::Input(format!(
+            "cannot box filter a {width}x{height} image by {k}: each side must be a multiple of it"
+        )));
+    }
+    if surface.len() != width * height {
+        return Err(crate::Error::Input(format!(
+            "a {width}x{height} image has {} surface flags",
+            surface.len()
+        )));
+    }
+    let (w, h) = (width / k, height / k);
+    let mut mean = vec![0f64; w * h];
+    let mut covered = vec![false; w * h];
+    for oy in 0..h {
+        for ox in 0..w {
+            let (mut sum, mut n) = (0f64, 0usize);
+            for j in 0..k {
+                for i in 0..k {
+                    let s = (oy * k + j) * width + ox * k + i;
+                    sum += value(s);
+                    n += surface[s] as usize;
+                }
+            }
+            mean[oy * w + ox] = sum / (k * k) as f64;
+            covered[oy * w + ox] = 2 * n >= k * k;
+        }
+    }
+    Ok((mean, covered))
+}
