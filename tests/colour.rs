@@ -373,7 +373,6 @@ fn demo_under_the_physical_sky_matches_the_brute_force_reference_per_channel() {
     use skycore::pipeline::brute::{BruteParams, render};
     use skycore::pipeline::gbuffer::GBuffer;
     use skycore::pipeline::light::LightSpec;
-    use skycore::pipeline::precompute::{PrecomputeParams, precompute};
     use skycore::pipeline::relight::Relighter;
     use skycore::scene::{Scene, Tracer};
     use skycore::sky::SkySpec;
@@ -382,14 +381,7 @@ fn demo_under_the_physical_sky_matches_the_brute_force_reference_per_channel() {
     let tracer = Tracer::new(&scene).unwrap();
     let camera = *scene.camera("overview").unwrap();
     let g = GBuffer::trace(&scene, &tracer, camera, 48, 40).unwrap();
-    let b = precompute(
-        &tracer,
-        &g,
-        scene.ray_offset(),
-        PrecomputeParams::new(16, 32),
-        &|_, _| {},
-    )
-    .unwrap();
+    let b = skylight_tests::basis_of(&scene, &tracer, &g, 16, 32);
     // Spectral presets on every material: brick, concrete, tile in turn, aluminium last.
     let shadings: Vec<Shading> = (0..scene.materials.len())
         .map(|i| match i % 4 {

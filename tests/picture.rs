@@ -5,12 +5,11 @@ use skycore::io::image::tone_mapped;
 use skycore::material::Shading;
 use skycore::pipeline::gbuffer::{GBuffer, SKY};
 use skycore::pipeline::light::{Backdrop, Lighting};
-use skycore::pipeline::precompute::{PrecomputeParams, precompute};
 use skycore::pipeline::relight::Relighter;
 use skycore::scene::{Scene, Tracer};
 use skycore::sky::{CIE_TYPES, Sky, SkyModel, Sun};
 use skycore::sun::SunLight;
-use skylight_tests::{demo_view, demo_view_antialiased};
+use skylight_tests::{basis_of, demo_view, demo_view_antialiased};
 use std::f64::consts::PI;
 
 #[test]
@@ -136,23 +135,7 @@ fn the_demo_overview_has_no_black_beyond_the_ground() {
         below > 100,
         "the view sees beyond the ground ({below} pixels)"
     );
-    let b = precompute(
-        &tracer,
-        &g,
-        scene.ray_offset(),
-        PrecomputeParams::new(6, 16),
-        &|_, _| {},
-    )
-    .unwrap();
-    let shadings: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
-    let relighter = Relighter::new(&g, &b, &tracer, scene.ray_offset(), &shadings).unwrap();
-    let sun = Sun::from_degrees(40.0, 200.0).unwrap();
-    let light = Lighting::new(
-        Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
-        SunLight::for_sky(SkyModel::Cie(12), sun),
-        6,
-    );
-    let (img, _) = relighter.relight(&light).unwrap();
+    let (img, light) = relit_demo(&scene, &tracer, &g, 6, 16);
     let backdrop = Backdrop::new(&light);
     for &i in &escaped {
         assert_eq!(img.rgb[i], backdrop.rgb(g.ray(i)), "pixel {i}");
@@ -282,24 +265,30 @@ fn textures_are_filtered_over_the_pixel_footprint() {
 /// under a CIE clear sky and a 40° sun.
 fn demo_image(w: usize, h: usize, antialias: usize) -> (GBuffer, skycore::image::Image) {
     let (scene, tracer, g) = demo_view_antialiased(w, h, antialias);
-    let b = precompute(
-        &tracer,
-        &g,
-        scene.ray_offset(),
-        PrecomputeParams::new(4, 8),
-        &|_, _| {},
-    )
-    .unwrap();
+    let (img, _) = relit_demo(&scene, &tracer, &g, 4, 8);
+    (g, img)
+}
+
+/// The demo view `g` precomputed at degree `n` with `bands` bands and relit at that degree
+/// with the scene's materials under a CIE clear sky and a 40° sun (azimuth 200°).
+fn relit_demo(
+    scene: &Scene,
+    tracer: &Tracer,
+    g: &GBuffer,
+    n: usize,
+    bands: usize,
+) -> (skycore::image::Image, Lighting) {
+    let b = basis_of(scene, tracer, g, n, bands);
     let shadings: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
-    let relighter = Relighter::new(&g, &b, &tracer, scene.ray_offset(), &shadings).unwrap();
+    let relighter = Relighter::new(g, &b, tracer, scene.ray_offset(), &shadings).unwrap();
     let sun = Sun::from_degrees(40.0, 200.0).unwrap();
     let light = Lighting::new(
         Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
         SunLight::for_sky(SkyModel::Cie(12), sun),
-        4,
+        n,
     );
-    let img = relighter.relight(&light).unwrap().0;
-    (g, img)
+    let (img, _) = relighter.relight(&light).unwrap();
+    (img, light)
 }
 
 /// Relative luminance errors of `img` against `big` box filtered `k` x `k`, over the pixels

@@ -20,7 +20,7 @@ use skycore::sun::SunLight;
 use skycore::test_util::{Aabb, box_triangles};
 use skycore::visibility::MarchParams;
 use skycore::vq;
-use skylight_tests::{assets, demo_view, demo_view_antialiased};
+use skylight_tests::{assets, basis_of, demo_view, demo_view_antialiased};
 use std::f64::consts::PI;
 
 fn basis(degree: usize) -> Method {
@@ -354,14 +354,7 @@ fn recrc(b: &mut [u8]) {
 #[test]
 fn basis_files_round_trip_and_reject_damage() {
     let (scene, tracer, g) = demo_view(24, 20);
-    let b = precompute(
-        &tracer,
-        &g,
-        scene.ray_offset(),
-        PrecomputeParams::new(6, 8),
-        &|_, _| {},
-    )
-    .unwrap();
+    let b = basis_of(&scene, &tracer, &g, 6, 8);
     let file = demo_file(&scene, g, b, true);
     let bytes = round_trip(&file);
     // Truncated anywhere, a flipped byte anywhere, trailing bytes: each a clear error.
@@ -402,14 +395,7 @@ fn basis_files_with_bounces_round_trip_and_reject_damage() {
     use skycore::bounce::BounceParams;
     use skycore::pipeline::indirect::{ImageBounces, ImageParams};
     let (scene, tracer, g) = demo_view(24, 20);
-    let b = precompute(
-        &tracer,
-        &g,
-        scene.ray_offset(),
-        PrecomputeParams::new(4, 8),
-        &|_, _| {},
-    )
-    .unwrap();
+    let b = basis_of(&scene, &tracer, &g, 4, 8);
     let params = BounceParams {
         spacing: 4.0,
         rays: 32,
@@ -458,14 +444,7 @@ fn basis_files_with_edges_round_trip_and_reject_damage() {
         .iter()
         .map(|e| 4 * (2 + 2 * e.parts.len() + 4))
         .sum::<usize>();
-    let b = precompute(
-        &tracer,
-        &g,
-        scene.ray_offset(),
-        PrecomputeParams::new(4, 8),
-        &|_, _| {},
-    )
-    .unwrap();
+    let b = basis_of(&scene, &tracer, &g, 4, 8);
     let file = demo_file(&scene, g, b, true);
     let bytes = round_trip(&file);
     // The edges sit right after the surfaces.
@@ -526,14 +505,7 @@ fn sponza_runs_end_to_end() {
         Camera::look_at(DVec3::new(-12.0, 2.0, 0.0), DVec3::new(8.0, 8.0, 0.0), 70.0).unwrap();
     let g = GBuffer::trace(&scene, &tracer, camera, 40, 30).unwrap();
     assert!(g.surfaces.len() > 600, "{} surfaces", g.surfaces.len());
-    let b = precompute(
-        &tracer,
-        &g,
-        scene.ray_offset(),
-        PrecomputeParams::new(10, 16),
-        &|_, _| {},
-    )
-    .unwrap();
+    let b = basis_of(&scene, &tracer, &g, 10, 16);
     let shadings: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
     let sun = Sun::from_degrees(60.0, 150.0).unwrap();
     let light = Lighting::new(

@@ -148,3 +148,22 @@ pub fn demo_view(
 ) {
     demo_view_antialiased(width, height, 1)
 }
+
+/// The basis of view `g` of `scene` at degree `n` with `bands` initial bands (the other
+/// parameters at [`skycore::pipeline::precompute::PrecomputeParams::new`]'s), no progress.
+pub fn basis_of(
+    scene: &skycore::scene::Scene,
+    tracer: &skycore::scene::Tracer,
+    g: &skycore::pipeline::gbuffer::GBuffer,
+    n: usize,
+    bands: usize,
+) -> skycore::pipeline::precompute::BasisImage {
+    skycore::pipeline::precompute::precompute(
+        tracer,
+        g,
+        scene.ray_offset(),
+        skycore::pipeline::precompute::PrecomputeParams::new(n, bands),
+        &|_, _| {},
+    )
+    .unwrap()
+}

@@ -906,6 +906,17 @@ mod tests {
     use super::*;
     use crate::brdf::GltfPbr;
 
+    /// The CIE clear sky (zenith luminance 1) with the sun at `altitude`, `azimuth` degrees.
+    pub(super) fn clear_sky(altitude: f64, azimuth: f64) -> Sky {
+        use crate::sky::{SkyModel, Sun};
+        Sky::new(
+            SkyModel::Cie(12),
+            Sun::from_degrees(altitude, azimuth).unwrap(),
+            1.0,
+        )
+        .unwrap()
+    }
+
     #[test]
     fn quadrature_rule() {
         let lam = Brdf::lambert(0.5).unwrap();
@@ -944,13 +955,7 @@ mod tests {
 
     #[test]
     fn cached_sky_grid_gives_the_same_weights() {
-        use crate::sky::{SkyModel, Sun};
-        let sky = Sky::new(
-            SkyModel::Cie(12),
-            Sun::from_degrees(30.0, 100.0).unwrap(),
-            1.0,
-        )
-        .unwrap();
+        let sky = clear_sky(30.0, 100.0);
         let brdf = Brdf::Gltf(GltfPbr::new(0.5, 0.0, 0.4).unwrap());
         let q = quadrature(12, &brdf, None).unwrap();
         let grid = SkyGrid::new(&sky, q.m);
@@ -982,14 +987,8 @@ mod tests {
     /// one it samples, on a roof, a wall and a surface facing down.
     #[test]
     fn lambert_parts_and_residual_add_up_to_the_whole() {
-        use crate::sky::{SkyModel, Sun};
         use crate::spectrum::Sampling;
-        let sky = Sky::new(
-            SkyModel::Cie(12),
-            Sun::from_degrees(35.0, 150.0).unwrap(),
-            1.0,
-        )
-        .unwrap();
+        let sky = clear_sky(35.0, 150.0);
         let sampling = crate::pipeline::light::default_sampling();
         let sampling: &Sampling = &sampling;
         for brdf in [

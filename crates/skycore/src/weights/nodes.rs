@@ -334,7 +334,8 @@ mod tests {
     use crate::brdf::GltfPbr;
     use crate::frame::shared;
     use crate::material::Resolved;
-    use crate::sky::{Sky, SkyModel, Sun};
+    use crate::sky::Sky;
+    use crate::weights::tests::clear_sky;
     use crate::weights::{compute_cosines, quadrature, shared_local};
 
     /// A point's basis vector: the open sky above its tangent plane, optionally with a wall
@@ -448,12 +449,7 @@ mod tests {
     /// white Lambertian roof under the open sky reflects: `(nodes, direct, nodes vs the direct rule
     /// with the nodes' own continuation)`.
     fn errors(brdf: &Brdf, sun: (f64, f64), n: usize) -> (f64, f64, f64) {
-        let sky = Sky::new(
-            SkyModel::Cie(12),
-            Sun::from_degrees(sun.0, sun.1).unwrap(),
-            1.0,
-        )
-        .unwrap();
+        let sky = clear_sky(sun.0, sun.1);
         let sampling = crate::pipeline::light::default_sampling();
         let views = [
             DVec3::new(0.4, 0.6, 0.7),
@@ -513,12 +509,7 @@ mod tests {
     /// The truth converges: the dense quadrature at 768 and 1536 agree.
     #[test]
     fn dense_quadrature_is_converged() {
-        let sky = Sky::new(
-            SkyModel::Cie(12),
-            Sun::from_degrees(30.0, 200.0).unwrap(),
-            1.0,
-        )
-        .unwrap();
+        let sky = clear_sky(30.0, 200.0);
         let brdf = Brdf::Gltf(GltfPbr::new(1.0, 1.0, 1.0).unwrap());
         for normal in [NORMALS[1], NORMALS[7]] {
             let frame = LocalFrame::new(normal).unwrap();
@@ -563,12 +554,7 @@ mod tests {
     /// weights exactly (the interpolation of a constant is exact).
     #[test]
     fn batches_and_constants_are_exact() {
-        let sky = Sky::new(
-            SkyModel::Cie(12),
-            Sun::from_degrees(40.0, 150.0).unwrap(),
-            1.0,
-        )
-        .unwrap();
+        let sky = clear_sky(40.0, 150.0);
         let sampling = crate::pipeline::light::default_sampling();
         let n = 8;
         let grid = ColourGrid::new(&sky, &sampling, 64, false);
