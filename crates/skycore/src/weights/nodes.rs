@@ -29,6 +29,7 @@
 //! (the constant continuation of the direct rule jumps there, which a polynomial cannot follow).
 
 use glam::DVec3;
+use rayon::prelude::*;
 use std::f64::consts::{FRAC_PI_2, PI};
 
 use super::{ColourGrid, end_estimate, projection_norm, sin_multiples};
@@ -110,11 +111,9 @@ impl NodeTable {
             return Err(Error::Degree(n));
         }
         if !(2..=MAX_NODES).contains(&p) {
-            return Err(Error::Parameter {
-                name: "nodes per axis",
-                value: p as f64,
-                reason: "must be between 2 and 32",
-            });
+            return Err(Error::Input(format!(
+                "{p} nodes per axis is invalid: between 2 and {MAX_NODES}"
+            )));
         }
         let m = grid.m;
         if m < 3 {
@@ -158,71 +157,83 @@ impl NodeTable {
                 }
             }
         }
-        let channels: Vec<Vec<f64>> = match &grid.luminance {
+        let nn = coefficients(n);
+        // Λ of one light channel's Y = L sin a and component c, at `[node * nn + lm]`.
+        let component = |y: &[f64], c: usize| -> Vec<f64> {
+            // A[k][l * p + i] = Σ_j Y s_c (a_j, d_k) SA[j][l * p + i].
+            let mut a_rows = vec![0.0; m * np];
+            for k in 0..m {
+                let ak = &mut a_rows[k * np..(k + 1) * np];
+                for j in 0..m {
+                    let r = y[k * m + j] * grid.points.dirs[k * m + j][c];
+                    if r != 0.0 {
+                        let s = &sa[j * np..(j + 1) * np];
+                        ak.iter_mut().zip(s).for_each(|(o, &v)| *o += r * v);
+                    }
+                }
+            }
+            // Λ[li][mm, jd] = h^2 (Σ_k A[k][li] CD[k][mm, jd] + end terms) / norm.
+            let mut lam = vec![0.0; np * wp];
+            for k in 0..m {
+                let ak = &a_rows[k * np..(k + 1) * np];
+                let ck = &cd[k * wp..(k + 1) * wp];
+                for (li, &a) in ak.iter().enumerate() {
+                    if a != 0.0 {
+                        let o = &mut lam[li * wp..(li + 1) * wp];
+                        o.iter_mut().zip(ck).for_each(|(o, &v)| *o += a * v);
+                    }
+                }
+            }
+            let mut out = vec![0.0; p * p * nn];
+            let mut column = vec![0.0; m];
+            for li in 0..np {
+                // A and h A' at d = 0 and pi from the three nearest rows (quadratic).
+                column
+                    .iter_mut()
+                    .enumerate()
+                    .for_each(|(k, x)| *x = a_rows[k * np + li]);
+                let (a0, da0) = end_estimate(&column, false);
+                let (api, dapi) = end_estimate(&column, true);
+                let (l, ia) = (li / p, li % p);
+                for mm in 0..w {
+                    let sign = if mm % 2 == 0 { 1.0 } else { -1.0 };
+                    for jd in 0..p {
+                        // h G'(x) for G = A ℓ_jd cos(mm d) (cos' = 0 at the ends).
+                        let g0 = da0 * l0[jd] + a0 * h * dl0[jd];
+                        let gpi = sign * (dapi * lpi[jd] + api * h * dlpi[jd]);
+                        out[(jd * p + ia) * nn + l * w + mm] =
+                            (lam[li * wp + mm * p + jd] + (gpi - g0) / 24.0) * h * h
+                                / projection_norm(mm);
+                    }
+                }
+            }
+            out
+        };
+        // Every (light channel, component) on its own thread, then interleaved per node.
+        let ys: Vec<Vec<f64>> = match &grid.luminance {
             Some(lum) => vec![lum.clone()],
             None => (0..3)
                 .map(|ch| grid.rgb.iter().map(|c| c[ch]).collect())
                 .collect(),
         };
-        let nn = coefficients(n);
-        let tables = channels
-            .iter()
-            .map(|y| {
-                let mut out = vec![0.0; p * p * 3 * nn];
-                let mut a_rows = vec![0.0; m * np];
-                let mut row = vec![0.0; m];
+        let channels = ys.len();
+        let parts: Vec<Vec<f64>> = (0..channels * 3)
+            .into_par_iter()
+            .map(|job| component(&ys[job / 3], job % 3))
+            .collect();
+        let tables = (0..channels)
+            .map(|ch| {
+                let mut t = vec![0f32; p * p * 3 * nn];
                 for c in 0..3 {
-                    // A[k][l * p + i] = Σ_j Y s_c (a_j, d_k) SA[j][l * p + i].
-                    for k in 0..m {
-                        for (j, r) in row.iter_mut().enumerate() {
-                            *r = y[k * m + j] * grid.points.dirs[k * m + j][c];
-                        }
-                        let ak = &mut a_rows[k * np..(k + 1) * np];
-                        ak.iter_mut().for_each(|x| *x = 0.0);
-                        for (j, &r) in row.iter().enumerate() {
-                            if r != 0.0 {
-                                let s = &sa[j * np..(j + 1) * np];
-                                ak.iter_mut().zip(s).for_each(|(o, &v)| *o += r * v);
-                            }
-                        }
-                    }
-                    // Λ[li][mm, jd] = h^2 (Σ_k A[k][li] CD[k][mm, jd] + end terms) / norm.
-                    let mut lam = vec![0.0; np * wp];
-                    for k in 0..m {
-                        let ak = &a_rows[k * np..(k + 1) * np];
-                        let ck = &cd[k * wp..(k + 1) * wp];
-                        for (li, &a) in ak.iter().enumerate() {
-                            if a != 0.0 {
-                                let o = &mut lam[li * wp..(li + 1) * wp];
-                                o.iter_mut().zip(ck).for_each(|(o, &v)| *o += a * v);
-                            }
-                        }
-                    }
-                    let mut column = vec![0.0; m];
-                    for li in 0..np {
-                        // A and h A' at d = 0 and pi from the three nearest rows (quadratic).
-                        column
-                            .iter_mut()
-                            .enumerate()
-                            .for_each(|(k, x)| *x = a_rows[k * np + li]);
-                        let (a0, da0) = end_estimate(&column, false);
-                        let (api, dapi) = end_estimate(&column, true);
-                        let (l, ia) = (li / p, li % p);
-                        for mm in 0..w {
-                            let sign = if mm % 2 == 0 { 1.0 } else { -1.0 };
-                            for jd in 0..p {
-                                // h G'(x) for G = A ℓ_jd cos(mm d) (cos' = 0 at the ends).
-                                let g0 = da0 * l0[jd] + a0 * h * dl0[jd];
-                                let gpi = sign * (dapi * lpi[jd] + api * h * dlpi[jd]);
-                                let v = (lam[li * wp + mm * p + jd] + (gpi - g0) / 24.0) * h * h
-                                    / projection_norm(mm);
-                                let node = jd * p + ia;
-                                out[(node * 3 + c) * nn + l * w + mm] = v;
-                            }
-                        }
+                    let part = &parts[ch * 3 + c];
+                    for node in 0..p * p {
+                        let o = &mut t[(node * 3 + c) * nn..(node * 3 + c + 1) * nn];
+                        o.iter_mut()
+                            .zip(&part[node * nn..(node + 1) * nn])
+                            .for_each(|(o, &v)| *o = v as f32);
                     }
                 }
-                out.into_iter().map(|x| x as f32).collect()
+                t
             })
             .collect();
         let dirs = (0..p * p)
