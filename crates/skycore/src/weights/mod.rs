@@ -432,6 +432,20 @@ fn grey_fill<'a>(
     }
 }
 
+/// `sin(l x_j)` (`l = 1..=n`, at `[j * n + l - 1]`) and `cos(m x_j)` (`m = 0..=n`, at
+/// `[j * (n + 1) + m]`) at the `m` midpoints `x_j = (j + 1/2) pi / m` of the weight grid.
+fn midpoint_multiples(m: usize, n: usize) -> (Vec<f64>, Vec<f64>) {
+    let h = PI / m as f64;
+    let mut sines = vec![0.0; m * n];
+    let mut cosines = vec![0.0; m * (n + 1)];
+    for j in 0..m {
+        let x = (j as f64 + 0.5) * h;
+        sin_multiples(x, n, &mut sines[j * n..(j + 1) * n]);
+        cos_multiples(x, n, &mut cosines[j * (n + 1)..(j + 1) * (n + 1)]);
+    }
+    (sines, cosines)
+}
+
 /// `||sin l||^2 ||cos m||^2`, the divisor of the L2 projection (module docs): `pi^2 / 2` for
 /// `m = 0`, `pi^2 / 4` otherwise.
 #[inline]
@@ -468,19 +482,15 @@ pub fn transform<const C: usize>(
     let h = PI / m as f64;
     let w = n + 1;
     // S[l][j] = sin((l+1) a_j), Cm[mm][k] = cos(mm d_k).
+    let (st, ct) = midpoint_multiples(m, n);
     let mut sines = vec![0.0; n * m];
     let mut cosines = vec![0.0; w * m];
-    let mut ts = vec![0.0; n];
-    let mut tc = vec![0.0; w];
     for j in 0..m {
-        let x = (j as f64 + 0.5) * h;
-        sin_multiples(x, n, &mut ts);
-        cos_multiples(x, n, &mut tc);
         for l in 0..n {
-            sines[l * m + j] = ts[l];
+            sines[l * m + j] = st[j * n + l];
         }
         for mm in 0..w {
-            cosines[mm * m + j] = tc[mm];
+            cosines[mm * m + j] = ct[j * w + mm];
         }
     }
     // T[l][k] = Σ_j S[l][j] f(a_j, d_k)

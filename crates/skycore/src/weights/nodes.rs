@@ -32,8 +32,8 @@ use glam::DVec3;
 use rayon::prelude::*;
 use std::f64::consts::{FRAC_PI_2, PI};
 
-use super::{ColourGrid, end_estimate, projection_norm, sin_multiples};
-use crate::basis::{coefficients, cos_multiples};
+use super::{ColourGrid, end_estimate, midpoint_multiples, projection_norm};
+use crate::basis::coefficients;
 use crate::brdf::Brdf;
 use crate::frame::{LocalFrame, SHARED};
 use crate::{Error, MAX_DEGREE, Result};
@@ -137,14 +137,11 @@ impl NodeTable {
         let w = n + 1;
         let np = n * p;
         let wp = w * p;
+        let (st, ct) = midpoint_multiples(m, n);
         let mut sa = vec![0.0; m * np];
         let mut cd = vec![0.0; m * wp];
-        let mut ts = vec![0.0; n];
-        let mut tc = vec![0.0; w];
         for j in 0..m {
-            let x = (j as f64 + 0.5) * h;
-            sin_multiples(x, n, &mut ts);
-            cos_multiples(x, n, &mut tc);
+            let (ts, tc) = (&st[j * n..(j + 1) * n], &ct[j * w..(j + 1) * w]);
             let li = &lmid[j * p..(j + 1) * p];
             for l in 0..n {
                 for i in 0..p {
