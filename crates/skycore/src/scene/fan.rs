@@ -238,6 +238,9 @@ pub struct Fan {
     pub x: DVec3,
     pub u: DVec3,
     m: DVec3,
+    /// `x` is the world's +X axis (the shared frame's east): every box's cross-section is then
+    /// a rectangle in the plane's coordinates ([`box_span_aligned`]).
+    aligned: bool,
 }
 
 impl Fan {
@@ -248,6 +251,7 @@ impl Fan {
             x,
             u,
             m: x.cross(u),
+            aligned: x == DVec3::X,
         }
     }
 
@@ -292,6 +296,9 @@ const BOX_EDGES: [(usize, usize); 12] = [
 /// plane misses it or the section lies wholly on the far side of the fan's base line.
 #[inline]
 fn box_span(fan: &Fan, min: Vec3A, max: Vec3A) -> Option<(f64, f64)> {
+    if fan.aligned {
+        return box_span_aligned(fan, min, max);
+    }
     let (mn, mx) = (min.as_dvec3(), max.as_dvec3());
     let mut c = [(0.0, 0.0, 0.0); 8];
     let (mut pos, mut neg) = (false, false);
@@ -324,6 +331,54 @@ fn box_span(fan: &Fan, min: Vec3A, max: Vec3A) -> Option<(f64, f64)> {
         }
     }
     Span::of(&pts[..n])
+}
+
+/// Relative widening of a box before [`box_span_aligned`] cuts it: the slab divisions round, and
+/// a cull test may only ever be wider than the exact section, never narrower.
+const BOX_PAD: f64 = 1e-9;
+
+/// [`box_span`] for a fan whose `x` is the world's +X axis (`fan.aligned`, every line of the
+/// shared frame). The plane contains the box's x edges, so its cross-section is the rectangle
+/// `[x0, x1] - o.x` in `alpha` times the chord that the plane's trace (the line
+/// `o + beta u` in the y-z projection) cuts from the box's y-z rectangle, found by the two slab
+/// tests of a 2-D ray. The angles it subtends are those of two of its corners: `q` falls as
+/// `alpha` grows, and as `beta` grows where `alpha < 0` but rises where `alpha > 0`.
+#[inline]
+fn box_span_aligned(fan: &Fan, min: Vec3A, max: Vec3A) -> Option<(f64, f64)> {
+    let o = fan.origin;
+    let pad = BOX_PAD * (1.0 + o.abs().max_element());
+    let (mn, mx) = (min.as_dvec3() - pad, max.as_dvec3() + pad);
+    let (mut b0, mut b1) = (f64::NEG_INFINITY, f64::INFINITY);
+    for (lo, hi, p, u) in [(mn.y, mx.y, o.y, fan.u.y), (mn.z, mx.z, o.z, fan.u.z)] {
+        if u == 0.0 {
+            if p < lo || p > hi {
+                return None;
+            }
+        } else {
+            let (t0, t1) = ((lo - p) / u, (hi - p) / u);
+            let (t0, t1) = if t0 <= t1 { (t0, t1) } else { (t1, t0) };
+            b0 = b0.max(t0);
+            b1 = b1.min(t1);
+        }
+    }
+    if b0 > b1 || b1 < 0.0 {
+        return None;
+    }
+    let (a0, a1) = (mn.x - o.x, mx.x - o.x);
+    if b0 <= 0.0 {
+        // Reaches the fan's base line: a = 0 (alpha > 0), a = pi (alpha < 0) or both.
+        if a0 <= 0.0 && a1 >= 0.0 {
+            return Some((0.0, Q_MAX));
+        }
+        return Some(if a0 > 0.0 {
+            (0.0, diamond(a0, b1))
+        } else {
+            (diamond(a1, b1), Q_MAX)
+        });
+    }
+    let lo = diamond(a1, if a1 > 0.0 { b0 } else { b1 });
+    let hi = diamond(a0, if a0 > 0.0 { b1 } else { b0 });
+    Some((lo, hi))
 }
 
 /// The diamond-angle interval a triangle blocks in the fan, if any (module docs).

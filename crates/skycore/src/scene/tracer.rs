@@ -256,10 +256,10 @@ mod tests {
         }
     }
 
-    #[test]
-    fn culled_fans_equal_every_cut_triangle() {
-        // A soup of random triangles of every size, fans from points among them: culling
-        // (front to back, skipping hidden nodes) must not change a single section.
+    /// A soup of random triangles of every size and fans from random points among them, each
+    /// fan's culled sections against those of every triangle its plane cuts; `aligned`: the
+    /// fans' `x` is +X (the shared frame, whose box test is [`super::super::fan`]'s rectangle).
+    fn culled_fans_match_unculled(aligned: bool) {
         let mut seed = 0x2545_f491_4f6c_dd1du64;
         let mut rnd = || {
             seed ^= seed << 13;
@@ -279,7 +279,11 @@ mod tests {
         let mut lines = 0;
         for _ in 0..300 {
             let o = Vec3A::new(rnd() * 30.0 - 15.0, rnd() * 15.0, rnd() * 30.0 - 15.0);
-            let x = Vec3A::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+            let x = if aligned {
+                Vec3A::X
+            } else {
+                Vec3A::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize()
+            };
             let w = Vec3A::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5);
             let u = (w - x * w.dot(x)).normalize();
             let (culled, work) = t.slice_sections(o, x, u);
@@ -291,6 +295,18 @@ mod tests {
             lines > 100,
             "too few lines saw both sky and triangles: {lines}"
         );
+    }
+
+    #[test]
+    fn culled_fans_equal_every_cut_triangle() {
+        // Culling (front to back, skipping hidden nodes) must not change a single section.
+        culled_fans_match_unculled(false);
+    }
+
+    #[test]
+    fn culled_shared_frame_fans_equal_every_cut_triangle() {
+        // The same with the rectangle test of boxes that the shared frame's planes allow.
+        culled_fans_match_unculled(true);
     }
 
     #[test]
