@@ -286,6 +286,15 @@ pub struct PrecomputeArgs {
     /// Refuse bases larger than this many GiB.
     #[arg(long, default_value_t = 8.0, allow_negative_numbers = true)]
     pub max_memory_gb: f64,
+    /// Pixel reuse: exact bases on a lattice of tiles of this side (a power of two, 1..64),
+    /// interpolated inside flat tiles whose tested midpoints agree (docs/visibility.md);
+    /// 1: every pixel exact. Default: the accuracy's.
+    #[arg(long, allow_negative_numbers = true)]
+    pub reuse_tile: Option<usize>,
+    /// Relative error a tile's tested midpoints may have against the interpolation (default:
+    /// the accuracy's).
+    #[arg(long, allow_negative_numbers = true)]
+    pub reuse_tolerance: Option<f64>,
     /// Vector-quantize the basis into K codewords (LBG) and store the codebook.
     #[arg(long, allow_negative_numbers = true)]
     pub codebook: Option<usize>,

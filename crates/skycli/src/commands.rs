@@ -12,6 +12,7 @@ use skycore::pipeline::precompute::{
     Accuracy, BandSampling, LineMethod, PrecomputeParams, VisibilityParams,
 };
 use skycore::pipeline::relight::Evaluation;
+use skycore::pipeline::reuse::Reuse;
 use skycore::pipeline::sensors::{self, Method, Sensor};
 use skycore::sky::{Sky, UniformSky};
 use skycore::view::{
@@ -83,6 +84,11 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
         );
     }
     params.max_bytes = (a.max_memory_gb * (1u64 << 30) as f64) as u64;
+    let preset = accuracy(&a.visibility).reuse();
+    params.reuse = Reuse {
+        tile: a.reuse_tile.unwrap_or(preset.tile),
+        tolerance: a.reuse_tolerance.unwrap_or(preset.tolerance),
+    };
     // Checks that need no scene first: fail in milliseconds.
     skycore::pipeline::gbuffer::check_size(a.view.width, a.view.height)?;
     let antialias = skycore::pipeline::gbuffer::check_antialias(
@@ -180,10 +186,12 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
     }
     file.write(&a.output)?;
     eprintln!(
-        "precompute: {}x{} pixels, {} surfaces, {} triangles, N = {}, {} bands, {:?} lines, {:?}: {:.2} s setup, {:.2} s basis, {:.0} {} per surface pixel -> {}",
+        "precompute: {}x{} pixels, {} surfaces ({} interpolated, reuse tile {}), {} triangles, N = {}, {} bands, {:?} lines, {:?}: {:.2} s setup, {:.2} s basis, {:.0} {} per exact surface -> {}",
         a.view.width,
         a.view.height,
         surfaces,
+        file.basis.interpolated,
+        params.reuse.tile,
         scene.triangles.len(),
         a.degree,
         params.bands,
@@ -191,7 +199,7 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
         params.visibility.sampling,
         t_setup,
         t_basis,
-        rays as f64 / surfaces.max(1) as f64,
+        rays as f64 / (surfaces - file.basis.interpolated).max(1) as f64,
         match params.visibility.lines {
             LineMethod::Rays => "rays",
             LineMethod::Planes => "BVH nodes",

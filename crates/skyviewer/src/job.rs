@@ -110,7 +110,7 @@ pub fn cache_name(scene: &Scene, camera: &Camera, stage: &Stage) -> String {
     }
     // The settings behind the stage that are not in it.
     h.u64(vq::SCALE_POWER.to_bits() as u64);
-    h.u64(5); // layout version of this key (5: anti-aliasing, skyb 5; 4: bounces; 3: shared frame)
+    h.u64(6); // layout version of this key (6: pixel reuse; 5: anti-aliasing, skyb 5; 4: bounces; 3: shared frame)
     format!("{:016x}.skyb", h.finish())
 }
 
@@ -148,6 +148,7 @@ pub fn compute(
             sampling: BandSampling::from_strips(0),
         }
     } else {
+        params.reuse = stage.accuracy.reuse();
         stage.accuracy.visibility()
     };
     let spec = ViewSpec {

@@ -20,4 +20,5 @@ pub mod indirect;
 pub mod light;
 pub mod precompute;
 pub mod relight;
+pub mod reuse;
 pub mod sensors;

@@ -13,6 +13,7 @@ use glam::{DVec3, Vec3, Vec3A};
 use rayon::prelude::*;
 
 use super::gbuffer::GBuffer;
+use super::reuse::{self, Reuse};
 use crate::basis::{BandLayout, Visibility, basis_vector, coefficients, tangent_section};
 use crate::frame::{SHARED, shared};
 use crate::scene::Tracer;
@@ -32,6 +33,8 @@ pub struct PrecomputeParams {
     pub visibility: VisibilityParams,
     /// Refuse when the basis would need more memory than this (bytes).
     pub max_bytes: u64,
+    /// Exact bases shared between neighbouring pixels ([`super::reuse`]); off unless set.
+    pub reuse: Reuse,
 }
 
 impl PrecomputeParams {
@@ -41,6 +44,7 @@ impl PrecomputeParams {
             bands,
             visibility: VisibilityParams::default(),
             max_bytes: 8 << 30,
+            reuse: Reuse::OFF,
         }
     }
 
@@ -50,6 +54,7 @@ impl PrecomputeParams {
             return Err(Error::Degree(self.degree));
         }
         BandLayout::uniform(self.bands)?;
+        self.reuse.check()?;
         if self.visibility.march.steps == 0 || self.visibility.march.steps > 1 << 16 {
             return Err(Error::Input(format!(
                 "march steps {} is invalid: between 1 and 65536",
@@ -119,6 +124,9 @@ pub struct BasisImage {
     pub visibility: VisibilityParams,
     /// Work of the visibility: BVH nodes visited, or occlusion rays traced.
     pub rays: u64,
+    /// Surfaces whose vector was interpolated from exact neighbours ([`super::reuse`]; 0 for a
+    /// basis read from a file).
+    pub interpolated: usize,
     /// Number of surface pixels.
     count: usize,
     storage: Storage,
@@ -178,6 +186,7 @@ impl BasisImage {
             bands,
             visibility,
             rays: 0,
+            interpolated: 0,
             count,
             storage,
         })
@@ -483,6 +492,19 @@ impl Accuracy {
         }
     }
 
+    /// Pixel reuse of this accuracy ([`super::reuse`], docs/visibility.md): tiles of 8 x 8
+    /// pixels, their tested midpoints within 1% / 0.3% / 0.1% of the interpolation.
+    pub fn reuse(&self) -> Reuse {
+        Reuse {
+            tile: 8,
+            tolerance: match self {
+                Accuracy::Draft => 1e-2,
+                Accuracy::Balanced => 3e-3,
+                Accuracy::Final => 1e-3,
+            },
+        }
+    }
+
     /// Exact lines (plane slicing) with this accuracy's adaptive bands.
     pub fn visibility(&self) -> VisibilityParams {
         VisibilityParams {
@@ -610,32 +632,47 @@ pub fn precompute_cancellable(
     let total = gbuffer.surfaces.len();
     let mut data = vec![0f32; total * k];
     let chunk = 256;
-    data.par_chunks_mut(chunk * k)
-        .enumerate()
-        .try_for_each(|(c, out)| -> Result<()> {
-            if cancel.is_some_and(|f| f.load(Ordering::Relaxed)) {
-                return Err(Error::Cancelled);
-            }
-            for (j, o) in out.chunks_mut(k).enumerate() {
-                let s = &gbuffer.surfaces[c * chunk + j];
-                let (vis, r) =
-                    point_visibility(tracer, s.pos, s.normal, offset, &layout, params.visibility)?;
-                rays.fetch_add(r, Ordering::Relaxed);
-                let b = basis_vector(&vis, n)?;
-                for (x, y) in o.iter_mut().zip(&b) {
-                    *x = *y as f32;
+    let report = |count: usize| {
+        let d = done.fetch_add(count, Ordering::Relaxed) + count;
+        progress(d.min(total), total);
+    };
+    let mut exact = |list: &[u32], out: &mut [f32]| -> Result<()> {
+        out.par_chunks_mut(chunk * k)
+            .enumerate()
+            .try_for_each(|(c, out)| -> Result<()> {
+                if cancel.is_some_and(|f| f.load(Ordering::Relaxed)) {
+                    return Err(Error::Cancelled);
                 }
-            }
-            let d = done.fetch_add(out.len() / k, Ordering::Relaxed) + out.len() / k;
-            progress(d, total);
-            Ok(())
-        })?;
-    Ok(BasisImage::new(
+                for (j, o) in out.chunks_mut(k).enumerate() {
+                    let s = &gbuffer.surfaces[list[c * chunk + j] as usize];
+                    let (vis, r) = point_visibility(
+                        tracer,
+                        s.pos,
+                        s.normal,
+                        offset,
+                        &layout,
+                        params.visibility,
+                    )?;
+                    rays.fetch_add(r, Ordering::Relaxed);
+                    let b = basis_vector(&vis, n)?;
+                    for (x, y) in o.iter_mut().zip(&b) {
+                        *x = *y as f32;
+                    }
+                }
+                report(out.len() / k);
+                Ok(())
+            })
+    };
+    let interpolated = reuse::run(gbuffer, n, params.reuse, &mut data, &mut exact, &report)?;
+    BasisImage::new(
         n,
         params.bands,
         params.visibility,
         total,
         Storage::Raw(data),
-    )?
-    .with_rays(rays.into_inner()))
+    )
+    .map(|b| BasisImage {
+        interpolated,
+        ..b.with_rays(rays.into_inner())
+    })
 }
