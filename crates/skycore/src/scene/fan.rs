@@ -22,7 +22,7 @@
 //! f64. The point where the plane crosses an edge is computed from the edge's two vertices in a
 //! fixed order, so two triangles sharing an edge get the same point to the bit and leave no crack.
 
-use glam::{DVec3, Vec3A};
+use glam::{DVec3, Vec3, Vec3A};
 use obvhs::BvhBuildParams;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2_from_tris;
@@ -50,10 +50,11 @@ impl std::ops::AddAssign for FanWork {
 }
 
 /// A binary BVH over the scene's triangles for fan queries (obvhs PLOC build), triangles in leaf
-/// order as f64-ready vertex triples.
+/// order as the f32 vertices the scene holds (half the memory of f64 ones, so more of a real
+/// model's triangles stay in cache; widening to f64 is exact, so the cuts are the same).
 pub struct FanBvh {
     bvh: Bvh2,
-    tris: Vec<[DVec3; 3]>,
+    tris: Vec<[Vec3; 3]>,
 }
 
 /// The union of blocked diamond-angle intervals: sorted, disjoint, merged where they touch.
@@ -383,8 +384,8 @@ fn box_span_aligned(fan: &Fan, min: Vec3A, max: Vec3A) -> Option<(f64, f64)> {
 
 /// The diamond-angle interval a triangle blocks in the fan, if any (module docs).
 #[inline]
-fn triangle_span(fan: &Fan, t: &[DVec3; 3]) -> Option<(f64, f64)> {
-    let c = [fan.coords(t[0]), fan.coords(t[1]), fan.coords(t[2])];
+fn triangle_span(fan: &Fan, t: &[Vec3; 3]) -> Option<(f64, f64)> {
+    let c = t.map(|v| fan.coords(v.as_dvec3()));
     let (s0, s1, s2) = (c[0].0, c[1].0, c[2].0);
     if (s0 > 0.0 && s1 > 0.0 && s2 > 0.0) || (s0 < 0.0 && s1 < 0.0 && s2 < 0.0) {
         return None;
@@ -438,7 +439,7 @@ impl FanBvh {
             .iter()
             .map(|&i| {
                 let t = &tris[i as usize];
-                [t.v0, t.v1, t.v2].map(|v| v.as_dvec3())
+                [t.v0, t.v1, t.v2].map(Vec3::from)
             })
             .collect();
         Self { bvh, tris: ordered }
