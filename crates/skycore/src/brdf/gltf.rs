@@ -83,6 +83,30 @@ impl GltfPbr {
         diffuse + f * self.vis(l.z, v.z) * d
     }
 
+    /// [`GltfPbr::eval`] of this material's metallic and roughness at two base colours (a
+    /// glTF material's two weight-table terms, base 0 and 1): one half vector, one D and one
+    /// Vis for both, each value the same to the bit as its own `eval`.
+    #[inline]
+    pub(super) fn eval_bases(&self, bases: [f64; 2], l: DVec3, v: DVec3) -> [f64; 2] {
+        let h = (l + v).normalize_or_zero();
+        let vh = v.dot(h).abs();
+        let fd = schlick(DIELECTRIC_F0, vh);
+        let diffuse = bases.map(|b| (1.0 - self.metallic) * (1.0 - fd) * b * FRAC_1_PI);
+        let nh = h.z;
+        if nh <= 0.0 || v.z <= 0.0 {
+            return diffuse;
+        }
+        let a2 = self.alpha() * self.alpha();
+        let t = nh * nh * (a2 - 1.0) + 1.0;
+        let d = a2 / (PI * t * t);
+        let vis = self.vis(l.z, v.z);
+        let spec = |b: f64| {
+            let f = (1.0 - self.metallic) * fd + self.metallic * schlick(b, vh);
+            f * vis * d
+        };
+        [diffuse[0] + spec(bases[0]), diffuse[1] + spec(bases[1])]
+    }
+
     /// The diffuse part at `v·h = 1` (Schlick's minimum, `F = 0.04`): the constant under
     /// [`super::Brdf::lambertian`].
     pub(super) fn lambertian(&self) -> f64 {

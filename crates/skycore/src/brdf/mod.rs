@@ -67,6 +67,21 @@ impl Brdf {
         }
     }
 
+    /// Two BRDFs at the same directions, `[a.eval(l, v), b.eval(l, v)]` to the bit; glTF
+    /// materials that differ only in base colour (the two terms of one material) share the
+    /// geometry of the lobe.
+    #[inline]
+    pub fn eval_two(a: &Brdf, b: &Brdf, l: DVec3, v: DVec3) -> [f64; 2] {
+        match (a, b) {
+            (Brdf::Gltf(x), Brdf::Gltf(y))
+                if l.z > 0.0 && x.metallic == y.metallic && x.roughness == y.roughness =>
+            {
+                x.eval_bases([x.base, y.base], l, v)
+            }
+            _ => [a.eval(l, v), b.eval(l, v)],
+        }
+    }
+
     /// The smooth (diffuse) part of [`Brdf::eval`].
     #[inline]
     pub fn smooth(&self, l: DVec3, v: DVec3) -> f64 {
@@ -204,6 +219,34 @@ impl Brdf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn two_brdfs_at_once_equal_each_to_the_bit() {
+        // A glTF material's two terms (base 0 and 1) share the lobe; any other pair is
+        // evaluated one by one.
+        let pairs = [
+            (GltfPbr::new(0.0, 1.0, 1.0), GltfPbr::new(1.0, 1.0, 1.0)),
+            (GltfPbr::new(0.0, 0.3, 0.5), GltfPbr::new(1.0, 0.3, 0.5)),
+            (GltfPbr::new(0.2, 0.0, 0.8), GltfPbr::new(0.9, 0.0, 0.3)),
+        ];
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for (a, b) in pairs {
+            let (a, b) = (Brdf::Gltf(a.unwrap()), Brdf::Gltf(b.unwrap()));
+            for _ in 0..2000 {
+                let l = DVec3::new(rnd(), rnd(), rnd()).normalize();
+                let v = DVec3::new(rnd(), rnd(), rnd().abs()).normalize();
+                let [x, y] = Brdf::eval_two(&a, &b, l, v);
+                assert_eq!(x.to_bits(), a.eval(l, v).to_bits(), "{l} {v}");
+                assert_eq!(y.to_bits(), b.eval(l, v).to_bits(), "{l} {v}");
+            }
+        }
+    }
 
     fn dir(theta: f64, phi: f64) -> DVec3 {
         DVec3::new(

@@ -642,52 +642,145 @@ impl<'a> Relighter<'a> {
                 }
                 Ok(())
             })?;
-        // Node entries in batches (a batch reads its table once).
+        // Node entries in batches (a batch reads its table once). The two terms of a glTF
+        // material (base 0 and 1: the same lobe) have entries at the same normals and views:
+        // those go in pairs, whose BRDF values share the lobe's geometry.
         let row = 3 * nn;
-        for ((table, term), mut jobs) in node_jobs {
+        let sibling = |a: u32, b: u32| match (&resolved[a as usize], &resolved[b as usize]) {
+            (Resolved::Grey(Brdf::Gltf(x)), Resolved::Grey(Brdf::Gltf(y))) => {
+                x.metallic == y.metallic && x.roughness == y.roughness
+            }
+            _ => false,
+        };
+        let place = |ei: usize| {
+            let e = &self.entries[ei];
+            let bits = |v: DVec3| v.to_array().map(f64::to_bits);
+            (
+                matches!(e.part, Part::Cosine(_)),
+                bits(e.normal),
+                bits(e.view),
+            )
+        };
+        let node_count: usize = node_jobs.values().map(Vec::len).sum();
+        let mut keys: Vec<(usize, u32)> = node_jobs.keys().copied().collect();
+        keys.sort_unstable();
+        let mut singles: HashMap<(usize, u32), Vec<Option<TableJob<'_>>>> = node_jobs
+            .into_iter()
+            .map(|(k, v)| (k, v.into_iter().map(Some).collect()))
+            .collect();
+        let mut pairs: Vec<((usize, u32, u32), Vec<[TableJob<'_>; 2]>)> = Vec::new();
+        for (i, &(table, ta)) in keys.iter().enumerate() {
+            for &(table_b, tb) in &keys[i + 1..] {
+                if table_b != table || !sibling(ta, tb) {
+                    continue;
+                }
+                let mut bs = singles.remove(&(table, tb)).unwrap_or_default();
+                // Entries of one place (facets of the same normal have view-grid entries at
+                // the same normal and view) pair off one by one.
+                let mut at: HashMap<_, Vec<usize>> = HashMap::new();
+                for (j, job) in bs.iter().enumerate() {
+                    if let Some(job) = job {
+                        at.entry(place(job.0)).or_default().push(j);
+                    }
+                }
+                let mut found = Vec::new();
+                if let Some(a_jobs) = singles.get_mut(&(table, ta)) {
+                    for slot in a_jobs.iter_mut() {
+                        let Some(key) = slot.as_ref().map(|job| place(job.0)) else {
+                            continue;
+                        };
+                        let Some(j) = at.get_mut(&key).and_then(|js| js.pop()) else {
+                            continue;
+                        };
+                        let (a, b) = (slot.take(), bs[j].take());
+                        found.push([a.expect("checked above"), b.expect("listed once")]);
+                    }
+                }
+                singles.insert((table, tb), bs);
+                if !found.is_empty() {
+                    pairs.push(((table, ta, tb), found));
+                }
+            }
+        }
+        // Every node entry is computed once: paired or on its own.
+        assert_eq!(
+            2 * pairs.iter().map(|p| p.1.len()).sum::<usize>()
+                + singles
+                    .values()
+                    .map(|v| v.iter().flatten().count())
+                    .sum::<usize>(),
+            node_count,
+            "node entries lost in pairing"
+        );
+        // Writes item `b` of a batch's weights into its entry's slice of the table.
+        let store = |acc: &[f32], b: usize, chs: usize, (ei, out, mo): &mut TableJob<'_>| {
+            // Component c of channel ch (an achromatic table's one channel for all three).
+            let part = |ch: usize, c: usize| {
+                let at = (b * chs + ch.min(chs - 1)) * row + c * nn;
+                &acc[at..at + nn]
+            };
+            let e = &self.entries[*ei];
+            match e.part {
+                Part::Cosine(_) => {
+                    for c in 0..3 {
+                        for ch in 0..3 {
+                            out[(c * 3 + ch) * nn..(c * 3 + ch + 1) * nn]
+                                .copy_from_slice(part(ch, c));
+                        }
+                        mo[c] = chs == 1;
+                    }
+                }
+                _ => {
+                    // Whole = Σ_c n_c Cosine(c) at the entry's own normal.
+                    let ns = shared(e.normal.normalize()).as_vec3();
+                    for ch in 0..3 {
+                        let o = &mut out[ch * nn..(ch + 1) * nn];
+                        let (x, y, z) = (part(ch, 0), part(ch, 1), part(ch, 2));
+                        for (i, v) in o.iter_mut().enumerate() {
+                            *v = ns.x * x[i] + ns.y * y[i] + ns.z * z[i];
+                        }
+                    }
+                    mo[0] = chs == 1;
+                }
+            }
+        };
+        let item = |ei: usize| -> Result<(LocalFrame, DVec3)> {
+            let e = &self.entries[ei];
+            let frame = LocalFrame::new(e.normal)?;
+            Ok((shared_local(&frame), clamp_view(frame.to_local(e.view))))
+        };
+        for ((table, ta, tb), mut jobs) in pairs {
+            let table = &tables[table];
+            let chs = table.channels();
+            let (a, b) = (
+                resolved[ta as usize].reference(),
+                resolved[tb as usize].reference(),
+            );
+            jobs.par_chunks_mut(NODE_BATCH)
+                .try_for_each(|batch| -> Result<()> {
+                    let items: Vec<_> = batch
+                        .iter()
+                        .map(|[j, _]| item(j.0))
+                        .collect::<Result<_>>()?;
+                    let [acc_a, acc_b] = table.batch_two(a, b, &items);
+                    for (k, [ja, jb]) in batch.iter_mut().enumerate() {
+                        store(&acc_a, k, chs, ja);
+                        store(&acc_b, k, chs, jb);
+                    }
+                    Ok(())
+                })?;
+        }
+        for ((table, term), jobs) in singles {
+            let mut jobs: Vec<TableJob<'_>> = jobs.into_iter().flatten().collect();
             let table = &tables[table];
             let chs = table.channels();
             let brdf = resolved[term as usize].reference();
             jobs.par_chunks_mut(NODE_BATCH)
                 .try_for_each(|batch| -> Result<()> {
-                    let mut items = Vec::with_capacity(batch.len());
-                    for (ei, ..) in batch.iter() {
-                        let e = &self.entries[*ei];
-                        let frame = LocalFrame::new(e.normal)?;
-                        items.push((shared_local(&frame), clamp_view(frame.to_local(e.view))));
-                    }
+                    let items: Vec<_> = batch.iter().map(|j| item(j.0)).collect::<Result<_>>()?;
                     let acc = table.batch(brdf, &items);
-                    for (b, (ei, out, mo)) in batch.iter_mut().enumerate() {
-                        // Component c of channel ch (an achromatic table's one channel for
-                        // all three).
-                        let part = |ch: usize, c: usize| {
-                            let at = (b * chs + ch.min(chs - 1)) * row + c * nn;
-                            &acc[at..at + nn]
-                        };
-                        let e = &self.entries[*ei];
-                        match e.part {
-                            Part::Cosine(_) => {
-                                for c in 0..3 {
-                                    for ch in 0..3 {
-                                        out[(c * 3 + ch) * nn..(c * 3 + ch + 1) * nn]
-                                            .copy_from_slice(part(ch, c));
-                                    }
-                                    mo[c] = chs == 1;
-                                }
-                            }
-                            _ => {
-                                // Whole = Σ_c n_c Cosine(c) at the entry's own normal.
-                                let ns = shared(e.normal.normalize()).as_vec3();
-                                for ch in 0..3 {
-                                    let o = &mut out[ch * nn..(ch + 1) * nn];
-                                    let (x, y, z) = (part(ch, 0), part(ch, 1), part(ch, 2));
-                                    for (i, v) in o.iter_mut().enumerate() {
-                                        *v = ns.x * x[i] + ns.y * y[i] + ns.z * z[i];
-                                    }
-                                }
-                                mo[0] = chs == 1;
-                            }
-                        }
+                    for (k, job) in batch.iter_mut().enumerate() {
+                        store(&acc, k, chs, job);
                     }
                     Ok(())
                 })?;

@@ -268,19 +268,48 @@ impl NodeTable {
     /// batches of a few dozen items run at the speed of arithmetic, not of memory.
     pub fn batch(&self, brdf: &Brdf, items: &[(LocalFrame, DVec3)]) -> Vec<f32> {
         let nodes = self.dirs.len();
-        let row = 3 * coefficients(self.n);
-        let chs = self.channels();
         let mut rho = vec![0f32; items.len() * nodes];
         for (r, (local, view)) in rho.chunks_exact_mut(nodes).zip(items) {
             for (x, &s) in r.iter_mut().zip(&self.dirs) {
                 *x = mirrored(brdf, local.to_local(s), *view) as f32;
             }
         }
-        let mut acc = vec![0f32; items.len() * chs * row];
+        self.contract(&rho, items.len())
+    }
+
+    /// [`NodeTable::batch`] of two BRDFs at the same items (a glTF material's two terms, whose
+    /// lobe geometry [`Brdf::eval_two`] evaluates once for both); each the same to the bit as
+    /// its own batch.
+    pub fn batch_two(&self, a: &Brdf, b: &Brdf, items: &[(LocalFrame, DVec3)]) -> [Vec<f32>; 2] {
+        let nodes = self.dirs.len();
+        let mut rho = [
+            vec![0f32; items.len() * nodes],
+            vec![0f32; items.len() * nodes],
+        ];
+        let [ra, rb] = &mut rho;
+        for ((xa, xb), (local, view)) in ra
+            .chunks_exact_mut(nodes)
+            .zip(rb.chunks_exact_mut(nodes))
+            .zip(items)
+        {
+            for ((ya, yb), &s) in xa.iter_mut().zip(xb.iter_mut()).zip(&self.dirs) {
+                let [va, vb] = Brdf::eval_two(a, b, mirror_light(local.to_local(s)), *view);
+                (*ya, *yb) = (va as f32, vb as f32);
+            }
+        }
+        rho.map(|r| self.contract(&r, items.len()))
+    }
+
+    /// The weights of `count` items from their node values `rho` (`count x nodes`).
+    fn contract(&self, rho: &[f32], count: usize) -> Vec<f32> {
+        let nodes = self.dirs.len();
+        let row = 3 * coefficients(self.n);
+        let chs = self.channels();
+        let mut acc = vec![0f32; count * chs * row];
         for k in 0..nodes {
             for (ch, table) in self.tables.iter().enumerate() {
                 let t = &table[k * row..(k + 1) * row];
-                for b in 0..items.len() {
+                for b in 0..count {
                     let r = rho[b * nodes + k];
                     if r != 0.0 {
                         axpy(
@@ -327,12 +356,17 @@ unsafe fn axpy_avx2(o: &mut [f32], r: f32, t: &[f32]) {
 /// `rho(l')`, `l'` reflected in the plane (module docs).
 #[inline]
 fn mirrored(brdf: &Brdf, l: DVec3, v: DVec3) -> f64 {
-    let l = if l.z < 0.0 {
+    brdf.eval(mirror_light(l), v)
+}
+
+/// `l` reflected in the tangent plane when it lies behind it.
+#[inline]
+fn mirror_light(l: DVec3) -> DVec3 {
+    if l.z < 0.0 {
         DVec3::new(l.x, l.y, -l.z)
     } else {
         l
-    };
-    brdf.eval(l, v)
+    }
 }
 
 #[cfg(test)]
