@@ -141,14 +141,9 @@ pub(super) fn scaling(out: &Path, scene_path: &Path) -> Result<()> {
             gbuffer: g,
         };
         let n = v.scene.triangles.len();
-        // Both line methods where plane slicing stays affordable (it is linear in the
-        // triangles a plane cuts).
-        let methods: &[LineMethod] = if n <= 100_000 {
-            &[LineMethod::Rays, LineMethod::Planes]
-        } else {
-            &[LineMethod::Rays]
-        };
-        for &m in methods {
+        // Both line methods at every size: the culled plane query's cost follows what is
+        // visible, not what the plane cuts.
+        for m in [LineMethod::Rays, LineMethod::Planes] {
             let (b, pre) = basis_with(&v, 10, 32, m)?;
             let light = lighting(40.0, 200.0, 10)?;
             let (_, rel, _) = relight(&v, &b, &scene_shadings(&v.scene), &light, None, 1.0)?;
