@@ -242,6 +242,8 @@ fn bad_scene_input_is_one_line_and_nonzero() {
         (with(&["--strips", "100"]), "strips"),
         (with(&["--antialias", "0"]), "anti-aliasing"),
         (with(&["--antialias", "9"]), "anti-aliasing"),
+        (with(&["--reuse-tile", "3"]), "pixel reuse"),
+        (with(&["--reuse-tolerance", "nan"]), "pixel reuse"),
     ];
     for (args, needle) in &cases {
         let a: Vec<&str> = args.iter().map(String::as_str).collect();

@@ -63,6 +63,10 @@ pub const FACET_PIXELS: usize = 256;
 /// flags.
 type TableJob<'t> = (usize, &'t mut [f32], &'t mut [bool]);
 
+/// Node jobs of a glTF material's two terms at the same places: `(table, term a, term b)` and
+/// the pairs of jobs.
+type PairJobs<'t> = ((usize, u32, u32), Vec<[TableJob<'t>; 2]>);
+
 /// Node-table entries computed together ([`NodeTable::batch`]).
 const NODE_BATCH: usize = 32;
 
@@ -668,7 +672,7 @@ impl<'a> Relighter<'a> {
             .into_iter()
             .map(|(k, v)| (k, v.into_iter().map(Some).collect()))
             .collect();
-        let mut pairs: Vec<((usize, u32, u32), Vec<[TableJob<'_>; 2]>)> = Vec::new();
+        let mut pairs: Vec<PairJobs<'_>> = Vec::new();
         for (i, &(table, ta)) in keys.iter().enumerate() {
             for &(table_b, tb) in &keys[i + 1..] {
                 if table_b != table || !sibling(ta, tb) {
