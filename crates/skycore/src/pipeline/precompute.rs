@@ -10,7 +10,6 @@
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 
 use glam::{DVec3, Vec3, Vec3A};
-use rayon::prelude::*;
 
 use super::gbuffer::GBuffer;
 use super::reuse::{self, Reuse};
@@ -608,7 +607,7 @@ pub fn precompute(
 }
 
 /// [`precompute`] that stops with [`Error::Cancelled`] soon after `cancel` is set (checked
-/// between chunks of 256 pixels).
+/// before every surface it computes).
 pub fn precompute_cancellable(
     tracer: &Tracer,
     gbuffer: &GBuffer,
@@ -631,48 +630,33 @@ pub fn precompute_cancellable(
     let done = AtomicUsize::new(0);
     let total = gbuffer.surfaces.len();
     let mut data = vec![0f32; total * k];
-    let chunk = 256;
     let report = |count: usize| {
         let d = done.fetch_add(count, Ordering::Relaxed) + count;
         progress(d.min(total), total);
     };
-    let mut exact = |list: &[u32], out: &mut [f32]| -> Result<()> {
-        out.par_chunks_mut(chunk * k)
-            .enumerate()
-            .try_for_each(|(c, out)| -> Result<()> {
-                if cancel.is_some_and(|f| f.load(Ordering::Relaxed)) {
-                    return Err(Error::Cancelled);
-                }
-                for (j, o) in out.chunks_mut(k).enumerate() {
-                    let s = &gbuffer.surfaces[list[c * chunk + j] as usize];
-                    let (vis, r) = point_visibility(
-                        tracer,
-                        s.pos,
-                        s.normal,
-                        offset,
-                        &layout,
-                        params.visibility,
-                    )?;
-                    rays.fetch_add(r, Ordering::Relaxed);
-                    let b = basis_vector(&vis, n)?;
-                    for (x, y) in o.iter_mut().zip(&b) {
-                        *x = *y as f32;
-                    }
-                }
-                report(out.len() / k);
-                Ok(())
-            })
+    let exact = |s: usize, out: &mut [f32]| -> Result<()> {
+        if cancel.is_some_and(|f| f.load(Ordering::Relaxed)) {
+            return Err(Error::Cancelled);
+        }
+        let s = &gbuffer.surfaces[s];
+        let (vis, r) =
+            point_visibility(tracer, s.pos, s.normal, offset, &layout, params.visibility)?;
+        rays.fetch_add(r, Ordering::Relaxed);
+        let b = basis_vector(&vis, n)?;
+        for (x, y) in out.iter_mut().zip(&b) {
+            *x = *y as f32;
+        }
+        Ok(())
     };
-    let interpolated = reuse::run(gbuffer, n, params.reuse, &mut data, &mut exact, &report)?;
-    BasisImage::new(
+    let interpolated = reuse::run(gbuffer, n, params.reuse, &mut data, &exact, &report)?;
+    let mut basis = BasisImage::new(
         n,
         params.bands,
         params.visibility,
         total,
         Storage::Raw(data),
-    )
-    .map(|b| BasisImage {
-        interpolated,
-        ..b.with_rays(rays.into_inner())
-    })
+    )?
+    .with_rays(rays.into_inner());
+    basis.interpolated = interpolated;
+    Ok(basis)
 }

@@ -25,6 +25,7 @@
 //! is in docs/visibility.md.
 
 use glam::Vec3;
+use rayon::prelude::*;
 
 use super::gbuffer::{GBuffer, SKY};
 use crate::basis::coefficients;
@@ -158,44 +159,60 @@ impl Tile {
     }
 }
 
-/// The exact computation [`run`] calls: the vectors of the listed surfaces into the output, in
-/// order.
-pub type Exact<'a> = dyn FnMut(&[u32], &mut [f32]) -> Result<()> + 'a;
+/// The exact computation [`run`] calls: surface `s`'s vector into its slot. Called in
+/// parallel.
+pub type Exact<'a> = dyn Fn(usize, &mut [f32]) -> Result<()> + Sync + 'a;
+
+/// Surfaces a parallel task of [`run`] computes (and reports) together.
+const CHUNK: usize = 256;
 
 /// Fills `data` (`surfaces x N (N + 1)`) for every surface of `g`: exact vectors from
-/// `exact(surfaces, out)` (which must write each listed surface's vector into `out`, in
-/// order, and may run in parallel), the rest interpolated where `reuse` allows, reported to
-/// `filled(count)` tile by tile. `exact` is called with batches level by level; every surface
-/// is computed or interpolated once, except that an exact computation may replace an
-/// interpolated value. Returns the number of surfaces left interpolated.
+/// `exact`, written in place, the rest interpolated where `reuse` allows; `progress(count)`
+/// hears of each group of surfaces done, exact or interpolated. `exact` runs level by level;
+/// every surface is computed or interpolated once, except that an exact computation may
+/// replace an interpolated value. Returns the number of surfaces left interpolated.
 pub fn run(
     g: &GBuffer,
     n: usize,
     reuse: Reuse,
     data: &mut [f32],
-    exact: &mut Exact<'_>,
-    filled: &dyn Fn(usize),
+    exact: &Exact<'_>,
+    progress: &(dyn Fn(usize) + Sync),
 ) -> Result<usize> {
     let k = coefficients(n);
     let total = g.surfaces.len();
     // 0 pending, 1 exact, 2 interpolated.
     let mut state = vec![0u8; total];
+    let mut want = vec![false; total];
     let mut recomputed = 0;
+    // The listed surfaces not yet exact, computed in place.
     let mut batch = |list: &mut Vec<u32>, state: &mut [u8], data: &mut [f32]| -> Result<()> {
-        list.retain(|&s| state[s as usize] != 1);
-        list.sort_unstable();
-        list.dedup();
-        if list.is_empty() {
-            return Ok(());
+        for &s in list.iter() {
+            want[s as usize] = state[s as usize] != 1;
         }
-        let mut out = vec![0f32; list.len() * k];
-        exact(list, &mut out)?;
-        for (j, &s) in list.iter().enumerate() {
-            data[s as usize * k..(s as usize + 1) * k].copy_from_slice(&out[j * k..(j + 1) * k]);
-            if state[s as usize] == 2 {
-                recomputed += 1;
+        let wanted: &[bool] = &want;
+        data.par_chunks_mut(CHUNK * k)
+            .enumerate()
+            .try_for_each(|(c, out)| -> Result<()> {
+                let mut count = 0;
+                for (j, o) in out.chunks_mut(k).enumerate() {
+                    let s = c * CHUNK + j;
+                    if wanted[s] {
+                        exact(s, o)?;
+                        count += 1;
+                    }
+                }
+                if count > 0 {
+                    progress(count);
+                }
+                Ok(())
+            })?;
+        for &s in list.iter() {
+            let s = s as usize;
+            if std::mem::take(&mut want[s]) {
+                recomputed += (state[s] == 2) as usize;
+                state[s] = 1;
             }
-            state[s as usize] = 1;
         }
         list.clear();
         Ok(())
@@ -254,7 +271,7 @@ pub fn run(
             for t in &tiles {
                 if homogeneous(g, &eligible, t) && passes(g, data, n, k, t, open, reuse.tolerance) {
                     let c = fill(g, data, &mut state, k, t);
-                    filled(c);
+                    progress(c);
                     interpolated += c;
                 } else {
                     next.extend(t.quarters().filter(|q| q.has_inside()));
