@@ -68,26 +68,14 @@ impl GltfPbr {
     /// `smooth + lobe` in one pass (one half vector, one Schlick term each).
     #[inline]
     pub(super) fn eval(&self, l: DVec3, v: DVec3) -> f64 {
-        let h = (l + v).normalize_or_zero();
-        let vh = v.dot(h).abs();
-        let fd = schlick(DIELECTRIC_F0, vh);
-        let diffuse = (1.0 - self.metallic) * (1.0 - fd) * self.base * FRAC_1_PI;
-        let nh = h.z;
-        if nh <= 0.0 || v.z <= 0.0 {
-            return diffuse;
-        }
-        let a2 = self.alpha() * self.alpha();
-        let t = nh * nh * (a2 - 1.0) + 1.0;
-        let d = a2 / (PI * t * t);
-        let f = (1.0 - self.metallic) * fd + self.metallic * schlick(self.base, vh);
-        diffuse + f * self.vis(l.z, v.z) * d
+        self.eval_at([self.base], l, v)[0]
     }
 
-    /// [`GltfPbr::eval`] of this material's metallic and roughness at two base colours (a
-    /// glTF material's two weight-table terms, base 0 and 1): one half vector, one D and one
-    /// Vis for both, each value the same to the bit as its own `eval`.
+    /// [`GltfPbr::eval`] of this material's metallic and roughness at `K` base colours (a glTF
+    /// material's two weight-table terms are base 0 and 1): one half vector, one D and one Vis
+    /// for all of them.
     #[inline]
-    pub(super) fn eval_bases(&self, bases: [f64; 2], l: DVec3, v: DVec3) -> [f64; 2] {
+    pub(super) fn eval_at<const K: usize>(&self, bases: [f64; K], l: DVec3, v: DVec3) -> [f64; K] {
         let h = (l + v).normalize_or_zero();
         let vh = v.dot(h).abs();
         let fd = schlick(DIELECTRIC_F0, vh);
@@ -100,11 +88,10 @@ impl GltfPbr {
         let t = nh * nh * (a2 - 1.0) + 1.0;
         let d = a2 / (PI * t * t);
         let vis = self.vis(l.z, v.z);
-        let spec = |b: f64| {
-            let f = (1.0 - self.metallic) * fd + self.metallic * schlick(b, vh);
-            f * vis * d
-        };
-        [diffuse[0] + spec(bases[0]), diffuse[1] + spec(bases[1])]
+        std::array::from_fn(|i| {
+            let f = (1.0 - self.metallic) * fd + self.metallic * schlick(bases[i], vh);
+            diffuse[i] + f * vis * d
+        })
     }
 
     /// The diffuse part at `v·h = 1` (Schlick's minimum, `F = 0.04`): the constant under

@@ -76,7 +76,7 @@ impl Brdf {
             (Brdf::Gltf(x), Brdf::Gltf(y))
                 if l.z > 0.0 && x.metallic == y.metallic && x.roughness == y.roughness =>
             {
-                x.eval_bases([x.base, y.base], l, v)
+                x.eval_at([x.base, y.base], l, v)
             }
             _ => [a.eval(l, v), b.eval(l, v)],
         }
