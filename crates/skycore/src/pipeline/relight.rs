@@ -833,7 +833,7 @@ impl<'a> Relighter<'a> {
                 g,
                 self.tracer,
                 self.offset,
-                s.light.sun.direction(),
+                s.direction,
                 &facing,
             );
             for (o, f) in per_surface.iter_mut().zip(lit) {
@@ -1009,6 +1009,8 @@ pub struct SunColour<'s> {
     /// Spectral irradiance samples (W m^-2 nm^-1).
     pub samples: Vec<f64>,
     pub sampling: &'s Sampling,
+    /// Unit vector towards the sun (world frame), computed once: every surface needs it.
+    pub direction: DVec3,
 }
 
 impl<'s> SunColour<'s> {
@@ -1019,6 +1021,7 @@ impl<'s> SunColour<'s> {
             rgb: light.rgb(sampling, &samples),
             samples,
             sampling,
+            direction: light.sun.direction(),
         }
     }
 }
@@ -1047,7 +1050,7 @@ pub fn sun_terms<'b>(
             offset,
             surf.pos,
             surf.normal,
-            sun.light.sun.direction(),
+            sun.direction,
         )
     {
         return [[0.0; 3]; 3];
@@ -1064,7 +1067,7 @@ pub fn sun_unshadowed<'b>(
     sun: &SunColour<'_>,
 ) -> [[f64; 3]; 3] {
     let mut out = [[0.0; 3]; 3];
-    let l = sun.light.sun.direction();
+    let l = sun.direction;
     let cos = surf.normal.as_dvec3().dot(l);
     if sun.light.sun.altitude <= 0.0 || cos <= 0.0 {
         return out;
