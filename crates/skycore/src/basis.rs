@@ -175,48 +175,174 @@ pub fn tangent_section(n: glam::DVec3, d: f64) -> Option<(f64, f64)> {
         .find(|(lo, hi)| hi > lo)
 }
 
-/// The basis vector `g_lm` (length [`coefficients`]`(n)`, index `(l-1)(n+1) + m`) of one
-/// point (module docs); `vis` must already hold the tangent-plane cut.
-pub fn basis_vector(vis: &Visibility, n: usize) -> Result<Vec<f64>> {
-    if n == 0 || n > MAX_DEGREE {
-        return Err(Error::Degree(n));
+/// Receives the bands of one point's visibility as a line method finds them, in order of `d`
+/// ([`crate::visibility`]): kept as a [`Visibility`] (`Vec<BandVisibility>`) or folded into a
+/// basis vector at once ([`BasisAccumulator`]), which holds no bands.
+pub trait BandSink {
+    /// Band `[d_lo, d_hi]` with its visible sections (sorted, disjoint, within `[0, pi]`).
+    fn band(&mut self, d_lo: f64, d_hi: f64, sections: &[(f64, f64)]);
+}
+
+impl BandSink for Vec<BandVisibility> {
+    fn band(&mut self, d_lo: f64, d_hi: f64, sections: &[(f64, f64)]) {
+        self.push(BandVisibility {
+            d_lo,
+            d_hi,
+            sections: sections.to_vec(),
+        });
     }
-    vis.validate()?;
-    let w = n + 1;
-    let mut g = vec![0.0; coefficients(n)];
-    let mut ca = vec![0.0; n + 1];
-    let mut cb = vec![0.0; n + 1];
-    let mut a_row = vec![0.0; n];
-    let mut d_row = vec![0.0; w];
-    for band in &vis.bands {
-        if band.sections.is_empty() {
-            continue;
+}
+
+/// A basis vector built band by band ([`basis_vector`] without the [`Visibility`]): the
+/// precompute's sink, reused from point to point so that a point allocates nothing. Every band
+/// is checked as [`Visibility::validate`] checks it; [`BasisAccumulator::finish`] reports the
+/// first bad one.
+#[derive(Clone, Debug)]
+pub struct BasisAccumulator {
+    n: usize,
+    g: Vec<f64>,
+    ca: Vec<f64>,
+    a_row: Vec<f64>,
+    d_row: Vec<f64>,
+    /// `sin(m d)` at the last band's upper edge, which is usually the next band's lower one.
+    sin_hi: Vec<f64>,
+    last_hi: Option<u64>,
+    bands: usize,
+    bad: Option<String>,
+}
+
+impl BasisAccumulator {
+    pub fn new(n: usize) -> Result<Self> {
+        if n == 0 || n > MAX_DEGREE {
+            return Err(Error::Degree(n));
         }
-        a_row.iter_mut().for_each(|x| *x = 0.0);
-        for &(a0, a1) in &band.sections {
-            cos_multiples(a0, n, &mut ca);
-            cos_multiples(a1, n, &mut cb);
+        Ok(Self {
+            n,
+            g: vec![0.0; coefficients(n)],
+            ca: vec![0.0; n + 1],
+            a_row: vec![0.0; n],
+            d_row: vec![0.0; n + 1],
+            sin_hi: vec![0.0; n + 1],
+            last_hi: None,
+            bands: 0,
+            bad: None,
+        })
+    }
+
+    /// The degree N.
+    pub fn degree(&self) -> usize {
+        self.n
+    }
+
+    /// Starts a new point.
+    pub fn clear(&mut self) {
+        self.g.iter_mut().for_each(|x| *x = 0.0);
+        self.bands = 0;
+        self.bad = None;
+        self.last_hi = None;
+    }
+
+    /// The point's basis vector `g_lm` (index `(l-1)(n+1) + m`), or the first bad band.
+    pub fn finish(&self) -> Result<&[f64]> {
+        match &self.bad {
+            Some(why) => Err(Error::Visibility(why.clone())),
+            None => Ok(&self.g),
+        }
+    }
+}
+
+impl BandSink for BasisAccumulator {
+    fn band(&mut self, d_lo: f64, d_hi: f64, sections: &[(f64, f64)]) {
+        let i = self.bands;
+        self.bands += 1;
+        if self.bad.is_some() {
+            return;
+        }
+        let in_range = |x: f64| x.is_finite() && (-1e-12..=PI + 1e-12).contains(&x);
+        if !(in_range(d_lo) && in_range(d_hi) && d_lo <= d_hi) {
+            self.bad = Some(format!("band {i} spans [{d_lo}, {d_hi}]"));
+            return;
+        }
+        let mut prev = -1.0;
+        for &(a0, a1) in sections {
+            if !(in_range(a0) && in_range(a1) && a0 <= a1 && a0 >= prev) {
+                self.bad = Some(format!(
+                    "band {i}: section [{a0}, {a1}] is out of [0, pi] or out of order"
+                ));
+                return;
+            }
+            prev = a1;
+        }
+        if sections.is_empty() {
+            return;
+        }
+        let (n, w) = (self.n, self.n + 1);
+        self.a_row.iter_mut().for_each(|x| *x = 0.0);
+        // Σ_j cos(l a_j) - cos(l a_j+1) by the Chebyshev recurrence, four section ends at a
+        // time in independent lanes (the recurrence is serial in l, not across ends).
+        let mut ends = sections
+            .iter()
+            .flat_map(|&(a0, a1)| [(a0, 1.0), (a1, -1.0)]);
+        loop {
+            let mut c = [0f64; 4];
+            let mut sign = [0f64; 4];
+            let mut k = 0;
+            for (a, sg) in ends.by_ref().take(4) {
+                c[k] = a.cos();
+                sign[k] = sg;
+                k += 1;
+            }
+            if k == 0 {
+                break;
+            }
+            let (mut t0, mut t1) = ([1f64; 4], c);
             for l in 0..n {
-                a_row[l] += ca[l + 1] - cb[l + 1];
+                let mut sum = 0.0;
+                for e in 0..4 {
+                    sum += sign[e] * t1[e];
+                }
+                self.a_row[l] += sum;
+                let t2: [f64; 4] = std::array::from_fn(|e| 2.0 * c[e] * t1[e] - t0[e]);
+                t0 = t1;
+                t1 = t2;
+            }
+            if k < 4 {
+                break;
             }
         }
-        sin_multiples(band.d_lo, n, &mut ca);
-        sin_multiples(band.d_hi, n, &mut cb);
-        d_row[0] = band.d_hi - band.d_lo;
+        // sin(m d) at both edges; the lower one is the last band's upper edge when the bands
+        // come in order (the same values, bit for bit).
+        if self.last_hi == Some(d_lo.to_bits()) {
+            std::mem::swap(&mut self.ca, &mut self.sin_hi);
+        } else {
+            sin_multiples(d_lo, n, &mut self.ca);
+        }
+        sin_multiples(d_hi, n, &mut self.sin_hi);
+        self.last_hi = Some(d_hi.to_bits());
+        self.d_row[0] = d_hi - d_lo;
         for m in 1..w {
-            d_row[m] = (cb[m] - ca[m]) / m as f64;
+            self.d_row[m] = (self.sin_hi[m] - self.ca[m]) / m as f64;
         }
         for l in 0..n {
-            let al = a_row[l] / (l + 1) as f64;
+            let al = self.a_row[l] / (l + 1) as f64;
             if al != 0.0 {
-                let row = &mut g[l * w..(l + 1) * w];
-                for m in 0..w {
-                    row[m] += al * d_row[m];
+                let row = &mut self.g[l * w..(l + 1) * w];
+                for (x, d) in row.iter_mut().zip(&self.d_row) {
+                    *x += al * d;
                 }
             }
         }
     }
-    Ok(g)
+}
+
+/// The basis vector `g_lm` (length [`coefficients`]`(n)`, index `(l-1)(n+1) + m`) of one
+/// point (module docs); `vis` must already hold the tangent-plane cut.
+pub fn basis_vector(vis: &Visibility, n: usize) -> Result<Vec<f64>> {
+    let mut acc = BasisAccumulator::new(n)?;
+    for b in &vis.bands {
+        acc.band(b.d_lo, b.d_hi, &b.sections);
+    }
+    acc.finish().map(<[f64]>::to_vec)
 }
 
 /// Plain dot product `Σ w_lm B_lm` (the raw, possibly ringing, truncated series).

@@ -24,7 +24,7 @@
 //! interval ([`crate::basis::tangent_section`]); every line a source returns is clipped to it
 //! here, so whatever the source (rays, plane slicing, analytic occluders), `H` holds the cut.
 
-use crate::basis::{BandLayout, BandVisibility, Visibility, tangent_section};
+use crate::basis::{BandLayout, BandSink, Visibility, tangent_section};
 use crate::frame::{SHARED, shared};
 use glam::DVec3;
 use std::f64::consts::PI;
@@ -116,6 +116,8 @@ struct LineTracer<'a, 'b> {
     /// Unit normal, shared-frame components.
     normal: DVec3,
     calls: usize,
+    /// Sections of the strip being emitted.
+    scratch: Vec<(f64, f64)>,
 }
 
 impl<'a, 'b> LineTracer<'a, 'b> {
@@ -124,6 +126,7 @@ impl<'a, 'b> LineTracer<'a, 'b> {
             line,
             normal: shared(normal.normalize_or(DVec3::Y)),
             calls: 0,
+            scratch: Vec::new(),
         }
     }
 
@@ -170,18 +173,25 @@ pub fn from_lines(
     layout: &BandLayout,
     line: &mut LineFn<'_>,
 ) -> (Visibility, usize) {
+    let mut bands = Vec::with_capacity(layout.len());
+    let calls = from_lines_into(normal, layout, line, &mut bands);
+    (Visibility { bands }, calls)
+}
+
+/// [`from_lines`] into any [`BandSink`]; returns the line calls.
+pub fn from_lines_into(
+    normal: DVec3,
+    layout: &BandLayout,
+    line: &mut LineFn<'_>,
+    out: &mut dyn BandSink,
+) -> usize {
     let mut lt = LineTracer::new(normal, line);
-    let bands = (0..layout.len())
-        .map(|i| {
-            let (lo, mid, hi) = layout.band(i);
-            BandVisibility {
-                d_lo: lo,
-                d_hi: hi,
-                sections: lt.get(mid),
-            }
-        })
-        .collect();
-    (Visibility { bands }, lt.calls)
+    for i in 0..layout.len() {
+        let (lo, mid, hi) = layout.band(i);
+        let sections = lt.get(mid);
+        out.band(lo, hi, &sections);
+    }
+    lt.calls
 }
 
 /// Visibility from lines at the band edges with sections interpolated over `strips` strips
@@ -205,10 +215,22 @@ pub fn interpolated_lines(
     strips: usize,
     line: &mut LineFn<'_>,
 ) -> (Visibility, usize) {
+    let mut bands = Vec::with_capacity(layout.len() * strips.max(1));
+    let calls = interpolated_lines_into(normal, layout, strips, line, &mut bands);
+    (Visibility { bands }, calls)
+}
+
+/// [`interpolated_lines`] into any [`BandSink`]; returns the line calls.
+pub fn interpolated_lines_into(
+    normal: DVec3,
+    layout: &BandLayout,
+    strips: usize,
+    line: &mut LineFn<'_>,
+    out: &mut dyn BandSink,
+) -> usize {
     let strips = strips.max(1);
     let mut lt = LineTracer::new(normal, line);
     let lines = lt.edge_lines(layout);
-    let mut bands = Vec::with_capacity(layout.len() * strips);
     for i in 0..layout.len() {
         let (lo, _, hi) = layout.band(i);
         let depth = strips.next_power_of_two().trailing_zeros() + EXTRA_DEPTH;
@@ -220,10 +242,10 @@ pub fn interpolated_lines(
             strips,
             depth,
             &mut lt,
-            &mut bands,
+            out,
         );
     }
-    (Visibility { bands }, lt.calls)
+    lt.calls
 }
 
 /// Extra halvings, beyond the strip size, that locate a change of topology between lines.
@@ -253,10 +275,10 @@ fn refine(
     strips: usize,
     depth: u32,
     lt: &mut LineTracer<'_, '_>,
-    out: &mut Vec<BandVisibility>,
+    out: &mut dyn BandSink,
 ) {
     if compatible(s0, s1, d1 - d0) {
-        push_strips(d0, s0, d1, s1, strips, out);
+        push_strips(d0, s0, d1, s1, strips, &mut lt.scratch, out);
     } else if depth > 0 {
         let dm = 0.5 * (d0 + d1);
         let sm = lt.get(dm);
@@ -266,11 +288,7 @@ fn refine(
         refine(dm, &sm, d1, s1, right, depth - 1, lt, out);
     } else {
         let sections = lt.get(0.5 * (d0 + d1));
-        out.push(BandVisibility {
-            d_lo: d0,
-            d_hi: d1,
-            sections,
-        });
+        out.band(d0, d1, &sections);
     }
 }
 
@@ -313,32 +331,40 @@ pub fn disagreement(a: &[(f64, f64)], b: &[(f64, f64)]) -> f64 {
     total
 }
 
-/// Sections interpolated a fraction `t` of the way from `s0` to `s1` (same count).
-fn lerp_sections(s0: &[(f64, f64)], s1: &[(f64, f64)], t: f64) -> Vec<(f64, f64)> {
-    s0.iter()
-        .zip(s1)
-        .map(|(x, y)| (x.0 + t * (y.0 - x.0), x.1 + t * (y.1 - x.1)))
-        .filter(|x| x.1 > x.0)
-        .collect()
+/// Sections interpolated a fraction `t` of the way from `s0` to `s1` (same count), into `out`
+/// (cleared first).
+fn lerp_sections_into(s0: &[(f64, f64)], s1: &[(f64, f64)], t: f64, out: &mut Vec<(f64, f64)>) {
+    out.clear();
+    out.extend(
+        s0.iter()
+            .zip(s1)
+            .map(|(x, y)| (x.0 + t * (y.0 - x.0), x.1 + t * (y.1 - x.1)))
+            .filter(|x| x.1 > x.0),
+    );
 }
 
 /// `strips` strips of `[d0, d1]` whose sections are interpolated at each strip's centre from
-/// the compatible edge sections `s0` and `s1`.
+/// the compatible edge sections `s0` and `s1` (`scratch` holds each strip's sections).
 fn push_strips(
     d0: f64,
     s0: &[(f64, f64)],
     d1: f64,
     s1: &[(f64, f64)],
     strips: usize,
-    out: &mut Vec<BandVisibility>,
+    scratch: &mut Vec<(f64, f64)>,
+    out: &mut dyn BandSink,
 ) {
+    // Edges exactly d0 and d1 at the ends, so that consecutive bands share their edge bit for
+    // bit (the basis accumulator reuses the shared edge's sines).
+    let edge = |k: usize| match k {
+        0 => d0,
+        k if k == strips => d1,
+        k => d0 + (k as f64 / strips as f64) * (d1 - d0),
+    };
     for k in 0..strips {
         let (u0, u1) = (k as f64 / strips as f64, (k + 1) as f64 / strips as f64);
-        out.push(BandVisibility {
-            d_lo: d0 + u0 * (d1 - d0),
-            d_hi: d0 + u1 * (d1 - d0),
-            sections: lerp_sections(s0, s1, 0.5 * (u0 + u1)),
-        });
+        lerp_sections_into(s0, s1, 0.5 * (u0 + u1), scratch);
+        out.band(edge(k), edge(k + 1), scratch);
     }
 }
 
@@ -363,22 +389,26 @@ pub fn adaptive_lines(
     params: Adaptive,
     line: &mut LineFn<'_>,
 ) -> (Visibility, usize) {
+    let mut bands = Vec::new();
+    let calls = adaptive_lines_into(normal, layout, params, line, &mut bands);
+    (Visibility { bands }, calls)
+}
+
+/// [`adaptive_lines`] into any [`BandSink`]; returns the line calls.
+pub fn adaptive_lines_into(
+    normal: DVec3,
+    layout: &BandLayout,
+    params: Adaptive,
+    line: &mut LineFn<'_>,
+    out: &mut dyn BandSink,
+) -> usize {
     let mut lt = LineTracer::new(normal, line);
     let lines = lt.edge_lines(layout);
-    let mut bands = Vec::new();
     for i in 0..layout.len() {
         let (lo, _, hi) = layout.band(i);
-        adapt(
-            lo,
-            &lines[i],
-            hi,
-            &lines[i + 1],
-            params,
-            &mut lt,
-            &mut bands,
-        );
+        adapt(lo, &lines[i], hi, &lines[i + 1], params, &mut lt, out);
     }
-    (Visibility { bands }, lt.calls)
+    lt.calls
 }
 
 /// One band of [`adaptive_lines`].
@@ -389,23 +419,27 @@ fn adapt(
     s1: &[(f64, f64)],
     p: Adaptive,
     lt: &mut LineTracer<'_, '_>,
-    out: &mut Vec<BandVisibility>,
+    out: &mut dyn BandSink,
 ) {
     let w = d1 - d0;
     if w <= p.min_width * (1.0 + 1e-9) {
-        emit(d0, s0, d1, s1, p.strips, out);
+        emit(d0, s0, d1, s1, p.strips, &mut lt.scratch, out);
         return;
     }
     let dm = 0.5 * (d0 + d1);
     let sm = lt.get(dm);
     let miss = if compatible(s0, s1, w) {
-        disagreement(&sm, &lerp_sections(s0, s1, 0.5))
+        let mut mid = std::mem::take(&mut lt.scratch);
+        lerp_sections_into(s0, s1, 0.5, &mut mid);
+        let m = disagreement(&sm, &mid);
+        lt.scratch = mid;
+        m
     } else {
         disagreement(s0, &sm) + disagreement(&sm, s1)
     };
     if 0.25 * miss * w <= p.tolerance * w {
-        emit(d0, s0, dm, &sm, p.strips, out);
-        emit(dm, &sm, d1, s1, p.strips, out);
+        emit(d0, s0, dm, &sm, p.strips, &mut lt.scratch, out);
+        emit(dm, &sm, d1, s1, p.strips, &mut lt.scratch, out);
     } else {
         adapt(d0, s0, dm, &sm, p, lt, out);
         adapt(dm, &sm, d1, s1, p, lt, out);
@@ -420,22 +454,15 @@ fn emit(
     d1: f64,
     s1: &[(f64, f64)],
     strips: usize,
-    out: &mut Vec<BandVisibility>,
+    scratch: &mut Vec<(f64, f64)>,
+    out: &mut dyn BandSink,
 ) {
     if compatible(s0, s1, d1 - d0) {
-        push_strips(d0, s0, d1, s1, strips.max(1), out);
+        push_strips(d0, s0, d1, s1, strips.max(1), scratch, out);
     } else {
         let dm = 0.5 * (d0 + d1);
-        out.push(BandVisibility {
-            d_lo: d0,
-            d_hi: dm,
-            sections: s0.to_vec(),
-        });
-        out.push(BandVisibility {
-            d_lo: dm,
-            d_hi: d1,
-            sections: s1.to_vec(),
-        });
+        out.band(d0, dm, s0);
+        out.band(dm, d1, s1);
     }
 }
 

@@ -7,17 +7,21 @@
 //! nothing else, and the part of each line behind the surface's tangent plane is blocked before
 //! the traversal starts.
 
+use std::cell::RefCell;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 
 use glam::{DVec3, Vec3, Vec3A};
 
 use super::gbuffer::GBuffer;
 use super::reuse::{self, Reuse};
-use crate::basis::{BandLayout, Visibility, basis_vector, coefficients, tangent_section};
+use crate::basis::{
+    BandLayout, BandSink, BasisAccumulator, Visibility, coefficients, tangent_section,
+};
 use crate::frame::{SHARED, shared};
 use crate::scene::Tracer;
 use crate::visibility::{
-    Adaptive, LineFn, MarchParams, adaptive_lines, band_sections, from_lines, interpolated_lines,
+    Adaptive, LineFn, MarchParams, adaptive_lines_into, band_sections, from_lines_into,
+    interpolated_lines_into,
 };
 use crate::vq::Codebook;
 use crate::{Error, MAX_DEGREE, Result};
@@ -559,6 +563,22 @@ pub fn point_visibility(
     layout: &BandLayout,
     params: VisibilityParams,
 ) -> Result<(Visibility, u64)> {
+    let mut bands = Vec::new();
+    let work = point_visibility_into(tracer, pos, normal, offset, layout, params, &mut bands)?;
+    Ok((Visibility { bands }, work))
+}
+
+/// [`point_visibility`] into any [`BandSink`] (the precompute folds the bands into the basis
+/// vector as they come, [`BasisAccumulator`]); returns the work.
+pub fn point_visibility_into(
+    tracer: &Tracer,
+    pos: Vec3,
+    normal: Vec3,
+    offset: f32,
+    layout: &BandLayout,
+    params: VisibilityParams,
+    out: &mut dyn BandSink,
+) -> Result<u64> {
     let n = normal.as_dvec3();
     if !(n.is_finite() && n.length() > 1e-12) {
         return Err(Error::Parameter {
@@ -586,12 +606,17 @@ pub fn point_visibility(
         LineMethod::Rays => &mut rays,
         LineMethod::Planes => &mut planes,
     };
-    let (vis, calls) = match params.sampling {
-        BandSampling::Centre => from_lines(n, layout, line),
-        BandSampling::Interpolated(s) => interpolated_lines(n, layout, s, line),
-        BandSampling::Adaptive(a) => adaptive_lines(n, layout, a, line),
+    let calls = match params.sampling {
+        BandSampling::Centre => from_lines_into(n, layout, line, out),
+        BandSampling::Interpolated(s) => interpolated_lines_into(n, layout, s, line, out),
+        BandSampling::Adaptive(a) => adaptive_lines_into(n, layout, a, line, out),
     };
-    Ok((vis, calls as u64))
+    Ok(calls as u64)
+}
+
+thread_local! {
+    /// Each worker thread's basis accumulator: a point allocates no bands.
+    static ACCUMULATOR: RefCell<Option<BasisAccumulator>> = const { RefCell::new(None) };
 }
 
 /// Computes the basis of every surface of `gbuffer` in parallel; `progress(done, total)` is
@@ -639,14 +664,28 @@ pub fn precompute_cancellable(
             return Err(Error::Cancelled);
         }
         let s = &gbuffer.surfaces[s];
-        let (vis, r) =
-            point_visibility(tracer, s.pos, s.normal, offset, &layout, params.visibility)?;
-        rays.fetch_add(r, Ordering::Relaxed);
-        let b = basis_vector(&vis, n)?;
-        for (x, y) in out.iter_mut().zip(&b) {
-            *x = *y as f32;
-        }
-        Ok(())
+        ACCUMULATOR.with(|cell| -> Result<()> {
+            let mut slot = cell.borrow_mut();
+            let acc = match &mut *slot {
+                Some(a) if a.degree() == n => a,
+                other => other.insert(BasisAccumulator::new(n)?),
+            };
+            acc.clear();
+            let r = point_visibility_into(
+                tracer,
+                s.pos,
+                s.normal,
+                offset,
+                &layout,
+                params.visibility,
+                acc,
+            )?;
+            rays.fetch_add(r, Ordering::Relaxed);
+            for (x, y) in out.iter_mut().zip(acc.finish()?) {
+                *x = *y as f32;
+            }
+            Ok(())
+        })
     };
     let interpolated = reuse::run(gbuffer, n, params.reuse, &mut data, &exact, &report)?;
     let mut basis = BasisImage::new(

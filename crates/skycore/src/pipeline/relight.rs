@@ -829,13 +829,7 @@ impl<'a> Relighter<'a> {
                 .iter()
                 .map(|c| c.iter().any(|&v| v != 0.0))
                 .collect();
-            let lit = shadow_fractions(
-                g,
-                self.tracer,
-                self.offset,
-                s.direction,
-                &facing,
-            );
+            let lit = shadow_fractions(g, self.tracer, self.offset, s.direction, &facing);
             for (o, f) in per_surface.iter_mut().zip(lit) {
                 *o = o.map(|v| v * f);
             }
@@ -1044,15 +1038,7 @@ pub fn sun_terms<'b>(
     sun: &SunColour<'_>,
 ) -> [[f64; 3]; 3] {
     let out = sun_unshadowed(surf, frame, view_world, terms, sun);
-    if out == [[0.0; 3]; 3]
-        || !sees_sun(
-            tracer,
-            offset,
-            surf.pos,
-            surf.normal,
-            sun.direction,
-        )
-    {
+    if out == [[0.0; 3]; 3] || !sees_sun(tracer, offset, surf.pos, surf.normal, sun.direction) {
         return [[0.0; 3]; 3];
     }
     out
