@@ -207,9 +207,15 @@ pub struct BasisAccumulator {
     /// `sin(m d)` at the last band's upper edge, which is usually the next band's lower one.
     sin_hi: Vec<f64>,
     last_hi: Option<u64>,
+    /// `sin(m k pi / SINE_GRID)`, `k = 0..=SINE_GRID`, `m = 0..=n`, filled on first use: band
+    /// edges of power-of-two layouts, halvings and strips lie on this grid.
+    grid: Vec<f64>,
     bands: usize,
     bad: Option<String>,
 }
+
+/// Steps of [`BasisAccumulator`]'s sine table over `[0, pi]`.
+const SINE_GRID: usize = 4096;
 
 impl BasisAccumulator {
     pub fn new(n: usize) -> Result<Self> {
@@ -224,6 +230,7 @@ impl BasisAccumulator {
             d_row: vec![0.0; n + 1],
             sin_hi: vec![0.0; n + 1],
             last_hi: None,
+            grid: Vec::new(),
             bands: 0,
             bad: None,
         })
@@ -232,6 +239,28 @@ impl BasisAccumulator {
     /// The degree N.
     pub fn degree(&self) -> usize {
         self.n
+    }
+
+    /// `sin(m d)`, `m = 0..=n`, into `out` (`out` is `self.ca` or `self.sin_hi`, so the table
+    /// comes in as a separate borrow): from the grid when `d` is on it to within 1e-6 of a
+    /// step (the edge then moves by under 1e-9 rad, the same for both bands that share it),
+    /// else by the recurrence.
+    fn sines(grid: &mut Vec<f64>, n: usize, d: f64, out: &mut [f64]) {
+        let t = d * (SINE_GRID as f64 / PI);
+        let k = t.round();
+        if (t - k).abs() < 1e-6 && (0.0..=SINE_GRID as f64).contains(&k) {
+            let w = n + 1;
+            if grid.is_empty() {
+                grid.resize((SINE_GRID + 1) * w, 0.0);
+                for (j, row) in grid.chunks_mut(w).enumerate() {
+                    sin_multiples(j as f64 * (PI / SINE_GRID as f64), n, row);
+                }
+            }
+            let k = k as usize;
+            out.copy_from_slice(&grid[k * w..(k + 1) * w]);
+        } else {
+            sin_multiples(d, n, out);
+        }
     }
 
     /// Starts a new point.
@@ -315,9 +344,9 @@ impl BandSink for BasisAccumulator {
         if self.last_hi == Some(d_lo.to_bits()) {
             std::mem::swap(&mut self.ca, &mut self.sin_hi);
         } else {
-            sin_multiples(d_lo, n, &mut self.ca);
+            Self::sines(&mut self.grid, n, d_lo, &mut self.ca);
         }
-        sin_multiples(d_hi, n, &mut self.sin_hi);
+        Self::sines(&mut self.grid, n, d_hi, &mut self.sin_hi);
         self.last_hi = Some(d_hi.to_bits());
         self.d_row[0] = d_hi - d_lo;
         for m in 1..w {
