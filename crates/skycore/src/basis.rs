@@ -241,10 +241,10 @@ impl BasisAccumulator {
         self.n
     }
 
-    /// `sin(m d)`, `m = 0..=n`, into `out` (`out` is `self.ca` or `self.sin_hi`, so the table
-    /// comes in as a separate borrow): from the grid when `d` is on it to within 1e-6 of a
-    /// step (the edge then moves by under 1e-9 rad, the same for both bands that share it),
-    /// else by the recurrence.
+    /// The antiderivative of `cos(m d)` at `d`: `sin(m d) / m` (`d` for `m = 0`), `m = 0..=n`,
+    /// into `out` (the table comes in as a separate borrow): from the grid when `d` is on it to
+    /// within 1e-6 of a step (the edge then moves by under 1e-9 rad, the same for both bands
+    /// that share it), else by the recurrence.
     fn sines(grid: &mut Vec<f64>, n: usize, d: f64, out: &mut [f64]) {
         let t = d * (SINE_GRID as f64 / PI);
         let k = t.round();
@@ -253,13 +253,21 @@ impl BasisAccumulator {
             if grid.is_empty() {
                 grid.resize((SINE_GRID + 1) * w, 0.0);
                 for (j, row) in grid.chunks_mut(w).enumerate() {
-                    sin_multiples(j as f64 * (PI / SINE_GRID as f64), n, row);
+                    Self::antiderivative(j as f64 * (PI / SINE_GRID as f64), n, row);
                 }
             }
             let k = k as usize;
             out.copy_from_slice(&grid[k * w..(k + 1) * w]);
         } else {
-            sin_multiples(d, n, out);
+            Self::antiderivative(d, n, out);
+        }
+    }
+
+    fn antiderivative(d: f64, n: usize, out: &mut [f64]) {
+        sin_multiples(d, n, out);
+        out[0] = d;
+        for (m, x) in out.iter_mut().enumerate().skip(1) {
+            *x /= m as f64;
         }
     }
 
@@ -272,11 +280,18 @@ impl BasisAccumulator {
     }
 
     /// The point's basis vector `g_lm` (index `(l-1)(n+1) + m`), or the first bad band.
-    pub fn finish(&self) -> Result<&[f64]> {
-        match &self.bad {
-            Some(why) => Err(Error::Visibility(why.clone())),
-            None => Ok(&self.g),
+    pub fn finish(&mut self) -> Result<&[f64]> {
+        if let Some(why) = &self.bad {
+            return Err(Error::Visibility(why.clone()));
         }
+        // The bands summed (cos l a0 - cos l a1) x (sin m d1 - sin m d0) / m: the 1 / l of
+        // every row, once.
+        let w = self.n + 1;
+        for (l, row) in self.g.chunks_mut(w).enumerate() {
+            let r = 1.0 / (l + 1) as f64;
+            row.iter_mut().for_each(|x| *x *= r);
+        }
+        Ok(&self.g)
     }
 }
 
@@ -348,17 +363,12 @@ impl BandSink for BasisAccumulator {
         }
         Self::sines(&mut self.grid, n, d_hi, &mut self.sin_hi);
         self.last_hi = Some(d_hi.to_bits());
-        self.d_row[0] = d_hi - d_lo;
-        for m in 1..w {
-            self.d_row[m] = (self.sin_hi[m] - self.ca[m]) / m as f64;
+        for ((d, hi), lo) in self.d_row.iter_mut().zip(&self.sin_hi).zip(&self.ca) {
+            *d = hi - lo;
         }
-        for l in 0..n {
-            let al = self.a_row[l] / (l + 1) as f64;
-            if al != 0.0 {
-                let row = &mut self.g[l * w..(l + 1) * w];
-                for (x, d) in row.iter_mut().zip(&self.d_row) {
-                    *x += al * d;
-                }
+        for (row, &al) in self.g.chunks_exact_mut(w).zip(&self.a_row) {
+            for (x, d) in row.iter_mut().zip(&self.d_row) {
+                *x += al * d;
             }
         }
     }
