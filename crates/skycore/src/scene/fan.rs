@@ -385,7 +385,12 @@ fn box_span_aligned(fan: &Fan, min: Vec3A, max: Vec3A) -> Option<(f64, f64)> {
 /// The diamond-angle interval a triangle blocks in the fan, if any (module docs).
 #[inline]
 fn triangle_span(fan: &Fan, t: &[Vec3; 3]) -> Option<(f64, f64)> {
-    let c = t.map(|v| fan.coords(v.as_dvec3()));
+    // Spelled out: `t.map` compiled to an out-of-line call on this hottest path.
+    let c = [
+        fan.coords(t[0].as_dvec3()),
+        fan.coords(t[1].as_dvec3()),
+        fan.coords(t[2].as_dvec3()),
+    ];
     let (s0, s1, s2) = (c[0].0, c[1].0, c[2].0);
     if (s0 > 0.0 && s1 > 0.0 && s2 > 0.0) || (s0 < 0.0 && s1 < 0.0 && s2 < 0.0) {
         return None;
