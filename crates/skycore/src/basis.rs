@@ -332,7 +332,14 @@ impl BandSink for BasisAccumulator {
             let mut sign = [0f64; 4];
             let mut k = 0;
             for (a, sg) in ends.by_ref().take(4) {
-                c[k] = a.cos();
+                // The dome's own ends (open lines) are common: their cosines are exact.
+                c[k] = if a == 0.0 {
+                    1.0
+                } else if a == PI {
+                    -1.0
+                } else {
+                    a.cos()
+                };
                 sign[k] = sg;
                 k += 1;
             }
