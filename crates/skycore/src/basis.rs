@@ -484,6 +484,93 @@ mod tests {
         assert!(BandLayout::uniform(1).is_err());
     }
 
+    /// `g_lm` summed rectangle by rectangle straight from the closed form (module docs), with
+    /// libm's cos and sin at every edge.
+    fn direct_sum(vis: &Visibility, n: usize) -> Vec<f64> {
+        let w = n + 1;
+        let mut g = vec![0.0; coefficients(n)];
+        for b in &vis.bands {
+            for &(a0, a1) in &b.sections {
+                for l in 1..=n {
+                    let fa = ((l as f64 * a0).cos() - (l as f64 * a1).cos()) / l as f64;
+                    for m in 0..=n {
+                        let fd = if m == 0 {
+                            b.d_hi - b.d_lo
+                        } else {
+                            ((m as f64 * b.d_hi).sin() - (m as f64 * b.d_lo).sin()) / m as f64
+                        };
+                        g[(l - 1) * w + m] += fa * fd;
+                    }
+                }
+            }
+        }
+        g
+    }
+
+    #[test]
+    fn accumulated_bands_equal_the_closed_form_on_and_off_the_sine_grid() {
+        let mut rng = crate::vq::Rng::new(7);
+        for case in 0..40 {
+            // Edges on the pi/4096 grid (strips of a power-of-two layout), off it, or mixed;
+            // consecutive bands share edges, and every fourth case comes out of order.
+            let count = 1 + rng.below(60);
+            let mut edges: Vec<f64> = (0..=count)
+                .map(|_| match case % 3 {
+                    0 => rng.below(4097) as f64 * (PI / 4096.0),
+                    1 => rng.uniform() * PI,
+                    _ if rng.uniform() < 0.5 => rng.below(4097) as f64 * (PI / 4096.0),
+                    _ => rng.uniform() * PI,
+                })
+                .collect();
+            edges.sort_by(f64::total_cmp);
+            let mut bands: Vec<BandVisibility> = edges
+                .windows(2)
+                .map(|e| {
+                    let mut a: Vec<f64> =
+                        (0..2 * rng.below(4)).map(|_| rng.uniform() * PI).collect();
+                    a.sort_by(f64::total_cmp);
+                    if rng.uniform() < 0.3 {
+                        a.insert(0, 0.0);
+                        a.push(PI);
+                    }
+                    if a.len() % 2 == 1 {
+                        a.pop();
+                    }
+                    BandVisibility {
+                        d_lo: e[0],
+                        d_hi: e[1],
+                        sections: a.chunks(2).map(|p| (p[0], p[1])).collect(),
+                    }
+                })
+                .collect();
+            if case % 4 == 3 {
+                bands.reverse();
+            }
+            let vis = Visibility { bands };
+            for n in [1, 10, 16] {
+                let got = basis_vector(&vis, n).unwrap();
+                let want = direct_sum(&vis, n);
+                for (x, y) in got.iter().zip(&want) {
+                    assert!((x - y).abs() <= 1e-10, "case {case}, n {n}: {x} vs {y}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_bad_band_among_good_ones_is_reported_by_its_index() {
+        let mut acc = BasisAccumulator::new(4).unwrap();
+        acc.band(0.0, 0.5, &[(0.0, 1.0)]);
+        acc.band(0.5, 1.0, &[(1.0, 0.5)]);
+        acc.band(1.0, 1.5, &[(0.0, 1.0)]);
+        let e = acc.finish().unwrap_err().to_string();
+        assert!(e.contains("band 1"), "{e}");
+        // A new point starts clean.
+        acc.clear();
+        acc.band(0.0, PI, &[(0.0, PI)]);
+        assert!(acc.finish().is_ok());
+    }
+
     #[test]
     fn rejects_bad_input() {
         let vis = Visibility::open(&BandLayout::uniform(4).unwrap());
