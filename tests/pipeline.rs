@@ -719,3 +719,45 @@ fn sensors_with_almost_vertical_normals_use_their_own_frames() {
     // a frame turned 90 degrees about the normal (0.28% measured, inside the 2% target).
     assert!((r[1].sky / r[0].sky - 1.0).abs() < 0.01, "{:?}", r);
 }
+
+#[test]
+fn kept_brdf_kernels_relight_to_the_bit() {
+    // A relighter keeps the BRDF side of its direct-rule entries' sky grids after the first
+    // relight; later relights (another sun, another degree) must equal a fresh relighter's
+    // to the bit. The scene's materials put the roughness-0.3 facade on whole-BRDF facet
+    // entries, roughness 0.3 everywhere puts the small facets on cosine groups.
+    let (scene, tracer, g) = demo_view(64, 52);
+    let b = basis_of(&scene, &tracer, &g, 8, 16);
+    let rough = vec![
+        Shading::GltfGrey {
+            base: 0.6,
+            metallic: 0.0,
+            roughness: 0.3,
+        };
+        scene.materials.len()
+    ];
+    let own: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
+    let light = |alt: f64, az: f64, n: usize| {
+        let sun = Sun::from_degrees(alt, az).unwrap();
+        Lighting::new(
+            Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
+            SunLight::for_sky(SkyModel::Cie(12), sun),
+            n,
+        )
+    };
+    for shadings in [&own, &rough] {
+        let kept = Relighter::new(&g, &b, &tracer, scene.ray_offset(), shadings).unwrap();
+        kept.relight(&light(35.0, 120.0, 8)).unwrap();
+        for (alt, az, n) in [(20.0, 250.0, 8), (60.0, 180.0, 5)] {
+            let (a, _) = kept.relight(&light(alt, az, n)).unwrap();
+            // A relighter that keeps none evaluates every BRDF on the grid.
+            let mut fresh = Relighter::new(&g, &b, &tracer, scene.ray_offset(), shadings).unwrap();
+            fresh.set_kernel_budget(0);
+            let (f, _) = fresh.relight(&light(alt, az, n)).unwrap();
+            assert!(
+                a.rgb == f.rgb,
+                "sun {alt}/{az}, n = {n}: a kept kernel changed the image"
+            );
+        }
+    }
+}

@@ -29,6 +29,8 @@
 
 use std::collections::HashMap;
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use glam::{DVec3, Vec3, Vec3A};
@@ -46,7 +48,10 @@ use crate::scene::Tracer;
 use crate::spectrum::Sampling;
 use crate::sun::SunLight;
 use crate::weights::nodes::{self, NodeTable};
-use crate::weights::{ColourGrid, Part, compute_colour, compute_cosines, quadrature, shared_local};
+use crate::weights::{
+    ColourGrid, Part, Quadrature, colour_kernel, compute_colour_with, compute_cosines_with,
+    cosine_kernel, quadrature, shared_local,
+};
 use crate::{Error, Result};
 
 /// Largest view polar angle a residual entry uses (radians): grazing views are clamped here,
@@ -144,7 +149,20 @@ pub struct Relighter<'a> {
     grid: Option<usize>,
     /// How view-dependent entries are integrated.
     lobe_rule: LobeRule,
+    /// Per entry, the BRDF side of its sky grid ([`crate::weights::colour_kernel`]) once a
+    /// relight has computed it on the direct rule: later relights evaluate no BRDF there.
+    kernels: Vec<KeptKernel>,
+    /// Bytes the kernels hold, against `kernel_budget` ([`KERNEL_BUDGET`] unless set).
+    kernel_bytes: AtomicUsize,
+    kernel_budget: usize,
 }
+
+/// One entry's kept BRDF kernel and the quadrature it was made for (`None`: not kept).
+type KeptKernel = OnceLock<Option<(Quadrature, Vec<f64>)>>;
+
+/// Most bytes of BRDF kernels a relighter keeps (entries past it evaluate their BRDF every
+/// relight, as without the cache).
+pub const KERNEL_BUDGET: usize = 256 << 20;
 
 /// How a view-dependent entry's weights are integrated ([`crate::weights`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -396,7 +414,13 @@ impl<'a> Relighter<'a> {
             pairs: None,
             grid: None,
             lobe_rule: LobeRule::Auto,
+            kernels: Vec::new(),
+            kernel_bytes: AtomicUsize::new(0),
+            kernel_budget: KERNEL_BUDGET,
         };
+        relighter.kernels = (0..relighter.entries.len())
+            .map(|_| OnceLock::new())
+            .collect();
         if basis.is_quantized() {
             relighter.set_evaluation(Evaluation::Pairs)?;
             // Keep pairs only where they save work.
@@ -416,6 +440,12 @@ impl<'a> Relighter<'a> {
     /// against the degree at [`Relighter::weight_table`].
     pub fn set_grid(&mut self, m: Option<usize>) {
         self.grid = m;
+    }
+
+    /// Sets the most bytes of BRDF kernels kept (0: none, every relight evaluates its BRDFs on
+    /// the grid as the first does); kernels already kept stay.
+    pub fn set_kernel_budget(&mut self, bytes: usize) {
+        self.kernel_budget = bytes;
     }
 
     /// Sets how view-dependent entries are integrated.
@@ -628,18 +658,39 @@ impl<'a> Relighter<'a> {
                 let frame = LocalFrame::new(e.normal)?;
                 let view = clamp_view(frame.to_local(e.view));
                 let t = &resolved[e.term as usize];
+                // The BRDF side of the entry's grid, kept from the first relight within the
+                // budget, for the quadrature it was made for (a relight at another degree may
+                // take another).
+                let kernel = self.kernels[*ei]
+                    .get_or_init(|| {
+                        let bytes = q.m * q.m * 8;
+                        let used = self.kernel_bytes.fetch_add(bytes, Ordering::Relaxed);
+                        if used + bytes > self.kernel_budget {
+                            return None;
+                        }
+                        match e.part {
+                            Part::Cosine(_) => cosine_kernel(t, &frame, view, q),
+                            part => colour_kernel(t, part, &frame, view, q),
+                        }
+                        .map(|k| (q, k))
+                    })
+                    .as_ref()
+                    .filter(|(kq, _)| *kq == q)
+                    .map(|(_, k)| k.as_slice());
                 match e.part {
                     Part::Cosine(_) => {
-                        let (w, is_mono) =
-                            compute_cosines(grid, sky, sampling, t, &frame, view, n, q)?;
+                        let (w, is_mono) = compute_cosines_with(
+                            grid, sky, sampling, t, &frame, view, n, q, kernel,
+                        )?;
                         for (c, wc) in w.iter().enumerate() {
                             write(&mut out[c * 3 * nn..(c + 1) * 3 * nn], wc);
                             mo[c] = is_mono;
                         }
                     }
                     part => {
-                        let (w, is_mono) =
-                            compute_colour(grid, sky, sampling, t, part, &frame, view, n, q)?;
+                        let (w, is_mono) = compute_colour_with(
+                            grid, sky, sampling, t, part, &frame, view, n, q, kernel,
+                        )?;
                         write(out, &w);
                         mo[0] = is_mono;
                     }

@@ -693,6 +693,58 @@ pub fn compute_colour(
     n: usize,
     q: Quadrature,
 ) -> Result<([Vec<f64>; 3], bool)> {
+    compute_colour_with(grid, sky, sampling, term, part, frame, view, n, q, None)
+}
+
+/// The BRDF side of a grey entry's grid ([`compute_colour`]'s integrand without the sky):
+/// `rho (l, v) x part factor` at the `m x m` midpoints of `q`, which no sky changes. A relight
+/// that keeps it per entry ([`compute_colour_with`]) evaluates no BRDF on the grid again.
+pub fn colour_kernel(
+    term: &Resolved,
+    part: Part,
+    frame: &LocalFrame,
+    view: DVec3,
+    q: Quadrature,
+) -> Option<Vec<f64>> {
+    let Resolved::Grey(brdf) = term else {
+        return None;
+    };
+    if matches!(part, Part::Lambert(_)) {
+        return None;
+    }
+    let points = Midpoints::new(q.m);
+    let full = q.lobe_q.is_none();
+    let h = PI / q.m as f64;
+    let theta_core = core_angle(term.reference().lobe_width().unwrap_or(PI), h);
+    let (cos_core, local) = (theta_core.cos(), shared_local(frame));
+    Some(
+        points
+            .dirs
+            .iter()
+            .map(|s| {
+                let l = local.to_local(*s);
+                rho_continued(brdf, l, view, full, cos_core) * part_factor(part, *s, l)
+            })
+            .collect(),
+    )
+}
+
+/// [`compute_colour`] with the entry's [`colour_kernel`] when given (of the same `q`: an
+/// achromatic sky and a grey term then skip every BRDF evaluation on the grid); the same
+/// weights to the bit.
+#[allow(clippy::too_many_arguments)]
+pub fn compute_colour_with(
+    grid: &ColourGrid,
+    sky: &Sky,
+    sampling: &Sampling,
+    term: &Resolved,
+    part: Part,
+    frame: &LocalFrame,
+    view: DVec3,
+    n: usize,
+    q: Quadrature,
+    kernel: Option<&[f64]>,
+) -> Result<([Vec<f64>; 3], bool)> {
     let EntryRule {
         m,
         full,
@@ -707,7 +759,17 @@ pub fn compute_colour(
     let lobe = if lambert { None } else { q.lobe_q };
     if let (Some(lum), Resolved::Grey(brdf)) = (&grid.luminance, term) {
         // Achromatic sky, grey term: one channel serves all three.
-        let fill = grey_fill(&grid.points, lum, brdf, &local, view, part, full, cos_core);
+        let mut direct = grey_fill(&grid.points, lum, brdf, &local, view, part, full, cos_core);
+        let kernel = kernel.filter(|k| k.len() == m * m && !lambert);
+        let fill = |k: usize, row: &mut [[f64; 1]]| match kernel {
+            Some(kern) => {
+                let (sky_row, kern_row) = (&lum[k * m..(k + 1) * m], &kern[k * m..(k + 1) * m]);
+                for ((r, &y), &b) in row.iter_mut().zip(sky_row).zip(kern_row) {
+                    r[0] = if y == 0.0 { 0.0 } else { b * y };
+                }
+            }
+            None => direct(k, row),
+        };
         let samples: Vec<(f64, f64, [f64; 1])> = match lobe {
             Some(qn) => lobe_points(brdf, frame, view, qn, theta_core)
                 .filter_map(|p| {
@@ -829,6 +891,48 @@ pub fn compute_cosines(
     n: usize,
     q: Quadrature,
 ) -> Result<([[Vec<f64>; 3]; 3], bool)> {
+    compute_cosines_with(grid, sky, sampling, term, frame, view, n, q, None)
+}
+
+/// The BRDF side of a grey cosine group's grid ([`compute_cosines`] without the sky and the
+/// components): `rho (l, v)` at the `m x m` midpoints of `q`.
+pub fn cosine_kernel(
+    term: &Resolved,
+    frame: &LocalFrame,
+    view: DVec3,
+    q: Quadrature,
+) -> Option<Vec<f64>> {
+    let Resolved::Grey(brdf) = term else {
+        return None;
+    };
+    let points = Midpoints::new(q.m);
+    let full = q.lobe_q.is_none();
+    let h = PI / q.m as f64;
+    let theta_core = core_angle(term.reference().lobe_width().unwrap_or(PI), h);
+    let (cos_core, local) = (theta_core.cos(), shared_local(frame));
+    Some(
+        points
+            .dirs
+            .iter()
+            .map(|s| rho_continued(brdf, local.to_local(*s), view, full, cos_core))
+            .collect(),
+    )
+}
+
+/// [`compute_cosines`] with the group's [`cosine_kernel`] when given (of the same `q`); the
+/// same weights to the bit.
+#[allow(clippy::too_many_arguments)]
+pub fn compute_cosines_with(
+    grid: &ColourGrid,
+    sky: &Sky,
+    sampling: &Sampling,
+    term: &Resolved,
+    frame: &LocalFrame,
+    view: DVec3,
+    n: usize,
+    q: Quadrature,
+    kernel: Option<&[f64]>,
+) -> Result<([[Vec<f64>; 3]; 3], bool)> {
     let EntryRule {
         m,
         full,
@@ -842,6 +946,7 @@ pub fn compute_cosines(
         Some(qn) => lobe_points(reference, frame, view, qn, theta_core).collect(),
         None => Vec::new(),
     };
+    let kernel = kernel.filter(|k| k.len() == m * m);
     if let (Some(lum), Resolved::Grey(brdf)) = (&grid.luminance, term) {
         let fill = |k: usize, row: &mut [[f64; 3]]| {
             for (j, r) in row.iter_mut().enumerate() {
@@ -851,7 +956,10 @@ pub fn compute_cosines(
                     [0.0; 3]
                 } else {
                     let s = grid.points.dirs[i];
-                    let rho = rho_continued(brdf, local.to_local(s), view, full, cos_core) * y;
+                    let rho = match kernel {
+                        Some(k) => k[i],
+                        None => rho_continued(brdf, local.to_local(s), view, full, cos_core),
+                    } * y;
                     [rho * s.x, rho * s.y, rho * s.z]
                 };
             }
