@@ -300,56 +300,45 @@ impl NodeTable {
         rho.map(|r| self.contract(&r, items.len()))
     }
 
-    /// The weights of `count` items from their node values `rho` (`count x nodes`).
+    /// The weights of `count` items from their node values `rho` (`count x nodes`): per light
+    /// channel the product `rho (count x nodes) x table (nodes x row)`, by `matrixmultiply`'s
+    /// register-blocked single-precision GEMM (runtime AVX2 / FMA), into
+    /// `[(item * channels + channel) * row ..]`.
     fn contract(&self, rho: &[f32], count: usize) -> Vec<f32> {
         let nodes = self.dirs.len();
         let row = 3 * coefficients(self.n);
         let chs = self.channels();
         let mut acc = vec![0f32; count * chs * row];
-        for k in 0..nodes {
-            for (ch, table) in self.tables.iter().enumerate() {
-                let t = &table[k * row..(k + 1) * row];
-                for b in 0..count {
-                    let r = rho[b * nodes + k];
-                    if r != 0.0 {
-                        axpy(
-                            &mut acc[(b * chs + ch) * row..(b * chs + ch + 1) * row],
-                            r,
-                            t,
-                        );
-                    }
-                }
+        if count == 0 {
+            return acc;
+        }
+        assert!(rho.len() >= count * nodes, "node values for {count} items");
+        for (ch, table) in self.tables.iter().enumerate() {
+            assert!(table.len() >= nodes * row, "a node table of {nodes} rows");
+            // SAFETY: the pointers and strides describe `rho` (count x nodes, row-major),
+            // `table` (nodes x row, row-major) and the channel's rows of `acc` (count x row
+            // with a stride of chs x row), all in bounds (asserted above, `acc` sized so).
+            unsafe {
+                matrixmultiply::sgemm(
+                    count,
+                    nodes,
+                    row,
+                    1.0,
+                    rho.as_ptr(),
+                    nodes as isize,
+                    1,
+                    table.as_ptr(),
+                    row as isize,
+                    1,
+                    0.0,
+                    acc.as_mut_ptr().add(ch * row),
+                    (chs * row) as isize,
+                    1,
+                );
             }
         }
         acc
     }
-}
-
-/// `o += r t`, with AVX2 and FMA where the processor has them (8 lanes instead of SSE2's 4).
-#[inline]
-fn axpy(o: &mut [f32], r: f32, t: &[f32]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
-            // SAFETY: the features this function was compiled for are present.
-            unsafe { axpy_avx2(o, r, t) };
-            return;
-        }
-    }
-    axpy_plain(o, r, t);
-}
-
-#[inline(always)]
-fn axpy_plain(o: &mut [f32], r: f32, t: &[f32]) {
-    o.iter_mut().zip(t).for_each(|(o, &v)| *o += r * v);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn axpy_avx2(o: &mut [f32], r: f32, t: &[f32]) {
-    o.iter_mut()
-        .zip(t)
-        .for_each(|(o, &v)| *o = v.mul_add(r, *o));
 }
 
 /// The BRDF at local light `l`, continued behind the tangent plane by its mirror image
