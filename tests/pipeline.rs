@@ -722,9 +722,9 @@ fn sensors_with_almost_vertical_normals_use_their_own_frames() {
 
 #[test]
 fn kept_brdf_kernels_relight_to_the_bit() {
-    // A relighter keeps the BRDF side of its direct-rule entries' sky grids after the first
-    // relight; later relights (another sun, another degree) must equal a fresh relighter's
-    // to the bit. The scene's materials put the roughness-0.3 facade on whole-BRDF facet
+    // A relighter keeps the BRDF side of its direct-rule entries' sky grids and its node-table
+    // entries' node values after the first relight; later relights (another sun, another
+    // degree) must equal those of a relighter that keeps none, to the bit. The scene's materials put the roughness-0.3 facade on whole-BRDF facet
     // entries, roughness 0.3 everywhere puts the small facets on cosine groups.
     let (scene, tracer, g) = demo_view(64, 52);
     let b = basis_of(&scene, &tracer, &g, 8, 16);

@@ -152,6 +152,9 @@ pub struct Relighter<'a> {
     /// Per entry, the BRDF side of its sky grid ([`crate::weights::colour_kernel`]) once a
     /// relight has computed it on the direct rule: later relights evaluate no BRDF there.
     kernels: Vec<KeptKernel>,
+    /// Per node-table entry (the first of its job), its node values
+    /// ([`NodeTable::values`]) once a relight has computed them, within the same budget.
+    node_values: Vec<OnceLock<Option<Vec<f32>>>>,
     /// Bytes the kernels hold, against `kernel_budget` ([`KERNEL_BUDGET`] unless set).
     kernel_bytes: AtomicUsize,
     kernel_budget: usize,
@@ -415,10 +418,14 @@ impl<'a> Relighter<'a> {
             grid: None,
             lobe_rule: LobeRule::Auto,
             kernels: Vec::new(),
+            node_values: Vec::new(),
             kernel_bytes: AtomicUsize::new(0),
             kernel_budget: KERNEL_BUDGET,
         };
         relighter.kernels = (0..relighter.entries.len())
+            .map(|_| OnceLock::new())
+            .collect();
+        relighter.node_values = (0..relighter.entries.len())
             .map(|_| OnceLock::new())
             .collect();
         if basis.is_quantized() {
@@ -446,6 +453,32 @@ impl<'a> Relighter<'a> {
     /// the grid as the first does); kernels already kept stay.
     pub fn set_kernel_budget(&mut self, bytes: usize) {
         self.kernel_budget = bytes;
+    }
+
+    /// The kept node values of `entries` one after another, if every one is kept with
+    /// `nodes` values.
+    fn kept_values(&self, entries: impl Iterator<Item = usize>, nodes: usize) -> Option<Vec<f32>> {
+        let mut out = Vec::new();
+        for e in entries {
+            let v = self.node_values[e].get()?.as_ref()?;
+            if v.len() != nodes {
+                return None;
+            }
+            out.extend_from_slice(v);
+        }
+        Some(out)
+    }
+
+    /// Keeps the node values `rho` (`nodes` per entry, in the order of `entries`) within the
+    /// kernel budget.
+    fn keep_values(&self, entries: impl Iterator<Item = usize>, rho: &[f32], nodes: usize) {
+        for (e, r) in entries.zip(rho.chunks_exact(nodes)) {
+            self.node_values[e].get_or_init(|| {
+                let bytes = nodes * 4;
+                let used = self.kernel_bytes.fetch_add(bytes, Ordering::Relaxed);
+                (used + bytes <= self.kernel_budget).then(|| r.to_vec())
+            });
+        }
     }
 
     /// Sets how view-dependent entries are integrated.
@@ -813,11 +846,25 @@ impl<'a> Relighter<'a> {
             );
             jobs.par_chunks_mut(NODE_BATCH)
                 .try_for_each(|batch| -> Result<()> {
-                    let items: Vec<_> = batch
-                        .iter()
-                        .map(|[j, _]| item(j.0))
-                        .collect::<Result<_>>()?;
-                    let [acc_a, acc_b] = table.batch_two(a, b, &items);
+                    let ids: Vec<[usize; 2]> = batch.iter().map(|[ja, jb]| [ja.0, jb.0]).collect();
+                    let [ra, rb] = match (
+                        self.kept_values(ids.iter().map(|x| x[0]), table.nodes()),
+                        self.kept_values(ids.iter().map(|x| x[1]), table.nodes()),
+                    ) {
+                        (Some(ra), Some(rb)) => [ra, rb],
+                        _ => {
+                            let items: Vec<_> =
+                                ids.iter().map(|x| item(x[0])).collect::<Result<_>>()?;
+                            let r = table.values_two(a, b, &items);
+                            self.keep_values(ids.iter().map(|x| x[0]), &r[0], table.nodes());
+                            self.keep_values(ids.iter().map(|x| x[1]), &r[1], table.nodes());
+                            r
+                        }
+                    };
+                    let (acc_a, acc_b) = (
+                        table.contract(&ra, batch.len()),
+                        table.contract(&rb, batch.len()),
+                    );
                     for (k, [ja, jb]) in batch.iter_mut().enumerate() {
                         store(&acc_a, k, chs, ja);
                         store(&acc_b, k, chs, jb);
@@ -832,8 +879,18 @@ impl<'a> Relighter<'a> {
             let brdf = resolved[term as usize].reference();
             jobs.par_chunks_mut(NODE_BATCH)
                 .try_for_each(|batch| -> Result<()> {
-                    let items: Vec<_> = batch.iter().map(|j| item(j.0)).collect::<Result<_>>()?;
-                    let acc = table.batch(brdf, &items);
+                    let ids: Vec<usize> = batch.iter().map(|j| j.0).collect();
+                    let rho = match self.kept_values(ids.iter().copied(), table.nodes()) {
+                        Some(r) => r,
+                        None => {
+                            let items: Vec<_> =
+                                ids.iter().map(|&i| item(i)).collect::<Result<_>>()?;
+                            let r = table.values(brdf, &items);
+                            self.keep_values(ids.iter().copied(), &r, table.nodes());
+                            r
+                        }
+                    };
+                    let acc = table.contract(&rho, batch.len());
                     for (k, job) in batch.iter_mut().enumerate() {
                         store(&acc, k, chs, job);
                     }

@@ -267,6 +267,18 @@ impl NodeTable {
     /// `((b * channels + ch) * 3 + c) * coefficients(n)`. A batch reads the table once, so
     /// batches of a few dozen items run at the speed of arithmetic, not of memory.
     pub fn batch(&self, brdf: &Brdf, items: &[(LocalFrame, DVec3)]) -> Vec<f32> {
+        self.contract(&self.values(brdf, items), items.len())
+    }
+
+    /// Nodes of the table (`p x p`).
+    pub fn nodes(&self) -> usize {
+        self.dirs.len()
+    }
+
+    /// The node values of a batch (`items x nodes`): the BRDF (continued behind the tangent
+    /// plane) at every node, which no sky changes; [`NodeTable::contract`] turns them into
+    /// weights.
+    pub fn values(&self, brdf: &Brdf, items: &[(LocalFrame, DVec3)]) -> Vec<f32> {
         let nodes = self.dirs.len();
         let mut rho = vec![0f32; items.len() * nodes];
         for (r, (local, view)) in rho.chunks_exact_mut(nodes).zip(items) {
@@ -274,13 +286,20 @@ impl NodeTable {
                 *x = mirrored(brdf, local.to_local(s), *view) as f32;
             }
         }
-        self.contract(&rho, items.len())
+        rho
     }
 
     /// [`NodeTable::batch`] of two BRDFs at the same items (a glTF material's two terms, whose
     /// lobe geometry [`Brdf::eval_two`] evaluates once for both); each the same to the bit as
     /// its own batch.
     pub fn batch_two(&self, a: &Brdf, b: &Brdf, items: &[(LocalFrame, DVec3)]) -> [Vec<f32>; 2] {
+        self.values_two(a, b, items)
+            .map(|r| self.contract(&r, items.len()))
+    }
+
+    /// [`NodeTable::values`] of two BRDFs at the same items, each the same to the bit as its
+    /// own.
+    pub fn values_two(&self, a: &Brdf, b: &Brdf, items: &[(LocalFrame, DVec3)]) -> [Vec<f32>; 2] {
         let nodes = self.dirs.len();
         let mut rho = [
             vec![0f32; items.len() * nodes],
@@ -297,14 +316,14 @@ impl NodeTable {
                 (*ya, *yb) = (va as f32, vb as f32);
             }
         }
-        rho.map(|r| self.contract(&r, items.len()))
+        rho
     }
 
     /// The weights of `count` items from their node values `rho` (`count x nodes`): per light
     /// channel the product `rho (count x nodes) x table (nodes x row)`, by `matrixmultiply`'s
     /// register-blocked single-precision GEMM (runtime AVX2 / FMA), into
     /// `[(item * channels + channel) * row ..]`.
-    fn contract(&self, rho: &[f32], count: usize) -> Vec<f32> {
+    pub fn contract(&self, rho: &[f32], count: usize) -> Vec<f32> {
         let nodes = self.dirs.len();
         let row = 3 * coefficients(self.n);
         let chs = self.channels();
