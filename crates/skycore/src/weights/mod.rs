@@ -469,6 +469,11 @@ fn end_estimate(t: &[f64], at_end: bool) -> (f64, f64) {
     (value, if at_end { -slope } else { slope })
 }
 
+thread_local! {
+    /// [`transform`]'s integrand grid, kept per thread (a relight calls it per entry).
+    static TRANSFORM_ROWS: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 /// The transform that turns integrand values into weights (module docs), for `C` channels
 /// at once: `fill(k, row)` writes `f_c(a_j, d_k)` into `row[j][c]` on the `M x M` midpoints,
 /// and `samples` holds point samples `(a, d, value_c)` (the lobe core). Returns the
@@ -493,18 +498,42 @@ pub fn transform<const C: usize>(
             cosines[mm * m + j] = ct[j * w + mm];
         }
     }
-    // T[l][k] = Σ_j S[l][j] f(a_j, d_k)
+    // T[l][k] = Σ_j S[l][j] f(a_j, d_k): per channel the product S (n x m) x F^T, by
+    // matrixmultiply's register-blocked dgemm (F, `[k][j][c]`, in a per-thread buffer: at
+    // M = 128 it is 393 KB a call).
     let mut t: [Vec<f64>; C] = std::array::from_fn(|_| vec![0.0; n * m]);
-    let mut row = vec![[0.0; C]; m];
-    for k in 0..m {
-        fill(k, &mut row);
-        for l in 0..n {
-            let s = &sines[l * m..(l + 1) * m];
-            for c in 0..C {
-                t[c][l * m + k] = s.iter().zip(&row).map(|(a, b)| a * b[c]).sum();
+    TRANSFORM_ROWS.with(|buf| {
+        let mut buf = buf.borrow_mut();
+        buf.clear();
+        buf.resize(m * m * C, 0.0);
+        let (rows, _) = buf.as_chunks_mut::<C>();
+        for (k, row) in rows.chunks_exact_mut(m).enumerate() {
+            fill(k, row);
+        }
+        for (c, tc) in t.iter_mut().enumerate() {
+            // SAFETY: `sines` is n x m row-major; the channel's F^T is m x m with strides C
+            // (along j) and m C (along k) from offset c, inside `buf` (m m C values); `tc`
+            // is n x m row-major.
+            unsafe {
+                matrixmultiply::dgemm(
+                    n,
+                    m,
+                    m,
+                    1.0,
+                    sines.as_ptr(),
+                    m as isize,
+                    1,
+                    buf.as_ptr().add(c),
+                    C as isize,
+                    (m * C) as isize,
+                    0.0,
+                    tc.as_mut_ptr(),
+                    m as isize,
+                    1,
+                );
             }
         }
-    }
+    });
     // The integrand does not vanish at the horizon (d = 0, pi) and its even continuation has a
     // kink there, so the plain midpoint rule in d errs by O(h^2): add the Euler–Maclaurin end
     // term (h^2 / 24)(F'(pi) - F'(0)), F = T_l(d) cos(m d), with T_l' at the ends from the
