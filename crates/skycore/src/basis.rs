@@ -200,7 +200,9 @@ impl BandSink for Vec<BandVisibility> {
 #[derive(Clone, Debug)]
 pub struct BasisAccumulator {
     n: usize,
+    /// The bands' sums, before the 1 / l of each row ([`BasisAccumulator::finish`]).
     g: Vec<f64>,
+    out: Vec<f64>,
     ca: Vec<f64>,
     a_row: Vec<f64>,
     d_row: Vec<f64>,
@@ -225,6 +227,7 @@ impl BasisAccumulator {
         Ok(Self {
             n,
             g: vec![0.0; coefficients(n)],
+            out: Vec::with_capacity(coefficients(n)),
             ca: vec![0.0; n + 1],
             a_row: vec![0.0; n],
             d_row: vec![0.0; n + 1],
@@ -279,19 +282,21 @@ impl BasisAccumulator {
         self.last_hi = None;
     }
 
-    /// The point's basis vector `g_lm` (index `(l-1)(n+1) + m`), or the first bad band.
+    /// The point's basis vector `g_lm` (index `(l-1)(n+1) + m`), or the first bad band. The
+    /// bands keep accumulating after it (the vector is written to its own buffer).
     pub fn finish(&mut self) -> Result<&[f64]> {
         if let Some(why) = &self.bad {
             return Err(Error::Visibility(why.clone()));
         }
         // The bands summed (cos l a0 - cos l a1) x (sin m d1 - sin m d0) / m: the 1 / l of
-        // every row, once.
+        // every row.
         let w = self.n + 1;
-        for (l, row) in self.g.chunks_mut(w).enumerate() {
+        self.out.clear();
+        for (l, row) in self.g.chunks(w).enumerate() {
             let r = 1.0 / (l + 1) as f64;
-            row.iter_mut().for_each(|x| *x *= r);
+            self.out.extend(row.iter().map(|x| x * r));
         }
-        Ok(&self.g)
+        Ok(&self.out)
     }
 }
 
@@ -565,10 +570,11 @@ mod tests {
         acc.band(1.0, 1.5, &[(0.0, 1.0)]);
         let e = acc.finish().unwrap_err().to_string();
         assert!(e.contains("band 1"), "{e}");
-        // A new point starts clean.
+        // A new point starts clean, and finishing twice gives the same vector.
         acc.clear();
         acc.band(0.0, PI, &[(0.0, PI)]);
-        assert!(acc.finish().is_ok());
+        let once = acc.finish().unwrap().to_vec();
+        assert_eq!(acc.finish().unwrap(), &once[..]);
     }
 
     #[test]
