@@ -94,23 +94,8 @@ impl Visibility {
 
     /// Checks ranges, order and finiteness of every band and section.
     pub fn validate(&self) -> Result<()> {
-        let in_range = |x: f64| x.is_finite() && (-1e-12..=PI + 1e-12).contains(&x);
         for (i, b) in self.bands.iter().enumerate() {
-            if !(in_range(b.d_lo) && in_range(b.d_hi) && b.d_lo <= b.d_hi) {
-                return Err(Error::Visibility(format!(
-                    "band {i} spans [{}, {}]",
-                    b.d_lo, b.d_hi
-                )));
-            }
-            let mut prev = -1.0;
-            for &(a0, a1) in &b.sections {
-                if !(in_range(a0) && in_range(a1) && a0 <= a1 && a0 >= prev) {
-                    return Err(Error::Visibility(format!(
-                        "band {i}: section [{a0}, {a1}] is out of [0, pi] or out of order"
-                    )));
-                }
-                prev = a1;
-            }
+            check_band(i, b.d_lo, b.d_hi, &b.sections).map_err(Error::Visibility)?;
         }
         Ok(())
     }
@@ -122,6 +107,30 @@ impl Visibility {
             .find(|b| d >= b.d_lo && d <= b.d_hi)
             .is_some_and(|b| b.sections.iter().any(|&(a0, a1)| a >= a0 && a <= a1))
     }
+}
+
+/// Band `i`'s ranges, order and finiteness (`Visibility::validate` and the accumulator's
+/// bands): the message of the first fault.
+fn check_band(
+    i: usize,
+    d_lo: f64,
+    d_hi: f64,
+    sections: &[(f64, f64)],
+) -> std::result::Result<(), String> {
+    let in_range = |x: f64| x.is_finite() && (-1e-12..=PI + 1e-12).contains(&x);
+    if !(in_range(d_lo) && in_range(d_hi) && d_lo <= d_hi) {
+        return Err(format!("band {i} spans [{d_lo}, {d_hi}]"));
+    }
+    let mut prev = -1.0;
+    for &(a0, a1) in sections {
+        if !(in_range(a0) && in_range(a1) && a0 <= a1 && a0 >= prev) {
+            return Err(format!(
+                "band {i}: section [{a0}, {a1}] is out of [0, pi] or out of order"
+            ));
+        }
+        prev = a1;
+    }
+    Ok(())
 }
 
 /// `cos(l x)` for `l = 0..=n` by the Chebyshev recurrence `c_{l+1} = 2 cos x c_l - c_{l-1}`.
@@ -307,20 +316,9 @@ impl BandSink for BasisAccumulator {
         if self.bad.is_some() {
             return;
         }
-        let in_range = |x: f64| x.is_finite() && (-1e-12..=PI + 1e-12).contains(&x);
-        if !(in_range(d_lo) && in_range(d_hi) && d_lo <= d_hi) {
-            self.bad = Some(format!("band {i} spans [{d_lo}, {d_hi}]"));
+        if let Err(why) = check_band(i, d_lo, d_hi, sections) {
+            self.bad = Some(why);
             return;
-        }
-        let mut prev = -1.0;
-        for &(a0, a1) in sections {
-            if !(in_range(a0) && in_range(a1) && a0 <= a1 && a0 >= prev) {
-                self.bad = Some(format!(
-                    "band {i}: section [{a0}, {a1}] is out of [0, pi] or out of order"
-                ));
-                return;
-            }
-            prev = a1;
         }
         if sections.is_empty() {
             return;

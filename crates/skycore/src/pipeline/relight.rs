@@ -50,7 +50,7 @@ use crate::sun::SunLight;
 use crate::weights::nodes::{self, NodeTable};
 use crate::weights::{
     ColourGrid, Part, Quadrature, colour_kernel, compute_colour_with, compute_cosines_with,
-    cosine_kernel, quadrature, shared_local,
+    cosine_kernel, has_kernel, quadrature, shared_local,
 };
 use crate::{Error, Result};
 
@@ -473,12 +473,14 @@ impl<'a> Relighter<'a> {
     /// kernel budget.
     fn keep_values(&self, entries: impl Iterator<Item = usize>, rho: &[f32], nodes: usize) {
         for (e, r) in entries.zip(rho.chunks_exact(nodes)) {
-            self.node_values[e].get_or_init(|| {
-                let bytes = nodes * 4;
-                let used = self.kernel_bytes.fetch_add(bytes, Ordering::Relaxed);
-                (used + bytes <= self.kernel_budget).then(|| r.to_vec())
-            });
+            self.node_values[e].get_or_init(|| self.reserve(nodes * 4).then(|| r.to_vec()));
         }
+    }
+
+    /// Takes `bytes` of the kernel budget for a kept kernel or node values, if they fit.
+    fn reserve(&self, bytes: usize) -> bool {
+        let used = self.kernel_bytes.fetch_add(bytes, Ordering::Relaxed);
+        used + bytes <= self.kernel_budget
     }
 
     /// Sets how view-dependent entries are integrated.
@@ -696,14 +698,12 @@ impl<'a> Relighter<'a> {
                 // take another).
                 let kernel = self.kernels[*ei]
                     .get_or_init(|| {
-                        let bytes = q.m * q.m * 8;
-                        let used = self.kernel_bytes.fetch_add(bytes, Ordering::Relaxed);
-                        if used + bytes > self.kernel_budget {
+                        if !has_kernel(t, e.part) || !self.reserve(q.m * q.m * 8) {
                             return None;
                         }
                         match e.part {
-                            Part::Cosine(_) => cosine_kernel(t, &frame, view, q),
-                            part => colour_kernel(t, part, &frame, view, q),
+                            Part::Cosine(_) => cosine_kernel(grid, t, &frame, view, q),
+                            part => colour_kernel(grid, t, part, &frame, view, q),
                         }
                         .map(|k| (q, k))
                     })

@@ -695,15 +695,20 @@ impl EntryRule {
                 "a spectral term needs a sky grid with spectral samples".into(),
             ));
         }
+        Ok(Self::of(term, frame, q))
+    }
+
+    /// The rule's values without the checks against a grid.
+    fn of(term: &Resolved, frame: &LocalFrame, q: Quadrature) -> Self {
         let h = PI / q.m as f64;
         let theta_core = core_angle(term.reference().lobe_width().unwrap_or(PI), h);
-        Ok(Self {
+        Self {
             m: q.m,
             full: q.lobe_q.is_none(),
             theta_core,
             cos_core: theta_core.cos(),
             local: shared_local(frame),
-        })
+        }
     }
 }
 
@@ -725,34 +730,54 @@ pub fn compute_colour(
     compute_colour_with(grid, sky, sampling, term, part, frame, view, n, q, None)
 }
 
+/// Whether a direct-rule entry has a sky-independent BRDF side to keep ([`colour_kernel`],
+/// [`cosine_kernel`]): a grey term's view-dependent parts (Lambertian parts cost no BRDF).
+pub fn has_kernel(term: &Resolved, part: Part) -> bool {
+    matches!(term, Resolved::Grey(_)) && !matches!(part, Part::Lambert(_))
+}
+
 /// The BRDF side of a grey entry's grid ([`compute_colour`]'s integrand without the sky):
-/// `rho (l, v) x part factor` at the `m x m` midpoints of `q`, which no sky changes. A relight
-/// that keeps it per entry ([`compute_colour_with`]) evaluates no BRDF on the grid again.
+/// `rho (l, v) x part factor` at the midpoints of `grid` (of `q`'s size), which no sky
+/// changes. A relight that keeps it per entry ([`compute_colour_with`]) evaluates no BRDF on
+/// the grid again.
 pub fn colour_kernel(
+    grid: &ColourGrid,
     term: &Resolved,
     part: Part,
     frame: &LocalFrame,
     view: DVec3,
     q: Quadrature,
 ) -> Option<Vec<f64>> {
+    grey_kernel(grid, term, part, frame, view, q, |s, l| {
+        part_factor(part, s, l)
+    })
+}
+
+/// [`colour_kernel`] of the cosine parts: `rho (l, v)` alone (each component's factor is
+/// applied with the sky, [`compute_cosines_with`]).
+fn grey_kernel(
+    grid: &ColourGrid,
+    term: &Resolved,
+    part: Part,
+    frame: &LocalFrame,
+    view: DVec3,
+    q: Quadrature,
+    factor: impl Fn(DVec3, DVec3) -> f64,
+) -> Option<Vec<f64>> {
     let Resolved::Grey(brdf) = term else {
         return None;
     };
-    if matches!(part, Part::Lambert(_)) {
+    if !has_kernel(term, part) || grid.m != q.m {
         return None;
     }
-    let points = Midpoints::new(q.m);
-    let full = q.lobe_q.is_none();
-    let h = PI / q.m as f64;
-    let theta_core = core_angle(term.reference().lobe_width().unwrap_or(PI), h);
-    let (cos_core, local) = (theta_core.cos(), shared_local(frame));
+    let rule = EntryRule::of(term, frame, q);
     Some(
-        points
+        grid.points
             .dirs
             .iter()
-            .map(|s| {
-                let l = local.to_local(*s);
-                rho_continued(brdf, l, view, full, cos_core) * part_factor(part, *s, l)
+            .map(|&s| {
+                let l = rule.local.to_local(s);
+                rho_continued(brdf, l, view, rule.full, rule.cos_core) * factor(s, l)
             })
             .collect(),
     )
@@ -924,28 +949,15 @@ pub fn compute_cosines(
 }
 
 /// The BRDF side of a grey cosine group's grid ([`compute_cosines`] without the sky and the
-/// components): `rho (l, v)` at the `m x m` midpoints of `q`.
+/// components): `rho (l, v)` at the midpoints of `grid` (of `q`'s size).
 pub fn cosine_kernel(
+    grid: &ColourGrid,
     term: &Resolved,
     frame: &LocalFrame,
     view: DVec3,
     q: Quadrature,
 ) -> Option<Vec<f64>> {
-    let Resolved::Grey(brdf) = term else {
-        return None;
-    };
-    let points = Midpoints::new(q.m);
-    let full = q.lobe_q.is_none();
-    let h = PI / q.m as f64;
-    let theta_core = core_angle(term.reference().lobe_width().unwrap_or(PI), h);
-    let (cos_core, local) = (theta_core.cos(), shared_local(frame));
-    Some(
-        points
-            .dirs
-            .iter()
-            .map(|s| rho_continued(brdf, local.to_local(*s), view, full, cos_core))
-            .collect(),
-    )
+    grey_kernel(grid, term, Part::Cosine(0), frame, view, q, |_, _| 1.0)
 }
 
 /// [`compute_cosines`] with the group's [`cosine_kernel`] when given (of the same `q`); the

@@ -289,16 +289,9 @@ impl NodeTable {
         rho
     }
 
-    /// [`NodeTable::batch`] of two BRDFs at the same items (a glTF material's two terms, whose
-    /// lobe geometry [`Brdf::eval_two`] evaluates once for both); each the same to the bit as
-    /// its own batch.
-    pub fn batch_two(&self, a: &Brdf, b: &Brdf, items: &[(LocalFrame, DVec3)]) -> [Vec<f32>; 2] {
-        self.values_two(a, b, items)
-            .map(|r| self.contract(&r, items.len()))
-    }
-
-    /// [`NodeTable::values`] of two BRDFs at the same items, each the same to the bit as its
-    /// own.
+    /// [`NodeTable::values`] of two BRDFs at the same items (a glTF material's two terms, whose
+    /// lobe geometry [`Brdf::eval_two`] evaluates once for both), each the same to the bit as
+    /// its own.
     pub fn values_two(&self, a: &Brdf, b: &Brdf, items: &[(LocalFrame, DVec3)]) -> [Vec<f32>; 2] {
         let nodes = self.dirs.len();
         let mut rho = [
