@@ -80,10 +80,7 @@ pub fn run(a: AnnualArgs) -> Result<()> {
                     )
                 })?)
             };
-            let region = match &a.region {
-                Some(r) => Some(parse_region(r)?),
-                None => None,
-            };
+            let region = a.region;
             let g = floor_grid(
                 &scene,
                 &tracer,
@@ -194,18 +191,6 @@ pub fn run(a: AnnualArgs) -> Result<()> {
         );
     }
     Ok(())
-}
-
-/// `X0,Z0,X1,Z1`.
-fn parse_region(s: &str) -> Result<[f64; 4]> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| x.trim().parse::<f64>())
-        .collect::<std::result::Result<_, _>>()
-        .ok()
-        .filter(|v: &Vec<f64>| v.len() == 4 && v.iter().all(|x| x.is_finite()))
-        .with_context(|| format!("--region '{s}': expected four finite numbers X0,Z0,X1,Z1"))?;
-    Ok([v[0], v[1], v[2], v[3]])
 }
 
 /// Most sensors a study takes (a grid that would make more asks for a larger spacing).

@@ -2,7 +2,12 @@
 //! work starts, so bad input fails in milliseconds.
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use glam::DVec3;
+use skycore::display::FalseColor;
+use skycore::material::Shading;
 use skycore::pipeline::relight::LobeRule;
+use skycore::sky::{SkyModel, SkySpec};
+use skycore::spectrum::SamplingMode;
 use std::path::PathBuf;
 
 #[derive(Parser, Debug)]
@@ -106,12 +111,7 @@ pub struct ClockArgs {
     #[arg(long, requires = "lat")]
     pub time: Option<String>,
     /// Hours the local clock is ahead of UTC (e.g. 2 for CEST, -5 for EST; default 0).
-    #[arg(
-        long,
-        allow_hyphen_values = true,
-        default_value_t = 0.0,
-        requires = "lat"
-    )]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0, requires = "lat")]
     pub utc_offset: f64,
 }
 
@@ -132,10 +132,10 @@ pub struct ViewArgs {
     pub camera: Option<String>,
     /// Eye position X,Y,Z (scene frame, metres).
     #[arg(long, allow_hyphen_values = true, requires = "target", value_parser = xyz)]
-    pub eye: Option<String>,
+    pub eye: Option<DVec3>,
     /// Point looked at X,Y,Z.
     #[arg(long, allow_hyphen_values = true, requires = "eye", value_parser = xyz)]
-    pub target: Option<String>,
+    pub target: Option<DVec3>,
     /// Vertical field of view, degrees (with --eye/--target).
     #[arg(long, default_value_t = 60.0, allow_negative_numbers = true)]
     pub fov: f64,
@@ -201,8 +201,8 @@ pub struct LightArgs {
     /// all-weather sky of --direct-normal and --diffuse-horizontal, or of --epw), or
     /// hdr:PATH.exr[,map=equirect|fisheye][,scale=S][,rotate=DEG] (a measured sky). Default:
     /// cie:12, or perez with --epw.
-    #[arg(long)]
-    pub sky: Option<String>,
+    #[arg(long, value_parser = sky_arg)]
+    pub sky: Option<SkyArg>,
     /// Sun altitude above the horizon, degrees.
     #[arg(long, allow_negative_numbers = true, conflicts_with_all = ["lat", "epw"])]
     pub sun_altitude: Option<f64>,
@@ -247,8 +247,8 @@ pub struct LightArgs {
     /// Replace a scene material: NAME=PRESET with PRESET lambert:A, gltf:B,M,R,
     /// gltf:R,G,B,M,R, aluminium[:SLOPE], glass[:ROUGHNESS], brick, concrete or tile;
     /// repeatable. NAME `default` is glTF's default material.
-    #[arg(long = "material")]
-    pub materials: Vec<String>,
+    #[arg(long = "material", value_name = "NAME=PRESET", value_parser = material_override)]
+    pub materials: Vec<MaterialOverride>,
     /// Physical sky: aerosol optical depth at 550 nm (0.05 very clear .. 1 polluted).
     #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
     pub aod: f64,
@@ -264,8 +264,8 @@ pub struct LightArgs {
     pub ozone: f64,
     /// Wavelength samples: a count K (3..81, equally spaced over 380..780 nm) or `seed`
     /// (675/520/460 nm as R, G, B, the seed paper's choice).
-    #[arg(long, default_value = "17")]
-    pub spectral_samples: String,
+    #[arg(long, default_value = "17", value_parser = sampling_mode)]
+    pub spectral_samples: SamplingMode,
 }
 
 #[derive(Args, Debug)]
@@ -305,6 +305,41 @@ pub struct PrecomputeArgs {
     /// Output basis file (.skyb).
     #[arg(short, long)]
     pub output: PathBuf,
+    #[command(flatten)]
+    pub progress: ProgressArgs,
+}
+
+/// A stored basis to relight (`render`, `timelapse`) and how much of it to use.
+#[derive(Args, Debug)]
+pub struct StoredBasisArgs {
+    /// Basis file from `skycli precompute`.
+    pub basis: PathBuf,
+    /// Scene file (default: the one recorded in the basis; it must be the same scene).
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Degree n to relight with (at most the basis's N; default N).
+    #[arg(long, allow_negative_numbers = true)]
+    pub degree: Option<usize>,
+    /// Diffuse reflections to add (0: direct light only; default: all the basis file
+    /// prepared with `precompute --bounces`, and at most that).
+    #[arg(long, allow_negative_numbers = true)]
+    pub bounces: Option<usize>,
+}
+
+/// A still image to write (`render`, `reference`).
+#[derive(Args, Debug)]
+pub struct StillArgs {
+    /// PNG exposure EV100 (default: automatic, mean surface luminance at 18% grey).
+    #[arg(long, allow_negative_numbers = true)]
+    pub exposure: Option<f64>,
+    /// Output image: .exr (linear RGBA, cd/m^2) or .png (tone mapped sRGB).
+    #[arg(short, long)]
+    pub output: PathBuf,
+}
+
+/// Progress reporting of the long commands.
+#[derive(Args, Debug, Clone, Copy)]
+pub struct ProgressArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -341,30 +376,19 @@ pub struct QuantizeArgs {
     /// Output basis file.
     #[arg(short, long)]
     pub output: PathBuf,
-    /// No progress bar.
-    #[arg(long)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub progress: ProgressArgs,
 }
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// Basis file from `skycli precompute`.
-    pub basis: PathBuf,
+    #[command(flatten)]
+    pub stored: StoredBasisArgs,
     #[command(flatten)]
     pub light: LightArgs,
-    /// Scene file (default: the one recorded in the basis; it must be the same scene).
-    #[arg(long)]
-    pub scene: Option<PathBuf>,
-    /// Degree n to relight with (at most the basis's N; default N).
-    #[arg(long, allow_negative_numbers = true)]
-    pub degree: Option<usize>,
     /// Relight from the raw vectors even when the file holds a codebook too.
     #[arg(long)]
     pub unquantized: bool,
-    /// Diffuse reflections to add (0: direct light only; default: all the basis file
-    /// prepared with `precompute --bounces`, and at most that).
-    #[arg(long, allow_negative_numbers = true)]
-    pub bounces: Option<usize>,
     /// Grouping lattice of glossy (view-dependent) weight entries, as a multiple of the default
     /// step (half the lobe width, 0.5 to 5 degrees): larger is faster and less exact
     /// (0.1..10, docs/pipeline.md measures the trade).
@@ -378,22 +402,18 @@ pub struct RenderArgs {
     /// Print the time of each stage.
     #[arg(long)]
     pub timings: bool,
-    /// PNG exposure EV100 (default: automatic, mean surface luminance at 18% grey).
-    #[arg(long, allow_negative_numbers = true)]
-    pub exposure: Option<f64>,
     /// Write a false-colour luminance PNG instead: `auto` (whole decades around the image)
     /// or MIN:MAX in cd/m^2, log scale, with a legend bar below the picture.
-    #[arg(long, conflicts_with = "exposure")]
-    pub false_color: Option<String>,
-    /// Output image: .exr (linear RGBA, cd/m^2) or .png (tone mapped sRGB).
-    #[arg(short, long)]
-    pub output: PathBuf,
+    #[arg(long, conflicts_with = "exposure", value_parser = false_color)]
+    pub false_color: Option<FalseColorArg>,
+    #[command(flatten)]
+    pub still: StillArgs,
 }
 
 #[derive(Args, Debug)]
 pub struct TimelapseArgs {
-    /// Basis file from `skycli precompute`.
-    pub basis: PathBuf,
+    #[command(flatten)]
+    pub stored: StoredBasisArgs,
     /// Sky, materials and the place (--lat, --lon, --date, --utc-offset; not --time).
     #[command(flatten)]
     pub light: LightArgs,
@@ -406,15 +426,6 @@ pub struct TimelapseArgs {
     /// Minutes between frames.
     #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
     pub step: f64,
-    /// Scene file (default: the one recorded in the basis).
-    #[arg(long)]
-    pub scene: Option<PathBuf>,
-    /// Degree n to relight with (default: the basis's N).
-    #[arg(long, allow_negative_numbers = true)]
-    pub degree: Option<usize>,
-    /// Diffuse reflections to add (default: all the basis file prepared).
-    #[arg(long, allow_negative_numbers = true)]
-    pub bounces: Option<usize>,
     /// EV100 of every frame (default: the automatic exposure of the brightest frame, so
     /// that the sequence darkens towards dusk as the eye would see it).
     #[arg(long, allow_negative_numbers = true)]
@@ -451,15 +462,10 @@ pub struct ReferenceArgs {
     /// With --bounces: paths per surface pixel (deterministic seeds; the noise is printed).
     #[arg(long, default_value_t = 256, allow_negative_numbers = true)]
     pub paths: usize,
-    /// PNG exposure EV100 (default: automatic).
-    #[arg(long, allow_negative_numbers = true)]
-    pub exposure: Option<f64>,
-    /// Output image: .exr or .png.
-    #[arg(short, long)]
-    pub output: PathBuf,
-    /// No progress bar.
-    #[arg(long)]
-    pub quiet: bool,
+    #[command(flatten)]
+    pub still: StillArgs,
+    #[command(flatten)]
+    pub progress: ProgressArgs,
 }
 
 #[derive(Args, Debug)]
@@ -545,8 +551,8 @@ pub struct AnnualArgs {
     pub height: f64,
     /// Limit the grid to the plan rectangle X0,Z0,X1,Z1 (the model's frame, metres; with
     /// --north-deg, the turned scene's).
-    #[arg(long, allow_hyphen_values = true, requires = "grid")]
-    pub region: Option<String>,
+    #[arg(long, allow_hyphen_values = true, requires = "grid", value_parser = region)]
+    pub region: Option<[f64; 4]>,
     /// Write the grid's sensors as a points CSV (x,y,z,nx,ny,nz, the model's frame).
     #[arg(long, requires = "grid")]
     pub write_points: Option<PathBuf>,
@@ -662,14 +668,13 @@ pub struct MakeDemoArgs {
 pub struct PointArgs {
     /// Surface normal, scene frame (+Y up, +X east, -Z north): X,Y,Z.
     #[arg(long, default_value = "0,1,0", allow_hyphen_values = true, value_parser = xyz)]
-    pub normal: String,
+    pub normal: DVec3,
     /// Direction from the point towards the eye, scene frame: X,Y,Z (default: the normal).
     #[arg(long, allow_hyphen_values = true, value_parser = xyz)]
-    pub view: Option<String>,
-    /// Sky: cie:1 .. cie:15, overcast, uniform, physical (spectral clear sky), or
-    /// hdr:PATH.exr[,map=equirect|fisheye][,scale=S][,rotate=DEG] (a measured sky).
-    #[arg(long, default_value = "cie:12")]
-    pub sky: String,
+    pub view: Option<DVec3>,
+    /// Sky: cie:1 .. cie:15, overcast, uniform or physical (spectral clear sky).
+    #[arg(long, default_value = "cie:12", value_parser = sky_model)]
+    pub sky: SkyModel,
     /// Sun altitude above the horizon, degrees.
     #[arg(long, default_value_t = 45.0, allow_negative_numbers = true)]
     pub sun_altitude: f64,
@@ -686,8 +691,8 @@ pub struct PointArgs {
     #[arg(long, default_value_t = 675.0, allow_negative_numbers = true)]
     pub wavelength: f64,
     /// Degrees N to evaluate, comma separated.
-    #[arg(long, default_value = "4,10,16,32")]
-    pub degree: String,
+    #[arg(long, value_delimiter = ',', default_values_t = [4, 10, 16, 32], value_parser = degree)]
+    pub degree: Vec<usize>,
     /// Weight grid M (default: the documented rule from N and the lobe width).
     #[arg(long, allow_negative_numbers = true)]
     pub grid: Option<usize>,
@@ -701,18 +706,111 @@ pub struct PointArgs {
 }
 
 /// A vector flag's value: three finite numbers `X,Y,Z`. Checked as the flag is read, so that a
-/// missing value (`--eye --target 1,2,3`, where `--eye` would take `--target`) is named at once.
-fn xyz(s: &str) -> Result<String, String> {
-    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
-    let ok = parts.len() == 3
-        && parts
-            .iter()
-            .all(|p| p.parse::<f64>().is_ok_and(|x| x.is_finite()));
-    if ok {
-        Ok(s.to_string())
+/// missing value (`--eye --target`, where `--eye` would take `--target`) is named at once.
+fn xyz(s: &str) -> Result<DVec3, String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
+        .collect::<Option<_>>()
+        .filter(|v: &Vec<f64>| v.len() == 3)
+        .ok_or_else(|| format!("expected three finite numbers X,Y,Z, got '{s}'"))?;
+    Ok(DVec3::new(v[0], v[1], v[2]))
+}
+
+/// `--region`: four finite numbers `X0,Z0,X1,Z1` (their order is checked with the scene).
+fn region(s: &str) -> Result<[f64; 4], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
+        .collect::<Option<_>>()
+        .filter(|v: &Vec<f64>| v.len() == 4)
+        .ok_or_else(|| format!("expected four finite numbers X0,Z0,X1,Z1, got '{s}'"))?;
+    Ok([v[0], v[1], v[2], v[3]])
+}
+
+/// `--sky` as written, checked as it is read: `perez` (whose irradiances other flags give) or
+/// a model or HDR sky ([`SkySpec::parse`]; an HDR image is read only when the sky is built).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SkyArg {
+    /// The text given, for messages.
+    pub text: String,
+    /// `None` for `perez`.
+    pub spec: Option<SkySpec>,
+}
+
+fn sky_arg(s: &str) -> Result<SkyArg, String> {
+    let spec = if s.trim().eq_ignore_ascii_case("perez") {
+        None
     } else {
-        Err(format!("expected three finite numbers X,Y,Z, got '{s}'"))
+        Some(SkySpec::parse(s).map_err(|e| e.to_string())?)
+    };
+    Ok(SkyArg {
+        text: s.trim().to_string(),
+        spec,
+    })
+}
+
+/// `skycli point --sky`: a sky model.
+fn sky_model(s: &str) -> Result<SkyModel, String> {
+    SkyModel::parse(s).map_err(|e| e.to_string())
+}
+
+/// `--spectral-samples`: `seed` or a count.
+fn sampling_mode(s: &str) -> Result<SamplingMode, String> {
+    SamplingMode::parse(s).map_err(|e| e.to_string())
+}
+
+/// `--false-color`: `auto` or `MIN:MAX` in cd/m^2.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FalseColorArg {
+    /// Whole decades around the image's luminances.
+    Auto,
+    Range(FalseColor),
+}
+
+fn false_color(s: &str) -> Result<FalseColorArg, String> {
+    match s.trim() {
+        "auto" => Ok(FalseColorArg::Auto),
+        t => FalseColor::parse(t)
+            .map(FalseColorArg::Range)
+            .map_err(|e| e.to_string()),
     }
+}
+
+/// `--material NAME=PRESET`: the preset is checked as the flag is read, the name against the
+/// scene once it is loaded.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MaterialOverride {
+    /// The flag's text, for messages.
+    pub text: String,
+    pub name: String,
+    pub shading: Shading,
+}
+
+fn material_override(s: &str) -> Result<MaterialOverride, String> {
+    let (name, preset) = s
+        .split_once('=')
+        .ok_or_else(|| format!("expected NAME=PRESET, got '{s}'"))?;
+    let shading = Shading::parse_preset(preset.trim()).map_err(|e| e.to_string())?;
+    Ok(MaterialOverride {
+        text: s.to_string(),
+        name: name.trim().to_string(),
+        shading,
+    })
+}
+
+/// `skycli point --degree`: one degree of a comma-separated list.
+fn degree(s: &str) -> Result<usize, String> {
+    s.trim()
+        .parse::<usize>()
+        .ok()
+        .filter(|n| (1..=skycore::MAX_DEGREE).contains(n))
+        .ok_or_else(|| {
+            format!(
+                "each degree must be an integer in 1..={}, got '{s}'",
+                skycore::MAX_DEGREE
+            )
+        })
 }
 
 /// `--lobe-rule`: `auto` or `direct`.

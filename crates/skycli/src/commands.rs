@@ -25,6 +25,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use crate::args::{
+    FalseColorArg,
     AccuracyArg, CodebookArgs, CompareArgs, LineArg, PrecomputeArgs, QuantizeArgs, ReferenceArgs,
     RenderArgs, SensorMethod, SensorsArgs, SunArgs, VisibilityArgs,
 };
@@ -134,7 +135,7 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
         codebook,
         bounces,
     };
-    let bar = progress(a.view.width * a.view.height, a.quiet, "precompute");
+    let bar = progress(a.view.width * a.view.height, a.progress.quiet, "precompute");
     let (file, report) = precompute_view(
         &spec,
         &|p| match p {
@@ -294,7 +295,7 @@ pub fn quantize_cmd(a: QuantizeArgs) -> Result<()> {
         let k = a
             .codebook
             .context("give --codebook K (or --pca P to compare with principal components)")?;
-        quantize_file(&mut file, k, &a.vq, a.quiet)?;
+        quantize_file(&mut file, k, &a.vq, a.progress.quiet)?;
     }
     file.write(&a.output)?;
     Ok(())
@@ -316,15 +317,15 @@ pub(crate) fn image_io_check_parent(out: &Path) -> Result<()> {
 }
 
 pub fn render_cmd(a: RenderArgs) -> Result<()> {
-    let format = image_io::format_of(&a.output)?;
-    image_io_check_parent(&a.output)?;
-    let false_color = match a.false_color.as_deref() {
+    let format = image_io::format_of(&a.still.output)?;
+    image_io_check_parent(&a.still.output)?;
+    let false_color = match a.false_color {
         None => None,
         Some(_) if format != image_io::Format::Png => {
-            bail!("--false-color writes a .png, not '{}'", a.output.display())
+            bail!("--false-color writes a .png, not '{}'", a.still.output.display())
         }
-        Some("auto") => Some(None),
-        Some(s) => Some(Some(FalseColor::parse(s)?)),
+        Some(FalseColorArg::Auto) => Some(None),
+        Some(FalseColorArg::Range(r)) => Some(Some(r)),
     };
     let repr = if a.unquantized {
         Representation::Unquantized
@@ -333,19 +334,19 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
     };
     // Light flags first: bad ones fail before the scene loads.
     let mut light = lighting(&a.light, 1)?;
-    let view = View::open(&a.basis, a.scene.as_deref(), repr)?;
+    let view = View::open(&a.stored.basis, a.stored.scene.as_deref(), repr)?;
     let file = &view.file;
-    let degree = a.degree.unwrap_or(file.basis.degree);
+    let degree = a.stored.degree.unwrap_or(file.basis.degree);
     if degree == 0 || degree > file.basis.degree {
         bail!(
             "--degree {degree} is invalid: the basis '{}' holds N = {}, use 1..={}",
-            a.basis.display(),
+            a.stored.basis.display(),
             file.basis.degree,
             file.basis.degree
         );
     }
     light.degree = degree;
-    let bounces = view.bounces(a.bounces)?;
+    let bounces = view.bounces(a.stored.bounces)?;
     let scene = &view.scene;
     let sh = shadings(scene, &a.light.materials)?;
     let t0 = Instant::now();
@@ -356,10 +357,10 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
     let t_setup = t0.elapsed().as_secs_f64();
     let (img, t) = view.relight(&relighter, &light, &sh, bounces)?;
     match false_color {
-        None => image_io::write(&a.output, &img, a.exposure)?,
+        None => image_io::write(&a.still.output, &img, a.still.exposure)?,
         Some(scale) => {
             let scale = scale.unwrap_or_else(|| FalseColor::auto(&img));
-            image_io::write_false_color(&a.output, &img, &scale)?;
+            image_io::write_false_color(&a.still.output, &img, &scale)?;
             let ticks: Vec<String> = scale.ticks().iter().map(|&v| tick_label(v)).collect();
             eprintln!(
                 "false colour: {} .. {} cd/m^2, log scale, legend ticks at {} cd/m^2",
@@ -396,8 +397,8 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
 }
 
 pub fn reference_cmd(a: ReferenceArgs) -> Result<()> {
-    image_io::format_of(&a.output)?;
-    image_io_check_parent(&a.output)?;
+    image_io::format_of(&a.still.output)?;
+    image_io_check_parent(&a.still.output)?;
     let params = BruteParams {
         k: a.samples,
         lobe_q: a.lobe_samples,
@@ -422,7 +423,7 @@ pub fn reference_cmd(a: ReferenceArgs) -> Result<()> {
     let cam = camera(&a.view, &scene)?;
     let g =
         GBuffer::trace_antialiased(&scene, &tracer, cam, a.view.width, a.view.height, antialias)?;
-    let bar = progress(g.surfaces.len(), a.quiet, "reference");
+    let bar = progress(g.surfaces.len(), a.progress.quiet, "reference");
     let t0 = Instant::now();
     let (img, rays) = brute::render(
         &tracer,
@@ -438,7 +439,7 @@ pub fn reference_cmd(a: ReferenceArgs) -> Result<()> {
     let mut img = img;
     if a.bounces > 0 {
         let t = Instant::now();
-        let bar = progress(g.surfaces.len(), a.quiet, "bounces");
+        let bar = progress(g.surfaces.len(), a.progress.quiet, "bounces");
         let (extra, noise) = skycore::pipeline::indirect::path_traced_image(
             &scene,
             &tracer,
@@ -468,7 +469,7 @@ pub fn reference_cmd(a: ReferenceArgs) -> Result<()> {
             100.0 * at(0.9).copied().unwrap_or(0.0)
         );
     }
-    image_io::write(&a.output, &img, a.exposure)?;
+    image_io::write(&a.still.output, &img, a.still.exposure)?;
     eprintln!(
         "reference: {}x{}, {} surfaces, {} directions per pixel, {:.0} rays per surface pixel: {:.2} s",
         g.width,

@@ -10,13 +10,11 @@ use skycore::pipeline::light::Lighting;
 use skycore::scene::{Camera, Scene, Tracer};
 use skycore::sky::perez::{DEFAULT_DEW_POINT, PerezInput};
 use skycore::sky::{Atmosphere, SkyModel, SkySpec, Sun, check_zenith_luminance};
-use skycore::spectrum::SamplingMode;
 use skycore::sun::SunLight;
 use skycore::weather::Epw;
 use std::path::Path;
 
-use crate::args::{ClockArgs, LightArgs, ViewArgs};
-use crate::point::parse_vec3;
+use crate::args::{ClockArgs, LightArgs, MaterialOverride, ViewArgs};
 use skycore::solar::{Place, SolarAngles, sun_at};
 
 /// Loads a scene and builds its BVH.
@@ -41,11 +39,7 @@ pub fn camera(view: &ViewArgs, scene: &Scene) -> Result<Camera> {
                 }
             )
         }),
-        (None, Some(eye), Some(target)) => Ok(Camera::look_at(
-            parse_vec3("eye", eye)?,
-            parse_vec3("target", target)?,
-            view.fov,
-        )?),
+        (None, Some(eye), Some(target)) => Ok(Camera::look_at(*eye, *target, view.fov)?),
         _ => match scene.cameras.first() {
             Some(c) => Ok(c.camera),
             None => bail!(
@@ -74,11 +68,12 @@ pub fn light_spec(light: &LightArgs, degree: usize) -> Result<LightSpec> {
         Some(path) => Some(epw_hour(light, path)?),
         None => None,
     };
-    let sky_name = light
-        .sky
-        .clone()
-        .unwrap_or_else(|| if weather.is_some() { "perez" } else { "cie:12" }.to_string());
-    let perez = sky_name.trim().eq_ignore_ascii_case("perez");
+    let (sky_name, spec) = match &light.sky {
+        Some(s) => (s.text.as_str(), s.spec.clone()),
+        None if weather.is_some() => ("perez", None),
+        None => ("cie:12", Some(SkySpec::Model(SkyModel::Cie(12)))),
+    };
+    let perez = spec.is_none();
     let by_illuminance =
         light.direct_normal_illuminance.is_some() || light.diffuse_horizontal_illuminance.is_some();
     if !perez
@@ -99,12 +94,10 @@ pub fn light_spec(light: &LightArgs, degree: usize) -> Result<LightSpec> {
         }
         (None, Some(a), Some(z)) => (a, z),
         (None, None, None)
-            if !perez
-                && matches!(
-                    SkySpec::parse(&sky_name)?,
-                    SkySpec::Model(SkyModel::Uniform) | SkySpec::Hdr(_)
-                )
-                && light.sun_illuminance.is_none() =>
+            if matches!(
+                spec,
+                Some(SkySpec::Model(SkyModel::Uniform) | SkySpec::Hdr(_))
+            ) && light.sun_illuminance.is_none() =>
         {
             (45.0, 180.0)
         }
@@ -113,7 +106,9 @@ pub fn light_spec(light: &LightArgs, degree: usize) -> Result<LightSpec> {
         ),
     };
     let sun = Sun::from_degrees(alt, az)?;
-    let sky = if perez {
+    let sky = if let Some(spec) = spec {
+        spec
+    } else {
         let input = match &weather {
             Some((input, _)) => *input,
             None if by_illuminance => {
@@ -160,8 +155,6 @@ pub fn light_spec(light: &LightArgs, degree: usize) -> Result<LightSpec> {
             .check()
             .context("--direct-normal, --diffuse-horizontal or --dew-point")?;
         SkySpec::Perez(input)
-    } else {
-        SkySpec::parse(&sky_name)?
     };
     if let Some(e) = light.sun_illuminance {
         SunLight::with_illuminance(sun, e).with_context(|| format!("--sun-illuminance {e}"))?;
@@ -185,7 +178,7 @@ pub fn light_spec(light: &LightArgs, degree: usize) -> Result<LightSpec> {
         zenith_luminance: light.zenith_luminance,
         sun_illuminance: light.sun_illuminance,
         atmosphere,
-        sampling: SamplingMode::parse(&light.spectral_samples).context("--spectral-samples")?,
+        sampling: light.spectral_samples,
         degree,
     })
 }
@@ -227,21 +220,19 @@ pub fn sun_of(c: &ClockArgs) -> Result<SolarAngles> {
 }
 
 /// Shading per scene material, with `NAME=PRESET` overrides.
-pub fn shadings(scene: &Scene, overrides: &[String]) -> Result<Vec<Shading>> {
+pub fn shadings(scene: &Scene, overrides: &[MaterialOverride]) -> Result<Vec<Shading>> {
     let mut out: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
     for o in overrides {
-        let (name, preset) = o
-            .split_once('=')
-            .with_context(|| format!("--material '{o}': expected NAME=PRESET"))?;
-        let i = scene.material_index(name.trim()).with_context(|| {
+        let i = scene.material_index(&o.name).with_context(|| {
             let names: Vec<&str> = scene.materials.iter().map(|m| m.name.as_str()).collect();
             format!(
-                "--material '{o}': scene has no material '{name}' (it has: {})",
+                "--material '{}': scene has no material '{}' (it has: {})",
+                o.text,
+                o.name,
                 names.join(", ")
             )
         })?;
-        out[i] =
-            Shading::parse_preset(preset.trim()).with_context(|| format!("--material '{o}'"))?;
+        out[i] = o.shading.clone();
     }
     Ok(out)
 }

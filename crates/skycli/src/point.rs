@@ -6,30 +6,12 @@ use skycore::basis::{BandLayout, basis_vector, sky_luminance};
 use skycore::brdf::{Brdf, CookTorrance, GltfPbr};
 use skycore::frame::LocalFrame;
 use skycore::reference::{ReferenceParams, integrate};
-use skycore::sky::{Sky, SkyModel, Sun};
+use skycore::sky::{Sky, Sun};
 use skycore::visibility::{MarchParams, from_predicate};
 use skycore::weights::{Integrand, compute};
 use std::time::Instant;
 
 use crate::args::PointArgs;
-
-/// Parses `X,Y,Z` into a finite vector.
-pub(crate) fn parse_vec3(name: &str, s: &str) -> Result<DVec3> {
-    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
-    if parts.len() != 3 {
-        bail!("--{name} '{s}': expected three comma-separated numbers X,Y,Z");
-    }
-    let mut v = [0.0; 3];
-    for (o, p) in v.iter_mut().zip(&parts) {
-        *o = p
-            .parse::<f64>()
-            .with_context(|| format!("--{name} '{s}': '{p}' is not a number"))?;
-        if !o.is_finite() {
-            bail!("--{name} '{s}': components must be finite");
-        }
-    }
-    Ok(DVec3::from_array(v))
-}
 
 fn parse_numbers(name: &str, s: &str) -> Result<Vec<f64>> {
     s.split(',')
@@ -75,34 +57,20 @@ struct Job {
 }
 
 fn job(a: &PointArgs) -> Result<Job> {
-    let normal = parse_vec3("normal", &a.normal)?;
-    let frame = LocalFrame::new(normal).with_context(|| format!("--normal '{}'", a.normal))?;
-    let view = match &a.view {
-        Some(v) => parse_vec3("view", v)?,
-        None => normal,
-    };
+    let normal = a.normal;
+    let frame = LocalFrame::new(normal).with_context(|| format!("--normal {normal}"))?;
+    let view = a.view.unwrap_or(normal);
     if view.length() == 0.0 {
         bail!("--view must not be the zero vector");
     }
-    let model = SkyModel::parse(&a.sky)?;
+    let model = a.sky;
     let sun = Sun::from_degrees(a.sun_altitude, a.sun_azimuth)?;
     let sky = match a.zenith_luminance {
         Some(lz) => Sky::new(model, sun, lz)?,
         None => Sky::with_default_scale(model, sun)?,
     };
     let brdf = parse_brdf(&a.brdf, a.wavelength)?;
-    let degrees = parse_numbers("degree", &a.degree)?
-        .into_iter()
-        .map(|x| {
-            if x.fract() != 0.0 || !(1.0..=skycore::MAX_DEGREE as f64).contains(&x) {
-                bail!(
-                    "--degree {x}: each degree must be an integer in 1..={}",
-                    skycore::MAX_DEGREE
-                );
-            }
-            Ok(x as usize)
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let degrees = a.degree.clone();
     if !(0.0..90.0).contains(&a.canyon_deg) {
         bail!("--canyon-deg {}: must be in [0, 90)", a.canyon_deg);
     }

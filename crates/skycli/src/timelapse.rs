@@ -133,16 +133,16 @@ pub fn run(a: TimelapseArgs) -> Result<()> {
     }
     std::fs::create_dir_all(&a.output)
         .with_context(|| format!("output folder '{}'", a.output.display()))?;
-    let view = View::open(&a.basis, a.scene.as_deref(), Representation::Stored)?;
-    let degree = a.degree.unwrap_or(view.file.basis.degree);
+    let view = View::open(&a.stored.basis, a.stored.scene.as_deref(), Representation::Stored)?;
+    let degree = a.stored.degree.unwrap_or(view.file.basis.degree);
     if degree == 0 || degree > view.file.basis.degree {
         bail!(
             "--degree {degree} is invalid: the basis '{}' holds N = {}",
-            a.basis.display(),
+            a.stored.basis.display(),
             view.file.basis.degree
         );
     }
-    let bounces = view.bounces(a.bounces)?;
+    let bounces = view.bounces(a.stored.bounces)?;
     let sh = shadings(&view.scene, &a.light.materials)?;
     let relighter = view.relighter(&sh)?;
     let t0 = Instant::now();
