@@ -111,7 +111,12 @@ pub struct ClockArgs {
     #[arg(long, requires = "lat")]
     pub time: Option<String>,
     /// Hours the local clock is ahead of UTC (e.g. 2 for CEST, -5 for EST; default 0).
-    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0, requires = "lat")]
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        default_value_t = 0.0,
+        requires = "lat"
+    )]
     pub utc_offset: f64,
 }
 

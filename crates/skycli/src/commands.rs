@@ -25,9 +25,8 @@ use std::path::Path;
 use std::time::Instant;
 
 use crate::args::{
-    FalseColorArg,
-    AccuracyArg, CodebookArgs, CompareArgs, LineArg, PrecomputeArgs, QuantizeArgs, ReferenceArgs,
-    RenderArgs, SensorMethod, SensorsArgs, SunArgs, VisibilityArgs,
+    AccuracyArg, CodebookArgs, CompareArgs, FalseColorArg, LineArg, PrecomputeArgs, QuantizeArgs,
+    ReferenceArgs, RenderArgs, SensorMethod, SensorsArgs, SunArgs, VisibilityArgs,
 };
 use crate::image_io;
 use crate::job::{camera, lighting, load_scene, progress, shadings};
@@ -322,7 +321,10 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
     let false_color = match a.false_color {
         None => None,
         Some(_) if format != image_io::Format::Png => {
-            bail!("--false-color writes a .png, not '{}'", a.still.output.display())
+            bail!(
+                "--false-color writes a .png, not '{}'",
+                a.still.output.display()
+            )
         }
         Some(FalseColorArg::Auto) => Some(None),
         Some(FalseColorArg::Range(r)) => Some(Some(r)),

@@ -133,7 +133,11 @@ pub fn run(a: TimelapseArgs) -> Result<()> {
     }
     std::fs::create_dir_all(&a.output)
         .with_context(|| format!("output folder '{}'", a.output.display()))?;
-    let view = View::open(&a.stored.basis, a.stored.scene.as_deref(), Representation::Stored)?;
+    let view = View::open(
+        &a.stored.basis,
+        a.stored.scene.as_deref(),
+        Representation::Stored,
+    )?;
     let degree = a.stored.degree.unwrap_or(view.file.basis.degree);
     if degree == 0 || degree > view.file.basis.degree {
         bail!(

@@ -64,7 +64,7 @@ impl Occupancy {
     /// Parses `HH-HH` (0 <= start < end <= 24).
     pub fn parse(s: &str) -> Result<Self> {
         let bad = || {
-            Error::Input(format!(
+            Error::Setting(format!(
                 "occupied hours '{s}' are invalid: expected START-END in whole hours, 0 <= START < END <= 24, e.g. 8-18"
             ))
         };
@@ -278,7 +278,7 @@ impl VisibleSky {
         refine: usize,
     ) -> Result<Self> {
         if !(4..=4096).contains(&k) || !(1..=64).contains(&refine) {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "reference grid {k} x {refine} is invalid: polar cells 4..4096, refinement 1..64"
             )));
         }

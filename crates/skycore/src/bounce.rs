@@ -172,13 +172,13 @@ impl Default for BounceParams {
 impl BounceParams {
     pub fn check(&self) -> Result<()> {
         if !(self.spacing.is_finite() && self.spacing > 0.0) {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "bounce patch spacing {} m is invalid: it must be positive",
                 self.spacing
             )));
         }
         if !(16..=1 << 20).contains(&self.rays) || !(16..=1 << 22).contains(&self.gather_rays) {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "bounce rays {} / gather rays {} are invalid: 16 .. 1M",
                 self.rays, self.gather_rays
             )));
@@ -379,7 +379,7 @@ impl Patches {
     ) -> Result<Self> {
         params.check()?;
         if receivers.is_empty() {
-            return Err(Error::Input("bounces need at least one receiver".into()));
+            return Err(Error::Empty("bounces need at least one receiver".into()));
         }
         let mut lo = Vec3::splat(f32::INFINITY);
         let mut hi = Vec3::splat(f32::NEG_INFINITY);
@@ -463,7 +463,7 @@ impl Patches {
             .collect();
         let total: usize = per_triangle.iter().map(Vec::len).sum();
         if total > 20_000_000 {
-            return Err(Error::Input(format!(
+            return Err(Error::Budget(format!(
                 "bounce patches at {} m spacing: {total} surface samples, too many: give a larger spacing",
                 params.spacing
             )));
@@ -530,7 +530,7 @@ impl Patches {
             }
         }
         if patches.len() > params.max_patches {
-            return Err(Error::Input(format!(
+            return Err(Error::Budget(format!(
                 "{} bounce patches at {} m spacing, more than {}: give a larger spacing",
                 patches.len(),
                 params.spacing,
@@ -1297,7 +1297,7 @@ impl Bounces {
         bounces: usize,
     ) -> Result<Self> {
         if bounces > MAX_BOUNCES {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "bounces {bounces} is invalid: 0 .. {MAX_BOUNCES}"
             )));
         }

@@ -74,7 +74,7 @@ impl FalseColor {
     /// A scale from `min` to `max` cd/m^2; both positive and finite, `max > min`.
     pub fn new(min: f64, max: f64) -> Result<Self> {
         if !(min.is_finite() && max.is_finite() && min > 0.0 && max > min) {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "false-colour range {min}..{max} cd/m^2 is invalid: need 0 < min < max"
             )));
         }
@@ -84,7 +84,7 @@ impl FalseColor {
     /// Parses `MIN:MAX` (cd/m^2).
     pub fn parse(s: &str) -> Result<Self> {
         let bad = || {
-            Error::Input(format!(
+            Error::Setting(format!(
                 "false-colour range '{s}' is invalid: expected MIN:MAX in cd/m^2, e.g. 100:100000"
             ))
         };

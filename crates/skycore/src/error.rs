@@ -49,9 +49,40 @@ pub enum Error {
     /// removed).
     #[error("output '{path}': cannot write: {reason}")]
     Output { path: String, reason: String },
-    /// Any other invalid input, described in full.
+    /// A setting (a count, size, tolerance, range or degree) outside the values it allows; the
+    /// message names the setting, its value and what is allowed.
     #[error("{0}")]
-    Input(String),
+    Setting(String),
+    /// A result would exceed a stated limit (memory, sensors, patches, codewords); the message
+    /// says which and how to stay under it.
+    #[error("{0}")]
+    Budget(String),
+    /// A date, clock time, UTC offset or solar position that cannot be used.
+    #[error("{0}")]
+    Clock(String),
+    /// A sky that cannot be built from what was given (an HDR image, the Perez irradiances, a
+    /// scale the sky takes from elsewhere).
+    #[error("{0}")]
+    Sky(String),
+    /// A camera without a view direction or with a broken frame.
+    #[error("{0}")]
+    Camera(String),
+    /// A material preset or a material index that does not exist or has no shading.
+    #[error("{0}")]
+    Material(String),
+    /// A sensor, or a sensor grid's region, that cannot be used.
+    #[error("{0}")]
+    Sensor(String),
+    /// Nothing to compute on: a view that shows no surface, a grid that finds none, no vectors.
+    #[error("{0}")]
+    Empty(String),
+    /// Parts that do not fit together: a basis file and its scene, a weight table and its view,
+    /// a codebook and its indices, bounces asked for and bounces prepared.
+    #[error("{0}")]
+    Mismatch(String),
+    /// An image that cannot be encoded or written in the asked format.
+    #[error("{0}")]
+    Image(String),
     #[error("cancelled")]
     Cancelled,
 }

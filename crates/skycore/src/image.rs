@@ -30,12 +30,12 @@ pub fn box_filter(
     surface: &[bool],
 ) -> crate::Result<(Vec<f64>, Vec<bool>)> {
     if k == 0 || !width.is_multiple_of(k) || !height.is_multiple_of(k) {
-        return Err(crate::Error::Input(format!(
+        return Err(crate::Error::Image(format!(
             "cannot box filter a {width}x{height} image by {k}: each side must be a multiple of it"
         )));
     }
     if surface.len() != width * height {
-        return Err(crate::Error::Input(format!(
+        return Err(crate::Error::Mismatch(format!(
             "a {width}x{height} image has {} surface flags",
             surface.len()
         )));

@@ -335,7 +335,7 @@ impl Shading {
     /// `glass[:ROUGHNESS]`, `brick`, `concrete` or `tile`.
     pub fn parse_preset(s: &str) -> Result<Self> {
         let bad = |why: &str| {
-            Error::Input(format!(
+            Error::Material(format!(
                 "material preset '{s}' is invalid: {why} (presets: lambert:ALBEDO, gltf:BASE,METALLIC,ROUGHNESS, gltf:R,G,B,METALLIC,ROUGHNESS, aluminium[:SLOPE], glass[:ROUGHNESS], brick, concrete, tile)"
             ))
         };
@@ -462,7 +462,7 @@ impl Shading {
             }
             Shading::Measured { index } => {
                 if index >= REFLECTANCES.len() {
-                    return Err(Error::Input(format!(
+                    return Err(Error::Material(format!(
                         "measured material {index} does not exist"
                     )));
                 }

@@ -41,7 +41,7 @@ impl Place {
 
     fn check(&self) -> Result<()> {
         let bad = |what: &str, v: f64, range: &str| {
-            Err(Error::Input(format!(
+            Err(Error::Setting(format!(
                 "{what} {v} is invalid: it must be between {range}"
             )))
         };
@@ -75,7 +75,7 @@ pub struct SolarAngles {
 /// Parses `YYYY-MM-DD`.
 pub fn parse_date(s: &str) -> Result<NaiveDate> {
     NaiveDate::parse_from_str(s.trim(), "%Y-%m-%d").map_err(|e| {
-        Error::Input(format!(
+        Error::Clock(format!(
             "date '{s}' is invalid ({e}): expected YYYY-MM-DD, e.g. 2026-06-21"
         ))
     })
@@ -86,7 +86,7 @@ pub fn parse_time(s: &str) -> Result<NaiveTime> {
     NaiveTime::parse_from_str(s.trim(), "%H:%M:%S")
         .or_else(|_| NaiveTime::parse_from_str(s.trim(), "%H:%M"))
         .map_err(|_| {
-            Error::Input(format!(
+            Error::Clock(format!(
                 "time '{s}' is invalid: expected HH:MM (24-hour clock), e.g. 14:30"
             ))
         })
@@ -96,11 +96,11 @@ pub fn parse_time(s: &str) -> Result<NaiveTime> {
 pub fn moment(place: &Place, date: NaiveDate, time: NaiveTime) -> Result<DateTime<FixedOffset>> {
     place.check()?;
     let offset = FixedOffset::east_opt((place.utc_offset_h * 3600.0).round() as i32)
-        .ok_or_else(|| Error::Input(format!("UTC offset {} h is invalid", place.utc_offset_h)))?;
+        .ok_or_else(|| Error::Clock(format!("UTC offset {} h is invalid", place.utc_offset_h)))?;
     offset
         .from_local_datetime(&date.and_time(time))
         .single()
-        .ok_or_else(|| Error::Input(format!("local time {date} {time} does not exist")))
+        .ok_or_else(|| Error::Clock(format!("local time {date} {time} does not exist")))
 }
 
 /// The sun's position at a moment, with SPA's own refraction parameters (hPa, °C) and ΔT
@@ -113,7 +113,7 @@ pub fn angles_with(
     delta_t_s: Option<f64>,
 ) -> Result<SolarAngles> {
     place.check()?;
-    let fail = |e: solar_positioning::Error| Error::Input(format!("solar position: {e}"));
+    let fail = |e: solar_positioning::Error| Error::Clock(format!("solar position: {e}"));
     let dt = match delta_t_s {
         Some(d) => d,
         None => delta_t::estimate_from_date_like(at).map_err(fail)?,

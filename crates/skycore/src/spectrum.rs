@@ -184,7 +184,7 @@ impl SamplingMode {
         }
         match t.parse::<usize>() {
             Ok(k) if (3..=MAX_SAMPLES).contains(&k) => Ok(Self::Uniform(k)),
-            _ => Err(Error::Input(format!(
+            _ => Err(Error::Setting(format!(
                 "spectral samples '{s}' is invalid: give 'seed' (675/520/460 nm as R, G, B) or a count from 3 to {MAX_SAMPLES}"
             ))),
         }
@@ -236,7 +236,7 @@ impl Sampling {
     /// `K` equally spaced nodes over 380..780 nm (3..=81).
     pub fn uniform(k: usize) -> Result<Self> {
         if !(3..=MAX_SAMPLES).contains(&k) {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "spectral samples {k} is invalid: from 3 to {MAX_SAMPLES}"
             )));
         }

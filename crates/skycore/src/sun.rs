@@ -116,7 +116,7 @@ impl SunLight {
     /// is below the horizon.
     pub fn with_illuminance(sun: Sun, lux: f64) -> Result<Option<Self>> {
         if !(lux.is_finite() && (0.0..=MAX_ILLUMINANCE).contains(&lux)) {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "sun illuminance {lux} lux is invalid: it must be between 0 and {MAX_ILLUMINANCE}"
             )));
         }

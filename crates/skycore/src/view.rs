@@ -246,7 +246,7 @@ impl View {
         match repr {
             Representation::Unquantized => {
                 if file.basis.keep_raw_only().is_err() {
-                    return Err(Error::Input(format!(
+                    return Err(Error::Mismatch(format!(
                         "basis file '{}' holds only a codebook (quantize with --keep-raw to keep both)",
                         basis.display()
                     )));
@@ -270,7 +270,7 @@ impl View {
         path: PathBuf,
     ) -> Result<Self> {
         if scene.hash() != file.scene_hash {
-            return Err(Error::Input(format!(
+            return Err(Error::Mismatch(format!(
                 "basis file '{}' was computed for another scene than '{}' (scene hash differs): precompute it again",
                 path.display(),
                 scene.source
@@ -327,7 +327,7 @@ impl View {
         match asked {
             None => Ok(have),
             Some(k) if k <= have => Ok(k),
-            Some(k) => Err(Error::Input(format!(
+            Some(k) => Err(Error::Mismatch(format!(
                 "--bounces {k} is more than the basis file '{}' prepared ({have}): precompute it with --bounces {k}",
                 self.path.display()
             ))),
@@ -346,7 +346,7 @@ impl View {
             return Ok(None);
         }
         let b = self.file.bounces.as_ref().ok_or_else(|| {
-            Error::Input(format!(
+            Error::Mismatch(format!(
                 "the basis file '{}' prepared no bounces: precompute it with --bounces K",
                 self.path.display()
             ))

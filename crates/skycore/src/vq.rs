@@ -425,7 +425,7 @@ pub fn lbg_scaled(
     progress: &(dyn Fn(usize, f64) + Sync),
 ) -> Result<(Codebook, LbgReport)> {
     if scale.len() != dim || scale.iter().any(|&s| !(s > 0.0 && s.is_finite())) {
-        return Err(Error::Input(format!(
+        return Err(Error::Setting(format!(
             "quantization scale must have {dim} positive entries"
         )));
     }
@@ -465,19 +465,19 @@ pub fn lbg(
     progress: &(dyn Fn(usize, f64) + Sync),
 ) -> Result<(Codebook, LbgReport)> {
     if dim == 0 || data.is_empty() || !data.len().is_multiple_of(dim) {
-        return Err(Error::Input(
+        return Err(Error::Empty(
             "vector quantization needs a non-empty basis (no vectors were given)".into(),
         ));
     }
     let count = data.len() / dim;
     if params.k == 0 || params.k > count {
-        return Err(Error::Input(format!(
+        return Err(Error::Setting(format!(
             "codebook size K = {} is invalid: between 1 and the number of vectors ({count})",
             params.k
         )));
     }
     if params.k > 1 << 24 {
-        return Err(Error::Input(format!(
+        return Err(Error::Budget(format!(
             "codebook size K = {} is too large (at most 2^24)",
             params.k
         )));

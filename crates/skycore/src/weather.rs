@@ -240,7 +240,7 @@ impl Record {
     /// local standard time at `place` (geometric altitude, NREL SPA).
     pub fn sun_at(&self, place: &Place, offset_h: f64) -> Result<Sun> {
         let date = self.date().ok_or_else(|| {
-            Error::Input(format!(
+            Error::Clock(format!(
                 "line {}: {}-{}-{} is not a date",
                 self.line, self.year, self.month, self.day
             ))

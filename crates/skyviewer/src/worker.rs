@@ -6,6 +6,7 @@
 //! interpolation) until the materials change, and always answers the newest request: requests
 //! that queued up while it worked are skipped, so a fast drag never builds a backlog.
 
+use anyhow::Result;
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::time::Instant;
@@ -54,7 +55,7 @@ pub struct Frame {
 /// A relight worker thread of one view.
 pub struct Worker {
     requests: Sender<Request>,
-    frames: Receiver<Result<Frame, String>>,
+    frames: Receiver<Result<Frame>>,
 }
 
 impl Worker {
@@ -89,12 +90,12 @@ impl Worker {
     }
 
     /// The next finished frame, if any.
-    pub fn poll(&self) -> Option<Result<Frame, String>> {
+    pub fn poll(&self) -> Option<Result<Frame>> {
         self.frames.try_recv().ok()
     }
 
     /// Waits for the next frame (tests, benchmarks, exports).
-    pub fn wait(&self) -> Option<Result<Frame, String>> {
+    pub fn wait(&self) -> Option<Result<Frame>> {
         self.frames.recv().ok()
     }
 }
@@ -103,42 +104,33 @@ fn run<'v>(
     view: &'v View,
     current: &mut Option<(Vec<Shading>, Relighter<'v>)>,
     req: Request,
-) -> Result<Frame, String> {
+) -> Result<Frame> {
     let t0 = Instant::now();
     let shadings = req.settings.shadings(&view.scene);
     let mut recipe = None;
     if current.as_ref().is_none_or(|(s, _)| *s != shadings) {
-        let r = view.relighter(&shadings).map_err(|e| e.to_string())?;
+        let r = view.relighter(&shadings)?;
         recipe = Some(Recipe::of(&r));
         *current = Some((shadings, r));
     }
     let (shadings, relighter) = current.as_ref().expect("set above");
     let setup_s = t0.elapsed().as_secs_f64();
-    let lighting = req.settings.lighting().map_err(|e| format!("{e:#}"))?;
+    let lighting = req.settings.lighting()?;
     let t1 = Instant::now();
-    let table = relighter
-        .weight_table(&lighting)
-        .map_err(|e| e.to_string())?;
+    let table = relighter.weight_table(&lighting)?;
     let weights_s = t1.elapsed().as_secs_f64();
     let t2 = Instant::now();
-    let mut direct = relighter.direct(&lighting).map_err(|e| e.to_string())?;
+    let mut direct = relighter.direct(&lighting)?;
     let direct_s = t2.elapsed().as_secs_f64();
     let t_ind = Instant::now();
     let bounces = req.settings.bounces.min(view.bounces_prepared());
-    if let Some(extra) = view
-        .indirect(&lighting, shadings, bounces)
-        .map_err(|e| e.to_string())?
-    {
+    if let Some(extra) = view.indirect(&lighting, shadings, bounces)? {
         skycore::pipeline::indirect::add(&mut direct, &extra);
     }
     let indirect_s = t_ind.elapsed().as_secs_f64();
     let t3 = Instant::now();
     let image = if req.cpu_image {
-        Some(
-            relighter
-                .combine(&table, &direct)
-                .map_err(|e| e.to_string())?,
-        )
+        Some(relighter.combine(&table, &direct)?)
     } else {
         None
     };

@@ -30,7 +30,7 @@ pub fn format_of(path: &Path) -> Result<Format> {
     {
         Some("exr") => Ok(Format::Exr),
         Some("png") => Ok(Format::Png),
-        _ => Err(Error::Input(format!(
+        _ => Err(Error::Image(format!(
             "output '{}': unknown image type, use a .exr or .png name",
             path.display()
         ))),
@@ -45,10 +45,10 @@ fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
 pub fn png_bytes(width: usize, height: usize, rgb: &[[u8; 3]]) -> Result<Vec<u8>> {
     let flat: Vec<u8> = rgb.iter().flatten().copied().collect();
     let buf = image::RgbImage::from_raw(width as u32, height as u32, flat)
-        .ok_or_else(|| Error::Input(format!("{width}x{height} image with {} pixels", rgb.len())))?;
+        .ok_or_else(|| Error::Image(format!("{width}x{height} image with {} pixels", rgb.len())))?;
     let mut out = Cursor::new(Vec::new());
     buf.write_to(&mut out, image::ImageFormat::Png)
-        .map_err(|e| Error::Input(format!("cannot encode PNG: {e}")))?;
+        .map_err(|e| Error::Image(format!("cannot encode PNG: {e}")))?;
     Ok(out.into_inner())
 }
 
@@ -72,7 +72,7 @@ pub fn exr_bytes(img: &Image) -> Result<Vec<u8>> {
     exr::prelude::Image::from_channels((img.width, img.height), channels)
         .write()
         .to_buffered(&mut out)
-        .map_err(|e| crate::Error::Input(format!("cannot encode EXR: {e}")))?;
+        .map_err(|e| crate::Error::Image(format!("cannot encode EXR: {e}")))?;
     Ok(out.into_inner())
 }
 
@@ -92,7 +92,7 @@ pub fn write(path: &Path, img: &Image, ev100: Option<f64>) -> Result<()> {
 /// Writes the false-colour luminance picture of `img` with its legend bar as PNG.
 pub fn write_false_color(path: &Path, img: &Image, scale: &FalseColor) -> Result<()> {
     if format_of(path)? != Format::Png {
-        return Err(Error::Input(format!(
+        return Err(Error::Image(format!(
             "output '{}': a false-colour picture is written as .png",
             path.display()
         )));

@@ -269,7 +269,7 @@ impl BasisFile {
     /// camera; it must be the one the basis was computed for.
     pub fn attach_gbuffer(&mut self, g: GBuffer) -> Result<()> {
         if gbuffer_hash(&g) != self.gbuffer_hash || g.surfaces.len() != self.basis.surfaces() {
-            return Err(Error::Input(
+            return Err(Error::Mismatch(
                 "the view traced again differs from the one the basis was computed for (G-buffer hash mismatch)".into(),
             ));
         }

@@ -58,7 +58,7 @@ impl BruteParams {
             || !(2..=4096).contains(&self.lobe_q)
             || !(1..=64).contains(&self.refine)
         {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "reference samples K = {}, lobe q = {}, refine = {} are invalid: K and q between 2 and 4096, refine between 1 and 64",
                 self.k, self.lobe_q, self.refine
             )));
@@ -236,7 +236,7 @@ pub fn render(
         .iter()
         .find(|s| s.material as usize >= shadings.len())
     {
-        return Err(Error::Input(format!(
+        return Err(Error::Material(format!(
             "surface material {} has no shading",
             s.material
         )));

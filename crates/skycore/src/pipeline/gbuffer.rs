@@ -71,7 +71,7 @@ pub struct Edge {
 /// Checks an image size.
 pub fn check_size(width: usize, height: usize) -> Result<()> {
     if width == 0 || height == 0 || width > MAX_SIDE || height > MAX_SIDE {
-        return Err(Error::Input(format!(
+        return Err(Error::Setting(format!(
             "image size {width}x{height} is invalid: each side must be between 1 and {MAX_SIDE}"
         )));
     }
@@ -351,7 +351,7 @@ impl GBuffer {
     /// off by up to half the spacing. `tolerance = 0` leaves them as they are.
     pub fn snap_normals(&mut self, tolerance: f64) -> Result<()> {
         if !(0.0..=0.2).contains(&tolerance) {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "normal tolerance {} degrees is invalid: between 0 and 11.4",
                 tolerance.to_degrees()
             )));
@@ -381,7 +381,7 @@ impl GBuffer {
 /// Checks a sub-sample grid side.
 pub fn check_antialias(k: usize) -> Result<usize> {
     if !(1..=MAX_ANTIALIAS).contains(&k) {
-        return Err(Error::Input(format!(
+        return Err(Error::Setting(format!(
             "anti-aliasing {k} is invalid: between 1 (none) and {MAX_ANTIALIAS} sub-samples a pixel side"
         )));
     }

@@ -70,13 +70,13 @@ impl Default for ImageParams {
 impl ImageParams {
     pub fn check(&self) -> Result<()> {
         if !(1..=64).contains(&self.stride) {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "bounce gather stride {} is invalid: 1 .. 64 pixels",
                 self.stride
             )));
         }
         if !(16..=1 << 16).contains(&self.rays) {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "bounce gather rays {} per point are invalid: 16 .. 65536",
                 self.rays
             )));
@@ -252,12 +252,12 @@ impl ImageBounces {
     ) -> Result<(Self, ImageBounceReport)> {
         image.check()?;
         if !(1..=MAX_BOUNCES).contains(&bounces) {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "bounces {bounces} is invalid for a bounce precompute: 1 .. {MAX_BOUNCES}"
             )));
         }
         if g.surfaces.is_empty() {
-            return Err(Error::Input(
+            return Err(Error::Empty(
                 "the view shows no surface: nothing to bounce light onto".into(),
             ));
         }
@@ -394,7 +394,7 @@ impl ImageBounces {
             && self.gather.col.iter().all(|&j| (j as usize) < n)
             && self.patches.fits();
         if !fits {
-            return Err(Error::Input(format!(
+            return Err(Error::Mismatch(format!(
                 "the bounce data ({surfaces} linked surfaces, {} gather points, {n} patches) is inconsistent",
                 self.points.len(),
             )));
@@ -413,7 +413,7 @@ impl ImageBounces {
         bounces: usize,
     ) -> Result<Vec<[f32; 3]>> {
         if bounces > self.bounces {
-            return Err(Error::Input(format!(
+            return Err(Error::Mismatch(format!(
                 "--bounces {bounces} is more than the {} the precompute prepared",
                 self.bounces
             )));
@@ -528,7 +528,7 @@ pub fn path_traced_image(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<(Vec<[f32; 3]>, Vec<f64>)> {
     if bounces > MAX_BOUNCES || !(1..=1 << 24).contains(&paths) {
-        return Err(Error::Input(format!(
+        return Err(Error::Setting(format!(
             "{bounces} bounces with {paths} paths a pixel are invalid: 0 .. {MAX_BOUNCES} bounces, 1 .. 16M paths"
         )));
     }

@@ -75,7 +75,7 @@ impl LightSpec {
             },
             SkySpec::Hdr(spec) => {
                 if self.zenith_luminance.is_some() {
-                    return Err(Error::Input(
+                    return Err(Error::Sky(
                         "an HDR sky takes its scale from the image (hdr:PATH,scale=S), not a zenith luminance".into(),
                     ));
                 }
@@ -83,7 +83,7 @@ impl LightSpec {
             }
             SkySpec::Perez(input) => {
                 if self.zenith_luminance.is_some() {
-                    return Err(Error::Input(
+                    return Err(Error::Sky(
                         "the Perez sky takes its scale from the diffuse irradiance, not a zenith luminance".into(),
                     ));
                 }

@@ -59,7 +59,7 @@ impl PrecomputeParams {
         BandLayout::uniform(self.bands)?;
         self.reuse.check()?;
         if self.visibility.march.steps == 0 || self.visibility.march.steps > 1 << 16 {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "march steps {} is invalid: between 1 and 65536",
                 self.visibility.march.steps
             )));
@@ -67,7 +67,7 @@ impl PrecomputeParams {
         let strips = self.visibility.sampling.strips();
         if !matches!(self.visibility.sampling, BandSampling::Centre) && !(1..=64).contains(&strips)
         {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "strips per band {strips} is invalid: between 1 and 64"
             )));
         }
@@ -79,20 +79,20 @@ impl PrecomputeParams {
                 && a.min_width >= 1e-6
                 && a.min_width <= 0.5)
         {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "adaptive bands (tolerance {} sr/rad, narrowest band {} rad) are invalid: the tolerance must be in (0, 1] and the narrowest band in [1e-6, 0.5] rad",
                 a.tolerance, a.min_width
             )));
         }
         if !(self.visibility.march.tolerance > 0.0 && self.visibility.march.tolerance < 0.1) {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "bisection tolerance {} rad is invalid: it must be in (0, 0.1)",
                 self.visibility.march.tolerance
             )));
         }
         let bytes = basis_bytes(surfaces, self.degree);
         if bytes > self.max_bytes {
-            return Err(Error::Input(format!(
+            return Err(Error::Budget(format!(
                 "the basis needs {:.2} GiB ({surfaces} surface pixels x N (N + 1) = {} coefficients x 4 bytes), above the limit of {:.2} GiB: lower the degree or the image size",
                 bytes as f64 / (1u64 << 30) as f64,
                 coefficients(self.degree),
@@ -151,7 +151,7 @@ impl BasisImage {
         let dim = coefficients(degree);
         let check_raw = |raw: &[f32]| {
             if raw.len() != count * dim {
-                return Err(Error::Input(format!(
+                return Err(Error::Mismatch(format!(
                     "raw basis of {} values for {count} surfaces of {dim} coefficients",
                     raw.len()
                 )));
@@ -160,19 +160,21 @@ impl BasisImage {
         };
         let check_cb = |cb: &Codebook| {
             if cb.dim != dim || cb.indices.len() != count || cb.is_empty() {
-                return Err(Error::Input(format!(
+                return Err(Error::Mismatch(format!(
                     "codebook of dimension {} with {} indices for {count} surfaces of {dim} coefficients",
                     cb.dim,
                     cb.indices.len()
                 )));
             }
             if cb.gains.as_ref().is_some_and(|g| g.len() != count) {
-                return Err(Error::Input(
+                return Err(Error::Mismatch(
                     "codebook gains do not match its indices".into(),
                 ));
             }
             if cb.indices.iter().any(|&k| k as usize >= cb.len()) {
-                return Err(Error::Input("codebook index beyond its codewords".into()));
+                return Err(Error::Mismatch(
+                    "codebook index beyond its codewords".into(),
+                ));
             }
             Ok(())
         };
@@ -241,7 +243,7 @@ impl BasisImage {
     /// Adds a codebook of these vectors, keeping the raw ones (`keep_raw`) or dropping them.
     pub fn set_codebook(&mut self, codebook: Codebook, keep_raw: bool) -> Result<()> {
         let Some(raw) = self.raw() else {
-            return Err(Error::Input(
+            return Err(Error::Mismatch(
                 "the basis holds no raw vectors to quantize (it is already a codebook only)".into(),
             ));
         };
@@ -271,7 +273,7 @@ impl BasisImage {
             }
             q @ Storage::Quantized(_) => {
                 self.storage = q;
-                Err(Error::Input(
+                Err(Error::Mismatch(
                     "the basis holds only a codebook (quantize with --keep-raw to keep both)"
                         .into(),
                 ))
@@ -325,7 +327,7 @@ impl BasisImage {
         progress: &(dyn Fn(usize, f64) + Sync),
     ) -> Result<(Codebook, crate::vq::LbgReport)> {
         let Some(raw) = self.raw() else {
-            return Err(Error::Input(
+            return Err(Error::Mismatch(
                 "the basis holds no raw vectors to quantize (it is already a codebook only)".into(),
             ));
         };
@@ -643,7 +645,7 @@ pub fn precompute_cancellable(
 ) -> Result<BasisImage> {
     params.check(gbuffer.surfaces.len())?;
     if gbuffer.surfaces.is_empty() {
-        return Err(Error::Input(format!(
+        return Err(Error::Empty(format!(
             "the {}x{} view shows no surface (every pixel sees the sky or nothing): aim the camera at the scene",
             gbuffer.width, gbuffer.height
         )));

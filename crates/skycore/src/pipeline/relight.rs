@@ -220,12 +220,12 @@ impl<'a> Relighter<'a> {
         scale: f64,
     ) -> Result<Self> {
         if !(scale.is_finite() && (0.1..=10.0).contains(&scale)) {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "view-step scale {scale} is invalid: between 0.1 and 10"
             )));
         }
         if basis.surfaces() != gbuffer.surfaces.len() {
-            return Err(Error::Input(format!(
+            return Err(Error::Mismatch(format!(
                 "basis has {} vectors for {} surfaces",
                 basis.surfaces(),
                 gbuffer.surfaces.len()
@@ -280,7 +280,7 @@ impl<'a> Relighter<'a> {
         for (s, &f) in gbuffer.surfaces.iter().zip(&pixel_frames) {
             let m = s.material as usize;
             let Some(tids) = material_terms.get(m) else {
-                return Err(Error::Input(format!(
+                return Err(Error::Material(format!(
                     "surface material {m} has no shading ({} given)",
                     shadings.len()
                 )));
@@ -502,7 +502,7 @@ impl<'a> Relighter<'a> {
             Evaluation::PerPixel => self.pairs = None,
             Evaluation::Pairs => {
                 let Some(cb) = self.basis.codebook().filter(|_| self.basis.is_quantized()) else {
-                    return Err(Error::Input(
+                    return Err(Error::Mismatch(
                         "pairwise relighting needs a basis held as a codebook only".into(),
                     ));
                 };
@@ -577,7 +577,7 @@ impl<'a> Relighter<'a> {
         let n = lighting.degree;
         let ns = self.basis.degree;
         if n == 0 || n > ns {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "degree n = {n} is invalid: the basis was computed to N = {ns}, use 1..={ns}"
             )));
         }
@@ -586,7 +586,7 @@ impl<'a> Relighter<'a> {
         if let Some(own) = sky.sampling()
             && **own != *sampling
         {
-            return Err(Error::Input(format!(
+            return Err(Error::Mismatch(format!(
                 "the sky was built for spectral sampling {} but the lighting uses {}",
                 own.mode, sampling.mode
             )));
@@ -956,14 +956,14 @@ impl<'a> Relighter<'a> {
             || table.values.len() != self.entries.len() * 3 * coefficients(n)
             || table.mono.len() != self.entries.len()
         {
-            return Err(Error::Input(format!(
+            return Err(Error::Mismatch(format!(
                 "weight table of degree {n} with {} values does not fit this view ({} entries, 3 channels, N = {ns})",
                 table.values.len(),
                 self.entries.len()
             )));
         }
         if direct.len() != g.width * g.height {
-            return Err(Error::Input(format!(
+            return Err(Error::Mismatch(format!(
                 "direct light has {} pixels for a {}x{} view",
                 direct.len(),
                 g.width,

@@ -69,7 +69,7 @@ impl Reuse {
     /// Checks the tile side and the tolerance.
     pub fn check(&self) -> Result<()> {
         if !(self.tile.is_power_of_two() && self.tile <= MAX_TILE) {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "pixel reuse tile {} is invalid: a power of two from 1 to {MAX_TILE}",
                 self.tile
             )));
@@ -77,7 +77,7 @@ impl Reuse {
         if self.is_on()
             && !(self.tolerance.is_finite() && self.tolerance > 0.0 && self.tolerance < 1.0)
         {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "pixel reuse tolerance {} is invalid: it must be in (0, 1)",
                 self.tolerance
             )));

@@ -60,7 +60,7 @@ pub enum Method {
 pub fn checked(sensors: &[Sensor]) -> Result<Vec<Sensor>> {
     for (i, s) in sensors.iter().enumerate() {
         if !s.pos.is_finite() || !s.normal.is_finite() || s.normal.length() < 1e-6 {
-            return Err(Error::Input(format!(
+            return Err(Error::Sensor(format!(
                 "sensor {} (row {}): position {} / normal {} must be finite with a non-zero normal",
                 i,
                 i + 2,
@@ -271,26 +271,26 @@ pub fn floor_grid(
     let (mut lo, mut hi) = scene.bounds();
     if let Some([x0, z0, x1, z1]) = region {
         if !([x0, z0, x1, z1].iter().all(|v| v.is_finite()) && x0 < x1 && z0 < z1) {
-            return Err(Error::Input(format!(
+            return Err(Error::Sensor(format!(
                 "grid region {x0},{z0},{x1},{z1} is invalid: X0,Z0,X1,Z1 with X0 < X1 and Z0 < Z1"
             )));
         }
         lo = Vec3::new(lo.x.max(x0 as f32), lo.y, lo.z.max(z0 as f32));
         hi = Vec3::new(hi.x.min(x1 as f32), hi.y, hi.z.min(z1 as f32));
         if lo.x >= hi.x || lo.z >= hi.z {
-            return Err(Error::Input(format!(
+            return Err(Error::Sensor(format!(
                 "grid region {x0},{z0},{x1},{z1} lies outside the scene's plan"
             )));
         }
     }
     let size = (hi - lo).as_dvec3();
     if !(spacing.is_finite() && spacing > 0.0) {
-        return Err(Error::Input(format!(
+        return Err(Error::Setting(format!(
             "grid spacing {spacing} m is invalid: it must be positive"
         )));
     }
     if !(height.is_finite() && height >= 0.0 && height <= size.y.max(1.0) * 10.0) {
-        return Err(Error::Input(format!(
+        return Err(Error::Setting(format!(
             "grid height {height} m is invalid: it must be between 0 and ten times the scene's height"
         )));
     }
@@ -299,7 +299,7 @@ pub fn floor_grid(
         (size.z / spacing).floor() as usize,
     );
     if nx.saturating_mul(nz) > 100 * max_sensors.max(1) {
-        return Err(Error::Input(format!(
+        return Err(Error::Budget(format!(
             "grid spacing {spacing} m makes {nx} x {nz} lattice points over the scene's {:.1} x {:.1} m plan: give a larger spacing",
             size.x, size.z
         )));
@@ -342,7 +342,7 @@ pub fn floor_grid(
         .collect();
     let sensors: Vec<Sensor> = columns.into_iter().flatten().collect();
     if sensors.is_empty() {
-        return Err(Error::Input(format!(
+        return Err(Error::Empty(format!(
             "the grid found no horizontal surface{} at {spacing} m spacing",
             match surfaces {
                 GridSurfaces::All => String::new(),
@@ -351,7 +351,7 @@ pub fn floor_grid(
         )));
     }
     if sensors.len() > max_sensors {
-        return Err(Error::Input(format!(
+        return Err(Error::Budget(format!(
             "the grid has {} sensors, more than the {max_sensors} allowed: give a larger spacing",
             sensors.len()
         )));

@@ -31,7 +31,7 @@ impl Camera {
     pub fn new(eye: DVec3, forward: DVec3, up_hint: DVec3, yfov: f64) -> Result<Self> {
         for (name, v) in [("eye", eye), ("view direction", forward), ("up", up_hint)] {
             if !v.is_finite() {
-                return Err(Error::Input(format!(
+                return Err(Error::Camera(format!(
                     "camera {name} {v} is not a finite vector"
                 )));
             }
@@ -39,7 +39,7 @@ impl Camera {
         check_range("field of view (degrees)", yfov.to_degrees(), 1e-3, 179.0)?;
         let f = forward.normalize_or_zero();
         if f == DVec3::ZERO {
-            return Err(Error::Input(
+            return Err(Error::Camera(
                 "camera target equals the eye: no view direction".into(),
             ));
         }
@@ -93,7 +93,7 @@ impl Camera {
         Self::new(c.eye, c.forward, c.up, c.yfov)?;
         let unit = |v: DVec3| (v.length() - 1.0).abs() < 1e-9;
         if !unit(c.forward) || !unit(c.up) || c.forward.dot(c.up).abs() > 1e-9 {
-            return Err(Error::Input(
+            return Err(Error::Camera(
                 "camera forward and up must be orthonormal".into(),
             ));
         }

@@ -73,7 +73,7 @@ impl HdrSky {
             let opt = parts.pop().unwrap_or_default();
             let (k, v) = opt.split_once('=').unwrap_or((opt, ""));
             let bad = || {
-                Error::Input(format!(
+                Error::Sky(format!(
                     "sky 'hdr:{spec}': option '{opt}' is invalid (map=equirect|fisheye, scale=S > 0, rotate=DEG)"
                 ))
             };
@@ -118,7 +118,7 @@ impl HdrSky {
     ) -> Result<Self> {
         let name = || format!("sky image '{path}'");
         if rgb.len() != width * height || width < 2 || height < 2 {
-            return Err(Error::Input(format!(
+            return Err(Error::Sky(format!(
                 "{}: {width}x{height} is too small (at least 2x2)",
                 name()
             )));
@@ -128,14 +128,14 @@ impl HdrSky {
             None if width == height => Mapping::Fisheye,
             None if width == 2 * height || width == 4 * height => Mapping::Equirect,
             None => {
-                return Err(Error::Input(format!(
+                return Err(Error::Sky(format!(
                     "{}: {width}x{height} is neither 2:1 or 4:1 (equirectangular) nor square (fisheye); give map=equirect or map=fisheye",
                     name()
                 )));
             }
         };
         if let Some(i) = rgb.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
-            return Err(Error::Input(format!(
+            return Err(Error::Sky(format!(
                 "{}: pixel ({}, {}) is not finite",
                 name(),
                 i % width,
@@ -237,7 +237,7 @@ impl HdrSky {
 fn read_rgb(path: &Path) -> Result<(usize, usize, Vec<[f32; 3]>)> {
     let name = || format!("sky image '{}'", path.display());
     if !path.is_file() {
-        return Err(Error::Input(format!("{}: no such file", name())));
+        return Err(Error::Sky(format!("{}: no such file", name())));
     }
     type Px = (usize, usize, Vec<[f32; 3]>);
     let img = exr::prelude::read_first_rgba_layer_from_file(
@@ -262,10 +262,10 @@ fn read_rgb(path: &Path) -> Result<(usize, usize, Vec<[f32; 3]>)> {
             }
         },
     )
-    .map_err(|e| Error::Input(format!("{}: cannot read it as EXR: {e}", name())))?;
+    .map_err(|e| Error::Sky(format!("{}: cannot read it as EXR: {e}", name())))?;
     let (w, h, rgb) = img.layer_data.channel_data.pixels;
     if w > MAX_SIDE || h > MAX_SIDE {
-        return Err(Error::Input(format!(
+        return Err(Error::Sky(format!(
             "{}: {w}x{h} is larger than {MAX_SIDE} pixels a side",
             name()
         )));

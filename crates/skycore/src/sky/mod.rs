@@ -214,7 +214,7 @@ impl SkySpec {
     /// with a message that names them (callers build [`SkySpec::Perez`]).
     pub fn parse(s: &str) -> Result<Self> {
         if s.trim().eq_ignore_ascii_case("perez") {
-            return Err(Error::Input(
+            return Err(Error::Sky(
                 "sky 'perez' is driven by irradiance: give --direct-normal W_M2 --diffuse-horizontal W_M2, or --epw FILE --date MM-DD --hour H".into(),
             ));
         }

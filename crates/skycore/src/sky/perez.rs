@@ -387,7 +387,7 @@ impl PerezSky {
             relative = PI;
         }
         if !(relative.is_finite() && relative > 0.0) {
-            return Err(Error::Input(format!(
+            return Err(Error::Sky(format!(
                 "Perez sky of direct normal {} W/m^2, diffuse horizontal {} W/m^2: its relative horizontal illuminance is {relative}",
                 input.direct_normal, input.diffuse_horizontal
             )));

@@ -625,7 +625,7 @@ impl SunPath {
     pub fn new(atmosphere: Atmosphere, sun: Sun) -> Result<Option<Self>> {
         atmosphere.check()?;
         if !sun.altitude.is_finite() {
-            return Err(Error::Input("sun altitude is not finite".into()));
+            return Err(Error::Sky("sun altitude is not finite".into()));
         }
         let r0 = EARTH_RADIUS + atmosphere.altitude;
         Ok(ColumnTable::get()

@@ -691,7 +691,7 @@ impl EntryRule {
     ) -> Result<Self> {
         check_degree_and_grid(n, grid.m, q)?;
         if !term.is_grey() && grid.samples.is_empty() {
-            return Err(Error::Input(
+            return Err(Error::Mismatch(
                 "a spectral term needs a sky grid with spectral samples".into(),
             ));
         }

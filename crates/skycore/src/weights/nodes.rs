@@ -111,7 +111,7 @@ impl NodeTable {
             return Err(Error::Degree(n));
         }
         if !(2..=MAX_NODES).contains(&p) {
-            return Err(Error::Input(format!(
+            return Err(Error::Setting(format!(
                 "{p} nodes per axis is invalid: between 2 and {MAX_NODES}"
             )));
         }

@@ -440,7 +440,7 @@ impl App {
                 Ok(f) => self.take_frame(ctx, f),
                 Err(e) => {
                     self.in_flight = None;
-                    self.error = Some(e);
+                    self.error = Some(format!("{e:#}"));
                 }
             }
         }
@@ -746,7 +746,7 @@ impl App {
         if let Some(w) = &mut self.weather
             && let Err(e) = w.study.poll()
         {
-            self.error = Some(e);
+            self.error = Some(format!("{e:#}"));
         }
         match &mut self.weather {
             Some(w) if w.enabled => {

@@ -89,7 +89,7 @@ pub struct Study {
     pub spacing: f64,
     pub metric: Metric,
     pub show: bool,
-    pub running: Option<mpsc::Receiver<std::result::Result<StudyResult, String>>>,
+    pub running: Option<mpsc::Receiver<Result<StudyResult>>>,
     pub result: Option<Arc<StudyResult>>,
 }
 
@@ -147,14 +147,14 @@ impl Study {
                     seconds: t.elapsed().as_secs_f64(),
                 })
             };
-            let _ = tx.send(run().map_err(|e| format!("{e:#}")));
+            let _ = tx.send(run());
             wake();
         });
         self.running = Some(rx);
     }
 
     /// Takes a finished result; `Err` if the study failed.
-    pub fn poll(&mut self) -> std::result::Result<bool, String> {
+    pub fn poll(&mut self) -> Result<bool> {
         let Some(rx) = &self.running else {
             return Ok(false);
         };
@@ -167,7 +167,7 @@ impl Study {
             Err(mpsc::TryRecvError::Empty) => Ok(false),
             Err(mpsc::TryRecvError::Disconnected) => {
                 self.running = None;
-                Err("the annual study stopped".into())
+                Err(anyhow::anyhow!("the annual study stopped"))
             }
         }
     }
