@@ -135,7 +135,7 @@ pub(super) fn scaling(out: &Path, scene_path: &Path) -> Result<()> {
         let r = 10.0 * k as f64;
         let camera = Camera::look_at(DVec3::new(0.6 * r, 0.9 * r, 1.4 * r), DVec3::ZERO, 50.0)?;
         let g = GBuffer::trace(&scene, &tracer, camera, 96, 80)?;
-        let v = View {
+        let v = TracedView {
             scene,
             tracer,
             gbuffer: g,

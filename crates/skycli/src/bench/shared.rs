@@ -3,13 +3,15 @@
 #[allow(unused_imports)]
 use super::*;
 
-pub(super) struct View {
+/// A scene, its BVH and the G-buffer of one camera: what a study relights before any basis
+/// exists (skycore's [`skycore::view::View`] is the stored view of a basis file).
+pub(super) struct TracedView {
     pub(super) scene: Scene,
     pub(super) tracer: Tracer,
     pub(super) gbuffer: GBuffer,
 }
 
-pub(super) fn open_view(scene_path: &Path, w: usize, h: usize) -> Result<View> {
+pub(super) fn open_view(scene_path: &Path, w: usize, h: usize) -> Result<TracedView> {
     let scene = Scene::load(scene_path, 0.0)?;
     let tracer = Tracer::new(&scene)?;
     let camera = scene
@@ -18,19 +20,19 @@ pub(super) fn open_view(scene_path: &Path, w: usize, h: usize) -> Result<View> {
         .copied()
         .context("the scene defines no camera")?;
     let gbuffer = GBuffer::trace(&scene, &tracer, camera, w, h)?;
-    Ok(View {
+    Ok(TracedView {
         scene,
         tracer,
         gbuffer,
     })
 }
 
-pub(super) fn basis(v: &View, n: usize, bands: usize) -> Result<(BasisImage, f64)> {
+pub(super) fn basis(v: &TracedView, n: usize, bands: usize) -> Result<(BasisImage, f64)> {
     basis_with(v, n, bands, LineMethod::auto())
 }
 
 pub(super) fn basis_with(
-    v: &View,
+    v: &TracedView,
     n: usize,
     bands: usize,
     lines: LineMethod,
@@ -69,7 +71,7 @@ pub(super) fn errors(img: &Image, reference: &Image) -> Result<ErrorStats> {
 
 /// Relights and returns (image, seconds, weight entries).
 pub(super) fn relight(
-    v: &View,
+    v: &TracedView,
     b: &BasisImage,
     shadings: &[Shading],
     light: &Lighting,
@@ -96,7 +98,11 @@ pub(super) fn relight(
     Ok((img.expect("ran"), best, r.entries()))
 }
 
-pub(super) fn reference(v: &View, shadings: &[Shading], light: &Lighting) -> Result<(Image, f64)> {
+pub(super) fn reference(
+    v: &TracedView,
+    shadings: &[Shading],
+    light: &Lighting,
+) -> Result<(Image, f64)> {
     let t0 = Instant::now();
     let (img, _) = brute::render(
         &v.tracer,

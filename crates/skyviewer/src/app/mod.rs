@@ -128,6 +128,28 @@ pub enum Status {
     },
 }
 
+/// The relight loop: the open view's worker and the request in flight.
+#[derive(Default)]
+struct Frames {
+    worker: Option<Worker>,
+    /// The settings last sent to the worker.
+    sent: Option<Settings>,
+    /// When the request in flight was sent (`None`: the worker is idle).
+    in_flight: Option<Instant>,
+    next_id: u64,
+}
+
+/// Where pictures are made: eframe's wgpu device and the compute passes on it, or the CPU's
+/// texture.
+#[derive(Default)]
+struct Screen {
+    render_state: Option<egui_wgpu::RenderState>,
+    gpu: Option<GpuState>,
+    /// Why the CPU relights (no adapter, limits), if it does.
+    gpu_note: Option<String>,
+    cpu_texture: Option<egui::TextureHandle>,
+}
+
 /// The viewer.
 pub struct App {
     opts: Options,
@@ -137,16 +159,9 @@ pub struct App {
     job: Option<Job>,
     stage: Option<(usize, usize)>,
     view: Option<Arc<View>>,
-    worker: Option<Worker>,
-    render_state: Option<egui_wgpu::RenderState>,
-    gpu: Option<GpuState>,
-    /// Why the CPU relights (no adapter, limits), if it does.
-    gpu_note: Option<String>,
-    cpu_texture: Option<egui::TextureHandle>,
+    frames: Frames,
+    screen: Screen,
     pub settings: Settings,
-    sent: Option<Settings>,
-    in_flight: Option<Instant>,
-    next_id: u64,
     image: Option<Image>,
     shown: Option<Shown>,
     pub stats: FrameStats,
@@ -171,14 +186,14 @@ impl App {
     pub fn new(cc: &eframe::CreationContext<'_>, opts: Options) -> Self {
         let ctx = cc.egui_ctx.clone();
         let mut app = Self::headless(opts, Arc::new(move || ctx.request_repaint()));
-        app.render_state = if app.opts.cpu_only {
-            app.gpu_note = Some("CPU relighting (--cpu)".into());
+        app.screen.render_state = if app.opts.cpu_only {
+            app.screen.gpu_note = Some("CPU relighting (--cpu)".into());
             None
         } else {
             match cc.wgpu_render_state.clone() {
                 Some(rs) => Some(rs),
                 None => {
-                    app.gpu_note = Some("no wgpu device: CPU relighting".into());
+                    app.screen.gpu_note = Some("no wgpu device: CPU relighting".into());
                     None
                 }
             }
@@ -207,15 +222,9 @@ impl App {
             job: None,
             stage: None,
             view: None,
-            worker: None,
-            render_state: None,
-            gpu: None,
-            gpu_note: None,
-            cpu_texture: None,
+            frames: Frames::default(),
+            screen: Screen::default(),
             settings: Settings::for_materials(0, 10),
-            sent: None,
-            in_flight: None,
-            next_id: 0,
             image: None,
             shown: None,
             stats: FrameStats::default(),
@@ -282,7 +291,7 @@ impl App {
                     path: path.to_path_buf(),
                 });
                 self.view = None;
-                self.worker = None;
+                self.frames.worker = None;
                 self.drop_gpu_view();
                 self.image = None;
                 self.start_job(camera);
@@ -325,17 +334,17 @@ impl App {
         if self.settings.materials.len() != view.scene.materials.len() {
             self.settings.materials = vec![None; view.scene.materials.len()];
         }
-        self.worker = Some(Worker::start(view.clone(), self.wake.clone()));
+        self.frames.worker = Some(Worker::start(view.clone(), self.wake.clone()));
         self.drop_gpu_view();
         self.view = Some(view);
         self.stage = Some(stage);
-        self.sent = None;
-        self.in_flight = None;
+        self.frames.sent = None;
+        self.frames.in_flight = None;
     }
 
     /// Frees the GPU view and its egui texture.
     fn drop_gpu_view(&mut self) {
-        if let Some(g) = self.gpu.take() {
+        if let Some(g) = self.screen.gpu.take() {
             g.render_state.renderer.write().free_texture(&g.texture);
         }
     }
@@ -354,7 +363,7 @@ impl App {
             };
         }
         match self.stage {
-            Some((stage, of)) if self.image.is_some() || self.gpu.is_some() => {
+            Some((stage, of)) if self.image.is_some() || self.screen.gpu.is_some() => {
                 Status::Ready { stage, of }
             }
             _ => Status::Idle,
@@ -368,9 +377,9 @@ impl App {
 
     /// Whether the picture shows the current settings, on whichever stage is up.
     pub fn current(&self) -> bool {
-        (self.image.is_some() || self.gpu.is_some())
-            && self.in_flight.is_none()
-            && self.sent.as_ref() == Some(&self.settings)
+        (self.image.is_some() || self.screen.gpu.is_some())
+            && self.frames.in_flight.is_none()
+            && self.frames.sent.as_ref() == Some(&self.settings)
             && self.shown == Some(self.settings.view)
     }
 
@@ -391,7 +400,7 @@ impl App {
 
     /// Whether frames are relit on the GPU.
     pub fn on_gpu(&self) -> bool {
-        self.gpu.is_some()
+        self.screen.gpu.is_some()
     }
 
     /// Screen rectangle of the picture last drawn (points).
@@ -434,33 +443,33 @@ impl App {
             self.set_view(v, s);
         }
 
-        let frame = self.worker.as_ref().and_then(Worker::poll);
+        let frame = self.frames.worker.as_ref().and_then(Worker::poll);
         if let Some(f) = frame {
             match f {
                 Ok(f) => self.take_frame(ctx, f),
                 Err(e) => {
-                    self.in_flight = None;
+                    self.frames.in_flight = None;
                     self.error = Some(format!("{e:#}"));
                 }
             }
         }
 
-        if self.in_flight.is_none()
-            && self.sent.as_ref() != Some(&self.settings)
-            && let Some(w) = &self.worker
+        if self.frames.in_flight.is_none()
+            && self.frames.sent.as_ref() != Some(&self.settings)
+            && let Some(w) = &self.frames.worker
         {
-            let cpu = self.render_state.is_none() || self.gpu_note.is_some();
+            let cpu = self.screen.render_state.is_none() || self.screen.gpu_note.is_some();
             w.request(Request {
-                id: self.next_id,
+                id: self.frames.next_id,
                 settings: self.settings.clone(),
                 cpu_image: cpu,
             });
-            self.next_id += 1;
-            self.sent = Some(self.settings.clone());
-            self.in_flight = Some(Instant::now());
-        } else if self.in_flight.is_none()
+            self.frames.next_id += 1;
+            self.frames.sent = Some(self.settings.clone());
+            self.frames.in_flight = Some(Instant::now());
+        } else if self.frames.in_flight.is_none()
             && self.shown != Some(self.settings.view)
-            && self.sent.as_ref().is_some_and(|s| {
+            && self.frames.sent.as_ref().is_some_and(|s| {
                 let mut a = s.clone();
                 a.view = self.settings.view;
                 a == self.settings
@@ -472,7 +481,7 @@ impl App {
     }
 
     fn take_frame(&mut self, ctx: &egui::Context, f: Frame) {
-        let started = self.in_flight.take();
+        let started = self.frames.in_flight.take();
         self.stats.setup_ms = f.setup_s * 1e3;
         self.stats.weights_ms = f.weights_s * 1e3;
         self.stats.direct_ms = f.direct_s * 1e3;
@@ -500,8 +509,8 @@ impl App {
                 if let Err(e) = self.gpu_frame(&view, &f) {
                     // Fall back to the CPU for this view and say why.
                     self.drop_gpu_view();
-                    self.gpu_note = Some(format!("{e:#}"));
-                    self.sent = None;
+                    self.screen.gpu_note = Some(format!("{e:#}"));
+                    self.frames.sent = None;
                 }
             }
         }
@@ -512,8 +521,8 @@ impl App {
     }
 
     fn gpu_frame(&mut self, view: &View, f: &Frame) -> Result<()> {
-        let rs = self.render_state.clone().context("no wgpu device")?;
-        match self.gpu.as_mut() {
+        let rs = self.screen.render_state.clone().context("no wgpu device")?;
+        match self.screen.gpu.as_mut() {
             Some(g) => {
                 if let Some(r) = &f.recipe {
                     g.view.set_recipe(r)?;
@@ -536,14 +545,14 @@ impl App {
                     gv.texture_view(),
                     wgpu::FilterMode::Linear,
                 );
-                self.gpu = Some(GpuState {
+                self.screen.gpu = Some(GpuState {
                     render_state: rs,
                     view: gv,
                     texture,
                 });
             }
         }
-        let g = self.gpu.as_mut().expect("set above");
+        let g = self.screen.gpu.as_mut().expect("set above");
         // A first pass with a fixed exposure; the automatic modes need the image back.
         let mode = match f.settings.view {
             Shown::Picture(Exposure::Ev100(ev)) => DisplayMode::Tone { ev100: ev },
@@ -566,7 +575,7 @@ impl App {
             Shown::Picture(Exposure::Ev100(_)) | Shown::FalseColor(Some(_))
         ) {
             let m = self.display_mode(f.settings.view);
-            self.gpu.as_ref().expect("set above").view.show(m)?;
+            self.screen.gpu.as_ref().expect("set above").view.show(m)?;
         }
         Ok(())
     }
@@ -587,7 +596,7 @@ impl App {
     fn redisplay(&mut self, ctx: &egui::Context) {
         let v = self.settings.view;
         let mode = self.display_mode(v);
-        if let Some(g) = &self.gpu {
+        if let Some(g) = &self.screen.gpu {
             if let Err(e) = g.view.show(mode) {
                 self.error = Some(format!("{e:#}"));
             }
@@ -600,10 +609,10 @@ impl App {
             };
             let rgba: Vec<u8> = px.iter().flat_map(|p| [p[0], p[1], p[2], 255]).collect();
             let ci = egui::ColorImage::from_rgba_unmultiplied([img.width, img.height], &rgba);
-            match &mut self.cpu_texture {
+            match &mut self.screen.cpu_texture {
                 Some(t) => t.set(ci, egui::TextureOptions::LINEAR),
                 None => {
-                    self.cpu_texture =
+                    self.screen.cpu_texture =
                         Some(ctx.load_texture("relit view", ci, egui::TextureOptions::LINEAR))
                 }
             }
@@ -622,7 +631,7 @@ impl App {
     }
 
     fn picture(&mut self, ui: &mut egui::Ui) {
-        let tex = match (&self.gpu, &self.cpu_texture) {
+        let tex = match (&self.screen.gpu, &self.screen.cpu_texture) {
             (Some(g), _) => Some(g.texture),
             (None, Some(t)) => Some(t.id()),
             _ => None,
@@ -805,10 +814,10 @@ impl App {
 
 impl eframe::App for App {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
-        if self.render_state.is_none() && self.gpu_note.is_none() {
-            self.render_state = frame.wgpu_render_state().cloned();
-            if self.render_state.is_none() {
-                self.gpu_note = Some("no wgpu device".into());
+        if self.screen.render_state.is_none() && self.screen.gpu_note.is_none() {
+            self.screen.render_state = frame.wgpu_render_state().cloned();
+            if self.screen.render_state.is_none() {
+                self.screen.gpu_note = Some("no wgpu device".into());
             }
         }
         let ctx = ui.ctx().clone();
@@ -825,7 +834,7 @@ impl eframe::App for App {
         self.error_dialog(&ctx);
         self.screenshot(&ctx);
         // Keep polling while background work runs.
-        if self.in_flight.is_some() || self.job.as_ref().is_some_and(|j| !j.finished()) {
+        if self.frames.in_flight.is_some() || self.job.as_ref().is_some_and(|j| !j.finished()) {
             ctx.request_repaint_after(std::time::Duration::from_millis(30));
         }
     }

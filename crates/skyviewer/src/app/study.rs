@@ -216,45 +216,22 @@ pub fn project(camera: &Camera, p: DVec3, width: usize, height: usize) -> Option
 }
 
 impl App {
-    /// The study's controls (inside the weather section).
-    pub(super) fn study_controls(&mut self, ui: &mut egui::Ui) {
+    /// Starts the year's study on a grid over the part of the scene the view sees.
+    pub(super) fn start_study(&mut self) {
         let (Some(w), Some(src)) = (&mut self.weather, &self.source) else {
             return;
         };
-        ui.label(
-            "Annual metrics on a floor grid (every horizontal surface, 0.75 m up; draft, N 10):",
+        let region = self
+            .view
+            .as_ref()
+            .and_then(|v| seen_region(&v.file.gbuffer));
+        w.study.start(
+            src.scene.clone(),
+            src.tracer.clone(),
+            w.epw.clone(),
+            region,
+            self.wake.clone(),
         );
-        ui.add(
-            egui::Slider::new(&mut w.study.spacing, 0.25..=10.0)
-                .logarithmic(true)
-                .text("Grid spacing (m)"),
-        );
-        if w.study.running.is_some() {
-            ui.label("computing the year…");
-        } else if ui.button("Compute the year").clicked() {
-            let region = self
-                .view
-                .as_ref()
-                .and_then(|v| seen_region(&v.file.gbuffer));
-            w.study.start(
-                src.scene.clone(),
-                src.tracer.clone(),
-                w.epw.clone(),
-                region,
-                self.wake.clone(),
-            );
-        }
-        if let Some(r) = &w.study.result {
-            ui.label(format!("{} sensors in {:.1} s", r.sensors.len(), r.seconds));
-            ui.checkbox(&mut w.study.show, "Show on the picture");
-            egui::ComboBox::from_label("Metric")
-                .selected_text(w.study.metric.label())
-                .show_ui(ui, |ui| {
-                    for m in Metric::ALL {
-                        ui.selectable_value(&mut w.study.metric, m, m.label());
-                    }
-                });
-        }
     }
 
     /// Draws the study's sensors over the picture in `rect` (a `w x h` image of the view).
