@@ -185,18 +185,10 @@ pub struct GpuView {
     ns: u32,
     vector_count: u32,
     surfaces: usize,
-    vectors: wgpu::Buffer,
-    pixels: wgpu::Buffer,
-    surface_of: wgpu::Buffer,
-    weights: wgpu::Buffer,
-    direct: wgpu::Buffer,
-    linear: wgpu::Buffer,
-    params: wgpu::Buffer,
+    buffers: RelightBuffers,
     display_params: wgpu::Buffer,
     texture: wgpu::Texture,
     texture_view: wgpu::TextureView,
-    pairs: wgpu::Buffer,
-    dots: wgpu::Buffer,
     pair_count: u32,
     use_pairs: bool,
     relight_pipeline: wgpu::ComputePipeline,
@@ -307,28 +299,111 @@ fn pair_buffers(
     (buf, dots, list.len() as u32)
 }
 
-fn entry(binding: u32, ty: wgpu::BindingType) -> wgpu::BindGroupLayoutEntry {
-    wgpu::BindGroupLayoutEntry {
-        binding,
-        visibility: wgpu::ShaderStages::COMPUTE,
-        ty,
-        count: None,
-    }
+/// How a shader binds a resource.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Access {
+    Uniform,
+    /// A read-only storage buffer.
+    Read,
+    /// A read-write storage buffer.
+    ReadWrite,
+    /// A write-only storage texture of [`TEXTURE_FORMAT`].
+    WriteTexture,
 }
 
-fn buffer_ty(read_only: bool) -> wgpu::BindingType {
-    wgpu::BindingType::Buffer {
-        ty: wgpu::BufferBindingType::Storage { read_only },
+/// `relight.wgsl`'s bindings (group 0) in binding order: each global's name and access. The
+/// layout, the bind group and the check against the WGSL (`layout` test) all read this table.
+const RELIGHT_BINDINGS: [(&str, Access); 9] = [
+    ("params", Access::Uniform),
+    ("vectors", Access::Read),
+    ("weights", Access::Read),
+    ("pixels", Access::Read),
+    ("surface_of", Access::Read),
+    ("direct", Access::Read),
+    ("linear", Access::ReadWrite),
+    ("pairs", Access::Read),
+    ("dots", Access::ReadWrite),
+];
+
+/// `display.wgsl`'s bindings (group 0) in binding order.
+const DISPLAY_BINDINGS: [(&str, Access); 3] = [
+    ("display", Access::Uniform),
+    ("linear", Access::Read),
+    ("out_image", Access::WriteTexture),
+];
+
+/// The layout of a binding table: binding `i` is entry `i`.
+fn layout_entries(bindings: &[(&str, Access)]) -> Vec<wgpu::BindGroupLayoutEntry> {
+    let buffer = |ty| wgpu::BindingType::Buffer {
+        ty,
         has_dynamic_offset: false,
         min_binding_size: None,
-    }
+    };
+    bindings
+        .iter()
+        .enumerate()
+        .map(|(i, &(_, access))| wgpu::BindGroupLayoutEntry {
+            binding: i as u32,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: match access {
+                Access::Uniform => buffer(wgpu::BufferBindingType::Uniform),
+                Access::Read => buffer(wgpu::BufferBindingType::Storage { read_only: true }),
+                Access::ReadWrite => buffer(wgpu::BufferBindingType::Storage { read_only: false }),
+                Access::WriteTexture => wgpu::BindingType::StorageTexture {
+                    access: wgpu::StorageTextureAccess::WriteOnly,
+                    format: TEXTURE_FORMAT,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                },
+            },
+            count: None,
+        })
+        .collect()
 }
 
-const UNIFORM: wgpu::BindingType = wgpu::BindingType::Buffer {
-    ty: wgpu::BufferBindingType::Uniform,
-    has_dynamic_offset: false,
-    min_binding_size: None,
-};
+/// Bind-group entries of resources given in binding order.
+fn bind_entries<'a, const K: usize>(
+    resources: [wgpu::BindingResource<'a>; K],
+) -> Vec<wgpu::BindGroupEntry<'a>> {
+    resources
+        .into_iter()
+        .enumerate()
+        .map(|(i, resource)| wgpu::BindGroupEntry {
+            binding: i as u32,
+            resource,
+        })
+        .collect()
+}
+
+/// The relight shader's buffers, each named as its WGSL global.
+struct RelightBuffers {
+    params: wgpu::Buffer,
+    vectors: wgpu::Buffer,
+    weights: wgpu::Buffer,
+    pixels: wgpu::Buffer,
+    surface_of: wgpu::Buffer,
+    direct: wgpu::Buffer,
+    linear: wgpu::Buffer,
+    pairs: wgpu::Buffer,
+    dots: wgpu::Buffer,
+}
+
+impl RelightBuffers {
+    /// The buffer bound to the WGSL global `name` (a name of [`RELIGHT_BINDINGS`]).
+    fn named(&self, name: &str) -> &wgpu::Buffer {
+        match name {
+            "params" => &self.params,
+            "vectors" => &self.vectors,
+            "weights" => &self.weights,
+            "pixels" => &self.pixels,
+            "surface_of" => &self.surface_of,
+            "direct" => &self.direct,
+            "linear" => &self.linear,
+            "pairs" => &self.pairs,
+            "dots" => &self.dots,
+            _ => unreachable!("relight.wgsl has no buffer '{name}'"),
+        }
+    }
+}
 
 impl GpuView {
     /// Uploads a view: its G-buffer's pixel map, the basis vectors the records index
@@ -455,32 +530,11 @@ impl GpuView {
 
         let relight_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("relight"),
-            entries: &[
-                entry(0, UNIFORM),
-                entry(1, buffer_ty(true)),
-                entry(2, buffer_ty(true)),
-                entry(3, buffer_ty(true)),
-                entry(4, buffer_ty(true)),
-                entry(5, buffer_ty(true)),
-                entry(6, buffer_ty(false)),
-                entry(7, buffer_ty(true)),
-                entry(8, buffer_ty(false)),
-            ],
+            entries: &layout_entries(&RELIGHT_BINDINGS),
         });
         let display_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("display"),
-            entries: &[
-                entry(0, UNIFORM),
-                entry(1, buffer_ty(true)),
-                entry(
-                    2,
-                    wgpu::BindingType::StorageTexture {
-                        access: wgpu::StorageTextureAccess::WriteOnly,
-                        format: TEXTURE_FORMAT,
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                    },
-                ),
-            ],
+            entries: &layout_entries(&DISPLAY_BINDINGS),
         });
         let pipeline =
             |label: &str, source: &str, layout: &wgpu::BindGroupLayout, entry_point: &str| {
@@ -506,39 +560,29 @@ impl GpuView {
         let pair_pipeline = pipeline("pair dots", RELIGHT_WGSL, &relight_layout, "pair_dots");
         let (pairs, dots, pair_count) = pair_buffers(&device, recipe.pairs.as_deref());
         let display_pipeline = pipeline("display", DISPLAY_WGSL, &display_layout, "show");
+        // In DISPLAY_BINDINGS' order.
+        let display_resources = [
+            display_params.as_entire_binding(),
+            linear.as_entire_binding(),
+            wgpu::BindingResource::TextureView(&texture_view),
+        ];
         let display_bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("display"),
             layout: &display_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: display_params.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: linear.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(&texture_view),
-                },
-            ],
+            entries: &bind_entries(display_resources),
         });
-        let relight_bind = Self::relight_bind(
-            &device,
-            &relight_layout,
-            [
-                &params,
-                &vectors_buf,
-                &weights,
-                &pixels,
-                &surface_of,
-                &direct,
-                &linear,
-                &pairs,
-                &dots,
-            ],
-        );
+        let buffers = RelightBuffers {
+            params,
+            vectors: vectors_buf,
+            weights,
+            pixels,
+            surface_of,
+            direct,
+            linear,
+            pairs,
+            dots,
+        };
+        let relight_bind = Self::relight_bind(&device, &relight_layout, &buffers);
         if let Some(e) = pollster::block_on(scope.pop()) {
             bail!("cannot set up the GPU relighting: {e}");
         }
@@ -551,18 +595,10 @@ impl GpuView {
             ns,
             vector_count,
             surfaces: records.len(),
-            vectors: vectors_buf,
-            pixels,
-            surface_of,
-            weights,
-            direct,
-            linear,
-            params,
+            buffers,
             display_params,
             texture,
             texture_view,
-            pairs,
-            dots,
             pair_count,
             use_pairs: recipe.pairs.is_some(),
             relight_pipeline,
@@ -578,40 +614,19 @@ impl GpuView {
     fn relight_bind(
         device: &wgpu::Device,
         layout: &wgpu::BindGroupLayout,
-        buffers: [&wgpu::Buffer; 9],
+        buffers: &RelightBuffers,
     ) -> wgpu::BindGroup {
-        let entries: Vec<wgpu::BindGroupEntry> = buffers
-            .iter()
-            .enumerate()
-            .map(|(i, b)| wgpu::BindGroupEntry {
-                binding: i as u32,
-                resource: b.as_entire_binding(),
-            })
-            .collect();
+        let resources = RELIGHT_BINDINGS.map(|(name, _)| buffers.named(name).as_entire_binding());
         device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("relight"),
             layout,
-            entries: &entries,
+            entries: &bind_entries(resources),
         })
     }
 
     fn rebind(&mut self) {
         let layout = self.relight_pipeline.get_bind_group_layout(0);
-        self.relight_bind = Self::relight_bind(
-            &self.device,
-            &layout,
-            [
-                &self.params,
-                &self.vectors,
-                &self.weights,
-                &self.pixels,
-                &self.surface_of,
-                &self.direct,
-                &self.linear,
-                &self.pairs,
-                &self.dots,
-            ],
-        );
+        self.relight_bind = Self::relight_bind(&self.device, &layout, &self.buffers);
     }
 
     /// Replaces the recipe (after a material change: new terms, corners, colours, pairs).
@@ -626,9 +641,9 @@ impl GpuView {
         check_recipe(recipe, self.vector_count)?;
         let records: Vec<GpuPixel> = recipe.records.iter().map(GpuPixel::from).collect();
         self.queue
-            .write_buffer(&self.pixels, 0, bytemuck::cast_slice(&records));
+            .write_buffer(&self.buffers.pixels, 0, bytemuck::cast_slice(&records));
         let (pairs, dots, count) = pair_buffers(&self.device, recipe.pairs.as_deref());
-        (self.pairs, self.dots, self.pair_count) = (pairs, dots, count);
+        (self.buffers.pairs, self.buffers.dots, self.pair_count) = (pairs, dots, count);
         self.use_pairs = recipe.pairs.is_some();
         self.rebind();
         Ok(())
@@ -642,13 +657,13 @@ impl GpuView {
     /// Bytes the view holds on the GPU.
     pub fn bytes(&self) -> GpuBytes {
         GpuBytes {
-            vectors: self.vectors.size(),
-            pixels: self.pixels.size() + self.surface_of.size(),
-            per_frame: self.weights.size()
-                + self.pairs.size()
-                + self.dots.size()
-                + self.direct.size()
-                + self.linear.size()
+            vectors: self.buffers.vectors.size(),
+            pixels: self.buffers.pixels.size() + self.buffers.surface_of.size(),
+            per_frame: self.buffers.weights.size()
+                + self.buffers.pairs.size()
+                + self.buffers.dots.size()
+                + self.buffers.direct.size()
+                + self.buffers.linear.size()
                 + self.width as u64 * self.height as u64 * 4,
         }
     }
@@ -685,7 +700,7 @@ impl GpuView {
             );
         }
         let bytes: &[u8] = bytemuck::cast_slice(&table.values);
-        if bytes.len() as u64 > self.weights.size() {
+        if bytes.len() as u64 > self.buffers.weights.size() {
             let limit = self.device.limits().max_storage_buffer_binding_size;
             if bytes.len() as u64 > limit {
                 bail!(
@@ -693,7 +708,7 @@ impl GpuView {
                     bytes.len()
                 );
             }
-            self.weights = self.device.create_buffer(&wgpu::BufferDescriptor {
+            self.buffers.weights = self.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("weight table"),
                 size: (bytes.len() as u64).next_power_of_two().min(limit).max(16),
                 usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
@@ -702,10 +717,10 @@ impl GpuView {
             self.rebind();
         }
         if !bytes.is_empty() {
-            self.queue.write_buffer(&self.weights, 0, bytes);
+            self.queue.write_buffer(&self.buffers.weights, 0, bytes);
         }
         self.queue
-            .write_buffer(&self.direct, 0, bytemuck::cast_slice(direct));
+            .write_buffer(&self.buffers.direct, 0, bytemuck::cast_slice(direct));
         let p = RelightParams {
             width: self.width,
             height: self.height,
@@ -716,7 +731,7 @@ impl GpuView {
             pad: [0; 2],
         };
         self.queue
-            .write_buffer(&self.params, 0, bytemuck::bytes_of(&p));
+            .write_buffer(&self.buffers.params, 0, bytemuck::bytes_of(&p));
         self.write_display(mode);
         let mut enc = self.device.create_command_encoder(&Default::default());
         {
@@ -855,7 +870,7 @@ impl GpuView {
     pub fn read_linear(&self) -> Result<Vec<[f32; 4]>> {
         let size = self.width as u64 * self.height as u64 * 16;
         let bytes = self.read_buffer(
-            |enc, dst| enc.copy_buffer_to_buffer(&self.linear, 0, dst, 0, size),
+            |enc, dst| enc.copy_buffer_to_buffer(&self.buffers.linear, 0, dst, 0, size),
             size,
         )?;
         Ok(bytemuck::cast_slice(&bytes).to_vec())
@@ -972,6 +987,56 @@ mod layout {
         }
     }
 
+    /// The module's group-0 globals in binding order against a binding table: same count,
+    /// names and access, no gaps.
+    fn check_bindings(m: &naga::Module, shader: &str, table: &[(&str, Access)]) {
+        let mut globals: Vec<(u32, String, Access)> = m
+            .global_variables
+            .iter()
+            .filter_map(|(_, g)| {
+                let b = g.binding.as_ref()?;
+                assert_eq!(b.group, 0, "{shader}: every binding is in group 0");
+                let access = match g.space {
+                    naga::AddressSpace::Uniform => Access::Uniform,
+                    naga::AddressSpace::Storage { access }
+                        if access == naga::StorageAccess::LOAD =>
+                    {
+                        Access::Read
+                    }
+                    naga::AddressSpace::Storage { access }
+                        if access == naga::StorageAccess::LOAD | naga::StorageAccess::STORE =>
+                    {
+                        Access::ReadWrite
+                    }
+                    naga::AddressSpace::Handle => match m.types[g.ty].inner {
+                        naga::TypeInner::Image {
+                            class:
+                                naga::ImageClass::Storage {
+                                    access: naga::StorageAccess::STORE,
+                                    ..
+                                },
+                            ..
+                        } => Access::WriteTexture,
+                        ref t => panic!("{shader}: unexpected handle {t:?}"),
+                    },
+                    ref sp => panic!("{shader}: unexpected address space {sp:?}"),
+                };
+                Some((b.binding, g.name.clone().unwrap_or_default(), access))
+            })
+            .collect();
+        globals.sort_by_key(|g| g.0);
+        let got: Vec<(u32, &str, Access)> = globals
+            .iter()
+            .map(|(b, n, a)| (*b, n.as_str(), *a))
+            .collect();
+        let want: Vec<(u32, &str, Access)> = table
+            .iter()
+            .enumerate()
+            .map(|(i, &(n, a))| (i as u32, n, a))
+            .collect();
+        assert_eq!(got, want, "{shader}: WGSL bindings vs the Rust table");
+    }
+
     #[test]
     fn rust_structs_and_constants_match_the_wgsl() {
         let relight = module(RELIGHT_WGSL);
@@ -1008,5 +1073,8 @@ mod layout {
             &fields!(DisplayParams: width, height, mode, exposure_scale, log_min, log_max),
         );
         assert_eq!(workgroup(&display, "show"), [TILE, TILE, 1]);
+
+        check_bindings(&relight, "relight.wgsl", &RELIGHT_BINDINGS);
+        check_bindings(&display, "display.wgsl", &DISPLAY_BINDINGS);
     }
 }
