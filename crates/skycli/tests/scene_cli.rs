@@ -173,9 +173,22 @@ fn demo_asset_is_what_the_generator_writes() {
     );
 }
 
+/// Owned arguments from borrowed pieces.
+fn argv(parts: &[&str]) -> Vec<String> {
+    parts.iter().map(|s| s.to_string()).collect()
+}
+
+/// Checks every `(arguments, needle)` case with [`fails`].
+fn all_fail(cases: &[(Vec<String>, &str)]) {
+    for (args, needle) in cases {
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        fails(&a, needle);
+    }
+}
+
 #[test]
-fn bad_scene_input_is_one_line_and_nonzero() {
-    let d = scratch("bad");
+fn bad_scenes_and_view_flags_are_one_line_and_nonzero() {
+    let d = scratch("bad-scene");
     let p = |n: &str| d.join(n).display().to_string();
     let demo = asset("demo.glb");
     std::fs::write(d.join("junk.glb"), b"this is not a glTF file at all").unwrap();
@@ -185,36 +198,23 @@ fn bad_scene_input_is_one_line_and_nonzero() {
     )
     .unwrap();
     let out = p("o.skyb");
-    let v = ["--width", "16", "--height", "12"];
+    // The demo at 16 x 12 with `extra` flags.
     let with = |extra: &[&str]| -> Vec<String> {
-        let mut a: Vec<String> = vec!["precompute".into(), demo.clone(), "-o".into(), out.clone()];
+        let mut a = argv(&["precompute", &demo, "-o", &out]);
         if !extra.contains(&"--width") {
-            a.extend(v.iter().map(|s| s.to_string()));
+            a.extend(argv(&["--width", "16", "--height", "12"]));
         }
-        a.extend(extra.iter().map(|s| s.to_string()));
+        a.extend(argv(extra));
         a
     };
-    let cases: Vec<(Vec<String>, &str)> = vec![
+    all_fail(&[
         (
-            vec![
-                "precompute".into(),
-                p("missing.glb"),
-                "-o".into(),
-                out.clone(),
-            ],
+            argv(&["precompute", &p("missing.glb"), "-o", &out]),
             "no such file",
         ),
+        (argv(&["precompute", &p("junk.glb"), "-o", &out]), "glTF"),
         (
-            vec!["precompute".into(), p("junk.glb"), "-o".into(), out.clone()],
-            "glTF",
-        ),
-        (
-            vec![
-                "precompute".into(),
-                p("empty.gltf"),
-                "-o".into(),
-                out.clone(),
-            ],
+            argv(&["precompute", &p("empty.gltf"), "-o", &out]),
             "no triangles",
         ),
         (
@@ -225,14 +225,7 @@ fn bad_scene_input_is_one_line_and_nonzero() {
         (with(&["--degree", "0"]), "degree"),
         (with(&["--degree", "999"]), "degree"),
         (
-            vec![
-                "precompute".into(),
-                demo.clone(),
-                "-o".into(),
-                out.clone(),
-                "--degree".into(),
-                "200".into(),
-            ],
+            argv(&["precompute", &demo, "-o", &out, "--degree", "200"]),
             "GiB",
         ),
         (with(&["--bands", "1"]), "bands"),
@@ -244,42 +237,58 @@ fn bad_scene_input_is_one_line_and_nonzero() {
         (with(&["--antialias", "9"]), "anti-aliasing"),
         (with(&["--reuse-tile", "3"]), "pixel reuse"),
         (with(&["--reuse-tolerance", "nan"]), "pixel reuse"),
-    ];
-    for (args, needle) in &cases {
-        let a: Vec<&str> = args.iter().map(String::as_str).collect();
-        fails(&a, needle);
-    }
+        // Flag errors are one line too.
+        (
+            argv(&["precompute", &demo, "--colour", "red"]),
+            "unexpected argument",
+        ),
+        (
+            argv(&["precompute", &demo, "--width", "wide", "-o", &out]),
+            "invalid value",
+        ),
+    ]);
     assert!(!Path::new(&out).exists(), "no basis written by failed runs");
+}
 
-    // Flag errors are one line too.
-    fails(
-        &["precompute", &demo, "--colour", "red"],
-        "unexpected argument",
-    );
-    fails(
-        &["precompute", &demo, "--width", "wide", "-o", &out],
-        "invalid value",
-    );
-
+#[test]
+fn damaged_basis_files_and_bad_render_flags_are_one_line_and_nonzero() {
+    let d = scratch("bad-render");
+    let p = |n: &str| d.join(n).display().to_string();
+    let demo = asset("demo.glb");
+    let out = p("o.skyb");
+    std::fs::write(d.join("junk.glb"), b"this is not a glTF file at all").unwrap();
     // A good basis, then damaged copies of it.
-    let a = with(&["--degree", "4", "--bands", "8", "--quiet"]);
-    let a: Vec<&str> = a.iter().map(String::as_str).collect();
-    ok(&a);
+    ok(&[
+        "precompute",
+        &demo,
+        "-o",
+        &out,
+        "--width",
+        "16",
+        "--height",
+        "12",
+        "--degree",
+        "4",
+        "--bands",
+        "8",
+        "--quiet",
+    ]);
     let good = std::fs::read(&out).unwrap();
     std::fs::write(p("cut.skyb"), &good[..good.len() / 2]).unwrap();
     let mut flipped = good.clone();
     let mid = flipped.len() / 2;
     flipped[mid] ^= 1;
     std::fs::write(p("flip.skyb"), &flipped).unwrap();
-    let sun = ["--sun-altitude", "30", "--sun-azimuth", "180"];
+    let png = p("x.png");
     let render = |basis: &str, extra: &[&str]| -> Vec<String> {
-        let mut a: Vec<String> = vec!["render".into(), basis.into(), "-o".into(), p("x.png")];
-        a.extend(sun.iter().map(|s| s.to_string()));
-        a.extend(extra.iter().map(|s| s.to_string()));
+        let mut a = argv(&["render", basis, "-o", &png, "--sun-altitude", "30"]);
+        a.extend(argv(&["--sun-azimuth", "180"]));
+        a.extend(argv(extra));
         a
     };
     let sponza = asset("sponza_lod4.glb");
-    let cases: Vec<(Vec<String>, &str)> = vec![
+    let sun = ["--sun-altitude", "30", "--sun-azimuth", "0"];
+    all_fail(&[
         (render(&p("cut.skyb"), &[]), "truncated"),
         (render(&p("flip.skyb"), &[]), "checksum"),
         (render(&p("missing.skyb"), &[]), "cannot read"),
@@ -300,105 +309,50 @@ fn bad_scene_input_is_one_line_and_nonzero() {
             render(&out, &["--sun-illuminance", "-1"]),
             "sun-illuminance",
         ),
+        (argv(&["render", &out, "-o", &png]), "sun-altitude"),
         (
-            vec!["render".into(), out.clone(), "-o".into(), p("x.png")],
-            "sun-altitude",
-        ),
-        (
-            vec![
-                "render".into(),
-                out.clone(),
-                "-o".into(),
-                p("x.tiff"),
-                "--sun-altitude".into(),
-                "30".into(),
-                "--sun-azimuth".into(),
-                "0".into(),
-            ],
+            [argv(&["render", &out, "-o", &p("x.tiff")]), argv(&sun)].concat(),
             "image type",
         ),
         (
-            vec![
-                "render".into(),
-                out.clone(),
-                "-o".into(),
-                p("nodir/x.png"),
-                "--sun-altitude".into(),
-                "30".into(),
-                "--sun-azimuth".into(),
-                "0".into(),
-            ],
+            [argv(&["render", &out, "-o", &p("nodir/x.png")]), argv(&sun)].concat(),
             "does not exist",
         ),
-    ];
-    for (args, needle) in &cases {
-        let a: Vec<&str> = args.iter().map(String::as_str).collect();
-        fails(&a, needle);
-    }
-    assert!(!Path::new(&p("x.png")).exists());
+    ]);
+    assert!(!Path::new(&png).exists());
+}
 
-    // compare and sensors.
+#[test]
+fn bad_compare_and_sensors_input_is_one_line_and_nonzero() {
+    let d = scratch("bad-sensors");
+    let p = |n: &str| d.join(n).display().to_string();
+    let demo = asset("demo.glb");
+    std::fs::write(d.join("junk.glb"), b"this is not a glTF file at all").unwrap();
     std::fs::write(p("pts.csv"), "x,y,z\n1,2,3\n").unwrap();
     std::fs::write(p("pts2.csv"), "x,y,z,nx,ny,nz\n1,2,3,0,0,0\n").unwrap();
     std::fs::write(p("pts3.csv"), "x,y,z,nx,ny,nz\n1,2,x,0,1,0\n").unwrap();
-    for (args, needle) in [
-        (vec!["compare", &p("a.exr"), &p("b.exr")], "no such file"),
-        (vec!["compare", &p("junk.glb"), &p("junk.glb")], "EXR"),
-        (
-            vec![
-                "sensors",
-                &demo,
-                "--points",
-                &p("pts.csv"),
-                "-o",
-                &p("s.csv"),
-                "--sky",
-                "uniform",
-            ],
-            "header",
-        ),
-        (
-            vec![
-                "sensors",
-                &demo,
-                "--points",
-                &p("pts2.csv"),
-                "-o",
-                &p("s.csv"),
-                "--sky",
-                "uniform",
-            ],
-            "normal is zero",
-        ),
-        (
-            vec![
-                "sensors",
-                &demo,
-                "--points",
-                &p("pts3.csv"),
-                "-o",
-                &p("s.csv"),
-                "--sky",
-                "uniform",
-            ],
-            "line 2",
-        ),
-        (
-            vec![
-                "sensors",
-                &demo,
-                "--points",
-                &p("none.csv"),
-                "-o",
-                &p("s.csv"),
-                "--sky",
-                "uniform",
-            ],
-            "cannot read",
-        ),
-    ] {
-        fails(&args, needle);
-    }
+    let sensors = |points: &str| {
+        let csv = p("s.csv");
+        argv(&[
+            "sensors",
+            &demo,
+            "--points",
+            &p(points),
+            "-o",
+            &csv,
+            "--sky",
+            "uniform",
+        ])
+    };
+    all_fail(&[
+        (argv(&["compare", &p("a.exr"), &p("b.exr")]), "no such file"),
+        (argv(&["compare", &p("junk.glb"), &p("junk.glb")]), "EXR"),
+        (sensors("pts.csv"), "header"),
+        (sensors("pts2.csv"), "normal is zero"),
+        (sensors("pts3.csv"), "line 2"),
+        (sensors("none.csv"), "cannot read"),
+    ]);
+    assert!(!Path::new(&p("s.csv")).exists());
 }
 
 #[test]
