@@ -47,6 +47,7 @@ pub mod error;
 pub mod frame;
 pub mod image;
 pub mod io;
+pub mod kernels;
 pub mod material;
 pub mod pipeline;
 pub mod quadrature;

@@ -249,6 +249,27 @@ impl Resolved {
         })
     }
 
+    /// [`Resolved::channels`] of the whole BRDF at local directions `l`, `v`, to the bit; a
+    /// glTF term with a spectral base colour evaluates the lobe geometry of its two ends once
+    /// ([`Brdf::eval_two`]).
+    #[inline]
+    pub fn eval_channels(
+        &self,
+        rgb: [f64; 3],
+        samples: &[f64],
+        sampling: &Sampling,
+        l: DVec3,
+        v: DVec3,
+    ) -> [f64; 3] {
+        match self {
+            Resolved::Affine { zero, one, t, .. } => {
+                let [r0, r1] = Brdf::eval_two(zero, one, l, v);
+                affine_channels(r0, r1, t, samples, sampling)
+            }
+            _ => self.channels(rgb, samples, sampling, |b| b.eval(l, v)),
+        }
+    }
+
     /// Light reflected per colour channel: `Σ_k to_rgb_k rho_k L_k` for light of linear sRGB
     /// `rgb` and spectral samples `samples` (the same light), where `rho(brdf)` evaluates the
     /// wanted part of a BRDF (whole, smooth, lobe ...). A grey term uses `rgb` only.
@@ -276,18 +297,23 @@ impl Resolved {
                 o
             }
             Resolved::Affine { zero, one, t, .. } => {
-                let (r0, r1) = (rho(zero), rho(one));
-                let mut o = [0.0; 3];
-                for ((tk, l), p) in t.iter().zip(samples).zip(&sampling.to_rgb) {
-                    let v = ((1.0 - tk) * r0 + tk * r1) * l;
-                    for c in 0..3 {
-                        o[c] += p[c] * v;
-                    }
-                }
-                o
+                affine_channels(rho(zero), rho(one), t, samples, sampling)
             }
         }
     }
+}
+
+/// `Σ_k to_rgb_k ((1 - t_k) r0 + t_k r1) L_k`: an affine term's channels from its two ends.
+#[inline]
+fn affine_channels(r0: f64, r1: f64, t: &[f64], samples: &[f64], sampling: &Sampling) -> [f64; 3] {
+    let mut o = [0.0; 3];
+    for ((tk, l), p) in t.iter().zip(samples).zip(&sampling.to_rgb) {
+        let v = ((1.0 - tk) * r0 + tk * r1) * l;
+        for c in 0..3 {
+            o[c] += p[c] * v;
+        }
+    }
+    o
 }
 
 /// Default Beckmann slope of the aluminium preset (a lightly brushed panel).

@@ -43,6 +43,7 @@ use crate::basis::coefficients;
 use crate::brdf::Brdf;
 use crate::frame::{LocalFrame, shared};
 use crate::image::Image;
+use crate::kernels::{MAX_DOTS, multi_dot};
 use crate::material::{Resolved, Shading, Term};
 use crate::scene::Tracer;
 use crate::spectrum::Sampling;
@@ -1004,15 +1005,46 @@ impl<'a> Relighter<'a> {
                 let terms = self.material_terms[px.material as usize].len();
                 let mut j = [[0f32; 3]; 3];
                 for (k, jk) in j.iter_mut().enumerate().take(terms) {
-                    for (ci, c) in px.corners[k][..px.count[k] as usize].iter().enumerate() {
-                        if c.weight != 0.0 {
-                            let d = match (&pair_dots, &self.pairs) {
-                                (Some(d), Some(p)) => d[p.ids[si][k * 4 + ci] as usize],
-                                _ => dots(c.entry, b),
-                            };
-                            for ch in 0..3 {
-                                jk[ch] += c.weight * gain * d[ch];
+                    let corners = &px.corners[k][..px.count[k] as usize];
+                    if let (Some(d), Some(p)) = (&pair_dots, &self.pairs) {
+                        for (ci, c) in corners.iter().enumerate() {
+                            if c.weight != 0.0 {
+                                let d = d[p.ids[si][k * 4 + ci] as usize];
+                                for ch in 0..3 {
+                                    jk[ch] += c.weight * gain * d[ch];
+                                }
                             }
+                        }
+                        continue;
+                    }
+                    // Every product of the term in one pass over the basis vector: per
+                    // corner one (grey entry) or three (a channel each) weight vectors.
+                    let mut ws: [&[f32]; MAX_DOTS] = [&[]; MAX_DOTS];
+                    let mut into: [(f32, usize); MAX_DOTS] = [(0.0, 3); MAX_DOTS];
+                    let mut count = 0;
+                    for c in corners.iter().filter(|c| c.weight != 0.0) {
+                        let w = c.weight * gain;
+                        if table.mono[c.entry as usize] {
+                            ws[count] = weights(c.entry, 0);
+                            into[count] = (w, 3);
+                            count += 1;
+                        } else {
+                            for ch in 0..3 {
+                                ws[count] = weights(c.entry, ch);
+                                into[count] = (w, ch);
+                                count += 1;
+                            }
+                        }
+                    }
+                    let mut d = [0f32; MAX_DOTS];
+                    multi_dot_truncated(&ws[..count], b, n, ns, &mut d);
+                    for (&(w, ch), &dk) in into[..count].iter().zip(&d) {
+                        if ch == 3 {
+                            for v in jk.iter_mut() {
+                                *v += w * dk;
+                            }
+                        } else {
+                            jk[ch] += w * dk;
                         }
                     }
                 }
@@ -1167,10 +1199,28 @@ pub fn sun_unshadowed<'b>(
         return out;
     }
     let (ll, vl) = (frame.to_local(l), frame.to_local(view_world));
-    for (o, t) in out.iter_mut().zip(terms) {
-        *o = t
-            .channels(sun.rgb, &sun.samples, sun.sampling, |b| b.eval(ll, vl))
+    let mut terms = terms.peekable();
+    let mut k = 0;
+    while let Some(t) = terms.next() {
+        // Two grey terms in a row (a glTF material's ends in base colour) share the lobe's
+        // geometry ([`Brdf::eval_two`], the same values to the bit).
+        if let (Resolved::Grey(a), Some(Resolved::Grey(b))) = (t, terms.peek())
+            && k + 1 < out.len()
+        {
+            let [ra, rb] = Brdf::eval_two(a, b, ll, vl);
+            out[k] = sun.rgb.map(|c| ra * c * cos);
+            out[k + 1] = sun.rgb.map(|c| rb * c * cos);
+            terms.next();
+            k += 2;
+            continue;
+        }
+        if k >= out.len() {
+            break;
+        }
+        out[k] = t
+            .eval_channels(sun.rgb, &sun.samples, sun.sampling, ll, vl)
             .map(|x| x * cos);
+        k += 1;
     }
     out
 }
@@ -1246,6 +1296,27 @@ pub fn shadow_fractions(
         lit[si] = f;
     }
     lit
+}
+
+/// [`multi_dot`] of weight vectors of degree `n` with a basis vector `b` of degree `ns >= n`
+/// (row by row when `n < ns`).
+fn multi_dot_truncated(ws: &[&[f32]], b: &[f32], n: usize, ns: usize, out: &mut [f32]) {
+    if n == ns {
+        return multi_dot(ws, b, out);
+    }
+    let (wn, wsn) = (n + 1, ns + 1);
+    out[..ws.len()].fill(0.0);
+    let mut row = [0f32; MAX_DOTS];
+    for l in 0..n {
+        let mut rows: [&[f32]; MAX_DOTS] = [&[]; MAX_DOTS];
+        for (r, w) in rows.iter_mut().zip(ws) {
+            *r = &w[l * wn..(l + 1) * wn];
+        }
+        multi_dot(&rows[..ws.len()], &b[l * wsn..l * wsn + wn], &mut row);
+        for (o, r) in out.iter_mut().zip(&row[..ws.len()]) {
+            *o += r;
+        }
+    }
 }
 
 /// `Σ_{l,m <= n} w_lm g_lm` with `w` of degree `n` and `g` of degree `ns >= n`.

@@ -1,0 +1,86 @@
+//! The parts of a demo relight, as `benches/pipeline.rs` sets it up (512 x 420, N 10, planes,
+//! the scene's glTF materials, CIE 12 sky and sun, a new sun each time): weights, direct sun,
+//! combine, mean milliseconds over `ITERS` relights.
+//!
+//! `cargo run --release -p skycore --example relight_parts [ITERS] [weights|direct|combine]`:
+//! with a part named, only that part is repeated (for a profiler).
+use skycore::material::Shading;
+use skycore::pipeline::gbuffer::GBuffer;
+use skycore::pipeline::light::Lighting;
+use skycore::pipeline::precompute::{LineMethod, PrecomputeParams, precompute};
+use skycore::pipeline::relight::Relighter;
+use skycore::scene::{Scene, Tracer};
+use skycore::sky::{Sky, SkyModel, Sun};
+use skycore::sun::SunLight;
+use std::time::Instant;
+
+fn lighting(az: f64) -> Lighting {
+    let sun = Sun::from_degrees(40.0, az).unwrap();
+    Lighting::new(
+        Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
+        SunLight::for_sky(SkyModel::Cie(12), sun),
+        10,
+    )
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let iters: usize = args.next().map_or(20, |s| s.parse().expect("ITERS"));
+    let part = args.next();
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/demo.glb");
+    let scene = Scene::load(&path, 0.0).unwrap();
+    let tracer = Tracer::new(&scene).unwrap();
+    let camera = *scene.camera("overview").unwrap();
+    let full = GBuffer::trace(&scene, &tracer, camera, 512, 420).unwrap();
+    let mut p = PrecomputeParams::new(10, 32);
+    p.visibility.lines = LineMethod::Planes;
+    let basis = precompute(&tracer, &full, scene.ray_offset(), p, &|_, _| {}).unwrap();
+    let shadings: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
+    let r = Relighter::new(&full, &basis, &tracer, scene.ray_offset(), &shadings).unwrap();
+    if let Some(part) = part {
+        let light = lighting(160.0);
+        let table = r.weight_table(&light).unwrap();
+        let direct = r.direct(&light).unwrap();
+        let t = Instant::now();
+        for _ in 0..iters {
+            match part.as_str() {
+                "weights" => drop(std::hint::black_box(r.weight_table(&light).unwrap())),
+                "direct" => drop(std::hint::black_box(r.direct(&light).unwrap())),
+                "combine" => drop(std::hint::black_box(r.combine(&table, &direct).unwrap())),
+                other => panic!("unknown part '{other}': weights, direct or combine"),
+            }
+        }
+        println!(
+            "{part} {:.2} ms",
+            t.elapsed().as_secs_f64() * 1e3 / iters as f64
+        );
+        return;
+    }
+    let (mut tw, mut td, mut tc) = (0.0, 0.0, 0.0);
+    for i in 0..iters + 2 {
+        let light = lighting(150.0 + i as f64);
+        let t0 = Instant::now();
+        let table = r.weight_table(&light).unwrap();
+        let t1 = Instant::now();
+        let direct = r.direct(&light).unwrap();
+        let t2 = Instant::now();
+        std::hint::black_box(r.combine(&table, &direct).unwrap());
+        let t3 = Instant::now();
+        // The first two warm the relighter's kept BRDF values.
+        if i >= 2 {
+            tw += (t1 - t0).as_secs_f64();
+            td += (t2 - t1).as_secs_f64();
+            tc += (t3 - t2).as_secs_f64();
+        }
+    }
+    let k = 1e3 / iters as f64;
+    println!(
+        "{} entries, {} surfaces: weights {:.2} ms, direct {:.2} ms, combine {:.2} ms, total {:.2} ms",
+        r.entries(),
+        full.surfaces.len(),
+        tw * k,
+        td * k,
+        tc * k,
+        (tw + td + tc) * k
+    );
+}
