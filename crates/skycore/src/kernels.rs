@@ -165,13 +165,8 @@ mod tests {
     /// loops.
     #[test]
     fn multi_dot_matches_f64_sums_at_every_count_and_length() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut rng = crate::vq::Rng::new(0x2545_f491_4f6c_dd1d);
+        let mut next = || rng.uniform() * 2.0 - 1.0;
         for len in [0, 1, 7, 8, 9, 16, 30, 110, 111, 272] {
             let b: Vec<f32> = (0..len).map(|_| next() as f32).collect();
             let ws: Vec<Vec<f32>> = (0..MAX_DOTS)

@@ -977,15 +977,14 @@ impl<'a> Relighter<'a> {
             &table.values[i * nn..(i + 1) * nn]
         };
         let dots = |e: u32, b: &[f32]| -> [f32; 3] {
-            let d0 = dot_truncated(weights(e, 0), b, n, ns);
+            let mut d = [0f32; 3];
             if table.mono[e as usize] {
-                [d0; 3]
+                multi_dot_truncated(&[weights(e, 0)], b, n, ns, &mut d);
+                [d[0]; 3]
             } else {
-                [
-                    d0,
-                    dot_truncated(weights(e, 1), b, n, ns),
-                    dot_truncated(weights(e, 2), b, n, ns),
-                ]
+                let ws = [weights(e, 0), weights(e, 1), weights(e, 2)];
+                multi_dot_truncated(&ws, b, n, ns, &mut d);
+                d
             }
         };
         // Under pairwise evaluation, one product per distinct (codeword, entry) pair first.
@@ -1317,31 +1316,4 @@ fn multi_dot_truncated(ws: &[&[f32]], b: &[f32], n: usize, ns: usize, out: &mut 
             *o += r;
         }
     }
-}
-
-/// `Σ_{l,m <= n} w_lm g_lm` with `w` of degree `n` and `g` of degree `ns >= n`.
-#[inline]
-fn dot_truncated(w: &[f32], b: &[f32], n: usize, ns: usize) -> f32 {
-    if n == ns {
-        return dot(w, b);
-    }
-    let (wn, ws) = (n + 1, ns + 1);
-    (0..n)
-        .map(|l| dot(&w[l * wn..(l + 1) * wn], &b[l * ws..l * ws + wn]))
-        .sum()
-}
-
-/// f32 dot product in eight independent lanes (vectorises).
-#[inline]
-fn dot(a: &[f32], b: &[f32]) -> f32 {
-    let mut acc = [0f32; 8];
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for k in 0..8 {
-            acc[k] += x[k] * y[k];
-        }
-    }
-    let tail: f32 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
-    acc.iter().sum::<f32>() + tail
 }

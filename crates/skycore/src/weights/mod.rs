@@ -753,8 +753,8 @@ pub fn colour_kernel(
     })
 }
 
-/// [`colour_kernel`] of the cosine parts: `rho (l, v)` alone (each component's factor is
-/// applied with the sky, [`compute_cosines_with`]).
+/// What [`colour_kernel`] and [`cosine_kernel`] share: `rho (l, v) x factor (s, l)` at the
+/// midpoints of `grid` for a grey term with a kernel on `q`'s grid (`None` otherwise).
 fn grey_kernel(
     grid: &ColourGrid,
     term: &Resolved,
