@@ -710,27 +710,27 @@ pub struct PointArgs {
     pub canyon_deg: f64,
 }
 
-/// A vector flag's value: three finite numbers `X,Y,Z`. Checked as the flag is read, so that a
-/// missing value (`--eye --target`, where `--eye` would take `--target`) is named at once.
-fn xyz(s: &str) -> Result<DVec3, String> {
+/// `K` finite comma-separated numbers, or `None`.
+fn finite_numbers<const K: usize>(s: &str) -> Option<[f64; K]> {
     let v: Vec<f64> = s
         .split(',')
         .map(|p| p.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
-        .collect::<Option<_>>()
-        .filter(|v: &Vec<f64>| v.len() == 3)
-        .ok_or_else(|| format!("expected three finite numbers X,Y,Z, got '{s}'"))?;
-    Ok(DVec3::new(v[0], v[1], v[2]))
+        .collect::<Option<_>>()?;
+    v.try_into().ok()
+}
+
+/// A vector flag's value: three finite numbers `X,Y,Z`. Checked as the flag is read, so that a
+/// missing value (`--eye --target`, where `--eye` would take `--target`) is named at once.
+fn xyz(s: &str) -> Result<DVec3, String> {
+    finite_numbers::<3>(s)
+        .map(DVec3::from_array)
+        .ok_or_else(|| format!("expected three finite numbers X,Y,Z, got '{s}'"))
 }
 
 /// `--region`: four finite numbers `X0,Z0,X1,Z1` (their order is checked with the scene).
 fn region(s: &str) -> Result<[f64; 4], String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|p| p.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
-        .collect::<Option<_>>()
-        .filter(|v: &Vec<f64>| v.len() == 4)
-        .ok_or_else(|| format!("expected four finite numbers X0,Z0,X1,Z1, got '{s}'"))?;
-    Ok([v[0], v[1], v[2], v[3]])
+    finite_numbers::<4>(s)
+        .ok_or_else(|| format!("expected four finite numbers X0,Z0,X1,Z1, got '{s}'"))
 }
 
 /// `--sky` as written, checked as it is read: `perez` (whose irradiances other flags give) or
