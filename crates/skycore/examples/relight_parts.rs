@@ -2,8 +2,9 @@
 //! the scene's glTF materials, CIE 12 sky and sun, a new sun each time): weights, direct sun,
 //! combine, mean milliseconds over `ITERS` relights.
 //!
-//! `cargo run --release -p skycore --example relight_parts [ITERS] [weights|direct|combine]`:
-//! with a part named, only that part is repeated (for a profiler).
+//! `cargo run --release -p skycore --example relight_parts [ITERS] [weights|direct|combine|relight]`:
+//! with a part named, only that part is repeated (for a profiler), and its median and fastest
+//! time are printed.
 use skycore::material::Shading;
 use skycore::pipeline::gbuffer::GBuffer;
 use skycore::pipeline::light::Lighting;
@@ -25,7 +26,7 @@ fn lighting(az: f64) -> Lighting {
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    let iters: usize = args.next().map_or(20, |s| s.parse().expect("ITERS"));
+    let iters: usize = args.next().map_or(20, |s| s.parse().expect("ITERS")).max(1);
     let part = args.next();
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/demo.glb");
     let scene = Scene::load(&path, 0.0).unwrap();
@@ -41,18 +42,23 @@ fn main() {
         let light = lighting(160.0);
         let table = r.weight_table(&light).unwrap();
         let direct = r.direct(&light).unwrap();
-        let t = Instant::now();
+        let mut times = Vec::with_capacity(iters);
         for _ in 0..iters {
+            let t = Instant::now();
             match part.as_str() {
                 "weights" => drop(std::hint::black_box(r.weight_table(&light).unwrap())),
                 "direct" => drop(std::hint::black_box(r.direct(&light).unwrap())),
                 "combine" => drop(std::hint::black_box(r.combine(&table, &direct).unwrap())),
-                other => panic!("unknown part '{other}': weights, direct or combine"),
+                "relight" => drop(std::hint::black_box(r.relight(&light).unwrap())),
+                other => panic!("unknown part '{other}': weights, direct, combine or relight"),
             }
+            times.push(t.elapsed().as_secs_f64() * 1e3);
         }
+        times.sort_by(f64::total_cmp);
         println!(
-            "{part} {:.2} ms",
-            t.elapsed().as_secs_f64() * 1e3 / iters as f64
+            "{part}: median {:.2} ms, fastest {:.2} ms",
+            times[iters / 2],
+            times[0]
         );
         return;
     }

@@ -130,6 +130,54 @@ struct PixelSetup {
     coefs: [[f32; 3]; 3],
 }
 
+/// One product of a surface as [`Relighter::combine`] takes it: a corner of non-zero weight,
+/// its interpolation weight times its term's colour coefficients folded into one factor per
+/// channel, so that a surface's sky light is `Σ gain · coef_c · (w_entry,c · B)` over its
+/// corners.
+#[derive(Clone, Copy, Debug)]
+struct PlanCorner {
+    entry: u32,
+    coef: [f32; 3],
+}
+
+/// Most products of one surface: three terms of four corners of three channels.
+const MAX_PRODUCTS: usize = 36;
+
+/// Every surface's [`PlanCorner`]s, in surface order: surface `s` has
+/// `corners[start[s]..start[s + 1]]`.
+struct Plan {
+    corners: Vec<PlanCorner>,
+    start: Vec<u32>,
+}
+
+impl Plan {
+    fn new(pixels: &[PixelSetup], material_terms: &[Vec<u32>]) -> Self {
+        let mut corners = Vec::with_capacity(pixels.len() * 4);
+        let mut start = Vec::with_capacity(pixels.len() + 1);
+        start.push(0);
+        for px in pixels {
+            let terms = material_terms[px.material as usize].len();
+            for t in 0..terms {
+                for c in &px.corners[t][..px.count[t] as usize] {
+                    let coef = std::array::from_fn(|ch| c.weight * px.coefs[ch][t]);
+                    if coef != [0.0; 3] {
+                        corners.push(PlanCorner {
+                            entry: c.entry,
+                            coef,
+                        });
+                    }
+                }
+            }
+            start.push(corners.len() as u32);
+        }
+        Self { corners, start }
+    }
+
+    fn of(&self, s: usize) -> std::ops::Range<usize> {
+        self.start[s] as usize..self.start[s + 1] as usize
+    }
+}
+
 /// One view, ready to relight under any sky.
 pub struct Relighter<'a> {
     gbuffer: &'a GBuffer,
@@ -144,6 +192,8 @@ pub struct Relighter<'a> {
     frames: Vec<LocalFrame>,
     entries: Vec<Entry>,
     pixels: Vec<PixelSetup>,
+    /// The pixels' products, compact, for [`Relighter::combine`].
+    plan: Plan,
     /// Distinct (codeword, entry) pairs, when relighting from a codebook that way.
     pairs: Option<Pairs>,
     /// Weight grid M for every entry (`None`: [`quadrature`]'s default for the degree).
@@ -195,6 +245,8 @@ struct Pairs {
     list: Vec<(u32, u32)>,
     /// `[term * 4 + corner]` per surface.
     ids: Vec<[u32; 12]>,
+    /// Per [`Plan`] corner, its pair.
+    plan: Vec<u32>,
 }
 
 impl<'a> Relighter<'a> {
@@ -405,6 +457,7 @@ impl<'a> Relighter<'a> {
                 x.view = v;
             }
         }
+        let plan = Plan::new(&pixels, &material_terms);
         let mut relighter = Self {
             gbuffer,
             basis,
@@ -415,6 +468,7 @@ impl<'a> Relighter<'a> {
             frames,
             entries,
             pixels,
+            plan,
             pairs: None,
             grid: None,
             lobe_rule: LobeRule::Auto,
@@ -509,7 +563,7 @@ impl<'a> Relighter<'a> {
                 };
                 let mut map: HashMap<(u32, u32), u32> = HashMap::new();
                 let mut list = Vec::new();
-                let ids = self
+                let ids: Vec<[u32; 12]> = self
                     .pixels
                     .iter()
                     .enumerate()
@@ -528,7 +582,15 @@ impl<'a> Relighter<'a> {
                         ids
                     })
                     .collect();
-                self.pairs = Some(Pairs { list, ids });
+                // The plan's corners are the same pairs (those of non-zero weight).
+                let mut plan = Vec::with_capacity(self.plan.corners.len());
+                for si in 0..self.pixels.len() {
+                    let k = cb.indices[si];
+                    for c in &self.plan.corners[self.plan.of(si)] {
+                        plan.push(map[&(k, c.entry)]);
+                    }
+                }
+                self.pairs = Some(Pairs { list, ids, plan });
             }
         }
         Ok(())
@@ -999,55 +1061,57 @@ impl<'a> Relighter<'a> {
         let per_surface: Vec<[f32; 3]> = (0..g.surfaces.len())
             .into_par_iter()
             .map(|si| {
-                let px = &self.pixels[si];
+                let range = self.plan.of(si);
+                let corners = &self.plan.corners[range.clone()];
                 let (b, gain) = self.basis.vector_gain(si);
-                let terms = self.material_terms[px.material as usize].len();
-                let mut j = [[0f32; 3]; 3];
-                for (k, jk) in j.iter_mut().enumerate().take(terms) {
-                    let corners = &px.corners[k][..px.count[k] as usize];
-                    if let (Some(d), Some(p)) = (&pair_dots, &self.pairs) {
-                        for (ci, c) in corners.iter().enumerate() {
-                            if c.weight != 0.0 {
-                                let d = d[p.ids[si][k * 4 + ci] as usize];
-                                for ch in 0..3 {
-                                    jk[ch] += c.weight * gain * d[ch];
-                                }
-                            }
+                let mut rgb = [0f32; 3];
+                if let (Some(d), Some(p)) = (&pair_dots, &self.pairs) {
+                    for (c, &id) in corners.iter().zip(&p.plan[range]) {
+                        let d = d[id as usize];
+                        for ch in 0..3 {
+                            rgb[ch] += c.coef[ch] * d[ch];
                         }
-                        continue;
                     }
-                    // Every product of the term in one pass over the basis vector: per
-                    // corner one (grey entry) or three (a channel each) weight vectors.
-                    let mut ws: [&[f32]; MAX_DOTS] = [&[]; MAX_DOTS];
-                    let mut into: [(f32, usize); MAX_DOTS] = [(0.0, 3); MAX_DOTS];
-                    let mut count = 0;
-                    for c in corners.iter().filter(|c| c.weight != 0.0) {
-                        let w = c.weight * gain;
-                        if table.mono[c.entry as usize] {
-                            ws[count] = weights(c.entry, 0);
-                            into[count] = (w, 3);
+                    return rgb.map(|v| v * gain);
+                }
+                // Every product in one pass over the basis vector (a pass per MAX_DOTS
+                // products): per corner one (grey entry) or three (a channel each) weight
+                // vectors.
+                let mut ws: [&[f32]; MAX_PRODUCTS] = [&[]; MAX_PRODUCTS];
+                let mut into: [(u8, u8); MAX_PRODUCTS] = [(0, 3); MAX_PRODUCTS];
+                let mut count = 0;
+                for (ci, c) in corners.iter().enumerate() {
+                    if table.mono[c.entry as usize] {
+                        ws[count] = weights(c.entry, 0);
+                        into[count] = (ci as u8, 3);
+                        count += 1;
+                    } else {
+                        for ch in 0..3 {
+                            ws[count] = weights(c.entry, ch);
+                            into[count] = (ci as u8, ch as u8);
                             count += 1;
-                        } else {
-                            for ch in 0..3 {
-                                ws[count] = weights(c.entry, ch);
-                                into[count] = (w, ch);
-                                count += 1;
-                            }
-                        }
-                    }
-                    let mut d = [0f32; MAX_DOTS];
-                    multi_dot_truncated(&ws[..count], b, n, ns, &mut d);
-                    for (&(w, ch), &dk) in into[..count].iter().zip(&d) {
-                        if ch == 3 {
-                            for v in jk.iter_mut() {
-                                *v += w * dk;
-                            }
-                        } else {
-                            jk[ch] += w * dk;
                         }
                     }
                 }
-                std::array::from_fn(|ch| (0..terms).map(|t| px.coefs[ch][t] * j[t][ch]).sum())
+                let mut d = [0f32; MAX_PRODUCTS];
+                for (w, o) in ws[..count].chunks(MAX_DOTS).zip(d.chunks_mut(MAX_DOTS)) {
+                    multi_dot_truncated(w, b, n, ns, o);
+                }
+                let (mut r, mut gr, mut bl) = (0f32, 0f32, 0f32);
+                for (&(c, ch), &dk) in into[..count].iter().zip(&d) {
+                    let k = &corners[c as usize].coef;
+                    match ch {
+                        0 => r += k[0] * dk,
+                        1 => gr += k[1] * dk,
+                        2 => bl += k[2] * dk,
+                        _ => {
+                            r += k[0] * dk;
+                            gr += k[1] * dk;
+                            bl += k[2] * dk;
+                        }
+                    }
+                }
+                [r * gain, gr * gain, bl * gain]
             })
             .collect();
         let mut rgb = g.resolve_rgb(&per_surface, |_| [0.0; 3]);
