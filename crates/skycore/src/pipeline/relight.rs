@@ -194,6 +194,9 @@ pub struct Relighter<'a> {
     pixels: Vec<PixelSetup>,
     /// The pixels' products, compact, for [`Relighter::combine`].
     plan: Plan,
+    /// Per surface, the view direction in its frame (the sun's BRDF), from the first
+    /// [`Relighter::direct`] on.
+    view_local: OnceLock<Vec<DVec3>>,
     /// Distinct (codeword, entry) pairs, when relighting from a codebook that way.
     pairs: Option<Pairs>,
     /// Weight grid M for every entry (`None`: [`quadrature`]'s default for the degree).
@@ -469,6 +472,7 @@ impl<'a> Relighter<'a> {
             entries,
             pixels,
             plan,
+            view_local: OnceLock::new(),
             pairs: None,
             grid: None,
             lobe_rule: LobeRule::Auto,
@@ -974,6 +978,13 @@ impl<'a> Relighter<'a> {
     /// their parts ([`GBuffer::resolve_rgb`]).
     pub fn direct(&self, lighting: &Lighting) -> Result<Vec<[f32; 3]>> {
         let g = self.gbuffer;
+        let view_local = self.view_local.get_or_init(|| {
+            g.surfaces
+                .par_iter()
+                .zip(&self.pixels)
+                .map(|(surf, px)| self.frames[px.frame as usize].to_local(g.view(surf)))
+                .collect()
+        });
         let sampling = &*lighting.sampling;
         let resolved: Vec<Resolved> = self
             .terms
@@ -987,13 +998,23 @@ impl<'a> Relighter<'a> {
         let backdrop = Backdrop::new(lighting);
         let mut per_surface = vec![[0f32; 3]; g.surfaces.len()];
         if let Some(s) = &sun {
+            // The sun in every frame once ([`sun_unshadowed`] per surface, the same values).
+            let sun_in_frame: Vec<DVec3> = self
+                .frames
+                .par_iter()
+                .map(|f| f.to_local(s.direction))
+                .collect();
             per_surface.par_iter_mut().enumerate().for_each(|(si, o)| {
-                let px = &self.pixels[si];
                 let surf = &g.surfaces[si];
-                let frame = &self.frames[px.frame as usize];
+                let cos = surf.normal.as_dvec3().dot(s.direction);
+                if cos <= 0.0 {
+                    return;
+                }
+                let px = &self.pixels[si];
                 let tids = &self.material_terms[px.material as usize];
                 let terms = tids.iter().map(|&t| &resolved[t as usize]);
-                let e = sun_unshadowed(surf, frame, g.view(surf), terms, s);
+                let ll = sun_in_frame[px.frame as usize];
+                let e = sun_local(cos, ll, view_local[si], terms, s);
                 *o = mix(&px.coefs, &e, tids.len()).map(|v| v as f32);
             });
             let facing: Vec<bool> = per_surface
@@ -1255,13 +1276,31 @@ pub fn sun_unshadowed<'b>(
     terms: impl Iterator<Item = &'b Resolved>,
     sun: &SunColour<'_>,
 ) -> [[f64; 3]; 3] {
-    let mut out = [[0.0; 3]; 3];
     let l = sun.direction;
     let cos = surf.normal.as_dvec3().dot(l);
     if sun.light.sun.altitude <= 0.0 || cos <= 0.0 {
-        return out;
+        return [[0.0; 3]; 3];
     }
-    let (ll, vl) = (frame.to_local(l), frame.to_local(view_world));
+    sun_local(
+        cos,
+        frame.to_local(l),
+        frame.to_local(view_world),
+        terms,
+        sun,
+    )
+}
+
+/// [`sun_unshadowed`] of a surface facing the sun (`cos`, its normal's cosine to it, positive)
+/// from the sun's and the view's directions in the surface's frame.
+#[inline]
+fn sun_local<'b>(
+    cos: f64,
+    ll: DVec3,
+    vl: DVec3,
+    terms: impl Iterator<Item = &'b Resolved>,
+    sun: &SunColour<'_>,
+) -> [[f64; 3]; 3] {
+    let mut out = [[0.0; 3]; 3];
     let mut terms = terms.peekable();
     let mut k = 0;
     while let Some(t) = terms.next() {
