@@ -41,6 +41,23 @@ fn dispatch<const K: usize>(ws: &[&[f32]; K], b: &[f32]) -> [f32; K] {
     kernel::<K>(ws, b)
 }
 
+/// Asks the CPU to bring `v` into its caches (a hint: no effect on results; nothing on
+/// targets without a prefetch instruction here).
+#[inline]
+pub fn prefetch(v: &[f32]) {
+    #[cfg(target_arch = "x86_64")]
+    for line in (0..v.len()).step_by(16) {
+        // SAFETY: SSE is part of x86_64; a prefetch of an address inside the slice reads
+        // nothing and cannot fault.
+        unsafe {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            _mm_prefetch::<_MM_HINT_T0>(v.as_ptr().add(line).cast::<i8>());
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = v;
+}
+
 /// Whether this CPU runs the AVX2 + FMA loop (detected once).
 #[cfg(target_arch = "x86_64")]
 fn fma_available() -> bool {

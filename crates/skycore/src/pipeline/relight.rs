@@ -43,7 +43,7 @@ use crate::basis::coefficients;
 use crate::brdf::Brdf;
 use crate::frame::{LocalFrame, shared};
 use crate::image::Image;
-use crate::kernels::{MAX_DOTS, multi_dot};
+use crate::kernels::{MAX_DOTS, multi_dot, prefetch};
 use crate::material::{Resolved, Shading, Term};
 use crate::scene::Tracer;
 use crate::spectrum::Sampling;
@@ -139,6 +139,10 @@ struct PlanCorner {
     entry: u32,
     coef: [f32; 3],
 }
+
+/// How many surfaces ahead [`Relighter::combine`] prefetches the basis vector (2, 4 and 8
+/// measured: 8 the fastest, by a little).
+const PREFETCH: usize = 8;
 
 /// Most products of one surface: three terms of four corners of three channels.
 const MAX_PRODUCTS: usize = 36;
@@ -1094,6 +1098,11 @@ impl<'a> Relighter<'a> {
                         }
                     }
                     return rgb.map(|v| v * gain);
+                }
+                // The vector a few surfaces on, on its way while this one is multiplied: the
+                // stream alone does not keep the products fed (combine -9%).
+                if si + PREFETCH < g.surfaces.len() {
+                    prefetch(self.basis.vector_gain(si + PREFETCH).0);
                 }
                 // Every product in one pass over the basis vector (a pass per MAX_DOTS
                 // products): per corner one (grey entry) or three (a channel each) weight
