@@ -723,7 +723,8 @@ fn sensors_with_almost_vertical_normals_use_their_own_frames() {
 #[test]
 fn kept_brdf_kernels_relight_to_the_bit() {
     // A relighter keeps the BRDF side of its direct-rule entries' sky grids and its node-table
-    // entries' node values after the first relight; later relights (another sun, another
+    // entries' node values after the first relight, and refills the weight table's buffer it
+    // recycles (same size, then another degree's); later relights (another sun, another
     // degree) must equal those of a relighter that keeps none, to the bit. The scene's materials put the roughness-0.3 facade on whole-BRDF facet
     // entries, roughness 0.3 everywhere puts the small facets on cosine groups.
     let (scene, tracer, g) = demo_view(64, 52);

@@ -4,13 +4,15 @@
 //!
 //! `cargo run --release -p skycore --example relight_parts [ITERS] [weights|direct|combine|relight]`:
 //! with a part named, only that part is repeated (for a profiler), and its median and fastest
-//! time are printed.
+//! time are printed. `SPONZA=lambert|default` relights the criterion bench's Sponza atrium
+//! (512 x 420, its cheap basis) with every material Lambert 0.5 or glTF's default instead.
+use glam::DVec3;
 use skycore::material::Shading;
 use skycore::pipeline::gbuffer::GBuffer;
 use skycore::pipeline::light::Lighting;
-use skycore::pipeline::precompute::{LineMethod, PrecomputeParams, precompute};
+use skycore::pipeline::precompute::{BandSampling, LineMethod, PrecomputeParams, precompute};
 use skycore::pipeline::relight::Relighter;
-use skycore::scene::{Scene, Tracer};
+use skycore::scene::{Camera, Scene, Tracer};
 use skycore::sky::{Sky, SkyModel, Sun};
 use skycore::sun::SunLight;
 use std::time::Instant;
@@ -28,15 +30,47 @@ fn main() {
     let mut args = std::env::args().skip(1);
     let iters: usize = args.next().map_or(20, |s| s.parse().expect("ITERS")).max(1);
     let part = args.next();
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/demo.glb");
-    let scene = Scene::load(&path, 0.0).unwrap();
+    let assets = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets");
+    // SPONZA=lambert|default: the criterion bench's Sponza relight instead (its cheap basis,
+    // every material Lambert 0.5 or glTF's default).
+    let sponza = std::env::var("SPONZA").ok();
+    let (scene, camera, p) = match &sponza {
+        Some(_) => {
+            let scene = Scene::load(&assets.join("sponza_lod4.glb"), 0.0).unwrap();
+            let eye = DVec3::new(7.0, 1.7, 0.05);
+            let target = DVec3::new(-2.396926, 5.120201, 0.05);
+            let camera = Camera::new(eye, target - eye, DVec3::Y, 60f64.to_radians()).unwrap();
+            let mut p = PrecomputeParams::new(10, 8);
+            p.visibility.lines = LineMethod::Rays;
+            p.visibility.march.steps = 8;
+            p.visibility.sampling = BandSampling::Interpolated(1);
+            (scene, camera, p)
+        }
+        None => {
+            let scene = Scene::load(&assets.join("demo.glb"), 0.0).unwrap();
+            let camera = *scene.camera("overview").unwrap();
+            let mut p = PrecomputeParams::new(10, 32);
+            p.visibility.lines = LineMethod::Planes;
+            (scene, camera, p)
+        }
+    };
     let tracer = Tracer::new(&scene).unwrap();
-    let camera = *scene.camera("overview").unwrap();
     let full = GBuffer::trace(&scene, &tracer, camera, 512, 420).unwrap();
-    let mut p = PrecomputeParams::new(10, 32);
-    p.visibility.lines = LineMethod::Planes;
     let basis = precompute(&tracer, &full, scene.ray_offset(), p, &|_, _| {}).unwrap();
-    let shadings: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
+    let shadings: Vec<Shading> = match sponza.as_deref() {
+        None => scene.materials.iter().map(Shading::from_material).collect(),
+        Some(kind) => {
+            let s = match kind {
+                "lambert" => Shading::Lambert { albedo: 0.5 },
+                "default" => Shading::Gltf {
+                    metallic: 1.0,
+                    roughness: 1.0,
+                },
+                other => panic!("SPONZA={other}: lambert or default"),
+            };
+            vec![s; scene.materials.len().max(1)]
+        }
+    };
     let r = Relighter::new(&full, &basis, &tracer, scene.ray_offset(), &shadings).unwrap();
     if let Some(part) = part {
         let light = lighting(160.0);
@@ -46,7 +80,7 @@ fn main() {
         for _ in 0..iters {
             let t = Instant::now();
             match part.as_str() {
-                "weights" => drop(std::hint::black_box(r.weight_table(&light).unwrap())),
+                "weights" => r.recycle(std::hint::black_box(r.weight_table(&light).unwrap())),
                 "direct" => drop(std::hint::black_box(r.direct(&light).unwrap())),
                 "combine" => drop(std::hint::black_box(r.combine(&table, &direct).unwrap())),
                 "relight" => drop(std::hint::black_box(r.relight(&light).unwrap())),
@@ -71,6 +105,7 @@ fn main() {
         let direct = r.direct(&light).unwrap();
         let t2 = Instant::now();
         std::hint::black_box(r.combine(&table, &direct).unwrap());
+        r.recycle(table);
         let t3 = Instant::now();
         // The first two warm the relighter's kept BRDF values.
         if i >= 2 {

@@ -382,6 +382,7 @@ impl View {
         let indirect = t.elapsed().as_secs_f64();
         let t = Instant::now();
         let image = relighter.combine(&table, &light)?;
+        relighter.recycle(table);
         let pixels = t.elapsed().as_secs_f64();
         Ok((
             image,

@@ -122,6 +122,7 @@ pub fn run(opts: &Options, repeats: usize, stage: usize) -> Result<()> {
                     g.push(gv.relight(&table, &direct, DisplayMode::Tone { ev100: ev })?);
                     pass.extend(gv.last_pass_seconds());
                 }
+                relighter.recycle(table);
             }
         }
         let ms = |v: &Vec<f64>| median(v.clone()) * 1e3;

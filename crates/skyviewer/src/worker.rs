@@ -56,6 +56,9 @@ pub struct Frame {
 pub struct Worker {
     requests: Sender<Request>,
     frames: Receiver<Result<Frame>>,
+    /// Weight tables shown and done with, back to the worker's relighter
+    /// ([`Relighter::recycle`]: a real model's table is tens of MB).
+    spent: Sender<WeightTable>,
 }
 
 impl Worker {
@@ -63,6 +66,7 @@ impl Worker {
     pub fn start(view: Arc<View>, wake: Arc<dyn Fn() + Send + Sync>) -> Self {
         let (requests, rx) = channel::<Request>();
         let (tx, frames) = channel();
+        let (spent, tables) = channel::<WeightTable>();
         std::thread::Builder::new()
             .name("relight".into())
             .spawn(move || {
@@ -73,6 +77,11 @@ impl Worker {
                     while let Ok(newer) = rx.try_recv() {
                         req = newer;
                     }
+                    while let Ok(t) = tables.try_recv() {
+                        if let Some((_, r)) = &current {
+                            r.recycle(t);
+                        }
+                    }
                     let r = run(&view, &mut current, req);
                     if tx.send(r).is_err() {
                         return;
@@ -81,7 +90,16 @@ impl Worker {
                 }
             })
             .expect("spawn the relight thread");
-        Self { requests, frames }
+        Self {
+            requests,
+            frames,
+            spent,
+        }
+    }
+
+    /// Hands a frame's weight table back once it is shown, for the next frame to refill.
+    pub fn recycle(&self, table: WeightTable) {
+        let _ = self.spent.send(table);
     }
 
     /// Queues a request (the newest one wins).

@@ -29,8 +29,8 @@
 
 use std::collections::HashMap;
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
-use std::sync::OnceLock;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, OnceLock};
 use std::time::Instant;
 
 use glam::{DVec3, Vec3, Vec3A};
@@ -216,6 +216,10 @@ pub struct Relighter<'a> {
     /// Bytes the kernels hold, against `kernel_budget` ([`KERNEL_BUDGET`] unless set).
     kernel_bytes: AtomicUsize,
     kernel_budget: usize,
+    /// A weight table's buffer handed back by [`Relighter::recycle`], for the next
+    /// [`Relighter::weight_table`]: a real model's table is tens of MB, which the allocator
+    /// would otherwise map afresh (and the kernel fault in page by page) on every move.
+    spare: Mutex<Vec<f32>>,
 }
 
 /// One entry's kept BRDF kernel and the quadrature it was made for (`None`: not kept).
@@ -484,6 +488,7 @@ impl<'a> Relighter<'a> {
             node_values: Vec::new(),
             kernel_bytes: AtomicUsize::new(0),
             kernel_budget: KERNEL_BUDGET,
+            spare: Mutex::new(Vec::new()),
         };
         relighter.kernels = (0..relighter.entries.len())
             .map(|_| OnceLock::new())
@@ -630,6 +635,7 @@ impl<'a> Relighter<'a> {
         let t_weights = t0.elapsed().as_secs_f64();
         let direct = self.direct(lighting)?;
         let image = self.combine(&table, &direct)?;
+        self.recycle(table);
         let total = t0.elapsed().as_secs_f64();
         Ok((
             image,
@@ -722,7 +728,15 @@ impl<'a> Relighter<'a> {
         // Jobs: Lambertian and whole-BRDF entries one by one, cosine entries three at a time
         // (from their first), each with its own slice of the table; node jobs by table and
         // term, so that a batch shares both.
-        let mut values = vec![0f32; self.entries.len() * 3 * nn];
+        let len = self.entries.len() * 3 * nn;
+        let mut values = std::mem::take(&mut *self.spare.lock().unwrap_or_else(|e| e.into_inner()));
+        if values.len() == len {
+            // A recycled table of this view: cleared on every core.
+            values.par_chunks_mut(1 << 16).for_each(|c| c.fill(0.0));
+        } else {
+            values.clear();
+            values.resize(len, 0.0);
+        }
         let mut mono = vec![false; self.entries.len()];
         let mut direct_jobs = Vec::new();
         let mut node_jobs: HashMap<(usize, u32), Vec<TableJob<'_>>> = HashMap::new();
@@ -973,6 +987,16 @@ impl<'a> Relighter<'a> {
             values,
             mono,
         })
+    }
+
+    /// Hands a weight table's buffer back for the next [`Relighter::weight_table`] to fill (a
+    /// real model's table is tens of MB: reusing it saves mapping and faulting it in again).
+    /// Optional: a table that is simply dropped costs only that.
+    pub fn recycle(&self, table: WeightTable) {
+        let mut spare = self.spare.lock().unwrap_or_else(|e| e.into_inner());
+        if table.values.capacity() > spare.capacity() {
+            *spare = table.values;
+        }
     }
 
     /// Light that does not go through the basis, per image pixel, in linear sRGB: the

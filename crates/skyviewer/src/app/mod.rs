@@ -518,6 +518,9 @@ impl App {
         if let Some(t) = started {
             self.stats.frame_ms = t.elapsed().as_secs_f64() * 1e3;
         }
+        if let Some(w) = &self.frames.worker {
+            w.recycle(f.table);
+        }
     }
 
     fn gpu_frame(&mut self, view: &View, f: &Frame) -> Result<()> {
