@@ -30,7 +30,7 @@
 use std::collections::HashMap;
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Mutex, OnceLock};
+use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Instant;
 
 use glam::{DVec3, Vec3, Vec3A};
@@ -72,6 +72,73 @@ type TableJob<'t> = (usize, &'t mut [f32], &'t mut [bool]);
 /// Node jobs of a glTF material's two terms at the same places: `(table, term a, term b)` and
 /// the pairs of jobs.
 type PairJobs<'t> = ((usize, u32, u32), Vec<[TableJob<'t>; 2]>);
+
+/// How a relight's node entries are batched: pairs (by entry index) of a glTF material's two
+/// terms at the same places, `(table, term a, term b)`, and the rest by `(table, term)`.
+#[derive(Debug, PartialEq)]
+struct NodeBatches {
+    pairs: Vec<PairIds>,
+    singles: Vec<NodeIds>,
+}
+
+/// Entry indices of one `(table, term)`.
+type NodeIds = ((usize, u32), Vec<usize>);
+
+/// Entry pairs of `(table, term a, term b)`.
+type PairIds = ((usize, u32, u32), Vec<[usize; 2]>);
+
+/// Pairs the node entries of `layout` (entry indices per `(table, term)`, sorted by key) whose
+/// terms are `sibling`s at the same `place`, one by one in entry order; the rest stay single.
+fn pair_node_jobs<P: std::hash::Hash + Eq>(
+    layout: &[NodeIds],
+    sibling: impl Fn(u32, u32) -> bool,
+    place: impl Fn(usize) -> P,
+) -> NodeBatches {
+    let mut left: Vec<Vec<Option<usize>>> = layout
+        .iter()
+        .map(|(_, ids)| ids.iter().copied().map(Some).collect())
+        .collect();
+    let mut pairs = Vec::new();
+    for i in 0..layout.len() {
+        let (table, ta) = layout[i].0;
+        for j in i + 1..layout.len() {
+            let (table_b, tb) = layout[j].0;
+            if table_b != table || !sibling(ta, tb) {
+                continue;
+            }
+            // Entries of one place (facets of the same normal have view-grid entries at the
+            // same normal and view) pair off one by one.
+            let mut at: HashMap<P, Vec<usize>> = HashMap::new();
+            for (k, id) in left[j].iter().enumerate() {
+                if let Some(id) = id {
+                    at.entry(place(*id)).or_default().push(k);
+                }
+            }
+            let mut found = Vec::new();
+            for slot in 0..left[i].len() {
+                let Some(a) = left[i][slot] else {
+                    continue;
+                };
+                let Some(k) = at.get_mut(&place(a)).and_then(|ks| ks.pop()) else {
+                    continue;
+                };
+                let b = left[j][k].take().expect("listed once");
+                left[i][slot] = None;
+                found.push([a, b]);
+            }
+            if !found.is_empty() {
+                pairs.push(((table, ta, tb), found));
+            }
+        }
+    }
+    let singles = layout
+        .iter()
+        .zip(left)
+        .map(|((key, _), ids)| (*key, ids.into_iter().flatten().collect::<Vec<_>>()))
+        .filter(|(_, ids)| !ids.is_empty())
+        .collect();
+    NodeBatches { pairs, singles }
+}
 
 /// Node-table entries computed together ([`NodeTable::batch`]).
 const NODE_BATCH: usize = 32;
@@ -220,7 +287,12 @@ pub struct Relighter<'a> {
     /// [`Relighter::weight_table`]: a real model's table is tens of MB, which the allocator
     /// would otherwise map afresh (and the kernel fault in page by page) on every move.
     spare: Mutex<Vec<f32>>,
+    /// The last relight's node-entry layout and its batches ([`pair_node_jobs`]).
+    node_batches: Mutex<Option<NodeLayout>>,
 }
+
+/// Node entries per `(table, term)` and how they were batched.
+type NodeLayout = (Vec<NodeIds>, Arc<NodeBatches>);
 
 /// One entry's kept BRDF kernel and the quadrature it was made for (`None`: not kept).
 type KeptKernel = OnceLock<Option<(Quadrature, Vec<f64>)>>;
@@ -489,6 +561,7 @@ impl<'a> Relighter<'a> {
             kernel_bytes: AtomicUsize::new(0),
             kernel_budget: KERNEL_BUDGET,
             spare: Mutex::new(Vec::new()),
+            node_batches: Mutex::new(None),
         };
         relighter.kernels = (0..relighter.entries.len())
             .map(|_| OnceLock::new())
@@ -739,7 +812,8 @@ impl<'a> Relighter<'a> {
         }
         let mut mono = vec![false; self.entries.len()];
         let mut direct_jobs = Vec::new();
-        let mut node_jobs: HashMap<(usize, u32), Vec<TableJob<'_>>> = HashMap::new();
+        let mut node_ids: HashMap<(usize, u32), Vec<usize>> = HashMap::new();
+        let mut slots: Vec<Option<TableJob<'_>>> = Vec::new();
         let (mut rest, mut rest_mono) = (&mut values[..], &mut mono[..]);
         let mut ei = 0;
         while ei < self.entries.len() {
@@ -755,10 +829,11 @@ impl<'a> Relighter<'a> {
             match entry_nodes(e) {
                 Some(p) => {
                     let table = node_sizes.binary_search(&p).expect("a table per size");
-                    node_jobs
-                        .entry((table, e.term))
-                        .or_default()
-                        .push((ei, v, mo));
+                    node_ids.entry((table, e.term)).or_default().push(ei);
+                    if slots.len() <= ei {
+                        slots.resize_with(ei + 1, || None);
+                    }
+                    slots[ei] = Some((ei, v, mo));
                 }
                 None => direct_jobs.push((ei, v, mo)),
             }
@@ -834,55 +909,40 @@ impl<'a> Relighter<'a> {
                 bits(e.view),
             )
         };
-        let node_count: usize = node_jobs.values().map(Vec::len).sum();
-        let mut keys: Vec<(usize, u32)> = node_jobs.keys().copied().collect();
-        keys.sort_unstable();
-        let mut singles: HashMap<(usize, u32), Vec<Option<TableJob<'_>>>> = node_jobs
-            .into_iter()
-            .map(|(k, v)| (k, v.into_iter().map(Some).collect()))
-            .collect();
-        let mut pairs: Vec<PairJobs<'_>> = Vec::new();
-        for (i, &(table, ta)) in keys.iter().enumerate() {
-            for &(table_b, tb) in &keys[i + 1..] {
-                if table_b != table || !sibling(ta, tb) {
-                    continue;
-                }
-                let mut bs = singles.remove(&(table, tb)).unwrap_or_default();
-                // Entries of one place (facets of the same normal have view-grid entries at
-                // the same normal and view) pair off one by one.
-                let mut at: HashMap<_, Vec<usize>> = HashMap::new();
-                for (j, job) in bs.iter().enumerate() {
-                    if let Some(job) = job {
-                        at.entry(place(job.0)).or_default().push(j);
-                    }
-                }
-                let mut found = Vec::new();
-                if let Some(a_jobs) = singles.get_mut(&(table, ta)) {
-                    for slot in a_jobs.iter_mut() {
-                        let Some(key) = slot.as_ref().map(|job| place(job.0)) else {
-                            continue;
-                        };
-                        let Some(j) = at.get_mut(&key).and_then(|js| js.pop()) else {
-                            continue;
-                        };
-                        let (a, b) = (slot.take(), bs[j].take());
-                        found.push([a.expect("checked above"), b.expect("listed once")]);
-                    }
-                }
-                singles.insert((table, tb), bs);
-                if !found.is_empty() {
-                    pairs.push(((table, ta, tb), found));
+        let mut layout: Vec<NodeIds> = node_ids.into_iter().collect();
+        layout.sort_unstable();
+        // The pairing depends only on which entries go to which table and term: kept from the
+        // last relight of the same layout (on Sponza it hashed every entry, ~5 ms a move).
+        let batches = {
+            let mut kept = self.node_batches.lock().unwrap_or_else(|e| e.into_inner());
+            match kept.as_ref() {
+                Some((l, b)) if *l == layout => b.clone(),
+                _ => {
+                    let b = Arc::new(pair_node_jobs(&layout, sibling, place));
+                    *kept = Some((layout, b.clone()));
+                    b
                 }
             }
-        }
+        };
+        let mut take = |ei: usize| slots[ei].take().expect("each node entry batched once");
+        let pairs: Vec<PairJobs<'_>> = batches
+            .pairs
+            .iter()
+            .map(|(key, list)| {
+                (
+                    *key,
+                    list.iter().map(|&[a, b]| [take(a), take(b)]).collect(),
+                )
+            })
+            .collect();
+        let singles: Vec<(_, Vec<TableJob<'_>>)> = batches
+            .singles
+            .iter()
+            .map(|(key, list)| (*key, list.iter().map(|&ei| take(ei)).collect()))
+            .collect();
         // Every node entry is computed once: paired or on its own.
-        assert_eq!(
-            2 * pairs.iter().map(|p| p.1.len()).sum::<usize>()
-                + singles
-                    .values()
-                    .map(|v| v.iter().flatten().count())
-                    .sum::<usize>(),
-            node_count,
+        assert!(
+            slots.iter().all(Option::is_none),
             "node entries lost in pairing"
         );
         // Writes item `b` of a batch's weights into its entry's slice of the table.
@@ -957,8 +1017,7 @@ impl<'a> Relighter<'a> {
                     Ok(())
                 })?;
         }
-        for ((table, term), jobs) in singles {
-            let mut jobs: Vec<TableJob<'_>> = jobs.into_iter().flatten().collect();
+        for ((table, term), mut jobs) in singles {
             let table = &tables[table];
             let chs = table.channels();
             let brdf = resolved[term as usize].reference();
@@ -1451,5 +1510,33 @@ fn multi_dot_truncated(ws: &[&[f32]], b: &[f32], n: usize, ns: usize, out: &mut 
         for (o, r) in out.iter_mut().zip(&row[..ws.len()]) {
             *o += r;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn node_jobs_pair_by_place_and_the_rest_stay_single() {
+        // Terms 0 and 1 are siblings, 2 is not; entries 0..6 at places p(ei) = ei % 3.
+        let layout: Vec<NodeIds> = vec![
+            ((0, 0), vec![0, 1, 2]),
+            ((0, 1), vec![3, 4]),
+            ((0, 2), vec![5]),
+            ((1, 1), vec![6]),
+        ];
+        let sibling = |a: u32, b: u32| a + b == 1;
+        let b = pair_node_jobs(&layout, sibling, |ei| ei % 3);
+        // 0 (place 0) finds 3 (place 0), 1 (place 1) finds 4 (place 1); 2 has no partner, and
+        // entry 6 is on another table.
+        assert_eq!(b.pairs, vec![((0, 0, 1), vec![[0, 3], [1, 4]])]);
+        assert_eq!(
+            b.singles,
+            vec![((0, 0), vec![2]), ((0, 2), vec![5]), ((1, 1), vec![6])]
+        );
+        let total: usize = 2 * b.pairs.iter().map(|p| p.1.len()).sum::<usize>()
+            + b.singles.iter().map(|s| s.1.len()).sum::<usize>();
+        assert_eq!(total, 7);
     }
 }
