@@ -430,6 +430,38 @@ fn basis_files_with_bounces_round_trip_and_reject_damage() {
     recrc(&mut bad);
     let e = BasisFile::from_bytes(&bad).unwrap_err();
     assert!(e.contains("bounces"), "{e}");
+
+    // The open-sky flags end the section, a byte a patch: some patches of the demo's ground
+    // see open sky; a flag that is neither 0 nor 1 is refused.
+    let ib = file.bounces.as_ref().unwrap();
+    let n = ib.patches.patches.len();
+    let open = (0..n).filter(|&i| ib.patches.is_open(i)).count();
+    assert!(
+        open > 0 && open < n,
+        "{open} of {n} patches keep their blocked rays"
+    );
+    let mut bad = bytes.clone();
+    bad[start + section - 1] = 2;
+    recrc(&mut bad);
+    let e = BasisFile::from_bytes(&bad).unwrap_err();
+    assert!(e.contains("bounces") && e.contains("open-sky flag"), "{e}");
+    // A file from before the flags (header flag 32 clear, no flag bytes) still reads: every
+    // row then lists what escaped.
+    let head = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let at = 16 + 184;
+    let flags = u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap());
+    assert_eq!(flags & (16 | 32), 16 | 32, "flags {flags} at byte {at}");
+    let mut old = bytes[..start + section - n].to_vec();
+    old.extend_from_slice(&bytes[bytes.len() - 4..]);
+    old[at..at + 4].copy_from_slice(&(flags & !32).to_le_bytes());
+    old[start - 8..start].copy_from_slice(&((section - n) as u64).to_le_bytes());
+    let crc = crc32fast::hash(&old[..16 + head]);
+    old[16 + head..20 + head].copy_from_slice(&crc.to_le_bytes());
+    recrc(&mut old);
+    let read = BasisFile::from_bytes(&old).unwrap();
+    let rb = read.bounces.as_ref().unwrap();
+    assert!((0..n).all(|i| !rb.patches.is_open(i)));
+    assert_eq!(rb.patches.sky, ib.patches.sky);
 }
 
 /// An anti-aliased view's edges read back equal; damage to them, checksum made to match, is

@@ -25,6 +25,7 @@ use clap::Parser;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    skycore::memory::keep_freed_memory();
     // Flag errors are one line too (clap's own message, without its usage block).
     let cli = match args::Cli::try_parse() {
         Ok(cli) => cli,

@@ -11,9 +11,15 @@
 //!   sun every iteration on Sponza with every material Lambert 0.5, glTF dielectric roughness
 //!   0.3, or glTF's default (metal, roughness 1). The basis is made with cheap visibility
 //!   (rays, 8 bands): a relight's cost does not depend on how exact it is.
+//! * `relight/{512x420,sponza_512x420}_N10_lambert_bounces2` — the interreflection issue's
+//!   targets (CPU, sky + sun, 2 bounces, every material Lambert 0.5: demo <= 50 ms, Sponza
+//!   <= 150 ms): a whole move as `View::relight` makes it (weights, direct sun, the bounces'
+//!   patches, transfers and gathers, the dot products), bounce data at the defaults.
 use criterion::{Criterion, criterion_group, criterion_main};
+use skycore::bounce::BounceParams;
 use skycore::material::Shading;
 use skycore::pipeline::gbuffer::GBuffer;
+use skycore::pipeline::indirect::{ImageBounces, ImageParams};
 use skycore::pipeline::light::Lighting;
 use skycore::pipeline::precompute::{Accuracy, LineMethod, PrecomputeParams, precompute};
 use skycore::pipeline::relight::{LobeRule, Relighter};
@@ -31,6 +37,8 @@ fn demo() -> (Scene, Tracer) {
 }
 
 fn bench(c: &mut Criterion) {
+    // As the CLI and the viewer run (a move's freed vectors kept for the next).
+    skycore::memory::keep_freed_memory();
     let (scene, tracer) = demo();
     let camera = *scene.camera("overview").unwrap();
 
@@ -96,6 +104,28 @@ fn bench(c: &mut Criterion) {
     relighter.set_lobe_rule(LobeRule::Direct);
     relight_bench(&mut g, "512x420_N10_direct", &relighter);
 
+    // The demo with two bounces, every material Lambert 0.5.
+    let lambert = vec![Shading::Lambert { albedo: 0.5 }; scene.materials.len().max(1)];
+    let (bounces, _) = ImageBounces::new(
+        &scene,
+        &tracer,
+        &full,
+        BounceParams::default(),
+        ImageParams::default(),
+        2,
+    )
+    .unwrap();
+    let r = Relighter::new(&full, &basis, &tracer, scene.ray_offset(), &lambert).unwrap();
+    bounce_bench(
+        &mut g,
+        "512x420_N10_lambert_bounces2",
+        &r,
+        &bounces,
+        &full,
+        &tracer,
+        &lambert,
+    );
+
     // Sponza, 512 x 420.
     let big = GBuffer::trace(&sponza, &sponza_tracer, atrium, 512, 420).unwrap();
     let mut p = PrecomputeParams::new(10, 8);
@@ -130,8 +160,62 @@ fn bench(c: &mut Criterion) {
             r.set_lobe_rule(LobeRule::Direct);
             relight_bench(&mut g, "sponza_512x420_N10_gltf_default_direct", &r);
         }
+        if name == "lambert" {
+            let (bounces, _) = ImageBounces::new(
+                &sponza,
+                &sponza_tracer,
+                &big,
+                BounceParams::default(),
+                ImageParams::default(),
+                2,
+            )
+            .unwrap();
+            bounce_bench(
+                &mut g,
+                "sponza_512x420_N10_lambert_bounces2",
+                &r,
+                &bounces,
+                &big,
+                &sponza_tracer,
+                &shadings,
+            );
+        }
     }
     g.finish();
+}
+
+/// A whole move with `bounces` reflections added, as `View::relight` makes it, a new sun
+/// every iteration.
+fn bounce_bench(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    relighter: &Relighter<'_>,
+    bounces: &ImageBounces,
+    gbuffer: &GBuffer,
+    tracer: &Tracer,
+    shadings: &[Shading],
+) {
+    let mut az = 150.0;
+    g.bench_function(name, |b| {
+        b.iter(|| {
+            az = if az > 250.0 { 150.0 } else { az + 1.0 };
+            let sun = Sun::from_degrees(40.0, az).unwrap();
+            let light = Lighting::new(
+                Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
+                SunLight::for_sky(SkyModel::Cie(12), sun),
+                10,
+            );
+            let table = relighter.weight_table(&light).unwrap();
+            let mut direct = relighter.direct(&light).unwrap();
+            let extra = bounces
+                .radiance(gbuffer, tracer, &light, shadings, 2)
+                .unwrap();
+            skycore::pipeline::indirect::add(&mut direct, &extra);
+            let image = relighter.combine(&table, &direct).unwrap();
+            relighter.recycle(table);
+            black_box(image)
+        })
+    });
 }
 
 /// A relight with a new sun every iteration, as a slider drag gives.

@@ -27,6 +27,10 @@ fn lighting(az: f64) -> Lighting {
 }
 
 fn main() {
+    // As the CLI and the viewer run; SYSTEM_MALLOC=1 leaves malloc as it is.
+    if std::env::var("SYSTEM_MALLOC").is_err() {
+        skycore::memory::keep_freed_memory();
+    }
     let mut args = std::env::args().skip(1);
     let iters: usize = args.next().map_or(20, |s| s.parse().expect("ITERS")).max(1);
     let part = args.next();

@@ -326,6 +326,123 @@ impl Rows {
     }
 }
 
+/// The exact fraction of the cosine distribution about the unit normal `n` (density
+/// `max(0, n·ω) / pi`) that falls in each sky bin, above the horizon only: 8 x 8 midpoint cells
+/// a bin, each weighted by its exact solid angle (relative error about 1e-5). What a patch
+/// under open sky sees of the sky, without its rays' noise.
+pub fn open_fractions(n: DVec3) -> Vec<f64> {
+    const SUB: usize = 8;
+    let ring = (PI / 2.0) / RINGS as f64;
+    let mut out = Vec::with_capacity(*SKY_BINS);
+    for r in 0..RINGS {
+        let bins = ring_bins(r);
+        let step = 2.0 * PI / (bins * SUB) as f64;
+        for k in 0..bins {
+            let mut acc = 0.0;
+            for u in 0..SUB {
+                let a0 = (r as f64 + u as f64 / SUB as f64) * ring;
+                let a1 = (r as f64 + (u + 1) as f64 / SUB as f64) * ring;
+                let (sa, ca) = (0.5 * (a0 + a1)).sin_cos();
+                let dw = (a1.sin() - a0.sin()) * step;
+                for v in 0..SUB {
+                    let az = (k * SUB + v) as f64 * step + 0.5 * step;
+                    let dir = DVec3::new(ca * az.sin(), sa, -ca * az.cos());
+                    acc += n.dot(dir).max(0.0) * dw;
+                }
+            }
+            out.push(acc / PI);
+        }
+    }
+    out
+}
+
+/// One origin's rays ([`Patches::trace_transfers`]): fractions per patch hit, per sky bin
+/// escaped into, and per sky bin blocked on the way up.
+#[derive(Default)]
+struct Traced {
+    hits: Vec<(u32, f32)>,
+    escaped: Vec<(u32, f32)>,
+    blocked: Vec<(u32, f32)>,
+}
+
+/// The patches whose sky rows are complements (their blocked rays: a patch under open sky
+/// sees most of it, and its row would list nearly every bin), with the open sky of their
+/// normals: per distinct normal, [`open_fractions`].
+#[derive(Clone, Debug, Default, PartialEq)]
+struct OpenSky {
+    /// Per patch: its normal's index in `normals`; `u32::MAX` where the row lists what escaped.
+    of: Vec<u32>,
+    normals: Vec<Vec3>,
+    /// `normals.len() x SKY_BINS` fractions.
+    fractions: Vec<f32>,
+}
+
+impl OpenSky {
+    fn new(patches: &[Patch], open: &[bool]) -> Self {
+        let mut index: HashMap<[u32; 3], u32> = HashMap::new();
+        let mut normals = Vec::new();
+        let of = patches
+            .iter()
+            .zip(open)
+            .map(|(p, &o)| {
+                if !o {
+                    return u32::MAX;
+                }
+                *index
+                    .entry(p.normal.to_array().map(f32::to_bits))
+                    .or_insert_with(|| {
+                        normals.push(p.normal);
+                        (normals.len() - 1) as u32
+                    })
+            })
+            .collect();
+        let fractions = normals
+            .par_iter()
+            .flat_map_iter(|n: &Vec3| open_fractions(n.as_dvec3()).into_iter().map(|x| x as f32))
+            .collect();
+        Self {
+            of,
+            normals,
+            fractions,
+        }
+    }
+
+    /// Per normal, the open sky's `Σ_b c_b L_b` under the bins' luminance `bins`, for the
+    /// normals of patches `needed` marks (0 for the rest).
+    fn values(&self, bins: &[[f64; 3]], needed: Option<&[bool]>) -> Vec<[f64; 3]> {
+        let mut want = vec![needed.is_none(); self.normals.len()];
+        if let Some(needed) = needed {
+            for (&k, &n) in self.of.iter().zip(needed) {
+                if n && k != u32::MAX {
+                    want[k as usize] = true;
+                }
+            }
+        }
+        let bins_n = bins.len();
+        want.par_iter()
+            .enumerate()
+            .map(|(k, &w)| {
+                let mut e = [0.0f64; 3];
+                if w {
+                    for (c, l) in self.fractions[k * bins_n..(k + 1) * bins_n]
+                        .iter()
+                        .zip(bins)
+                    {
+                        for ch in 0..3 {
+                            e[ch] += *c as f64 * l[ch];
+                        }
+                    }
+                }
+                e
+            })
+            .collect()
+    }
+
+    fn bytes(&self) -> usize {
+        4 * (self.of.len() + self.fractions.len()) + 12 * self.normals.len()
+    }
+}
+
 /// One patch: where its samples are and what they are made of.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Patch {
@@ -348,8 +465,12 @@ pub struct Patches {
     keys: HashMap<Key, u32>,
     /// Patch to patch: fraction of a patch's rays hitting each patch.
     pub transfer: Rows,
-    /// Patch to sky bin: fraction of its rays escaping into each bin.
+    /// Patch to sky bin: fraction of its rays escaping into each bin, or for a patch whose
+    /// [`Patches::is_open`] holds, of its rays blocked in each bin's direction (its sky light
+    /// is then the open sky's, exact, less what the blocked rays would have seen).
     pub sky: Rows,
+    /// Which patches' sky rows are complements, with the open sky of their normals.
+    open: OpenSky,
     offset: f32,
     /// Unit normal of every scene triangle (zero for degenerate ones).
     normals: Vec<Vec3>,
@@ -547,6 +668,7 @@ impl Patches {
             keys,
             transfer: Rows::default(),
             sky: Rows::default(),
+            open: OpenSky::default(),
             offset: scene.ray_offset(),
             normals: (0..scene.triangles.len())
                 .map(|t| scene.normal(t))
@@ -566,9 +688,32 @@ impl Patches {
             .iter()
             .map(|p| (p.points.clone(), p.normal))
             .collect();
-        let (transfer, sky) = self.trace(tracer, &origins, self.params.rays, true);
-        self.transfer = transfer;
-        self.sky = sky;
+        let traced = self.trace(tracer, &origins, self.params.rays);
+        // The shorter list: a patch under open sky keeps the few rays that were blocked. The
+        // open sky of its normal costs a table of SKY_BINS fractions (half a row entry's bytes
+        // each, and as much work a move), shared by the patches of that normal: a normal's
+        // patches take complements when the entries they save outweigh it.
+        let saving = |t: &Traced| t.escaped.len() as i64 - t.blocked.len() as i64;
+        let mut saved: HashMap<[u32; 3], i64> = HashMap::new();
+        for (p, t) in self.patches.iter().zip(&traced) {
+            if saving(t) > 0 {
+                *saved
+                    .entry(p.normal.to_array().map(f32::to_bits))
+                    .or_default() += saving(t);
+            }
+        }
+        let mut open = Vec::with_capacity(traced.len());
+        let (mut transfer, mut sky) = (Vec::new(), Vec::new());
+        for (p, t) in self.patches.iter().zip(traced) {
+            let complement = saving(&t) > 0
+                && 2 * saved[&p.normal.to_array().map(f32::to_bits)] > *SKY_BINS as i64;
+            open.push(complement);
+            sky.push(if complement { t.blocked } else { t.escaped });
+            transfer.push(t.hits);
+        }
+        self.transfer = Rows::from_rows(transfer);
+        self.sky = Rows::from_rows(sky);
+        self.open = OpenSky::new(&self.patches, &open);
     }
 
     /// Moves the points of every patch the receivers see to where they see it: up to four of
@@ -673,27 +818,22 @@ impl Patches {
         best.map(|b| b.1)
     }
 
-    /// Rows of transfers from origins (points sharing an oriented normal): per origin, the
-    /// fraction of `rays` cosine rays hitting each patch, and (if `sky`) escaping into each bin.
-    fn trace(
-        &self,
-        tracer: &Tracer,
-        origins: &[(Vec<Vec3>, Vec3)],
-        rays: usize,
-        sky: bool,
-    ) -> (Rows, Rows) {
+    /// Per origin (points sharing an oriented normal), the fractions of `rays` cosine rays
+    /// hitting each patch, escaping into each sky bin, and blocked in each sky bin's direction
+    /// (hitting anything on the way up).
+    fn trace(&self, tracer: &Tracer, origins: &[(Vec<Vec3>, Vec3)], rays: usize) -> Vec<Traced> {
         let starts = ring_starts();
-        type Row = (Vec<(u32, f32)>, Vec<(u32, f32)>);
-        let rows: Vec<Row> = origins
+        origins
             .par_iter()
             .enumerate()
             .map(|(i, (points, n))| {
                 let mut rng = rng(self.params.seed ^ 0xb0b ^ (i as u64).wrapping_mul(0x9e37_79b9));
                 let mut hits: HashMap<u32, u32> = HashMap::new();
-                let mut bins: HashMap<u32, u32> = HashMap::new();
+                let mut escaped: HashMap<u32, u32> = HashMap::new();
+                let mut blocked: HashMap<u32, u32> = HashMap::new();
                 let nd = n.as_dvec3();
                 if points.is_empty() || nd == DVec3::ZERO {
-                    return (Vec::new(), Vec::new());
+                    return Traced::default();
                 }
                 for r in 0..rays {
                     let p = points[r % points.len()];
@@ -708,9 +848,12 @@ impl Patches {
                             if let Some(id) = self.patch_at(x, tn) {
                                 *hits.entry(id).or_default() += 1;
                             }
+                            if dir.y > 0.0 {
+                                *blocked.entry(sky_bin(dir, &starts) as u32).or_default() += 1;
+                            }
                         }
-                        None if sky && dir.y > 0.0 => {
-                            *bins.entry(sky_bin(dir, &starts) as u32).or_default() += 1;
+                        None if dir.y > 0.0 => {
+                            *escaped.entry(sky_bin(dir, &starts) as u32).or_default() += 1;
                         }
                         None => {}
                     }
@@ -723,11 +866,13 @@ impl Patches {
                     v.sort_unstable_by_key(|x| x.0);
                     v
                 };
-                (norm(hits), norm(bins))
+                Traced {
+                    hits: norm(hits),
+                    escaped: norm(escaped),
+                    blocked: norm(blocked),
+                }
             })
-            .collect();
-        let (t, s): (Vec<_>, Vec<_>) = rows.into_iter().unzip();
-        (Rows::from_rows(t), Rows::from_rows(s))
+            .collect()
     }
 
     /// Gather rows of many receivers (point on the surface, unit normal): per receiver the
@@ -876,11 +1021,20 @@ impl Patches {
 
     /// Each patch's diffuse albedo under `shadings` (per scene material).
     pub fn albedo(&self, shadings: &[Shading]) -> Vec<[f32; 3]> {
+        self.albedo_where(shadings, None)
+    }
+
+    /// [`Patches::albedo`] of the patches `needed` marks (all when `None`; 0 elsewhere).
+    pub fn albedo_where(&self, shadings: &[Shading], needed: Option<&[bool]>) -> Vec<[f32; 3]> {
         self.patches
-            .iter()
-            .map(|p| {
-                let total: f32 = p.materials.iter().map(|m| m.1).sum();
+            .par_iter()
+            .enumerate()
+            .map(|(i, p)| {
                 let mut a = [0.0f32; 3];
+                if needed.is_some_and(|n| !n[i]) {
+                    return a;
+                }
+                let total: f32 = p.materials.iter().map(|m| m.1).sum();
                 for &(m, area, base) in &p.materials {
                     let rho = shadings
                         .get(m as usize)
@@ -913,6 +1067,7 @@ impl Patches {
         sun: Option<&SunLight>,
         needed: Option<&[bool]>,
     ) -> Vec<[f32; 3]> {
+        let open = self.open.values(bins, needed);
         (0..self.patches.len())
             .into_par_iter()
             .map(|i| {
@@ -922,8 +1077,19 @@ impl Patches {
                 }
                 for (b, w) in self.sky.row(i) {
                     for ch in 0..3 {
-                        e[ch] += PI * w as f64 * bins[b][ch];
+                        e[ch] += w as f64 * bins[b][ch];
                     }
+                }
+                let k = self.open.of.get(i).copied().unwrap_or(u32::MAX);
+                for ch in 0..3 {
+                    // A complement: the open sky less what the blocked rays would have seen
+                    // (never below nothing, where the estimate's noise would take it).
+                    e[ch] = PI
+                        * if k == u32::MAX {
+                            e[ch]
+                        } else {
+                            (open[k as usize][ch] - e[ch]).max(0.0)
+                        };
                 }
                 let p = &self.patches[i];
                 if let Some(s) = sun
@@ -980,35 +1146,39 @@ impl Patches {
         let n = self.patches.len();
         let mut total: Vec<[f32; 3]> = direct.to_vec();
         let mut bounced = vec![[0.0f32; 3]; n];
-        let mut last: Vec<[f32; 3]> = direct.to_vec();
+        let mut reflected: Vec<[f32; 3]> = direct
+            .par_iter()
+            .zip(albedo)
+            .map(|(e, a)| [e[0] * a[0], e[1] * a[1], e[2] * a[2]])
+            .collect();
+        let mut last = vec![[0.0f32; 3]; n];
         for k in 1..bounces {
             let reach = bounces - 1 - k;
-            let reflected: Vec<[f32; 3]> = last
-                .iter()
-                .zip(albedo)
-                .map(|(e, a)| [e[0] * a[0], e[1] * a[1], e[2] * a[2]])
-                .collect();
-            last = (0..n)
-                .into_par_iter()
-                .map(|i| {
-                    let mut e = [0.0f32; 3];
-                    if hops.is_some_and(|h| h[i] as usize > reach) {
-                        return e;
-                    }
-                    for (j, w) in self.transfer.row(i) {
-                        for ch in 0..3 {
-                            e[ch] += w * reflected[j][ch];
-                        }
-                    }
-                    e
-                })
-                .collect();
-            for ((t, b), l) in total.iter_mut().zip(&mut bounced).zip(&last) {
-                for ch in 0..3 {
-                    t[ch] += l[ch];
-                    b[ch] += l[ch];
+            last.par_iter_mut().enumerate().for_each(|(i, e)| {
+                *e = [0.0f32; 3];
+                if hops.is_some_and(|h| h[i] as usize > reach) {
+                    return;
                 }
-            }
+                for (j, w) in self.transfer.row(i) {
+                    for ch in 0..3 {
+                        e[ch] += w * reflected[j][ch];
+                    }
+                }
+            });
+            (
+                total.par_iter_mut(),
+                bounced.par_iter_mut(),
+                reflected.par_iter_mut(),
+            )
+                .into_par_iter()
+                .zip(last.par_iter().zip(albedo))
+                .for_each(|((t, b, r), (l, a))| {
+                    for ch in 0..3 {
+                        t[ch] += l[ch];
+                        b[ch] += l[ch];
+                        r[ch] = l[ch] * a[ch];
+                    }
+                });
         }
         (total, bounced)
     }
@@ -1071,14 +1241,17 @@ impl Patches {
 
     /// Patches for relighting only, from their stored parts (a basis file's): the patch
     /// lookup of the precompute ([`Patches::patch_at`]) finds nothing in them.
+    /// `open[i]`: patch `i`'s sky row lists its blocked rays ([`Patches::sky`]).
     pub fn from_parts(
         patches: Vec<Patch>,
         transfer: Rows,
         sky: Rows,
+        open: &[bool],
         offset: f32,
         params: BounceParams,
     ) -> Self {
         Self {
+            open: OpenSky::new(&patches, open),
             patches,
             focus: Focus {
                 lo: Vec3::ZERO,
@@ -1100,10 +1273,17 @@ impl Patches {
         self.offset
     }
 
+    /// Whether patch `i`'s sky row lists its blocked rays rather than its escaped ones (the
+    /// row is then the shorter: a patch under open sky).
+    pub fn is_open(&self, i: usize) -> bool {
+        self.open.of.get(i).is_some_and(|&k| k != u32::MAX)
+    }
+
     /// Whether the transfers and sky rows are consistent with the patches.
     pub fn fits(&self) -> bool {
         let n = self.patches.len();
-        self.transfer.is_consistent()
+        self.open.of.len() == n
+            && self.transfer.is_consistent()
             && self.sky.is_consistent()
             && self.transfer.rows() == n
             && self.sky.rows() == n
@@ -1117,7 +1297,10 @@ impl Patches {
 
     /// Bytes of the patches and transfers.
     pub fn bytes(&self) -> usize {
-        self.transfer.bytes() + self.sky.bytes() + self.patches.len() * (64 + 24)
+        self.transfer.bytes()
+            + self.sky.bytes()
+            + self.open.bytes()
+            + self.patches.len() * (64 + 24)
     }
 }
 
@@ -1266,6 +1449,122 @@ mod tests {
             / m as f64;
         // E[cos] under p = cos / pi is 2/3.
         assert!((mean - 2.0 / 3.0).abs() < 2e-3, "{mean}");
+    }
+
+    #[test]
+    fn open_fractions_are_the_cosine_lobe_in_each_bin() {
+        // In all: the part of a cosine lobe tilted by beta that lies above the horizon,
+        // (1 + cos beta) / 2 (the sky view factor of an open tilted plane).
+        for beta in [0.0f64, 0.3, 1.0, PI / 2.0, 2.0, 2.8, PI] {
+            let n = DVec3::new(beta.sin() * 0.6, beta.cos(), beta.sin() * 0.8);
+            let sum: f64 = open_fractions(n).iter().sum();
+            assert!(
+                (sum - (1.0 + beta.cos()) / 2.0).abs() < 1e-4,
+                "beta {beta}: {sum}"
+            );
+        }
+        // Bin by bin: cosine rays drawn about the normal and binned as the transfers bin
+        // them, within five standard errors of each fraction.
+        let n = DVec3::new(0.5, 0.7, -0.3).normalize();
+        let c = open_fractions(n);
+        let (starts, m) = (ring_starts(), 2_000_000);
+        let mut count = vec![0usize; c.len()];
+        let mut rng = rng(11);
+        for _ in 0..m {
+            let d = cosine_dir(n, rng.uniform(), rng.uniform());
+            if d.y > 0.0 {
+                count[sky_bin(d, &starts)] += 1;
+            }
+        }
+        for (b, (&k, &f)) in count.iter().zip(&c).enumerate() {
+            let sigma = (f.max(1e-9) * (1.0 - f) / m as f64).sqrt();
+            let got = k as f64 / m as f64;
+            assert!(
+                (got - f).abs() <= 5.0 * sigma + 1e-6,
+                "bin {b}: {got} drawn, {f} exact"
+            );
+        }
+    }
+
+    #[test]
+    fn a_complement_row_sees_what_the_escaped_rays_see() {
+        // A ground square with a wall on it: ground patches far from the wall see open sky and
+        // keep their blocked rays; their sky light (the open sky less the blocked rays) must
+        // agree with the escaped rays' count of the same rays, within their noise, and with the
+        // exact open sky where nothing blocks.
+        let q = |a: Vec3, b: Vec3, c: Vec3, d: Vec3| [[a, b, c], [a, c, d]];
+        let mut tris = Vec::new();
+        tris.extend(q(
+            Vec3::new(-10.0, 0.0, -10.0),
+            Vec3::new(10.0, 0.0, -10.0),
+            Vec3::new(10.0, 0.0, 10.0),
+            Vec3::new(-10.0, 0.0, 10.0),
+        ));
+        tris.extend(q(
+            Vec3::new(-4.0, 0.0, 0.0),
+            Vec3::new(4.0, 0.0, 0.0),
+            Vec3::new(4.0, 5.0, 0.0),
+            Vec3::new(-4.0, 5.0, 0.0),
+        ));
+        let scene = Scene::from_triangles(tris, crate::scene::Material::gltf_default());
+        let tracer = Tracer::new(&scene).unwrap();
+        let params = BounceParams {
+            spacing: 1.0,
+            ..BounceParams::default()
+        };
+        let patches = Patches::new(&scene, &tracer, &[Vec3::new(0.0, 0.0, 3.0)], params).unwrap();
+        let sun = crate::sky::Sun::from_degrees(35.0, 160.0).unwrap();
+        let sky = Sky::with_default_scale(crate::sky::SkyModel::Cie(12), sun).unwrap();
+        let bins = bin_luminance(&sky, &crate::pipeline::light::default_sampling());
+        let kept = patches.direct(&tracer, &bins, None);
+        let origins: Vec<(Vec<Vec3>, Vec3)> = patches
+            .patches
+            .iter()
+            .map(|p| (p.points.clone(), p.normal))
+            .collect();
+        let traced = patches.trace(&tracer, &origins, patches.params.rays);
+        let (mut open, mut diffs, mut sum) = (0, Vec::new(), 0.0);
+        for (i, t) in traced.iter().enumerate() {
+            let escaped: f64 = t
+                .escaped
+                .iter()
+                .map(|&(b, w)| PI * w as f64 * bins[b as usize][1])
+                .sum();
+            assert!(!patches.is_open(i) || t.blocked.len() < t.escaped.len());
+            if !patches.is_open(i) {
+                assert!((kept[i][1] as f64 - escaped).abs() <= 1e-4 * escaped.max(1.0));
+                continue;
+            }
+            open += 1;
+            let e = kept[i][1] as f64;
+            if t.blocked.is_empty() {
+                let n = patches.patches[i].normal.as_dvec3();
+                let exact: f64 = open_fractions(n)
+                    .iter()
+                    .zip(&bins)
+                    .map(|(c, l)| PI * c * l[1])
+                    .sum();
+                assert!(
+                    (e - exact).abs() <= 1e-5 * exact,
+                    "{e} against the open sky's {exact}"
+                );
+            }
+            diffs.push((e - escaped) / e);
+            sum += e;
+        }
+        assert!(
+            open > 50,
+            "{open} patches under open sky of {}",
+            traced.len()
+        );
+        let mean = diffs.iter().sum::<f64>() / diffs.len() as f64;
+        let worst = diffs.iter().fold(0.0f64, |a, d| a.max(d.abs()));
+        // 256 stratified rays: a few percent per patch, no bias over the patches.
+        assert!(
+            mean.abs() < 0.005 && worst < 0.1,
+            "mean {mean}, worst {worst} over {open} patches (mean light {})",
+            sum / open as f64
+        );
     }
 }
 

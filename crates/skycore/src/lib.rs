@@ -49,6 +49,7 @@ pub mod image;
 pub mod io;
 pub mod kernels;
 pub mod material;
+pub mod memory;
 pub mod pipeline;
 pub mod quadrature;
 pub mod reference;

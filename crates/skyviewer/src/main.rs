@@ -102,6 +102,7 @@ fn options(a: &Args) -> anyhow::Result<Options> {
 }
 
 fn main() -> ExitCode {
+    skycore::memory::keep_freed_memory();
     let args = match Args::try_parse() {
         Ok(a) => a,
         Err(e) => {

@@ -17,7 +17,9 @@
 //!               surface count S u32, anti-aliasing grid side u32 (1: none),
 //!               edge section length E u32 (0 without a G-buffer),
 //!               flags u32 (1: G-buffer stored, 2: raw basis stored,
-//!               4: codebook stored, 8: gain-shape gains stored, 16: bounces stored),
+//!               4: codebook stored, 8: gain-shape gains stored, 16: bounces stored,
+//!               32: the bounces' open-sky flags stored, set with 16 by every writer since
+//!               2026-12-18),
 //!               G-buffer hash u64,
 //!               codebook size K u32,
 //!               scene path (u32 length + UTF-8)
@@ -172,7 +174,8 @@ impl BasisFile {
             | (raw as u32) << 1
             | (b.codebook().is_some() as u32) << 2
             | (gains as u32) << 3
-            | (self.bounces.is_some() as u32) << 4;
+            | (self.bounces.is_some() as u32) << 4
+            | (self.bounces.is_some() as u32) << 5;
         let surfaces = b.surfaces();
         let mut head = Vec::new();
         head.extend_from_slice(&self.scene_hash.to_le_bytes());
@@ -382,7 +385,8 @@ impl BasisFile {
         let (has_g, has_raw, has_cb) = (flags & 1 != 0, flags & 2 != 0, flags & 4 != 0);
         let has_gains = flags & 8 != 0;
         let has_bounces = flags & 16 != 0;
-        if flags > 31 || (has_gains && !has_cb) {
+        let has_open = flags & 32 != 0;
+        if flags > 63 || (has_gains && !has_cb) || (has_open && !has_bounces) {
             return Err(format!("unknown flags {flags}"));
         }
         if !has_raw && !has_cb {
@@ -552,7 +556,10 @@ impl BasisFile {
         let bounces = if has_bounces {
             let len = r.u64()? as usize;
             let section = r.take(len)?;
-            Some(read_bounces(section, count, offset).map_err(|e| format!("bounces: {e}"))?)
+            Some(
+                read_bounces(section, count, offset, has_open)
+                    .map_err(|e| format!("bounces: {e}"))?,
+            )
         } else {
             None
         };
@@ -687,7 +694,10 @@ fn read_edges(
 /// four sparse row sets: patch -> patch transfers, patch -> sky bin, gather point -> patch,
 ///   surface -> gather point; each: rows u32, entries u32, row starts (rows + 1) u32,
 ///   columns u32 x entries, weights f32 x entries;
-/// gather points: count u32, then their surface indices u32.
+/// gather points: count u32, then their surface indices u32;
+/// with file flag 32, per patch a byte: 1 where its sky row lists the rays blocked on the way
+///   up instead of those that escaped (a patch under open sky), else 0 (files without the flag:
+///   every row lists what escaped).
 /// ```
 pub fn bounce_bytes(b: &ImageBounces) -> Vec<u8> {
     let mut out = Vec::new();
@@ -736,6 +746,7 @@ pub fn bounce_bytes(b: &ImageBounces) -> Vec<u8> {
     for &s in &b.points {
         put_u32(&mut out, s);
     }
+    out.extend((0..b.patches.patches.len()).map(|i| b.patches.is_open(i) as u8));
     out
 }
 
@@ -745,6 +756,7 @@ fn read_bounces(
     bytes: &[u8],
     surfaces: usize,
     offset: f32,
+    has_open: bool,
 ) -> std::result::Result<ImageBounces, String> {
     let mut r = Reader { b: bytes, at: 0 };
     let bounces = r.u32()? as usize;
@@ -805,6 +817,19 @@ fn read_bounces(
         if !finite {
             return Err("a patch holds a non-finite value".into());
         }
+        // Normals are unit (or zero: a degenerate triangle's, a patch's mean of opposite
+        // sides); areas and colours not negative.
+        let unit = |n: &Vec3| (n.length() - 1.0).abs() < 1e-3 || *n == Vec3::ZERO;
+        if !(normals.iter().all(unit) && unit(&normal))
+            || materials
+                .iter()
+                .any(|m| m.1 < 0.0 || m.2.iter().any(|&c| c < 0.0))
+        {
+            return Err(
+                "a patch holds a normal that is not unit length or a negative area or colour"
+                    .into(),
+            );
+        }
         patches.push(Patch {
             points,
             normals,
@@ -826,7 +851,13 @@ fn read_bounces(
             .map(|_| r.f32())
             .collect::<std::result::Result<Vec<_>, String>>()?;
         let rows = Rows { start, col, weight };
-        if !rows.is_consistent() || rows.weight.iter().any(|w| !w.is_finite()) {
+        // Every weight is a fraction (of a patch's or a gather point's rays, or a link's
+        // share of a pixel), and so is every row's sum.
+        if !rows.is_consistent()
+            || rows.weight.iter().any(|w| !(0.0..=1.0).contains(w))
+            || (0..rows.rows())
+                .any(|i| rows.row(i).map(|(_, w)| w as f64).sum::<f64>() > 1.0 + 1e-4)
+        {
             return Err("a sparse row set is inconsistent".into());
         }
         Ok(rows)
@@ -840,6 +871,15 @@ fn read_bounces(
     let points = (0..n)
         .map(|_| r.u32())
         .collect::<std::result::Result<Vec<_>, String>>()?;
+    let open = if has_open {
+        let flags = r.take(count)?;
+        if let Some(x) = flags.iter().find(|&&x| x > 1) {
+            return Err(format!("an open-sky flag of {x} (0 or 1)"));
+        }
+        flags.iter().map(|&x| x == 1).collect()
+    } else {
+        vec![false; count]
+    };
     if r.at != bytes.len() {
         return Err(format!(
             "{} unexpected bytes after the section",
@@ -850,7 +890,7 @@ fn read_bounces(
         return Err(format!("{} linked surfaces for {surfaces}", links.rows()));
     }
     let out = ImageBounces::from_parts(
-        Patches::from_parts(patches, transfer, sky, offset, params),
+        Patches::from_parts(patches, transfer, sky, &open, offset, params),
         points,
         gather,
         links,

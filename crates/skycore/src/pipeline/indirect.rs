@@ -30,6 +30,7 @@
 //! on the same surface.
 
 use std::f64::consts::PI;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use glam::Vec3;
@@ -104,6 +105,49 @@ pub struct ImageBounceReport {
     pub transfer_s: f64,
 }
 
+/// A value kept from one move for the next while its key (the materials, the bounce count)
+/// stays the same: a sun move reuses what only the materials decide. A clone starts empty.
+struct Kept<K, V>(Mutex<Option<(K, Arc<V>)>>);
+
+impl<K: PartialEq + Clone, V> Kept<K, V> {
+    fn get_or(&self, key: &K, make: impl FnOnce() -> V) -> Arc<V> {
+        let mut kept = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((k, v)) = kept.as_ref()
+            && k == key
+        {
+            return v.clone();
+        }
+        let v = Arc::new(make());
+        *kept = Some((key.clone(), v.clone()));
+        v
+    }
+}
+
+impl<K, V> Default for Kept<K, V> {
+    fn default() -> Self {
+        Self(Mutex::new(None))
+    }
+}
+
+impl<K, V> Clone for Kept<K, V> {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl<K, V> std::fmt::Debug for Kept<K, V> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Kept")
+    }
+}
+
+/// The patches a move needs for a bounce count (within `K - 1` transfers of the gather
+/// points) and their diffuse albedo under a set of shadings.
+struct PatchAlbedo {
+    needed: Vec<bool>,
+    albedo: Vec<[f32; 3]>,
+}
+
 /// What a view needs to add bounced light to its pixels (module docs).
 #[derive(Clone, Debug)]
 pub struct ImageBounces {
@@ -122,6 +166,10 @@ pub struct ImageBounces {
     /// [`ImageBounces::from_parts`]): with `K` bounces only patches within `K - 1` of them carry
     /// light to the pixels, so a move computes the others' light not at all.
     hops: Vec<u8>,
+    /// The patches' albedo of the last move's shadings and bounce count.
+    patch_albedo: Kept<(Vec<Shading>, usize), PatchAlbedo>,
+    /// The G-buffer surfaces' diffuse albedo of the last move's shadings (and surface count).
+    surface_albedo: Kept<(Vec<Shading>, usize), Vec<[f32; 3]>>,
 }
 
 /// Whether a gather point at surface `b` may stand in for surface `a`: normals within 25°
@@ -344,6 +392,8 @@ impl ImageBounces {
             bounces,
             image,
             hops: Vec::new(),
+            patch_albedo: Kept::default(),
+            surface_albedo: Kept::default(),
         };
         out.check_sizes()?;
         let n = out.patches.patches.len();
@@ -422,18 +472,22 @@ impl ImageBounces {
         if bounces == 0 {
             return Ok(vec![[0.0; 3]; surfaces]);
         }
-        let albedo = self.patches.albedo(shadings);
+        let kept = self.patch_albedo.get_or(&(shadings.to_vec(), bounces), || {
+            let needed: Vec<bool> = self.hops.iter().map(|&h| (h as usize) < bounces).collect();
+            let albedo = self.patches.albedo_where(shadings, Some(&needed));
+            PatchAlbedo { needed, albedo }
+        });
+        let (needed, albedo) = (&kept.needed, &kept.albedo);
         let bins = bin_luminance(&lighting.sky, &lighting.sampling);
         let sun = lighting.sun.as_ref().filter(|s| s.sun.altitude > 0.0);
-        let needed: Vec<bool> = self.hops.iter().map(|&h| (h as usize) < bounces).collect();
-        let direct = self.patches.direct_where(tracer, &bins, sun, Some(&needed));
+        let direct = self.patches.direct_where(tracer, &bins, sun, Some(needed));
         // E_k only where it still reaches the pixels.
-        let (total, _) =
-            self.patches
-                .irradiance_within(&direct, &albedo, bounces, Some(&self.hops));
+        let (total, _) = self
+            .patches
+            .irradiance_within(&direct, albedo, bounces, Some(&self.hops));
         let exitance: Vec<[f32; 3]> = total
-            .iter()
-            .zip(&albedo)
+            .par_iter()
+            .zip(albedo)
             .map(|(e, a)| [e[0] * a[0], e[1] * a[1], e[2] * a[2]])
             .collect();
         let at_points: Vec<[f32; 3]> = (0..self.points.len())
@@ -474,16 +528,22 @@ impl ImageBounces {
         bounces: usize,
     ) -> Result<Vec<[f32; 3]>> {
         let e = self.irradiance(tracer, lighting, shadings, bounces)?;
-        let per_surface: Vec<[f32; 3]> = g
-            .surfaces
+        let rho = self
+            .surface_albedo
+            .get_or(&(shadings.to_vec(), g.surfaces.len()), || {
+                g.surfaces
+                    .par_iter()
+                    .map(|surf| {
+                        shadings
+                            .get(surf.material as usize)
+                            .map_or([0.0; 3], |sh| diffuse_albedo(sh, surf.base))
+                    })
+                    .collect()
+            });
+        let per_surface: Vec<[f32; 3]> = rho
             .par_iter()
             .zip(&e)
-            .map(|(surf, e)| {
-                let rho = shadings
-                    .get(surf.material as usize)
-                    .map_or([0.0; 3], |sh| diffuse_albedo(sh, surf.base));
-                std::array::from_fn(|c| rho[c] * e[c] / PI as f32)
-            })
+            .map(|(rho, e)| std::array::from_fn(|c| rho[c] * e[c] / PI as f32))
             .collect();
         Ok(g.resolve_rgb(&per_surface, |_| [0.0; 3]))
     }
@@ -502,6 +562,7 @@ impl PartialEq for ImageBounces {
         a.patches == b.patches
             && a.transfer == b.transfer
             && a.sky == b.sky
+            && (0..a.patches.len()).all(|i| a.is_open(i) == b.is_open(i))
             && a.offset() == b.offset()
             && a.params == b.params
             && self.points == o.points
