@@ -5,8 +5,10 @@
 //! sun through ten positions, `R` times each, and reports medians of: the weight table, the
 //! direct sun (shadow rays), the CPU combine (the CPU path's dot products), the GPU passes
 //! (upload of weights and direct light, relight and display compute passes, wait for the
-//! GPU) and the two end-to-end paths, slider move to new pixels: CPU weights + sun + GPU
-//! passes, and CPU weights + sun + CPU combine.
+//! GPU), the bounced light where the stage prepared bounces (the viewer's default count, as
+//! its worker adds it to the direct light) and the two end-to-end paths, slider move to new
+//! pixels: CPU weights + sun + bounces + GPU passes, and CPU weights + sun + bounces + CPU
+//! combine.
 
 use std::time::Instant;
 
@@ -102,7 +104,10 @@ pub fn run(opts: &Options, repeats: usize, stage: usize) -> Result<()> {
             )?),
             None => None,
         };
+        let shadings = s.shadings(&view.scene);
+        let bounces = s.bounces.min(view.bounces_prepared());
         let (mut w, mut dsun, mut comb, mut g, mut pass) = (vec![], vec![], vec![], vec![], vec![]);
+        let mut ind = vec![];
         for r in 0..repeats {
             for k in 0..10 {
                 s.sun_altitude_deg = 8.0 + 7.0 * k as f64;
@@ -112,8 +117,13 @@ pub fn run(opts: &Options, repeats: usize, stage: usize) -> Result<()> {
                 let table = relighter.weight_table(&lighting)?;
                 w.push(t.elapsed().as_secs_f64());
                 let t = Instant::now();
-                let direct = relighter.direct(&lighting)?;
+                let mut direct = relighter.direct(&lighting)?;
                 dsun.push(t.elapsed().as_secs_f64());
+                let t = Instant::now();
+                if let Some(extra) = view.indirect(&lighting, &shadings, bounces)? {
+                    skycore::pipeline::indirect::add(&mut direct, &extra);
+                }
+                ind.push(t.elapsed().as_secs_f64());
                 let t = Instant::now();
                 let img = relighter.combine(&table, &direct)?;
                 comb.push(t.elapsed().as_secs_f64());
@@ -133,21 +143,22 @@ pub fn run(opts: &Options, repeats: usize, stage: usize) -> Result<()> {
             setup * 1e3
         );
         println!(
-            "  medians of {} moves: weights {:.2} ms, sun {:.2} ms, CPU combine {:.2} ms",
+            "  medians of {} moves: weights {:.2} ms, sun {:.2} ms, {bounces} bounces {:.2} ms, CPU combine {:.2} ms",
             w.len(),
             ms(&w),
             ms(&dsun),
+            ms(&ind),
             ms(&comb)
         );
         println!(
             "  end to end, CPU path: {:.2} ms",
-            ms(&w) + ms(&dsun) + ms(&comb)
+            ms(&w) + ms(&dsun) + ms(&ind) + ms(&comb)
         );
         if let Some(gv) = &gv {
             println!(
                 "  GPU passes (upload + relight + display + wait): {:.2} ms; end to end, GPU path: {:.2} ms; GPU memory {:.2} MB",
                 ms(&g),
-                ms(&w) + ms(&dsun) + ms(&g),
+                ms(&w) + ms(&dsun) + ms(&ind) + ms(&g),
                 gv.bytes().total() as f64 / 1e6
             );
             if pass.is_empty() {
