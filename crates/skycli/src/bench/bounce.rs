@@ -1,12 +1,16 @@
 //! `bounce` — interreflection at sensors on the demo and in the Sponza atrium: the bounce count
 //! K against the time of a move, the memory, and the indirect light's error against the path
-//! tracer (200,000 paths a sensor and source).
+//! tracer (`PATHS` paths a sensor and source, its own standard error reported beside).
 
 #[allow(unused_imports)]
 use super::*;
 use rayon::prelude::*;
 use skycore::bounce::{BounceParams, Bounces, path_traced_indirect};
 use skycore::pipeline::light::default_sampling;
+
+/// Paths of the judge a sensor and source: its standard error (reported) is then about 0.3–0.5%
+/// of the indirect light at the bright sensors, below a third of the 1% median target there.
+const PATHS: usize = 1_000_000;
 
 pub(super) fn bounce_study(out: &Path) -> Result<()> {
     let assets = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets");
@@ -22,6 +26,7 @@ pub(super) fn bounce_study(out: &Path) -> Result<()> {
         "indirect / direct (median)",
         "max |error|",
         "median |error|",
+        "judge's noise (median / max)",
     ]);
     let demo: Vec<(Vec3, Vec3)> = vec![
         (Vec3::new(-30.0, 0.75, -10.0), Vec3::Y),
@@ -84,11 +89,11 @@ pub(super) fn bounce_study(out: &Path) -> Result<()> {
                 let ind = b.indirect(&tracer, &sky, &sampling, light.as_ref(), &shadings);
                 let move_ms = 1e3 * t.elapsed().as_secs_f64();
                 let dark = Sky::new(SkyModel::Uniform, sun, 0.0)?;
-                let reference: Vec<f64> = receivers
+                let reference: Vec<(f64, f64)> = receivers
                     .par_iter()
                     .enumerate()
                     .map(|(i, r)| {
-                        let (a, _) = path_traced_indirect(
+                        let (a, a_se) = path_traced_indirect(
                             &scene,
                             &tracer,
                             &shadings,
@@ -97,10 +102,10 @@ pub(super) fn bounce_study(out: &Path) -> Result<()> {
                             &sampling,
                             None,
                             k,
-                            200_000,
+                            PATHS,
                             7 * i as u64,
                         );
-                        let (c, _) = match &light {
+                        let (c, c_se) = match &light {
                             Some(l) => path_traced_indirect(
                                 &scene,
                                 &tracer,
@@ -110,14 +115,18 @@ pub(super) fn bounce_study(out: &Path) -> Result<()> {
                                 &sampling,
                                 Some(l),
                                 k,
-                                200_000,
+                                PATHS,
                                 7 * i as u64 + 3,
                             ),
                             None => (0.0, 0.0),
                         };
-                        a + c
+                        // The two estimates' standard errors (lux) as one, relative.
+                        (a + c, (a_se * a_se + c_se * c_se).sqrt() / (a + c).max(1e-30))
                     })
                     .collect();
+                let mut noise: Vec<f64> = reference.iter().map(|r| 100.0 * r.1).collect();
+                noise.sort_by(f64::total_cmp);
+                let reference: Vec<f64> = reference.iter().map(|r| r.0).collect();
                 let mut errors: Vec<f64> = (0..receivers.len())
                     .map(|i| (100.0 * ((ind.sky[i] + ind.sun[i]) / reference[i] - 1.0)).abs())
                     .collect();
@@ -138,6 +147,7 @@ pub(super) fn bounce_study(out: &Path) -> Result<()> {
                     format!("{:.2}", ratio[ratio.len() / 2]),
                     format!("{:.1}%", errors[errors.len() - 1]),
                     format!("{:.1}%", errors[errors.len() / 2]),
+                    format!("{:.1}% / {:.1}%", noise[noise.len() / 2], noise[noise.len() - 1]),
                 ]);
                 eprintln!(
                     "bounce {name} {sky_name} K {k}: move {move_ms:.0} ms, max error {:.1}%",
