@@ -443,10 +443,16 @@ impl OpenSky {
     }
 }
 
+/// Most sample points a patch keeps (its sun visibility is their lit fraction). Eight were
+/// measured (docs/bounce.md, "Four points a patch or eight"): the Sponza atrium's pictures
+/// closer to the path tracer, its sensors and the demo's image test not, so four are kept.
+pub const PATCH_POINTS: usize = 4;
+
 /// One patch: where its samples are and what they are made of.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Patch {
-    /// Up to four sample points (rays and the sun start here), with the oriented normal.
+    /// Up to [`PATCH_POINTS`] sample points (rays and the sun start here), with the oriented
+    /// normal.
     pub points: Vec<Vec3>,
     /// The surface's own unit normal at each point, on the patch's side (its shadow ray leaves
     /// along it).
@@ -621,9 +627,9 @@ impl Patches {
                     patches.len() as u32 - 1
                 }) as usize;
                 let patch = &mut patches[id];
-                // Four points drawn by area from all of the patch's samples (reservoir).
+                // PATCH_POINTS points drawn by area from all of the patch's samples (reservoir).
                 weight_sums[id] += area;
-                if patch.points.len() < 4 {
+                if patch.points.len() < PATCH_POINTS {
                     patch.points.push(p);
                     patch.normals.push(side);
                 } else {
@@ -632,9 +638,10 @@ impl Patches {
                     h ^= h >> 29;
                     let u =
                         (h.wrapping_mul(0xbf58_476d_1ce4_e5b9) >> 11) as f64 / (1u64 << 53) as f64;
-                    if u < 4.0 * area as f64 / weight_sums[id] as f64 {
-                        patch.points[(h % 4) as usize] = p;
-                        patch.normals[(h % 4) as usize] = side;
+                    if u < PATCH_POINTS as f64 * area as f64 / weight_sums[id] as f64 {
+                        let slot = (h % PATCH_POINTS as u64) as usize;
+                        patch.points[slot] = p;
+                        patch.normals[slot] = side;
                     }
                 }
                 normal_sums[id] += side * area;
@@ -716,7 +723,7 @@ impl Patches {
         self.open = OpenSky::new(&self.patches, &open);
     }
 
-    /// Moves the points of every patch the receivers see to where they see it: up to four of
+    /// Moves the points of every patch the receivers see to where they see it: up to [`PATCH_POINTS`] of
     /// their gather hits in it, evenly spread over the hits. A receiver sees a patch's exposed
     /// part, brighter than the patch's average; light that reaches it from the patch after a
     /// bounce is then measured there (docs/bounce.md).
@@ -730,7 +737,7 @@ impl Patches {
         self.adopt(seen)
     }
 
-    /// Gives every patch with points in `seen` up to four of them (evenly spread); returns
+    /// Gives every patch with points in `seen` up to [`PATCH_POINTS`] of them (evenly spread); returns
     /// which patches took some.
     pub(crate) fn adopt(&mut self, seen: Vec<Vec<(Vec3, Vec3)>>) -> Vec<bool> {
         let mut taken = vec![false; self.patches.len()];
@@ -738,7 +745,7 @@ impl Patches {
             if pts.is_empty() {
                 continue;
             }
-            let k = pts.len().min(4);
+            let k = pts.len().min(PATCH_POINTS);
             p.points = (0..k).map(|i| pts[i * pts.len() / k].0).collect();
             p.normals = (0..k).map(|i| pts[i * pts.len() / k].1).collect();
             *t = true;
@@ -1096,7 +1103,7 @@ impl Patches {
                     && !p.points.is_empty()
                 {
                     // The sun's cosine on the patch's mean normal times the fraction of its
-                    // points (up to four) whose shadow ray, leaving along the surface's own
+                    // points (up to PATCH_POINTS) whose shadow ray, leaving along the surface's own
                     // normal there, reaches the sky. (The cosine of each point's own normal
                     // was measured worse: Sponza's sensors 4.2% off at K 2 against 3.6%.)
                     let dir = s.sun.direction();
@@ -1292,7 +1299,7 @@ impl Patches {
             && self
                 .patches
                 .iter()
-                .all(|p| p.points.len() <= 4 && p.normals.len() == p.points.len())
+                .all(|p| p.points.len() <= PATCH_POINTS && p.normals.len() == p.points.len())
     }
 
     /// Bytes of the patches and transfers.

@@ -121,7 +121,10 @@ pub(super) fn bounce_study(out: &Path) -> Result<()> {
                             None => (0.0, 0.0),
                         };
                         // The two estimates' standard errors (lux) as one, relative.
-                        (a + c, (a_se * a_se + c_se * c_se).sqrt() / (a + c).max(1e-30))
+                        (
+                            a + c,
+                            (a_se * a_se + c_se * c_se).sqrt() / (a + c).max(1e-30),
+                        )
                     })
                     .collect();
                 let mut noise: Vec<f64> = reference.iter().map(|r| 100.0 * r.1).collect();
@@ -147,7 +150,11 @@ pub(super) fn bounce_study(out: &Path) -> Result<()> {
                     format!("{:.2}", ratio[ratio.len() / 2]),
                     format!("{:.1}%", errors[errors.len() - 1]),
                     format!("{:.1}%", errors[errors.len() / 2]),
-                    format!("{:.1}% / {:.1}%", noise[noise.len() / 2], noise[noise.len() - 1]),
+                    format!(
+                        "{:.1}% / {:.1}%",
+                        noise[noise.len() / 2],
+                        noise[noise.len() - 1]
+                    ),
                 ]);
                 eprintln!(
                     "bounce {name} {sky_name} K {k}: move {move_ms:.0} ms, max error {:.1}%",

@@ -51,7 +51,7 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 
-use crate::bounce::{BounceParams, MAX_BOUNCES, Patch, Patches, Rows};
+use crate::bounce::{BounceParams, MAX_BOUNCES, PATCH_POINTS, Patch, Patches, Rows};
 use crate::pipeline::gbuffer::{
     Edge, GBuffer, MAX_PARTS, SKY, Surface, check_antialias, check_size,
 };
@@ -689,7 +689,7 @@ fn read_edges(
 /// ```text
 /// bounces K u32, gather stride u32, gather rays u32, patch spacing f64, patch rays u32,
 /// patch gather rays u32, seed u64,
-/// patch count P u32, then per patch: point count (<= 4) u32, per point its position and
+/// patch count P u32, then per patch: point count (<= PATCH_POINTS, 4) u32, per point its position and
 ///   its surface normal (3 + 3 f32), the patch's mean normal 3 f32, material count u32, per material: index u32, area f32, base colour 3 f32;
 /// four sparse row sets: patch -> patch transfers, patch -> sky bin, gather point -> patch,
 ///   surface -> gather point; each: rows u32, entries u32, row starts (rows + 1) u32,
@@ -792,8 +792,8 @@ fn read_bounces(
     let mut patches = Vec::with_capacity(count);
     for _ in 0..count {
         let k = r.u32()? as usize;
-        if k > 4 {
-            return Err(format!("a patch with {k} points (at most 4)"));
+        if k > PATCH_POINTS {
+            return Err(format!("a patch with {k} points (at most {PATCH_POINTS})"));
         }
         let (mut points, mut normals) = (Vec::with_capacity(k), Vec::with_capacity(k));
         for _ in 0..k {
