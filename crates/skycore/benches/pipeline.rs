@@ -198,13 +198,7 @@ fn bounce_bench(
     let mut az = 150.0;
     g.bench_function(name, |b| {
         b.iter(|| {
-            az = if az > 250.0 { 150.0 } else { az + 1.0 };
-            let sun = Sun::from_degrees(40.0, az).unwrap();
-            let light = Lighting::new(
-                Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
-                SunLight::for_sky(SkyModel::Cie(12), sun),
-                10,
-            );
+            let light = next_sun(&mut az);
             let table = relighter.weight_table(&light).unwrap();
             let mut direct = relighter.direct(&light).unwrap();
             let extra = bounces
@@ -227,16 +221,22 @@ fn relight_bench(
     let mut az = 150.0;
     g.bench_function(name, |b| {
         b.iter(|| {
-            az = if az > 250.0 { 150.0 } else { az + 1.0 };
-            let sun = Sun::from_degrees(40.0, az).unwrap();
-            let light = Lighting::new(
-                Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
-                SunLight::for_sky(SkyModel::Cie(12), sun),
-                10,
-            );
+            let light = next_sun(&mut az);
             relighter.relight(black_box(&light)).unwrap()
         })
     });
+}
+
+/// The next position of a dragged sun (40° up, a degree further round from 150° to 250°) and
+/// its CIE clear sky, N = 10.
+fn next_sun(az: &mut f64) -> Lighting {
+    *az = if *az > 250.0 { 150.0 } else { *az + 1.0 };
+    let sun = Sun::from_degrees(40.0, *az).unwrap();
+    Lighting::new(
+        Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
+        SunLight::for_sky(SkyModel::Cie(12), sun),
+        10,
+    )
 }
 
 criterion_group!(benches, bench);

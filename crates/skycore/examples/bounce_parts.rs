@@ -2,7 +2,6 @@
 //! bounces among the patches, the gather rows and the links, for a `.skyb` with bounces.
 //!
 //! `cargo run --release -p skycore --example bounce_parts FILE.skyb [ITERS] [K]`
-use rayon::prelude::*;
 use skycore::bounce::bin_luminance;
 use skycore::pipeline::light::Lighting;
 use skycore::sky::{Sky, SkyModel, Sun};
@@ -110,18 +109,7 @@ fn main() {
             .zip(&albedo)
             .map(|(e, a)| [e[0] * a[0], e[1] * a[1], e[2] * a[2]])
             .collect();
-        let at: Vec<[f32; 3]> = (0..b.points.len())
-            .into_par_iter()
-            .map(|p| {
-                let mut e = [0.0f32; 3];
-                for (j, w) in b.gather.row(p) {
-                    for ch in 0..3 {
-                        e[ch] += w * exitance[j][ch];
-                    }
-                }
-                e
-            })
-            .collect();
+        let at = b.gather.apply(&exitance);
         let t5 = Instant::now();
         let whole = b.irradiance(tracer, &lighting, &shadings, k).unwrap();
         let t6 = Instant::now();

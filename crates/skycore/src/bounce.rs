@@ -321,6 +321,22 @@ impl Rows {
             .map(|(&c, &w)| (c as usize, w))
     }
 
+    /// Every row's weighted sum of `x` (per channel): `y_i = Σ_j w_ij x_j`, rows on every core.
+    pub fn apply(&self, x: &[[f32; 3]]) -> Vec<[f32; 3]> {
+        (0..self.rows())
+            .into_par_iter()
+            .map(|i| {
+                let mut e = [0.0f32; 3];
+                for (j, w) in self.row(i) {
+                    for ch in 0..3 {
+                        e[ch] += w * x[j][ch];
+                    }
+                }
+                e
+            })
+            .collect()
+    }
+
     pub fn bytes(&self) -> usize {
         4 * self.start.len() + 8 * self.col.len()
     }
@@ -370,11 +386,16 @@ struct Traced {
 /// normals: per distinct normal, [`open_fractions`].
 #[derive(Clone, Debug, Default, PartialEq)]
 struct OpenSky {
-    /// Per patch: its normal's index in `normals`; `u32::MAX` where the row lists what escaped.
+    /// Per patch: the index of its normal's table in `fractions`; `u32::MAX` where the row
+    /// lists what escaped.
     of: Vec<u32>,
-    normals: Vec<Vec3>,
-    /// `normals.len() x SKY_BINS` fractions.
+    /// A table of `SKY_BINS` fractions per distinct normal.
     fractions: Vec<f32>,
+}
+
+/// The exact bits of a patch's mean normal: patches of one normal share its open-sky table.
+fn normal_key(p: &Patch) -> [u32; 3] {
+    p.normal.to_array().map(f32::to_bits)
 }
 
 impl OpenSky {
@@ -388,29 +409,23 @@ impl OpenSky {
                 if !o {
                     return u32::MAX;
                 }
-                *index
-                    .entry(p.normal.to_array().map(f32::to_bits))
-                    .or_insert_with(|| {
-                        normals.push(p.normal);
-                        (normals.len() - 1) as u32
-                    })
+                *index.entry(normal_key(p)).or_insert_with(|| {
+                    normals.push(p.normal);
+                    (normals.len() - 1) as u32
+                })
             })
             .collect();
         let fractions = normals
             .par_iter()
             .flat_map_iter(|n: &Vec3| open_fractions(n.as_dvec3()).into_iter().map(|x| x as f32))
             .collect();
-        Self {
-            of,
-            normals,
-            fractions,
-        }
+        Self { of, fractions }
     }
 
     /// Per normal, the open sky's `Σ_b c_b L_b` under the bins' luminance `bins`, for the
     /// normals of patches `needed` marks (0 for the rest).
     fn values(&self, bins: &[[f64; 3]], needed: Option<&[bool]>) -> Vec<[f64; 3]> {
-        let mut want = vec![needed.is_none(); self.normals.len()];
+        let mut want = vec![needed.is_none(); self.fractions.len() / *SKY_BINS];
         if let Some(needed) = needed {
             for (&k, &n) in self.of.iter().zip(needed) {
                 if n && k != u32::MAX {
@@ -439,7 +454,7 @@ impl OpenSky {
     }
 
     fn bytes(&self) -> usize {
-        4 * (self.of.len() + self.fractions.len()) + 12 * self.normals.len()
+        4 * (self.of.len() + self.fractions.len())
     }
 }
 
@@ -704,16 +719,13 @@ impl Patches {
         let mut saved: HashMap<[u32; 3], i64> = HashMap::new();
         for (p, t) in self.patches.iter().zip(&traced) {
             if saving(t) > 0 {
-                *saved
-                    .entry(p.normal.to_array().map(f32::to_bits))
-                    .or_default() += saving(t);
+                *saved.entry(normal_key(p)).or_default() += saving(t);
             }
         }
         let mut open = Vec::with_capacity(traced.len());
         let (mut transfer, mut sky) = (Vec::new(), Vec::new());
         for (p, t) in self.patches.iter().zip(traced) {
-            let complement = saving(&t) > 0
-                && 2 * saved[&p.normal.to_array().map(f32::to_bits)] > *SKY_BINS as i64;
+            let complement = saving(&t) > 0 && 2 * saved[&normal_key(p)] > *SKY_BINS as i64;
             open.push(complement);
             sky.push(if complement { t.blocked } else { t.escaped });
             transfer.push(t.hits);

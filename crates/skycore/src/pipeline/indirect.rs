@@ -490,30 +490,8 @@ impl ImageBounces {
             .zip(albedo)
             .map(|(e, a)| [e[0] * a[0], e[1] * a[1], e[2] * a[2]])
             .collect();
-        let at_points: Vec<[f32; 3]> = (0..self.points.len())
-            .into_par_iter()
-            .map(|p| {
-                let mut e = [0.0f32; 3];
-                for (j, w) in self.gather.row(p) {
-                    for ch in 0..3 {
-                        e[ch] += w * exitance[j][ch];
-                    }
-                }
-                e
-            })
-            .collect();
-        Ok((0..surfaces)
-            .into_par_iter()
-            .map(|s| {
-                let mut e = [0.0f32; 3];
-                for (p, w) in self.links.row(s) {
-                    for ch in 0..3 {
-                        e[ch] += w * at_points[p][ch];
-                    }
-                }
-                e
-            })
-            .collect())
+        // Per gather point its rows' exitance, per surface its links' gather points.
+        Ok(self.links.apply(&self.gather.apply(&exitance)))
     }
 
     /// The bounced light as radiance (cd/m^2, linear sRGB) per image pixel of `g`: each
