@@ -121,7 +121,7 @@ fn an_open_sphere_under_a_uniform_sky_bounces_as_its_closed_form() {
 /// Sensors in the Sponza atrium (grey albedo 0.5, CIE clear sky, sun at 50° from 210°, two
 /// reflections): the patch method's indirect illuminance within the 3% of the path
 /// tracer, plus three of the path tracer's standard errors (100,000 paths a part); and both see
-/// the same ordering of bright and dim sensors. Measured: -3.8% .. -1.0% (docs/bounce.md).
+/// the same ordering of bright and dim sensors. Measured: -0.7% .. +1.3% (docs/bounce.md).
 #[test]
 fn sponza_bounces_follow_the_path_tracer() {
     let scene = Scene::load(&skylight_tests::assets("sponza_lod4.glb"), 0.0).unwrap();
@@ -138,11 +138,7 @@ fn sponza_bounces_follow_the_path_tracer() {
         (Vec3::new(0.0, 6.0, 3.5), Vec3::Y),
         (Vec3::new(0.0, 2.0, 0.0), Vec3::X),
     ];
-    let params = BounceParams {
-        gather_rays: 16_384,
-        ..Default::default()
-    };
-    let b = Bounces::new(&scene, &tracer, &receivers, params, 2).unwrap();
+    let b = Bounces::new(&scene, &tracer, &receivers, BounceParams::default(), 2).unwrap();
     let ind = b.indirect(&tracer, &sky, &sampling, Some(&light), &sh);
     let mut ours = Vec::new();
     let mut theirs = Vec::new();

@@ -632,8 +632,9 @@ pub struct BounceArgs {
     /// Rays per patch.
     #[arg(long, default_value_t = 256, allow_negative_numbers = true)]
     pub bounce_rays: usize,
-    /// Rays per sensor (each hit gets its own sun ray per sky and 32 sky rays).
-    #[arg(long, default_value_t = 16_384, allow_negative_numbers = true)]
+    /// Rays per sensor (each hit then gets its own sun ray per sky, and sky rays and rays on to
+    /// the patches out of fixed budgets a sensor: 8 and 4 a hit at the default).
+    #[arg(long, default_value_t = 65_536, allow_negative_numbers = true)]
     pub gather_rays: usize,
     /// With --method reference: paths per sensor of the path-traced bounces.
     #[arg(long, default_value_t = 100_000, allow_negative_numbers = true)]

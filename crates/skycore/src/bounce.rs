@@ -16,19 +16,22 @@
 //!   at the hit (same key). Patch `i`'s row of `T` holds the fractions of its rays per patch,
 //!   its sky row the fractions per bin.
 //! * **Receivers** (precompute): each casts its own cosine rays ([`Patches::gather`]); every hit
-//!   keeps its point, normal, material, base colour and patch ([`NearHit`]) and casts
-//!   [`FIRST_SKY_RAYS`] rays of its own into the sky bins ([`FirstSky`]).
-//! * **Where patches are measured**: a patch a receiver sees takes its points from the
-//!   receivers' hits in it ([`Patches::adopt_points`]), and a patch those patches see from
-//!   their rays' hits ([`Patches::adopt_second`]), before the transfers are traced: a receiver
-//!   sees a patch's exposed part, brighter than its average (docs/bounce.md).
+//!   keeps its point, normal, material and base colour ([`Hit`]), casts rays of its own into
+//!   the sky bins ([`FirstSky`]) and rays of its own on to the patches ([`Onward`]), out of
+//!   fixed budgets a receiver ([`FIRST_SKY_BUDGET`], [`ONWARD_BUDGET`], [`per_hit`]).
+//! * **Where patches are measured**: a patch the hits' onward rays land on takes its points
+//!   from those landings ([`Patches::adopt`]), and a patch those patches see from their rays'
+//!   hits ([`Patches::adopt_second`]), before the transfers are traced: the light that reaches
+//!   a receiver from a patch is then measured where it comes from (docs/bounce.md).
 //! * **Per move**: the sky's mean luminance per bin, each patch's direct irradiance
 //!   `E0 = pi Σ_b s_ib L_b + E_sun max(0, n·s) mean_j V_j` over its points `j` (each shadow
-//!   ray leaving along the surface's own normal there), `K - 1` bounces
+//!   ray leaving along the surface's own normal there), `K - 2` bounces
 //!   `E_k = T (rho E_{k-1})` among patches; a receiver's indirect irradiance is, per hit,
-//!   `rho_hit (E_sun cos V_hit + pi Σ_b s_hit,b L_b + Σ_{1<=k<K} E_k(patch))`: its first bounce
-//!   exact in geometry, later ones through the patches. `K` reflections off scene surfaces
-//!   before the light reaches the receiver (Radiance's `-ab K+1`).
+//!   `rho_hit (E_sun cos V_hit + pi Σ_b s_hit,b L_b + Σ_A o_hit,A rho_A Σ_{k<=K-2} E_k(A))`
+//!   with `o_hit,A` the fraction of the hit's onward rays landing on patch `A`: its first
+//!   bounce exact in geometry, the second measured from the hit itself, later ones through the
+//!   patches. `K` reflections off scene surfaces before the light reaches the receiver
+//!   (Radiance's `-ab K+1`).
 //!
 //! ## What is approximated
 //!
@@ -162,7 +165,7 @@ impl Default for BounceParams {
         Self {
             spacing: 0.5,
             rays: 256,
-            gather_rays: 16_384,
+            gather_rays: 65_536,
             max_patches: 400_000,
             seed: 0x5eed,
         }
@@ -735,31 +738,24 @@ impl Patches {
         self.open = OpenSky::new(&self.patches, &open);
     }
 
-    /// Moves the points of every patch the receivers see to where they see it: up to [`PATCH_POINTS`] of
-    /// their gather hits in it, evenly spread over the hits. A receiver sees a patch's exposed
-    /// part, brighter than the patch's average; light that reaches it from the patch after a
-    /// bounce is then measured there (docs/bounce.md).
-    pub fn adopt_points(&mut self, gather: &Gather) -> Vec<bool> {
-        let mut seen: Vec<Vec<(Vec3, Vec3)>> = vec![Vec::new(); self.patches.len()];
-        for hits in &gather.near {
-            for h in hits {
-                seen[h.patch as usize].push((h.pos - h.normal * self.offset, h.normal));
-            }
-        }
-        self.adopt(seen)
-    }
-
-    /// Gives every patch with points in `seen` up to [`PATCH_POINTS`] of them (evenly spread); returns
-    /// which patches took some.
-    pub(crate) fn adopt(&mut self, seen: Vec<Vec<(Vec3, Vec3)>>) -> Vec<bool> {
+    /// Gives every patch with points in `seen` (surface point, the normal of the side seen) up
+    /// to [`PATCH_POINTS`] of them, evenly spread over the list; returns which patches took
+    /// some. Light that reaches the receivers from a patch is then measured where they (or
+    /// their hits' rays) see it, brighter than the patch's average (docs/bounce.md).
+    pub fn adopt(&mut self, seen: Vec<Vec<(Vec3, Vec3)>>) -> Vec<bool> {
         let mut taken = vec![false; self.patches.len()];
         for ((p, pts), t) in self.patches.iter_mut().zip(seen).zip(&mut taken) {
             if pts.is_empty() {
                 continue;
             }
+            // The middle of each of k equal runs of the list: the hits come in ray order, so
+            // runs starting at its head would leave the last rays' part of the patch out
+            // (an up-facing receiver's grazing rays: Sponza's gallery sensor's second bounce of
+            // sun 10-18% low over four seeds, within 0.2% with the middles).
             let k = pts.len().min(PATCH_POINTS);
-            p.points = (0..k).map(|i| pts[i * pts.len() / k].0).collect();
-            p.normals = (0..k).map(|i| pts[i * pts.len() / k].1).collect();
+            let at = |i: usize| (2 * i + 1) * pts.len() / (2 * k);
+            p.points = (0..k).map(|i| pts[at(i)].0).collect();
+            p.normals = (0..k).map(|i| pts[at(i)].1).collect();
             *t = true;
         }
         taken
@@ -782,14 +778,10 @@ impl Patches {
                     let (u, v) = stratified(r, rays, &mut rng);
                     let d = cosine_dir(p.normal.as_dvec3(), u, v).as_vec3();
                     let o = p.points[r % p.points.len()] + p.normal * self.offset;
-                    if let Some(hit) = tracer.closest(o, d) {
-                        let x = o + d * hit.t;
-                        let tn = facing(self.normals[hit.triangle], d);
-                        if let Some(id) = self.patch_at(x, tn)
-                            && !seen[id as usize]
-                        {
-                            out.push((id, x, tn));
-                        }
+                    if let Some((id, x, tn)) = self.landing(tracer, o, d)
+                        && !seen[id as usize]
+                    {
+                        out.push((id, x, tn));
                     }
                 }
                 out
@@ -800,6 +792,15 @@ impl Patches {
             points[id as usize].push((x, n));
         }
         self.adopt(points);
+    }
+
+    /// Where a ray from `origin` along unit `dir` lands: the patch there, the point and the
+    /// normal of the side it hits (`None` when it escapes or finds no patch).
+    fn landing(&self, tracer: &Tracer, origin: Vec3, dir: Vec3) -> Option<(u32, Vec3, Vec3)> {
+        let hit = tracer.closest(origin, dir)?;
+        let x = origin + dir * hit.t;
+        let n = facing(self.normals[hit.triangle], dir);
+        self.patch_at(x, n).map(|id| (id, x, n))
     }
 
     /// The patch at a surface point whose side facing the ray has normal `n`.
@@ -916,12 +917,7 @@ impl Patches {
                 for r in 0..rays {
                     let (u, v) = stratified(r, rays, &mut rng);
                     let dir = cosine_dir(n.as_dvec3(), u, v).as_vec3();
-                    let Some(hit) = tracer.closest(origin, dir) else {
-                        continue;
-                    };
-                    let x = origin + dir * hit.t;
-                    let tn = facing(self.normals[hit.triangle], dir);
-                    if let Some(id) = self.patch_at(x, tn) {
+                    if let Some((id, x, tn)) = self.landing(tracer, origin, dir) {
                         *hits.entry(id).or_default() += 1;
                         if r % keep.max(1) == 0 {
                             kept.push((id, x, tn));
@@ -947,27 +943,38 @@ impl Patches {
         (Rows::from_rows(rows), seen)
     }
 
-    /// Gather of receivers (point and unit normal): the fractions of `rays` cosine rays that hit
-    /// each patch beyond the near field, and the near hits themselves (module docs).
+    /// Gather of receivers (point and unit normal): `rays` stratified cosine rays each; every
+    /// hit keeps its point, normal, material and base colour (its first bounce of sun light is
+    /// measured there each move), casts [`per_hit`]`(FIRST_SKY_BUDGET, rays)` rays into the
+    /// sky bins and `per_hit(ONWARD_BUDGET, rays)` rays into the patches (module docs). Also
+    /// returns, per patch, where those onward rays landed (up to about [`KEPT_LANDINGS`] a
+    /// receiver), for [`Patches::adopt`].
     pub fn gather(
         &self,
         scene: &Scene,
         tracer: &Tracer,
         receivers: &[(Vec3, Vec3)],
         rays: usize,
-    ) -> Gather {
+    ) -> (Gather, Vec<Vec<(Vec3, Vec3)>>) {
         let starts = ring_starts();
-        type Row = (Vec<(u32, f32)>, (Vec<NearHit>, Vec<FirstSky>));
+        let (sky_rays, onward_rays) = (
+            per_hit(FIRST_SKY_BUDGET, rays),
+            per_hit(ONWARD_BUDGET, rays),
+        );
+        let keep = (rays * onward_rays).div_ceil(KEPT_LANDINGS).max(1);
+        type Row = (Vec<Hit>, Vec<FirstSky>, Vec<Onward>, Vec<(u32, Vec3, Vec3)>);
         let per: Vec<Row> = receivers
             .par_iter()
             .enumerate()
             .map(|(i, &(p, n))| {
                 let mut rng = rng(self.params.seed ^ 0x9a7e ^ (i as u64).wrapping_mul(0x9e37_79b9));
-                let mut far: HashMap<u32, u32> = HashMap::new();
-                let mut near = Vec::new();
+                let mut hits = Vec::new();
                 let mut first: HashMap<(u32, u32), (f32, [f32; 3])> = HashMap::new();
+                let mut onward: HashMap<(u32, u32), (f32, [f32; 3])> = HashMap::new();
+                let mut landed = Vec::new();
                 let w = 1.0 / rays as f32;
                 let origin = p + n * self.offset;
+                let mut count = 0usize;
                 for r in 0..rays {
                     let (u, v) = stratified(r, rays, &mut rng);
                     let dir = cosine_dir(n.as_dvec3(), u, v).as_vec3();
@@ -976,46 +983,49 @@ impl Patches {
                     };
                     let x = origin + dir * hit.t;
                     let tn = facing(self.normals[hit.triangle], dir);
-                    // The hit's own sky (the first bounce of sky light, exact in geometry):
-                    // which sky bins its cosine rays reach, by material and base colour.
                     let material = scene.triangle_material[hit.triangle];
                     let base = scene.base_color(hit.triangle, hit.bary);
                     let from = x + tn * self.offset;
-                    let ws = w / FIRST_SKY_RAYS as f32;
-                    for q in 0..FIRST_SKY_RAYS {
-                        let (a, c) = stratified(q, FIRST_SKY_RAYS, &mut rng);
+                    let add = |map: &mut HashMap<(u32, u32), (f32, [f32; 3])>, key, ws: f32| {
+                        let e = map.entry((material, key)).or_insert((0.0, [0.0; 3]));
+                        e.0 += ws;
+                        for (c, b) in e.1.iter_mut().zip(base) {
+                            *c += ws * b;
+                        }
+                    };
+                    // The hit's own sky (the first bounce of sky light, exact in geometry):
+                    // which sky bins its cosine rays reach, by material and base colour.
+                    let ws = w / sky_rays as f32;
+                    for q in 0..sky_rays {
+                        let (a, c) = stratified(q, sky_rays, &mut rng);
                         let d = cosine_dir(tn.as_dvec3(), a, c);
                         if d.y > 0.0 && tracer.sees_sky(Vec3A::from(from), Vec3A::from(d.as_vec3()))
                         {
-                            let e = first
-                                .entry((material, sky_bin(d, &starts) as u32))
-                                .or_insert((0.0, [0.0; 3]));
-                            e.0 += ws;
-                            for (c, b) in e.1.iter_mut().zip(base) {
-                                *c += ws * b;
-                            }
+                            add(&mut first, sky_bin(d, &starts) as u32, ws);
                         }
                     }
-                    let Some(id) = self.patch_at(x, tn) else {
-                        continue;
-                    };
-                    let cell = self.spacing * (1u32 << self.focus.level(x)) as f32;
-                    if hit.t < NEAR * cell {
-                        near.push(NearHit {
-                            pos: x + tn * self.offset,
-                            normal: tn,
-                            patch: id,
-                            material: scene.triangle_material[hit.triangle],
-                            base: scene.base_color(hit.triangle, hit.bary),
-                            weight: w,
-                        });
-                    } else {
-                        *far.entry(id).or_default() += 1;
+                    // Its own rays on to the patches (the second and later bounces measured
+                    // from where the receiver sees the surface, not from the patch's points).
+                    let ws = w / onward_rays as f32;
+                    for q in 0..onward_rays {
+                        let (a, c) = stratified(q, onward_rays, &mut rng);
+                        let d = cosine_dir(tn.as_dvec3(), a, c).as_vec3();
+                        if let Some((id, y, yn)) = self.landing(tracer, from, d) {
+                            add(&mut onward, id, ws);
+                            if count.is_multiple_of(keep) {
+                                landed.push((id, y, yn));
+                            }
+                            count += 1;
+                        }
                     }
+                    hits.push(Hit {
+                        pos: from,
+                        normal: tn,
+                        material,
+                        base,
+                        weight: w,
+                    });
                 }
-                let mut f: Vec<(u32, f32)> =
-                    far.into_iter().map(|(k, c)| (k, c as f32 * w)).collect();
-                f.sort_unstable_by_key(|x| x.0);
                 let mut sky: Vec<FirstSky> = first
                     .into_iter()
                     .map(|((material, bin), (weight, weighted_base))| FirstSky {
@@ -1026,16 +1036,30 @@ impl Patches {
                     })
                     .collect();
                 sky.sort_unstable_by_key(|x| (x.material, x.bin));
-                (f, (near, sky))
+                let mut on: Vec<Onward> = onward
+                    .into_iter()
+                    .map(|((material, patch), (weight, weighted_base))| Onward {
+                        material,
+                        patch,
+                        weight,
+                        weighted_base,
+                    })
+                    .collect();
+                on.sort_unstable_by_key(|x| (x.material, x.patch));
+                (hits, sky, on, landed)
             })
             .collect();
-        let (far, rest): (Vec<_>, Vec<_>) = per.into_iter().unzip();
-        let (near, first_sky): (Vec<_>, Vec<_>) = rest.into_iter().unzip();
-        Gather {
-            far: Rows::from_rows(far),
-            near,
-            first_sky,
+        let mut landings: Vec<Vec<(Vec3, Vec3)>> = vec![Vec::new(); self.patches.len()];
+        let mut gather = Gather::default();
+        for (hits, sky, on, landed) in per {
+            for (id, y, yn) in landed {
+                landings[id as usize].push((y, yn));
+            }
+            gather.hits.push(hits);
+            gather.first_sky.push(sky);
+            gather.onward.push(on);
         }
+        (gather, landings)
     }
 
     /// Each patch's diffuse albedo under `shadings` (per scene material).
@@ -1202,62 +1226,6 @@ impl Patches {
         (total, bounced)
     }
 
-    /// Indirect irradiance (lux, linear sRGB) of receivers: far hits take their patch's
-    /// exitance `rho Σ_{k<K} E_k`; near hits their own albedo times their patch's irradiance,
-    /// with the direct sun (when `sun` is given, `irradiance` must exclude it) by their own
-    /// shadow ray.
-    /// `far` / `near`: the patch irradiance the far and the near hits take (`None`: leave
-    /// them out).
-    #[allow(clippy::too_many_arguments)]
-    pub fn indirect(
-        &self,
-        tracer: &Tracer,
-        gather: &Gather,
-        far: Option<&[[f32; 3]]>,
-        near: Option<&[[f32; 3]]>,
-        albedo: &[[f32; 3]],
-        shadings: &[Shading],
-        sun: Option<&SunLight>,
-    ) -> Vec<[f32; 3]> {
-        let sun_dir = sun.map(|s| (s.sun.direction(), s.illuminance));
-        (0..gather.near.len())
-            .into_par_iter()
-            .map(|r| {
-                let mut e = [0.0f32; 3];
-                if let Some(irradiance) = far {
-                    for (j, w) in gather.far.row(r) {
-                        for ch in 0..3 {
-                            e[ch] += w * irradiance[j][ch] * albedo[j][ch];
-                        }
-                    }
-                }
-                let Some(irradiance) = near else {
-                    return e;
-                };
-                for h in &gather.near[r] {
-                    let rho = shadings
-                        .get(h.material as usize)
-                        .map_or([0.0; 3], |s| diffuse_albedo(s, h.base));
-                    let mut irr = irradiance[h.patch as usize];
-                    if let Some((d, lux)) = sun_dir {
-                        let cos = h.normal.as_dvec3().dot(d);
-                        if cos > 0.0
-                            && tracer.sees_sky(Vec3A::from(h.pos), Vec3A::from(d.as_vec3()))
-                        {
-                            for v in &mut irr {
-                                *v += (lux * cos) as f32;
-                            }
-                        }
-                    }
-                    for ch in 0..3 {
-                        e[ch] += h.weight * rho[ch] * irr[ch];
-                    }
-                }
-                e
-            })
-            .collect()
-    }
-
     /// Patches for relighting only, from their stored parts (a basis file's): the patch
     /// lookup of the precompute ([`Patches::patch_at`]) finds nothing in them.
     /// `open[i]`: patch `i`'s sky row lists its blocked rays ([`Patches::sky`]).
@@ -1323,27 +1291,31 @@ impl Patches {
     }
 }
 
-/// Hits closer than this many cells (of the hit's level) are the near field: their own
-/// material and sun visibility, not their patch's. Infinite: every hit is near, so a
-/// receiver's first bounce is exact in geometry (its own shadow ray per hit and move, its own
-/// sky rays) and the patches carry only light that has bounced at least once before. With 2
-/// cells, the first bounce of sun light in the Sponza atrium came out 1–16% low (docs/bounce.md).
-pub const NEAR: f32 = f32::INFINITY;
-
-/// A receiver's ray that hit a surface in its near field.
+/// A receiver's ray that hit a surface: the first bounce of sun light is measured here each
+/// move (its own shadow ray).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct NearHit {
+pub struct Hit {
     /// Already offset off the surface.
     pub pos: Vec3,
     pub normal: Vec3,
-    pub patch: u32,
     pub material: u32,
     pub base: [f32; 3],
     pub weight: f32,
 }
 
-/// Cosine rays from each gather hit into the sky.
-pub const FIRST_SKY_RAYS: usize = 32;
+/// Sky rays of a receiver's first bounce, all its hits together.
+pub const FIRST_SKY_BUDGET: usize = 1 << 19;
+
+/// Rays of a receiver's hits on to the patches (its second and later bounces), all together.
+pub const ONWARD_BUDGET: usize = 1 << 18;
+
+/// Landings of the onward rays a receiver keeps for the patches' points.
+pub const KEPT_LANDINGS: usize = 16_384;
+
+/// Rays each of a receiver's `rays` hits casts out of a `budget` for them all (1 to 32).
+pub fn per_hit(budget: usize, rays: usize) -> usize {
+    (budget / rays.max(1)).clamp(1, 32)
+}
 
 /// One term of a receiver's first bounce of sky light: the weight of the sky bin `bin` seen by
 /// the receiver's hits on material `material`, and that weight times their base colour (the
@@ -1356,50 +1328,127 @@ pub struct FirstSky {
     pub weighted_base: [f32; 3],
 }
 
-/// What receivers gather: far rows into the patches, near hits one by one, and the first bounce
-/// of sky light from their hits' own sky.
+/// One term of a receiver's second and later bounces: the weight of the onward rays of its
+/// hits on material `material` that landed on patch `patch`, and that weight times their base
+/// colour (so the hits' albedo stays live, as in [`FirstSky`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Onward {
+    pub material: u32,
+    pub patch: u32,
+    pub weight: f32,
+    pub weighted_base: [f32; 3],
+}
+
+/// What receivers gather: their hits one by one (for the sun's first bounce), the first bounce
+/// of sky light from their hits' own sky, and their hits' onward rays into the patches.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Gather {
-    pub far: Rows,
-    pub near: Vec<Vec<NearHit>>,
+    pub hits: Vec<Vec<Hit>>,
     pub first_sky: Vec<Vec<FirstSky>>,
+    pub onward: Vec<Vec<Onward>>,
+}
+
+/// A material's diffuse albedo as `slope * base + offset`, per channel ([`diffuse_albedo`] is
+/// linear in the base colour).
+fn albedo_lines(shadings: &[Shading]) -> Vec<([f32; 3], [f32; 3])> {
+    shadings
+        .iter()
+        .map(|s| {
+            let zero = diffuse_albedo(s, [0.0; 3]);
+            let one = diffuse_albedo(s, [1.0; 3]);
+            (std::array::from_fn(|c| one[c] - zero[c]), zero)
+        })
+        .collect()
 }
 
 impl Gather {
     pub fn bytes(&self) -> usize {
-        self.far.bytes()
-            + self.near.iter().map(|n| 40 * n.len() + 24).sum::<usize>()
+        let rows = |n: usize, each: usize| 24 + each * n;
+        self.hits.iter().map(|h| rows(h.len(), 40)).sum::<usize>()
             + self
                 .first_sky
                 .iter()
-                .map(|n| 24 * n.len() + 24)
+                .map(|t| rows(t.len(), 24))
                 .sum::<usize>()
+            + self.onward.iter().map(|t| rows(t.len(), 24)).sum::<usize>()
     }
 
     /// The first bounce of sky light (lux, linear sRGB) at every receiver under bin luminances
     /// `bins` and materials `shadings`.
     pub fn first_sky(&self, bins: &[[f64; 3]], shadings: &[Shading]) -> Vec<[f32; 3]> {
-        // diffuse_albedo(s, base) = slope * base + offset, per channel.
-        let linear: Vec<([f32; 3], [f32; 3])> = shadings
-            .iter()
-            .map(|s| {
-                let zero = diffuse_albedo(s, [0.0; 3]);
-                let one = diffuse_albedo(s, [1.0; 3]);
-                (std::array::from_fn(|c| one[c] - zero[c]), zero)
-            })
-            .collect();
+        let lines = albedo_lines(shadings);
         self.first_sky
             .par_iter()
             .map(|terms| {
                 let mut e = [0.0f32; 3];
                 for t in terms {
-                    let Some((slope, offset)) = linear.get(t.material as usize) else {
+                    let Some((slope, offset)) = lines.get(t.material as usize) else {
                         continue;
                     };
                     let l = bins[t.bin as usize];
                     for ch in 0..3 {
                         let rho_w = slope[ch] * t.weighted_base[ch] + offset[ch] * t.weight;
                         e[ch] += (PI * l[ch]) as f32 * rho_w;
+                    }
+                }
+                e
+            })
+            .collect()
+    }
+
+    /// The first bounce of sun light (lux, linear sRGB) at every receiver: per hit its albedo
+    /// times the sun's illuminance on it, by its own shadow ray.
+    pub fn first_sun(
+        &self,
+        tracer: &Tracer,
+        shadings: &[Shading],
+        sun: &SunLight,
+    ) -> Vec<[f32; 3]> {
+        let (d, lux) = (sun.sun.direction(), sun.illuminance);
+        let dir = Vec3A::from(d.as_vec3());
+        self.hits
+            .par_iter()
+            .map(|hits| {
+                let mut e = [0.0f32; 3];
+                for h in hits {
+                    let cos = h.normal.as_dvec3().dot(d);
+                    if cos <= 0.0 || !tracer.sees_sky(Vec3A::from(h.pos), dir) {
+                        continue;
+                    }
+                    let rho = shadings
+                        .get(h.material as usize)
+                        .map_or([0.0; 3], |s| diffuse_albedo(s, h.base));
+                    for ch in 0..3 {
+                        e[ch] += h.weight * rho[ch] * (lux * cos) as f32;
+                    }
+                }
+                e
+            })
+            .collect()
+    }
+
+    /// The later bounces (lux, linear sRGB) at every receiver: per onward term the hits'
+    /// albedo times the radiosity `albedo * irradiance` of the patch their rays landed on
+    /// (`irradiance`: the patches' `E_0 + .. + E_{K-2}` for `K` bounces).
+    pub fn onward(
+        &self,
+        irradiance: &[[f32; 3]],
+        albedo: &[[f32; 3]],
+        shadings: &[Shading],
+    ) -> Vec<[f32; 3]> {
+        let lines = albedo_lines(shadings);
+        self.onward
+            .par_iter()
+            .map(|terms| {
+                let mut e = [0.0f32; 3];
+                for t in terms {
+                    let Some((slope, offset)) = lines.get(t.material as usize) else {
+                        continue;
+                    };
+                    let (irr, a) = (irradiance[t.patch as usize], albedo[t.patch as usize]);
+                    for ch in 0..3 {
+                        let rho_w = slope[ch] * t.weighted_base[ch] + offset[ch] * t.weight;
+                        e[ch] += rho_w * a[ch] * irr[ch];
                     }
                 }
                 e
@@ -1624,10 +1673,10 @@ impl Bounces {
         let mut patches = Patches::build(scene, tracer, &points, params, false)?;
         let t_sample = t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
-        let gather = patches.gather(scene, tracer, receivers, params.gather_rays);
+        let (gather, landings) = patches.gather(scene, tracer, receivers, params.gather_rays);
         let t_gather = t.elapsed().as_secs_f64();
         let t = std::time::Instant::now();
-        let seen = patches.adopt_points(&gather);
+        let seen = patches.adopt(landings);
         patches.adopt_second(tracer, &seen, 64);
         patches.trace_transfers(tracer);
         Ok(Self {
@@ -1648,7 +1697,7 @@ impl Bounces {
         sun: Option<&SunLight>,
         shadings: &[Shading],
     ) -> Indirect {
-        let n = self.gather.near.len();
+        let n = self.gather.hits.len();
         if self.bounces == 0 {
             return Indirect {
                 sky: vec![0.0; n],
@@ -1657,65 +1706,88 @@ impl Bounces {
         }
         let albedo = self.patches.albedo(shadings);
         let bins = bin_luminance(sky, sampling);
-        let dark = vec![[0.0; 3]; bins.len()];
-        let from_sky = self.patches.direct(tracer, &bins, None);
-        let (_, sky_bounced) = self.patches.irradiance(&from_sky, &albedo, self.bounces);
-        // The first bounce from the hits' own sky, the rest from the patches.
+        // The first bounce from the hits' own sky and sun; the rest from the patches where
+        // the hits' own rays land: `E_0 + .. + E_{K-2}` of the patches, reflected there.
+        let later = |direct: Vec<[f32; 3]>| {
+            let (upto, _) = self.patches.irradiance(&direct, &albedo, self.bounces - 1);
+            self.gather.onward(&upto, &albedo, shadings)
+        };
+        let add = |a: Vec<[f32; 3]>, b: Vec<[f32; 3]>| -> Vec<f64> {
+            a.iter()
+                .zip(&b)
+                .map(|(x, y)| luminance([x[0] + y[0], x[1] + y[1], x[2] + y[2]]))
+                .collect()
+        };
+        let none = || vec![[0.0f32; 3]; n];
+        let many = self.bounces > 1;
         let first = self.gather.first_sky(&bins, shadings);
-        let rest = self.patches.indirect(
-            tracer,
-            &self.gather,
-            Some(&sky_bounced),
-            Some(&sky_bounced),
-            &albedo,
-            shadings,
-            None,
-        );
-        let sky_part: Vec<[f32; 3]> = first
-            .iter()
-            .zip(&rest)
-            .map(|(a, b)| [a[0] + b[0], a[1] + b[1], a[2] + b[2]])
-            .collect();
+        let rest = if many {
+            later(self.patches.direct(tracer, &bins, None))
+        } else {
+            none()
+        };
+        let sky_part = add(first, rest);
         let sun_part = match sun {
             Some(s) => {
-                let from_sun = self.patches.direct(tracer, &dark, Some(s));
-                let (total, bounced) = self.patches.irradiance(&from_sun, &albedo, self.bounces);
-                // Far hits: the patches' whole irradiance; near hits: what bounced, plus the
-                // sun by their own ray.
-                let a = self.patches.indirect(
-                    tracer,
-                    &self.gather,
-                    Some(&total),
-                    None,
-                    &albedo,
-                    shadings,
-                    None,
-                );
-                let b = self.patches.indirect(
-                    tracer,
-                    &self.gather,
-                    None,
-                    Some(&bounced),
-                    &albedo,
-                    shadings,
-                    Some(s),
-                );
-                a.iter()
-                    .zip(&b)
-                    .map(|(x, y)| [x[0] + y[0], x[1] + y[1], x[2] + y[2]])
-                    .collect()
+                let first = self.gather.first_sun(tracer, shadings, s);
+                let rest = if many {
+                    let dark = vec![[0.0; 3]; bins.len()];
+                    later(self.patches.direct(tracer, &dark, Some(s)))
+                } else {
+                    none()
+                };
+                add(first, rest)
             }
-            None => vec![[0.0; 3]; n],
+            None => vec![0.0; n],
         };
         Indirect {
-            sky: sky_part.into_iter().map(luminance).collect(),
-            sun: sun_part.into_iter().map(luminance).collect(),
+            sky: sky_part,
+            sun: sun_part,
         }
     }
 }
 
 /// Most bounces.
 pub const MAX_BOUNCES: usize = 8;
+
+/// [`path_traced_indirect`] of the sky and of the sun apart (the sun's under a dark sky, seed
+/// `seed + 3`; zero without a sun): `[(sky, its standard error), (sun, its standard error)]`.
+#[allow(clippy::too_many_arguments)]
+pub fn path_traced_parts(
+    scene: &Scene,
+    tracer: &Tracer,
+    shadings: &[Shading],
+    receiver: (Vec3, Vec3),
+    sky: &Sky,
+    sampling: &Sampling,
+    sun: Option<&SunLight>,
+    bounces: usize,
+    paths: usize,
+    seed: u64,
+) -> Result<[(f64, f64); 2]> {
+    let from_sky = path_traced_indirect(
+        scene, tracer, shadings, receiver, sky, sampling, None, bounces, paths, seed,
+    );
+    let from_sun = match sun {
+        Some(l) => {
+            let dark = Sky::new(crate::sky::SkyModel::Uniform, l.sun, 0.0)?;
+            path_traced_indirect(
+                scene,
+                tracer,
+                shadings,
+                receiver,
+                &dark,
+                sampling,
+                Some(l),
+                bounces,
+                paths,
+                seed + 3,
+            )
+        }
+        None => (0.0, 0.0),
+    };
+    Ok([from_sky, from_sun])
+}
 
 /// The brute-force indirect illuminance (lux, luminance) at a receiver by path tracing: `paths`
 /// cosine-distributed paths (stratified first directions, seed `seed`), each reflected

@@ -5,7 +5,7 @@
 #[allow(unused_imports)]
 use super::*;
 use rayon::prelude::*;
-use skycore::bounce::{BounceParams, Bounces, path_traced_indirect};
+use skycore::bounce::{BounceParams, Bounces, path_traced_indirect, path_traced_parts};
 use skycore::pipeline::light::default_sampling;
 
 /// Paths of the judge a sensor and source: its standard error (reported) is then about 0.3–0.5%
@@ -88,45 +88,29 @@ pub(super) fn bounce_study(out: &Path) -> Result<()> {
                 let t = Instant::now();
                 let ind = b.indirect(&tracer, &sky, &sampling, light.as_ref(), &shadings);
                 let move_ms = 1e3 * t.elapsed().as_secs_f64();
-                let dark = Sky::new(SkyModel::Uniform, sun, 0.0)?;
                 let reference: Vec<(f64, f64)> = receivers
                     .par_iter()
                     .enumerate()
                     .map(|(i, r)| {
-                        let (a, a_se) = path_traced_indirect(
+                        let [(a, a_se), (c, c_se)] = path_traced_parts(
                             &scene,
                             &tracer,
                             &shadings,
                             *r,
                             &sky,
                             &sampling,
-                            None,
+                            light.as_ref(),
                             k,
                             PATHS,
                             7 * i as u64,
-                        );
-                        let (c, c_se) = match &light {
-                            Some(l) => path_traced_indirect(
-                                &scene,
-                                &tracer,
-                                &shadings,
-                                *r,
-                                &dark,
-                                &sampling,
-                                Some(l),
-                                k,
-                                PATHS,
-                                7 * i as u64 + 3,
-                            ),
-                            None => (0.0, 0.0),
-                        };
+                        )?;
                         // The two estimates' standard errors (lux) as one, relative.
-                        (
+                        Ok((
                             a + c,
                             (a_se * a_se + c_se * c_se).sqrt() / (a + c).max(1e-30),
-                        )
+                        ))
                     })
-                    .collect();
+                    .collect::<Result<_>>()?;
                 let mut noise: Vec<f64> = reference.iter().map(|r| 100.0 * r.1).collect();
                 noise.sort_by(f64::total_cmp);
                 let reference: Vec<f64> = reference.iter().map(|r| r.0).collect();
@@ -166,7 +150,7 @@ pub(super) fn bounce_study(out: &Path) -> Result<()> {
     table.write(
         out,
         "bounce",
-        "Interreflection at sensors: bounces K against a move's time and the indirect light's error vs path tracing (200k paths), sun 50° from 210°, Sponza at albedo 0.5, the demo's own materials",
+        "Interreflection at sensors: bounces K against a move's time and the indirect light's error vs path tracing (1M paths a sensor and source), sun 50° from 210°, Sponza at albedo 0.5, the demo's own materials",
     )
 }
 

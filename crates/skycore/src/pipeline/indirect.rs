@@ -14,7 +14,7 @@
 //! * **Patches** ([`crate::bounce::Patches::build`] around the gather points within twice
 //!   their median distance from the eye, at least [`REACH_CELLS`] across that focus), with
 //!   their points moved
-//!   to where the gather rays hit them and one level further ([`Patches::adopt_points`]'s
+//!   to where the gather rays hit them and one level further ([`Patches::adopt`]'s
 //!   reason: a view sees a patch's exposed part, brighter than its average), then their
 //!   transfers traced.
 //! * **Per move**: each patch's direct irradiance from the sky bins and the sun (a shadow ray
