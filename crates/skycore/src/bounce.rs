@@ -761,9 +761,10 @@ impl Patches {
         taken
     }
 
-    /// One level further: the patches that the receivers' patches (`seen`) see take their
-    /// points where those see them (`rays` rays from each seen patch), unless they were seen
-    /// by a receiver themselves. The second bounce is then measured where it is reflected from.
+    /// One level further: the patches that the patches marked `seen` (those that took points
+    /// where the receivers' rays land on them, [`Patches::adopt`]) see take their points where
+    /// those see them (`rays` rays from each seen patch), unless they are marked themselves.
+    /// The next bounce is then measured where it is reflected from.
     pub fn adopt_second(&mut self, tracer: &Tracer, seen: &[bool], rays: usize) {
         let found: Vec<Vec<(u32, Vec3, Vec3)>> = (0..self.patches.len())
             .into_par_iter()
@@ -1026,26 +1027,18 @@ impl Patches {
                         weight: w,
                     });
                 }
-                let mut sky: Vec<FirstSky> = first
-                    .into_iter()
-                    .map(|((material, bin), (weight, weighted_base))| FirstSky {
-                        material,
-                        bin,
-                        weight,
-                        weighted_base,
-                    })
-                    .collect();
-                sky.sort_unstable_by_key(|x| (x.material, x.bin));
-                let mut on: Vec<Onward> = onward
-                    .into_iter()
-                    .map(|((material, patch), (weight, weighted_base))| Onward {
-                        material,
-                        patch,
-                        weight,
-                        weighted_base,
-                    })
-                    .collect();
-                on.sort_unstable_by_key(|x| (x.material, x.patch));
+                let sky = sorted_terms(first, |material, bin, weight, weighted_base| FirstSky {
+                    material,
+                    bin,
+                    weight,
+                    weighted_base,
+                });
+                let on = sorted_terms(onward, |material, patch, weight, weighted_base| Onward {
+                    material,
+                    patch,
+                    weight,
+                    weighted_base,
+                });
                 (hits, sky, on, landed)
             })
             .collect();
@@ -1376,24 +1369,13 @@ impl Gather {
     /// The first bounce of sky light (lux, linear sRGB) at every receiver under bin luminances
     /// `bins` and materials `shadings`.
     pub fn first_sky(&self, bins: &[[f64; 3]], shadings: &[Shading]) -> Vec<[f32; 3]> {
-        let lines = albedo_lines(shadings);
-        self.first_sky
-            .par_iter()
-            .map(|terms| {
-                let mut e = [0.0f32; 3];
-                for t in terms {
-                    let Some((slope, offset)) = lines.get(t.material as usize) else {
-                        continue;
-                    };
-                    let l = bins[t.bin as usize];
-                    for ch in 0..3 {
-                        let rho_w = slope[ch] * t.weighted_base[ch] + offset[ch] * t.weight;
-                        e[ch] += (PI * l[ch]) as f32 * rho_w;
-                    }
-                }
-                e
-            })
-            .collect()
+        reflected(&self.first_sky, shadings, |t| {
+            let l = bins[t.bin as usize];
+            (
+                (t.material, t.weight, t.weighted_base),
+                std::array::from_fn(|ch| (PI * l[ch]) as f32),
+            )
+        })
     }
 
     /// The first bounce of sun light (lux, linear sRGB) at every receiver: per hit its albedo
@@ -1436,25 +1418,57 @@ impl Gather {
         albedo: &[[f32; 3]],
         shadings: &[Shading],
     ) -> Vec<[f32; 3]> {
-        let lines = albedo_lines(shadings);
-        self.onward
-            .par_iter()
-            .map(|terms| {
-                let mut e = [0.0f32; 3];
-                for t in terms {
-                    let Some((slope, offset)) = lines.get(t.material as usize) else {
-                        continue;
-                    };
-                    let (irr, a) = (irradiance[t.patch as usize], albedo[t.patch as usize]);
-                    for ch in 0..3 {
-                        let rho_w = slope[ch] * t.weighted_base[ch] + offset[ch] * t.weight;
-                        e[ch] += rho_w * a[ch] * irr[ch];
-                    }
-                }
-                e
-            })
-            .collect()
+        reflected(&self.onward, shadings, |t| {
+            let (irr, a) = (irradiance[t.patch as usize], albedo[t.patch as usize]);
+            (
+                (t.material, t.weight, t.weighted_base),
+                std::array::from_fn(|ch| a[ch] * irr[ch]),
+            )
+        })
     }
+}
+
+/// The `(material, key)` sums of a receiver's rays as terms sorted by material and key.
+fn sorted_terms<T>(
+    sums: HashMap<(u32, u32), (f32, [f32; 3])>,
+    term: impl Fn(u32, u32, f32, [f32; 3]) -> T,
+) -> Vec<T> {
+    let mut v: Vec<_> = sums.into_iter().collect();
+    v.sort_unstable_by_key(|x| x.0);
+    v.into_iter()
+        .map(|((material, key), (weight, weighted_base))| {
+            term(material, key, weight, weighted_base)
+        })
+        .collect()
+}
+
+/// Per receiver, the sum over its terms of their hits' albedo times the light each term sees:
+/// `parts(term)` gives its `(material, weight, weight times base colour)` and that light. The
+/// albedo is [`albedo_lines`]' `slope * base + offset` summed over the term's hits; a term of a
+/// material beyond `shadings` adds nothing.
+fn reflected<T: Sync>(
+    terms: &[Vec<T>],
+    shadings: &[Shading],
+    parts: impl Fn(&T) -> ((u32, f32, [f32; 3]), [f32; 3]) + Sync,
+) -> Vec<[f32; 3]> {
+    let lines = albedo_lines(shadings);
+    terms
+        .par_iter()
+        .map(|terms| {
+            let mut e = [0.0f32; 3];
+            for t in terms {
+                let ((material, weight, weighted_base), light) = parts(t);
+                let Some((slope, offset)) = lines.get(material as usize) else {
+                    continue;
+                };
+                for ch in 0..3 {
+                    let rho_w = slope[ch] * weighted_base[ch] + offset[ch] * weight;
+                    e[ch] += light[ch] * rho_w;
+                }
+            }
+            e
+        })
+        .collect()
 }
 
 /// Barycentric corners of a sub-triangle (of the original's vertices 1 and 2, as `Vec2`).
