@@ -1,7 +1,8 @@
 //! The Sponza sensors' bounced light against the path tracer, per sensor and per source (sky,
 //! sun), for one set of bounce settings: what `skycli bench bounce` summarises, opened up so a
 //! setting's effect on each sensor shows. The judge (1M paths a sensor and source) is cached in
-//! `$JUDGE_DIR` (default `target/judge`) by K and sky, since it costs minutes.
+//! `$JUDGE_DIR` (default `target/judge`) by K and sky, since it costs minutes; `JUDGE_PATHS`
+//! sets its paths (a finer judge wants its own `JUDGE_DIR`).
 //!
 //! `cargo run --release -p skycore --example sensor_study [K] [SKY: clear|overcast]`, with the
 //! settings from the environment: `GATHER` (rays a sensor), `RAYS` (a patch), `SPACING` (m).
@@ -53,6 +54,7 @@ fn main() {
 
     let dir = std::env::var("JUDGE_DIR").unwrap_or_else(|_| "target/judge".into());
     std::fs::create_dir_all(&dir).unwrap();
+    let paths: usize = env("JUDGE_PATHS", 1_000_000);
     let cache = format!("{dir}/sponza_{sky_name}_k{k}.txt");
     let judge: Vec<[f64; 4]> = match std::fs::read_to_string(&cache) {
         Ok(text) => text
@@ -77,7 +79,7 @@ fn main() {
                         &sampling,
                         light.as_ref(),
                         k,
-                        1_000_000,
+                        paths,
                         7 * i as u64,
                     )
                     .unwrap();

@@ -1356,14 +1356,22 @@ fn albedo_lines(shadings: &[Shading]) -> Vec<([f32; 3], [f32; 3])> {
 
 impl Gather {
     pub fn bytes(&self) -> usize {
-        let rows = |n: usize, each: usize| 24 + each * n;
-        self.hits.iter().map(|h| rows(h.len(), 40)).sum::<usize>()
+        use std::mem::size_of;
+        let rows = |n: usize, each: usize| size_of::<Vec<u8>>() + each * n;
+        self.hits
+            .iter()
+            .map(|h| rows(h.len(), size_of::<Hit>()))
+            .sum::<usize>()
             + self
                 .first_sky
                 .iter()
-                .map(|t| rows(t.len(), 24))
+                .map(|t| rows(t.len(), size_of::<FirstSky>()))
                 .sum::<usize>()
-            + self.onward.iter().map(|t| rows(t.len(), 24)).sum::<usize>()
+            + self
+                .onward
+                .iter()
+                .map(|t| rows(t.len(), size_of::<Onward>()))
+                .sum::<usize>()
     }
 
     /// The first bounce of sky light (lux, linear sRGB) at every receiver under bin luminances

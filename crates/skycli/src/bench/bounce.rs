@@ -1,6 +1,6 @@
 //! `bounce` — interreflection at sensors on the demo and in the Sponza atrium: the bounce count
 //! K against the time of a move, the memory, and the indirect light's error against the path
-//! tracer (`PATHS` paths a sensor and source, its own standard error reported beside).
+//! tracer (`paths` a sensor and source by scene, its own standard error reported beside).
 
 #[allow(unused_imports)]
 use super::*;
@@ -8,9 +8,14 @@ use rayon::prelude::*;
 use skycore::bounce::{BounceParams, Bounces, path_traced_indirect, path_traced_parts};
 use skycore::pipeline::light::default_sampling;
 
-/// Paths of the judge a sensor and source: its standard error (reported) is then about 0.3–0.5%
-/// of the indirect light at the bright sensors, below a third of the 1% median target there.
-const PATHS: usize = 1_000_000;
+/// Paths of the judge a sensor and source on the demo: its standard error (reported) is then
+/// 0.1–0.3% of the indirect light, below a third of the 1% median target.
+const DEMO_PATHS: usize = 1_000_000;
+
+/// The same in the Sponza atrium, whose sensors gather light that bounced off far walls: at 1M
+/// paths the judge's noise was 0.4–0.6% at K 2–4 (its overcast K 2 median moved between 0.8 and
+/// 1.1% with the judge's seeds); at 4M it is 0.2–0.4%.
+const SPONZA_PATHS: usize = 4_000_000;
 
 pub(super) fn bounce_study(out: &Path) -> Result<()> {
     let assets = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets");
@@ -48,8 +53,10 @@ pub(super) fn bounce_study(out: &Path) -> Result<()> {
     ];
     let sampling = default_sampling();
     let sun = Sun::from_degrees(50.0, 210.0)?;
-    for (name, receivers, lambert) in [("demo.glb", demo, false), ("sponza_lod4.glb", sponza, true)]
-    {
+    for (name, receivers, lambert, paths) in [
+        ("demo.glb", demo, false, DEMO_PATHS),
+        ("sponza_lod4.glb", sponza, true, SPONZA_PATHS),
+    ] {
         let scene = Scene::load(&assets.join(name), 0.0)?;
         let tracer = Tracer::new(&scene)?;
         let shadings: Vec<Shading> = if lambert {
@@ -101,7 +108,7 @@ pub(super) fn bounce_study(out: &Path) -> Result<()> {
                             &sampling,
                             light.as_ref(),
                             k,
-                            PATHS,
+                            paths,
                             7 * i as u64,
                         )?;
                         // The two estimates' standard errors (lux) as one, relative.
@@ -150,7 +157,7 @@ pub(super) fn bounce_study(out: &Path) -> Result<()> {
     table.write(
         out,
         "bounce",
-        "Interreflection at sensors: bounces K against a move's time and the indirect light's error vs path tracing (1M paths a sensor and source), sun 50° from 210°, Sponza at albedo 0.5, the demo's own materials",
+        "Interreflection at sensors: bounces K against a move's time and the indirect light's error vs path tracing (1M paths a sensor and source on the demo, 4M in the atrium), sun 50° from 210°, Sponza at albedo 0.5, the demo's own materials",
     )
 }
 
