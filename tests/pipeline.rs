@@ -599,8 +599,12 @@ fn sponza_culled_lines_equal_every_cut_triangle() {
     // The exact line query on a real model: with occlusion culling and occluder hints carried
     // from line to line (as the precompute runs it), every section equals what slicing every
     // triangle the plane cuts gives, at points all over the atrium.
+    // And with coplanar faces merged into polygons (the default) they equal what every
+    // triangle cut on its own gives.
     let scene = Scene::load(&assets("sponza_lod4.glb"), 0.0).unwrap();
     let tracer = Tracer::new(&scene).unwrap();
+    let each = Tracer::unmerged(&scene).unwrap();
+    assert!(tracer.fan_occluders() < each.fan_occluders());
     let camera = Camera::look_at(
         DVec3::new(7.0, 1.7, 0.05),
         DVec3::new(-2.396926, 5.120201, 0.05),
@@ -630,6 +634,14 @@ fn sponza_culled_lines_equal_every_cut_triangle() {
                 &all,
                 1e-12,
                 &format!("{origin} d {d}"),
+            );
+            let triangles =
+                skycore::visibility::clip(&each.slice_sections(origin, x, u).0, keep);
+            skycore::test_util::assert_same_sections(
+                &culled,
+                &triangles,
+                1e-12,
+                &format!("{origin} d {d}, every triangle its own occluder"),
             );
             lines += 1;
             open += !all.is_empty() as usize;

@@ -1,7 +1,8 @@
 //! Cost model of the exact band visibility on a scene: lines per pixel, BVH nodes tested per
 //! line, triangles cut and intervals kept, for every surface pixel of a small view.
 //!
-//! `cargo run --release -p skycore --example fanstat -- SCENE EX,EY,EZ TX,TY,TZ FOV W H [draft|balanced|final]`
+//! `cargo run --release -p skycore --example fanstat -- SCENE EX,EY,EZ TX,TY,TZ FOV W H [draft|balanced|final]`;
+//! `UNMERGED=1`: every triangle its own occluder (coplanar faces not merged).
 use glam::{DVec3, Vec3A};
 use skycore::basis::BandLayout;
 use skycore::basis::tangent_section;
@@ -22,7 +23,11 @@ fn main() {
     let a: Vec<String> = std::env::args().collect();
     let scene = Scene::load(std::path::Path::new(&a[1]), 0.0).unwrap();
     let t0 = Instant::now();
-    let tracer = Tracer::new(&scene).unwrap();
+    let tracer = if std::env::var("UNMERGED").is_ok() {
+        Tracer::unmerged(&scene).unwrap()
+    } else {
+        Tracer::new(&scene).unwrap()
+    };
     let t_bvh = t0.elapsed().as_secs_f64();
     let (eye, target) = (v3(&a[2]), v3(&a[3]));
     let fov: f64 = a[4].parse().unwrap();
@@ -67,7 +72,9 @@ fn main() {
     let dt = t1.elapsed().as_secs_f64();
     let px = g.surfaces.len() as f64;
     println!(
-        "{} surfaces, BVH {:.2} s, visibility {:.2} s ({:.1} us a pixel, 1 thread): {:.1} lines a pixel, {:.1} bands a pixel, {:.0} nodes a line, {:.1} cuts a line, {:.1} intervals a line",
+        "{} triangles, {} occluders; {} surfaces, BVH {:.2} s, visibility {:.2} s ({:.1} us a pixel, 1 thread): {:.1} lines a pixel, {:.1} bands a pixel, {:.0} nodes a line, {:.1} cuts a line, {:.1} intervals a line",
+        scene.triangles.len(),
+        tracer.fan_occluders(),
         g.surfaces.len(),
         t_bvh,
         dt,

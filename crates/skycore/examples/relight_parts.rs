@@ -4,8 +4,9 @@
 //!
 //! `cargo run --release -p skycore --example relight_parts [ITERS] [weights|direct|combine|relight]`:
 //! with a part named, only that part is repeated (for a profiler), and its median and fastest
-//! time are printed. `SPONZA=lambert|default` relights the criterion bench's Sponza atrium
-//! (512 x 420, its cheap basis) with every material Lambert 0.5 or glTF's default instead.
+//! time are printed. `SPONZA=lambert|default|r0.3` relights the criterion bench's Sponza atrium
+//! (512 x 420, its cheap basis) with every material Lambert 0.5, glTF's default or a glTF
+//! dielectric of roughness 0.3 instead.
 use glam::DVec3;
 use skycore::material::Shading;
 use skycore::pipeline::gbuffer::GBuffer;
@@ -70,7 +71,11 @@ fn main() {
                     metallic: 1.0,
                     roughness: 1.0,
                 },
-                other => panic!("SPONZA={other}: lambert or default"),
+                "r0.3" => Shading::Gltf {
+                    metallic: 0.0,
+                    roughness: 0.3,
+                },
+                other => panic!("SPONZA={other}: lambert, default or r0.3"),
             };
             vec![s; scene.materials.len().max(1)]
         }

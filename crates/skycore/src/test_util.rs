@@ -80,6 +80,45 @@ pub fn box_triangles(b: &Aabb) -> Vec<[glam::Vec3; 3]> {
 
 /// Panics unless two lists of visible sections have the same count and every end agrees within
 /// `tol` radians; `what` names the line in the message.
+/// [`box_triangles`] with every face subdivided `k x k` (two triangles a cell, outward).
+pub fn subdivided_box_triangles(b: &Aabb, k: usize) -> Vec<[glam::Vec3; 3]> {
+    use glam::Vec3;
+    let (lo, hi) = (b.min.as_vec3(), b.max.as_vec3());
+    let size = hi - lo;
+    let mut out = Vec::new();
+    // Each face: a corner and two edges whose cross product points out.
+    let faces = [
+        (lo, Vec3::Z * size.z, Vec3::Y * size.y),
+        (
+            Vec3::new(hi.x, lo.y, lo.z),
+            Vec3::Y * size.y,
+            Vec3::Z * size.z,
+        ),
+        (lo, Vec3::X * size.x, Vec3::Z * size.z),
+        (
+            Vec3::new(lo.x, hi.y, lo.z),
+            Vec3::Z * size.z,
+            Vec3::X * size.x,
+        ),
+        (lo, Vec3::Y * size.y, Vec3::X * size.x),
+        (
+            Vec3::new(lo.x, lo.y, hi.z),
+            Vec3::X * size.x,
+            Vec3::Y * size.y,
+        ),
+    ];
+    for (o, u, v) in faces {
+        let p = |i: usize, j: usize| o + u * (i as f32 / k as f32) + v * (j as f32 / k as f32);
+        for i in 0..k {
+            for j in 0..k {
+                out.push([p(i, j), p(i + 1, j), p(i + 1, j + 1)]);
+                out.push([p(i, j), p(i + 1, j + 1), p(i, j + 1)]);
+            }
+        }
+    }
+    out
+}
+
 pub fn assert_same_sections(got: &[(f64, f64)], want: &[(f64, f64)], tol: f64, what: &str) {
     assert_eq!(got.len(), want.len(), "{what}: {got:?} vs {want:?}");
     for (a, b) in got.iter().zip(want) {

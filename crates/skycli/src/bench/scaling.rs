@@ -125,6 +125,7 @@ pub(super) fn scaling(out: &Path, scene_path: &Path) -> Result<()> {
     let mut tri_series: Vec<(String, Vec<(f64, f64)>)> = vec![
         ("precompute, rays".into(), vec![]),
         ("precompute, planes".into(), vec![]),
+        ("precompute, planes (triangles unmerged)".into(), vec![]),
         ("BVH build".into(), vec![]),
     ];
     for (k, s) in [(10usize, 1usize), (10, 2), (10, 3), (10, 10), (10, 32)] {
@@ -135,15 +136,27 @@ pub(super) fn scaling(out: &Path, scene_path: &Path) -> Result<()> {
         let r = 10.0 * k as f64;
         let camera = Camera::look_at(DVec3::new(0.6 * r, 0.9 * r, 1.4 * r), DVec3::ZERO, 50.0)?;
         let g = GBuffer::trace(&scene, &tracer, camera, 96, 80)?;
-        let v = TracedView {
+        let mut v = TracedView {
             scene,
             tracer,
             gbuffer: g,
         };
         let n = v.scene.triangles.len();
-        // Both line methods at every size: the culled plane query's cost follows what is
-        // visible, not what the plane cuts.
-        for m in [LineMethod::Rays, LineMethod::Planes] {
+        eprintln!(
+            "city {k}x{k}, {s}x{s}: {n} triangles, {} band-line occluders",
+            v.tracer.fan_occluders()
+        );
+        // Both line methods at every size, and the planes with every triangle cut on its own
+        // (coplanar faces not merged): the culled plane query's cost follows what is visible,
+        // not what the plane cuts.
+        for (m, merged) in [
+            (LineMethod::Rays, true),
+            (LineMethod::Planes, true),
+            (LineMethod::Planes, false),
+        ] {
+            if !merged {
+                v.tracer = Tracer::unmerged(&v.scene)?;
+            }
             let (b, pre) = basis_with(&v, 10, 32, m)?;
             let light = lighting(40.0, 200.0, 10)?;
             let (_, rel, _) = relight(&v, &b, &scene_shadings(&v.scene), &light, None, 1.0)?;
@@ -153,11 +166,19 @@ pub(super) fn scaling(out: &Path, scene_path: &Path) -> Result<()> {
                 n.to_string(),
                 v.gbuffer.surfaces.len().to_string(),
                 "10".into(),
-                format!("{m:?}"),
+                if merged {
+                    format!("{m:?}")
+                } else {
+                    format!("{m:?}, triangles unmerged")
+                },
                 format!("{pre:.2}"),
                 format!("{:.1}", rel * 1e3),
             ]);
-            let series = if m == LineMethod::Rays { 0 } else { 1 };
+            let series = match (m, merged) {
+                (LineMethod::Rays, _) => 0,
+                (_, true) => 1,
+                _ => 2,
+            };
             tri_series[series].1.push((n as f64, pre));
         }
         t.row(vec![
@@ -170,7 +191,7 @@ pub(super) fn scaling(out: &Path, scene_path: &Path) -> Result<()> {
             format!("{bvh:.2}"),
             "-".into(),
         ]);
-        tri_series[2].1.push((n as f64, bvh));
+        tri_series[3].1.push((n as f64, bvh));
     }
     write_svg(
         out,

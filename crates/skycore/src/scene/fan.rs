@@ -24,9 +24,12 @@
 
 use glam::{DVec3, Vec3, Vec3A};
 use obvhs::BvhBuildParams;
+use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
-use obvhs::bvh2::builder::build_bvh2_from_tris;
+use obvhs::bvh2::builder::build_bvh2;
 use obvhs::triangle::Triangle;
+
+use super::coplanar::{self, MAX_CORNERS, Polygons};
 use std::f64::consts::PI;
 use std::time::Duration;
 
@@ -35,7 +38,7 @@ use std::time::Duration;
 pub struct FanWork {
     /// BVH nodes whose box the test was run on.
     pub nodes: u64,
-    /// Triangles cut by the plane and not already hidden.
+    /// Occluders (triangles, merged polygons) cut by the plane and not already hidden.
     pub cuts: u64,
     /// Blocked intervals kept at the end (after merging).
     pub intervals: u64,
@@ -49,12 +52,13 @@ impl std::ops::AddAssign for FanWork {
     }
 }
 
-/// A binary BVH over the scene's triangles for fan queries (obvhs PLOC build), triangles in leaf
-/// order as the f32 vertices the scene holds (half the memory of f64 ones, so more of a real
-/// model's triangles stay in cache; widening to f64 is exact, so the cuts are the same).
+/// A binary BVH for fan queries (obvhs PLOC build) over the scene's triangles with coplanar
+/// neighbours merged into convex polygons ([`coplanar`]: one cut per face a line crosses, not
+/// one per triangle of it), in leaf order as the f32 vertices the scene holds (half the memory
+/// of f64 ones, so more of a real model stays in cache; widening to f64 is exact).
 pub struct FanBvh {
     bvh: Bvh2,
-    tris: Vec<[Vec3; 3]>,
+    polys: Polygons,
 }
 
 /// The union of blocked diamond-angle intervals: sorted, disjoint, merged where they touch.
@@ -382,6 +386,50 @@ fn box_span_aligned(fan: &Fan, min: Vec3A, max: Vec3A) -> Option<(f64, f64)> {
     Some((lo, hi))
 }
 
+/// The diamond-angle interval a convex polygon blocks in the fan, if any: the span of the
+/// segment the plane cuts from it ([`triangle_span`] for three corners).
+#[inline]
+fn polygon_span(fan: &Fan, corners: &[Vec3]) -> Option<(f64, f64)> {
+    if let [a, b, c] = corners {
+        return triangle_span(fan, &[*a, *b, *c]);
+    }
+    let n = corners.len();
+    let mut c = [(0.0, 0.0, 0.0); MAX_CORNERS];
+    let (mut pos, mut neg, mut on) = (false, false, false);
+    for (ci, v) in c.iter_mut().zip(corners) {
+        *ci = fan.coords(v.as_dvec3());
+        pos |= ci.0 > 0.0;
+        neg |= ci.0 < 0.0;
+        on |= ci.0 == 0.0;
+    }
+    // As for a triangle: nothing when wholly on one side or in the plane; an edge in the plane
+    // blocks what it subtends, a corner alone nothing (below).
+    let (crosses, touches) = (pos && neg, on && (pos || neg));
+    if !(crosses || touches) {
+        return None;
+    }
+    let mut pts = [(0.0, 0.0); MAX_CORNERS];
+    let mut m = 0;
+    for i in 0..n {
+        let j = if i + 1 == n { 0 } else { i + 1 };
+        if c[i].0 == 0.0 {
+            pts[m] = (c[i].1, c[i].2);
+            m += 1;
+        } else if c[j].0 != 0.0 && (c[i].0 < 0.0) != (c[j].0 < 0.0) {
+            pts[m] = edge_point(c[i], c[j]);
+            m += 1;
+        }
+    }
+    if m < 2 {
+        return None;
+    }
+    // As for a triangle: a segment through the origin blocks nothing that can be seen past.
+    match Span::of(&pts[..m]) {
+        Some((lo, hi)) if hi > lo && !(lo == 0.0 && hi == Q_MAX) => Some((lo, hi)),
+        _ => None,
+    }
+}
+
 /// The diamond-angle interval a triangle blocks in the fan, if any (module docs).
 #[inline]
 fn triangle_span(fan: &Fan, t: &[Vec3; 3]) -> Option<(f64, f64)> {
@@ -433,21 +481,45 @@ fn box_dist2(p: DVec3, min: Vec3A, max: Vec3A) -> f64 {
 }
 
 impl FanBvh {
-    /// Builds the BVH over `tris` (the scene's triangles, already validated finite).
+    /// Builds the BVH over `tris` (the scene's triangles, already validated finite), coplanar
+    /// neighbours merged ([`coplanar::merge`]).
     pub fn new(tris: &[Triangle]) -> Self {
+        Self::of(coplanar::merge(&Self::corners(tris)))
+    }
+
+    /// [`FanBvh::new`] with every triangle on its own (the same sections to rounding; for
+    /// comparisons).
+    pub fn unmerged(tris: &[Triangle]) -> Self {
+        Self::of(Polygons::triangles(&Self::corners(tris)))
+    }
+
+    fn corners(tris: &[Triangle]) -> Vec<[Vec3; 3]> {
+        tris.iter()
+            .map(|t| [t.v0, t.v1, t.v2].map(Vec3::from))
+            .collect()
+    }
+
+    fn of(polys: Polygons) -> Self {
         let mut params = BvhBuildParams::medium_build();
         params.pre_split = false;
         params.max_prims_per_leaf = 4;
-        let bvh = build_bvh2_from_tris(tris, params, &mut Duration::default());
-        let ordered = bvh
-            .primitive_indices
-            .iter()
-            .map(|&i| {
-                let t = &tris[i as usize];
-                [t.v0, t.v1, t.v2].map(Vec3::from)
+        let boxes: Vec<Aabb> = (0..polys.len())
+            .map(|k| {
+                let mut b = Aabb::empty();
+                for v in polys.get(k) {
+                    b.extend((*v).into());
+                }
+                b
             })
             .collect();
-        Self { bvh, tris: ordered }
+        let bvh = build_bvh2(&boxes, params, &mut Duration::default());
+        let polys = polys.reordered(&bvh.primitive_indices);
+        Self { bvh, polys }
+    }
+
+    /// Number of occluders: triangles and merged polygons.
+    pub fn occluders(&self) -> usize {
+        self.polys.len()
     }
 
     /// Blocks on `blocked` every angle of `fan` that a triangle hides (module docs), front to
@@ -466,7 +538,7 @@ impl FanBvh {
         let nodes = &self.bvh.nodes;
         let mut cut: Vec<u32> = Vec::with_capacity(hint.len().max(16));
         for &i in hint.iter() {
-            if let Some((lo, hi)) = triangle_span(fan, &self.tris[i as usize])
+            if let Some((lo, hi)) = polygon_span(fan, self.polys.get(i as usize))
                 && !blocked.covers(lo, hi)
             {
                 blocked.insert(lo, hi);
@@ -495,16 +567,13 @@ impl FanBvh {
             }
             if node.prim_count > 0 {
                 let first = node.first_index as usize;
-                for (k, t) in self.tris[first..first + node.prim_count as usize]
-                    .iter()
-                    .enumerate()
-                {
-                    if let Some((tlo, thi)) = triangle_span(fan, t)
+                for k in first..first + node.prim_count as usize {
+                    if let Some((tlo, thi)) = polygon_span(fan, self.polys.get(k))
                         && !blocked.covers(tlo, thi)
                     {
                         blocked.insert(tlo, thi);
                         work.cuts += 1;
-                        cut.push((first + k) as u32);
+                        cut.push(k as u32);
                     }
                 }
             } else {
@@ -538,8 +607,8 @@ impl FanBvh {
     /// tested against).
     pub fn sections_unculled(&self, fan: &Fan) -> Vec<(f64, f64)> {
         let mut b = Blocked::new();
-        for t in &self.tris {
-            if let Some((lo, hi)) = triangle_span(fan, t) {
+        for k in 0..self.polys.len() {
+            if let Some((lo, hi)) = polygon_span(fan, self.polys.get(k)) {
                 b.insert(lo, hi);
             }
         }

@@ -8,6 +8,7 @@
 //! Every triangle is a two-sided occluder (real meshes have inconsistent winding and holes).
 
 pub mod camera;
+pub mod coplanar;
 pub mod fan;
 pub mod gltf_load;
 pub mod tracer;

@@ -46,6 +46,22 @@ impl Tracer {
     /// Builds the BVH. Fails on a scene without triangles, with non-finite vertices or with
     /// vertices beyond [`MAX_COORDINATE`].
     pub fn new(scene: &Scene) -> Result<Self> {
+        Self::build(scene, true)
+    }
+
+    /// [`Tracer::new`] whose band lines cut every triangle on its own instead of coplanar
+    /// neighbours merged into polygons (the same sections to rounding, [`super::coplanar`]):
+    /// for comparisons.
+    pub fn unmerged(scene: &Scene) -> Result<Self> {
+        Self::build(scene, false)
+    }
+
+    /// Occluders of the band lines: triangles, and polygons of merged coplanar triangles.
+    pub fn fan_occluders(&self) -> usize {
+        self.fan.occluders()
+    }
+
+    fn build(scene: &Scene, merge: bool) -> Result<Self> {
         if scene.triangles.is_empty() {
             return Err(Error::Scene {
                 path: scene.source.clone(),
@@ -92,7 +108,11 @@ impl Tracer {
         );
         let ids: Vec<u32> = bvh.primitive_indices.clone();
         let ordered = ids.iter().map(|&i| tris[i as usize]).collect();
-        let fan = FanBvh::new(&tris);
+        let fan = if merge {
+            FanBvh::new(&tris)
+        } else {
+            FanBvh::unmerged(&tris)
+        };
         Ok(Self {
             bvh,
             tris: ordered,
@@ -295,6 +315,86 @@ mod tests {
             lines > 100,
             "too few lines saw both sky and triangles: {lines}"
         );
+    }
+
+    /// Boxes with faces subdivided into coplanar triangles (every third turned about a random
+    /// axis: slanted faces, whose vertices are rounded off their planes and stay triangles)
+    /// among a soup of random triangles: the merged occluders' sections against every
+    /// triangle's, to 1e-12 rad.
+    fn merged_fans_match_triangles(aligned: bool) {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f32 / (1u64 << 53) as f32
+        };
+        let mut tris = Vec::new();
+        // Occluders expected: a face of an unturned box is one rectangle.
+        let mut expected = 0;
+        for b in 0..40 {
+            let lo = Vec3::new(rnd() * 40.0 - 20.0, rnd() * 4.0, rnd() * 40.0 - 20.0);
+            let size = Vec3::new(1.0 + 6.0 * rnd(), 1.0 + 12.0 * rnd(), 1.0 + 6.0 * rnd());
+            let k = 1 + (rnd() * 8.0) as usize;
+            let faces = crate::test_util::subdivided_box_triangles(
+                &crate::test_util::Aabb::new(lo.as_dvec3(), (lo + size).as_dvec3()),
+                k,
+            );
+            let turn = if b % 3 == 0 {
+                let axis = Vec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+                glam::Quat::from_axis_angle(axis, rnd() * 3.0)
+            } else {
+                glam::Quat::IDENTITY
+            };
+            let c = lo + 0.5 * size;
+            expected += if b % 3 == 0 { faces.len() } else { 6 };
+            tris.extend(faces.into_iter().map(|t| t.map(|v| c + turn * (v - c))));
+        }
+        for _ in 0..500 {
+            let c = Vec3::new(rnd() * 40.0 - 20.0, rnd() * 20.0, rnd() * 40.0 - 20.0);
+            let size = 0.05 + 3.0 * rnd() * rnd();
+            let mut v = || c + (Vec3::new(rnd(), rnd(), rnd()) - 0.5) * size;
+            tris.push([v(), v(), v()]);
+        }
+        let scene = Scene::from_triangles(tris, Material::gltf_default());
+        let merged = Tracer::new(&scene).unwrap();
+        let each = Tracer::unmerged(&scene).unwrap();
+        assert_eq!(each.fan_occluders(), scene.triangles.len());
+        assert_eq!(merged.fan_occluders(), expected + 500);
+        let (mut lines, mut fewer) = (0, 0);
+        for _ in 0..400 {
+            let o = Vec3A::new(rnd() * 30.0 - 15.0, rnd() * 15.0, rnd() * 30.0 - 15.0);
+            let x = if aligned {
+                Vec3A::X
+            } else {
+                Vec3A::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize()
+            };
+            let w = Vec3A::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5);
+            let u = (w - x * w.dot(x)).normalize();
+            let (got, wm) = merged.slice_sections(o, x, u);
+            let (want, wt) = each.slice_sections(o, x, u);
+            crate::test_util::assert_same_sections(&got, &want, 1e-12, &format!("{o} {x} {u}"));
+            // And the merged brute force (every occluder the plane cuts) agrees.
+            let all = merged.slice_sections_unculled(o, x, u);
+            crate::test_util::assert_same_sections(&all, &got, 1e-12, &format!("{o} {x} {u}"));
+            lines += (!want.is_empty() && wt.cuts > 0) as usize;
+            fewer += (wm.cuts < wt.cuts) as usize;
+        }
+        assert!(lines > 100, "too few lines saw both sky and faces: {lines}");
+        assert!(
+            fewer > 100,
+            "merging cut fewer occluders on only {fewer} lines"
+        );
+    }
+
+    #[test]
+    fn merged_coplanar_faces_block_what_their_triangles_block() {
+        merged_fans_match_triangles(false);
+    }
+
+    #[test]
+    fn merged_coplanar_faces_block_what_their_triangles_block_in_the_shared_frame() {
+        merged_fans_match_triangles(true);
     }
 
     #[test]
