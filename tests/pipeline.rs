@@ -635,8 +635,7 @@ fn sponza_culled_lines_equal_every_cut_triangle() {
                 1e-12,
                 &format!("{origin} d {d}"),
             );
-            let triangles =
-                skycore::visibility::clip(&each.slice_sections(origin, x, u).0, keep);
+            let triangles = skycore::visibility::clip(&each.slice_sections(origin, x, u).0, keep);
             skycore::test_util::assert_same_sections(
                 &culled,
                 &triangles,

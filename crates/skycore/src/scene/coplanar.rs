@@ -224,7 +224,7 @@ pub fn merge(tris: &[[Vec3; 3]]) -> Polygons {
     }
     let mut groups: Vec<Vec<u32>> = groups.into_values().filter(|g| g.len() > 1).collect();
     groups.sort_unstable_by_key(|g| g[0]);
-    let merged: Vec<Vec<(u32, Vec<Vec3>)>> = groups
+    let merged: Vec<Vec<(u32, Vec<Vec<Vec3>>)>> = groups
         .par_iter()
         .map(|members| {
             let local: Vec<[Vec3; 3]> = members.iter().map(|&k| tris[k as usize]).collect();
@@ -238,17 +238,17 @@ pub fn merge(tris: &[[Vec3; 3]]) -> Polygons {
     const KEEP: u32 = u32::MAX;
     const INSIDE: u32 = u32::MAX - 1;
     let mut fate = vec![KEEP; tris.len()];
-    let mut polygons: Vec<Vec<Vec3>> = Vec::new();
+    let mut polygons: Vec<&[Vec<Vec3>]> = Vec::new();
     for (members, group) in groups.iter().zip(&merged) {
         for &k in members {
             fate[k as usize] = INSIDE;
         }
-        for (k, corners) in group {
-            if corners.is_empty() {
+        for (k, pieces) in group {
+            if pieces.is_empty() {
                 fate[*k as usize] = KEEP;
             } else {
                 fate[*k as usize] = polygons.len() as u32;
-                polygons.push(corners.clone());
+                polygons.push(pieces);
             }
         }
     }
@@ -259,18 +259,25 @@ pub fn merge(tris: &[[Vec3; 3]]) -> Polygons {
     out.start.push(0);
     for (k, t) in tris.iter().enumerate() {
         match fate[k] {
-            INSIDE => continue,
-            KEEP => out.corners.extend_from_slice(t),
-            p => out.corners.extend_from_slice(&polygons[p as usize]),
+            INSIDE => {}
+            KEEP => {
+                out.corners.extend_from_slice(t);
+                out.start.push(out.corners.len() as u32);
+            }
+            p => {
+                for piece in polygons[p as usize] {
+                    out.corners.extend_from_slice(piece);
+                    out.start.push(out.corners.len() as u32);
+                }
+            }
         }
-        out.start.push(out.corners.len() as u32);
     }
     out
 }
 
 /// The merge of one plane's triangles: each surviving polygon as (the index of its first
-/// triangle, its corners), the corners empty for a triangle that merged with nothing.
-fn merge_plane(tris: &[[Vec3; 3]]) -> Vec<(u32, Vec<Vec3>)> {
+/// triangle, its corner lists: one polygon, or none for a triangle that merged with nothing).
+fn merge_plane(tris: &[[Vec3; 3]]) -> Vec<(u32, Vec<Vec<Vec3>>)> {
     // Vertex ids by bit pattern (0.0 and -0.0 one vertex).
     let key = |v: Vec3| (v + Vec3::ZERO).to_array().map(f32::to_bits);
     let mut ids: HashMap<[u32; 3], u32, Fast> =
@@ -399,7 +406,7 @@ fn merge_plane(tris: &[[Vec3; 3]]) -> Vec<(u32, Vec<Vec3>)> {
         if !p.alive {
             continue;
         }
-        let mut corners = Vec::new();
+        let mut pieces = Vec::new();
         if let Some(plane) = p.plane
             && p.ids.len() > 3
         {
@@ -409,18 +416,33 @@ fn merge_plane(tris: &[[Vec3; 3]]) -> Vec<(u32, Vec<Vec3>)> {
                 .map(|&i| plane.project(verts[i as usize]))
                 .collect();
             let m = pts.len();
-            let mut prev = (0..m)
+            let mut corners = Vec::new();
+            if let Some(mut prev) = (0..m)
                 .rev()
                 .find(|&i| !straight(pts[(i + m - 1) % m], pts[i], pts[(i + 1) % m]))
-                .expect("a convex polygon has corners");
-            for i in 0..m {
-                if !straight(pts[prev], pts[i], pts[(i + 1) % m]) {
-                    corners.push(verts[p.ids[i] as usize]);
-                    prev = i;
+            {
+                for i in 0..m {
+                    if !straight(pts[prev], pts[i], pts[(i + 1) % m]) {
+                        corners.push(verts[p.ids[i] as usize]);
+                        prev = i;
+                    }
                 }
             }
+            if (3..=MAX_CORNERS).contains(&corners.len()) {
+                pieces.push(corners);
+            } else {
+                // The corner count the merge kept and the one the straight corners leave
+                // disagree at the 1e-13 threshold (needle triangles): the convex polygon as the
+                // fan of triangles from its first corner, which is exactly its area.
+                let v = |k: usize| verts[p.ids[k] as usize];
+                pieces.extend(
+                    (1..m - 1)
+                        .filter(|&k| turn(pts[0], pts[k], pts[k + 1]).0 != 0.0)
+                        .map(|k| vec![v(0), v(k), v(k + 1)]),
+                );
+            }
         }
-        out.push((k as u32, corners));
+        out.push((k as u32, pieces));
     }
     out
 }
@@ -608,6 +630,77 @@ mod tests {
         // A degenerate triangle is kept as it is.
         let d = [Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
         assert_eq!(merge(&[d]).get(0), &d);
+    }
+
+    #[test]
+    fn jittered_meshes_merge_into_convex_polygons_of_the_same_area() {
+        // A 24 x 24 grid in the plane y = 1.5 with its vertices moved at random (some by 1e-7 of
+        // a cell: nearly straight corners, needle triangles) and its cells split either way.
+        let mut seed = 0x1234_5678_9abc_def1u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f32 / (1u64 << 53) as f32
+        };
+        for jitter in [0.3f32, 1e-7, 0.0] {
+            let k = 24;
+            let mut v = vec![Vec3::ZERO; (k + 1) * (k + 1)];
+            for i in 0..=k {
+                for j in 0..=k {
+                    let inner = i > 0 && i < k && j > 0 && j < k;
+                    let d = if inner { jitter } else { 0.0 };
+                    v[i * (k + 1) + j] = Vec3::new(
+                        i as f32 + d * (rnd() - 0.5),
+                        1.5,
+                        j as f32 + d * (rnd() - 0.5),
+                    );
+                }
+            }
+            let mut tris = Vec::new();
+            for i in 0..k {
+                for j in 0..k {
+                    let p = |a: usize, b: usize| v[a * (k + 1) + b];
+                    let (a, b, c, d) = (p(i, j), p(i + 1, j), p(i + 1, j + 1), p(i, j + 1));
+                    if rnd() < 0.5 {
+                        tris.extend([[a, b, c], [a, c, d]]);
+                    } else {
+                        tris.extend([[a, b, d], [b, c, d]]);
+                    }
+                }
+            }
+            let m = merge(&tris);
+            assert!(m.len() < tris.len(), "jitter {jitter}: nothing merged");
+            let mut total = 0.0;
+            for q in 0..m.len() {
+                let c = m.get(q);
+                assert!((3..=MAX_CORNERS).contains(&c.len()), "{} corners", c.len());
+                // Convex: every turn one way (x-z projection, either orientation).
+                let pts: Vec<DVec2> = c
+                    .iter()
+                    .map(|p| DVec2::new(p.x as f64, p.z as f64))
+                    .collect();
+                let n = pts.len();
+                let turns: Vec<f64> = (0..n)
+                    .map(|i| turn(pts[(i + n - 1) % n], pts[i], pts[(i + 1) % n]).0)
+                    .collect();
+                let scale = turns.iter().fold(0.0f64, |a, t| a.max(t.abs()));
+                assert!(
+                    turns.iter().all(|&t| t >= -1e-9 * scale)
+                        || turns.iter().all(|&t| t <= 1e-9 * scale),
+                    "jitter {jitter}: not convex: {turns:?}"
+                );
+                total += area(c);
+            }
+            let want: f64 = tris.iter().map(|t| area(t)).sum();
+            assert!(
+                (total - want).abs() < 1e-6 * want,
+                "jitter {jitter}: {total} vs {want}"
+            );
+            if jitter == 0.0 {
+                assert_eq!(m.len(), 1);
+            }
+        }
     }
 
     #[test]

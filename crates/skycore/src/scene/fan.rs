@@ -394,6 +394,7 @@ fn polygon_span(fan: &Fan, corners: &[Vec3]) -> Option<(f64, f64)> {
         return triangle_span(fan, &[*a, *b, *c]);
     }
     let n = corners.len();
+    debug_assert!(n <= MAX_CORNERS, "a merged polygon of {n} corners");
     let mut c = [(0.0, 0.0, 0.0); MAX_CORNERS];
     let (mut pos, mut neg, mut on) = (false, false, false);
     for (ci, v) in c.iter_mut().zip(corners) {
