@@ -12,7 +12,7 @@ use skycore::pipeline::light::Lighting;
 use skycore::pipeline::precompute::{
     BandSampling, LineMethod, PrecomputeParams, VisibilityParams, point_visibility, precompute,
 };
-use skycore::pipeline::relight::{Evaluation, Relighter};
+use skycore::pipeline::relight::{Evaluation, LobeRule, Relighter};
 use skycore::pipeline::sensors::{Method, Reading, Sensor, read};
 use skycore::scene::{Camera, Material, Scene, Tracer};
 use skycore::sky::{Sky, SkyModel, Sun};
@@ -764,6 +764,54 @@ fn sensors_with_almost_vertical_normals_use_their_own_frames() {
 }
 
 #[test]
+fn a_dielectrics_smooth_part_on_node_tables_follows_the_grid() {
+    // A glTF dielectric whose lobe is too narrow for node tables has its base-1 term computed
+    // as its base-0 term (the lobe, on the grid) plus its smooth part (on node tables). Against
+    // the grid rule for both (LobeRule::Direct), the image may differ only by the node tables'
+    // interpolation of the smooth part and its continuation behind the tangent plane.
+    let (scene, tracer, g) = demo_view(96, 78);
+    let b = basis_of(&scene, &tracer, &g, 10, 32);
+    let sun = Sun::from_degrees(40.0, 200.0).unwrap();
+    let light = Lighting::new(
+        Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
+        None,
+        10,
+    );
+    for roughness in [0.05, 0.3, 0.6] {
+        let shadings = vec![
+            Shading::Gltf {
+                metallic: 0.0,
+                roughness,
+            };
+            scene.materials.len()
+        ];
+        let split = Relighter::new(&g, &b, &tracer, scene.ray_offset(), &shadings).unwrap();
+        let mut grid = Relighter::new(&g, &b, &tracer, scene.ray_offset(), &shadings).unwrap();
+        grid.set_lobe_rule(LobeRule::Direct);
+        let (a, _) = split.relight(&light).unwrap();
+        let (d, _) = grid.relight(&light).unwrap();
+        let lum = |p: &[f32; 3]| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2];
+        let mean = d.rgb.iter().map(lum).sum::<f32>() / d.rgb.len() as f32;
+        let mut errs: Vec<f32> = a
+            .rgb
+            .iter()
+            .zip(&d.rgb)
+            .filter(|(_, q)| lum(q) > 0.05 * mean)
+            .map(|(p, q)| (lum(p) / lum(q) - 1.0).abs())
+            .collect();
+        errs.sort_by(f32::total_cmp);
+        let (median, max) = (errs[errs.len() / 2], errs[errs.len() - 1]);
+        // Measured 2026-12-18: median 6e-7 .. 4e-6, max 2.7e-4 .. 2.8e-4 (of the pixel). The
+        // images are not the same: the smooth part really is on node tables (were it not,
+        // both rules would integrate the same grid, to the bit).
+        assert!(
+            median < 1e-4 && max < 2e-3 && max > 0.0,
+            "roughness {roughness}: median {median}, max {max}"
+        );
+    }
+}
+
+#[test]
 fn kept_brdf_kernels_relight_to_the_bit() {
     // A relighter keeps the BRDF side of its direct-rule entries' sky grids and its node-table
     // entries' node values after the first relight, and refills the weight table's buffer it
@@ -780,6 +828,15 @@ fn kept_brdf_kernels_relight_to_the_bit() {
         };
         scene.materials.len()
     ];
+    // A dielectric of roughness 0.3 with its base colour live: the lobe on the grid, the
+    // smooth part on node tables (split).
+    let dielectric = vec![
+        Shading::Gltf {
+            metallic: 0.0,
+            roughness: 0.3,
+        };
+        scene.materials.len()
+    ];
     let own: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
     let light = |alt: f64, az: f64, n: usize| {
         let sun = Sun::from_degrees(alt, az).unwrap();
@@ -789,7 +846,7 @@ fn kept_brdf_kernels_relight_to_the_bit() {
             n,
         )
     };
-    for shadings in [&own, &rough] {
+    for shadings in [&own, &rough, &dielectric] {
         let kept = Relighter::new(&g, &b, &tracer, scene.ray_offset(), shadings).unwrap();
         kept.relight(&light(35.0, 120.0, 8)).unwrap();
         for (alt, az, n) in [(20.0, 250.0, 8), (60.0, 180.0, 5)] {

@@ -5,6 +5,7 @@
 //! |---|---|
 //! | [`Brdf::Lambert`] | `albedo / pi` |
 //! | [`Brdf::Gltf`] | glTF 2.0 metallic-roughness, specification Appendix B (GGX, separable Smith, Schlick) |
+//! | [`Brdf::GltfSmooth`] | the smooth (diffuse) part of a glTF material alone |
 //! | [`Brdf::CookTorrance`] | Cook and Torrance 1982 with the exact complex-index Fresnel of a conductor; Beckmann distribution normalised as in Walter et al. 2007 |
 //!
 //! Every glossy model splits into a smooth part and a specular lobe (`eval = smooth + lobe`) so
@@ -38,7 +39,16 @@ pub enum Brdf {
     Gltf(GltfPbr),
     /// Cook–Torrance conductor (plus an optional diffuse term).
     CookTorrance(CookTorrance),
+    /// The smooth part of a glTF material alone, `(1 - metallic)(1 - F(v·h)) base / pi`: what a
+    /// base colour adds to a dielectric (`rho(1) - rho(0)`), broad where the material's lobe
+    /// is narrow, so the weight table integrates it on node tables while the lobe takes the
+    /// grid (`pipeline::relight`). It depends on the view through the Fresnel factor only.
+    GltfSmooth(GltfPbr),
 }
+
+/// The width [`Brdf::lobe_width`] gives [`Brdf::GltfSmooth`]: its Fresnel factor varies over
+/// about a radian of light direction, as a lobe of roughness 1 does.
+pub const SMOOTH_WIDTH: f64 = 1.0;
 
 /// One sample of a specular lobe: a unit local light direction and the estimator weight
 /// `mass lobe(l, v) (n·l) / pdf(l)`, so that `∫ lobe(l, v) g(l) (n·l) dω ≈ Σ weight g(l)`.
@@ -90,7 +100,7 @@ impl Brdf {
         }
         match self {
             Brdf::Lambert { albedo } => albedo * FRAC_1_PI,
-            Brdf::Gltf(g) => g.smooth(l, v),
+            Brdf::Gltf(g) | Brdf::GltfSmooth(g) => g.smooth(l, v),
             Brdf::CookTorrance(c) => c.smooth(l, v),
         }
     }
@@ -102,7 +112,7 @@ impl Brdf {
     pub fn lambertian(&self) -> f64 {
         match self {
             Brdf::Lambert { albedo } => albedo * FRAC_1_PI,
-            Brdf::Gltf(g) => g.lambertian(),
+            Brdf::Gltf(g) | Brdf::GltfSmooth(g) => g.lambertian(),
             Brdf::CookTorrance(c) => c.kd * FRAC_1_PI,
         }
     }
@@ -114,7 +124,7 @@ impl Brdf {
             return 0.0;
         }
         match self {
-            Brdf::Lambert { .. } => 0.0,
+            Brdf::Lambert { .. } | Brdf::GltfSmooth(_) => 0.0,
             Brdf::Gltf(g) => g.lobe(l, v),
             Brdf::CookTorrance(c) => c.lobe(l, v),
         }
@@ -126,6 +136,7 @@ impl Brdf {
         match self {
             Brdf::Lambert { .. } => None,
             Brdf::Gltf(g) => Some(g.alpha()),
+            Brdf::GltfSmooth(_) => Some(SMOOTH_WIDTH),
             Brdf::CookTorrance(c) => Some(c.m),
         }
     }
@@ -143,7 +154,7 @@ impl Brdf {
         }
         let t2 = theta.tan().powi(2);
         match self {
-            Brdf::Lambert { .. } => 1.0,
+            Brdf::Lambert { .. } | Brdf::GltfSmooth(_) => 1.0,
             Brdf::Gltf(g) => t2 / (g.alpha() * g.alpha() + t2),
             Brdf::CookTorrance(c) => 1.0 - (-t2 / (c.m * c.m)).exp(),
         }
@@ -163,7 +174,7 @@ impl Brdf {
     /// `∫_core lobe(l, v) g(l) (n·l) dω ≈ Σ weight g(l)`. Samples below the surface are dropped.
     pub fn sample_lobe(&self, v: DVec3, q: usize, theta_core: f64) -> Vec<LobeSample> {
         let mut out = Vec::with_capacity(q * q);
-        if v.z <= 0.0 || matches!(self, Brdf::Lambert { .. }) {
+        if v.z <= 0.0 || matches!(self, Brdf::Lambert { .. } | Brdf::GltfSmooth(_)) {
             return out;
         }
         let u_max = self.lobe_cdf(theta_core);
@@ -171,7 +182,7 @@ impl Brdf {
         for i in 0..q {
             let u1 = u_max * (i as f64 + 0.5) / q as f64;
             let tan2 = match self {
-                Brdf::Lambert { .. } => unreachable!(),
+                Brdf::Lambert { .. } | Brdf::GltfSmooth(_) => unreachable!(),
                 Brdf::Gltf(g) => g.alpha() * g.alpha() * u1 / (1.0 - u1),
                 Brdf::CookTorrance(c) => -c.m * c.m * (-u1).ln_1p(),
             };
@@ -189,7 +200,7 @@ impl Brdf {
                     continue;
                 }
                 let weight = match self {
-                    Brdf::Lambert { .. } => 0.0,
+                    Brdf::Lambert { .. } | Brdf::GltfSmooth(_) => 0.0,
                     Brdf::Gltf(g) => g.lobe_sample_weight(l, v, h),
                     Brdf::CookTorrance(c) => c.lobe_sample_weight(l, v, h),
                 };
@@ -207,6 +218,7 @@ impl Brdf {
         let smooth = crate::quadrature::hemisphere(512, |l| self.smooth(l, v) * l.z);
         let lobe = match self.lobe_width() {
             None => 0.0,
+            Some(_) if matches!(self, Brdf::GltfSmooth(_)) => 0.0,
             Some(_) => {
                 let s = self.sample_lobe(v, 256, std::f64::consts::FRAC_PI_2);
                 s.iter().map(|s| s.weight).sum::<f64>()

@@ -289,10 +289,17 @@ pub struct Relighter<'a> {
     spare: Mutex<Vec<f32>>,
     /// The last relight's node-entry layout and its batches ([`pair_node_jobs`]).
     node_batches: Mutex<Option<NodeLayout>>,
+    /// The last relight's split terms with each entry's term and the split pairs
+    /// ([`Relighter::split_entries`]).
+    split: Mutex<Option<SplitLayout>>,
 }
 
 /// Node entries per `(table, term)` and how they were batched.
 type NodeLayout = (Vec<NodeIds>, Arc<NodeBatches>);
+
+/// Split terms (base-1 term -> its base-0 sibling and smooth term), each entry's term as
+/// integrated, and the (base-1 entry, base-0 entry) pairs.
+type SplitLayout = (Vec<Option<(u32, u32)>>, Arc<Vec<u32>>, Arc<Vec<(u32, u32)>>);
 
 /// One entry's kept BRDF kernel and the quadrature it was made for (`None`: not kept).
 type KeptKernel = OnceLock<Option<(Quadrature, Vec<f64>)>>;
@@ -562,6 +569,7 @@ impl<'a> Relighter<'a> {
             kernel_budget: KERNEL_BUDGET,
             spare: Mutex::new(Vec::new()),
             node_batches: Mutex::new(None),
+            split: Mutex::new(None),
         };
         relighter.kernels = (0..relighter.entries.len())
             .map(|_| OnceLock::new())
@@ -741,20 +749,49 @@ impl<'a> Relighter<'a> {
                 own.mode, sampling.mode
             )));
         }
-        let resolved: Vec<Resolved> = self
+        let mut resolved: Vec<Resolved> = self
             .terms
             .iter()
             .map(|t| t.resolve(sampling))
             .collect::<Result<_>>()?;
+        // A glTF dielectric whose lobe takes the grid: its base-1 term is its base-0 term (the
+        // lobe alone) plus its smooth part, which is broad and goes on node tables, so the grid
+        // integrates the lobe once a place instead of twice. The smooth parts are extra terms
+        // past the material terms (`smooth_of`), used only here.
+        let material_terms = resolved.len();
+        let mut smooth_of: Vec<Option<(u32, u32)>> = vec![None; material_terms];
+        if self.lobe_rule == LobeRule::Auto {
+            for t1 in 0..material_terms {
+                let Resolved::Grey(Brdf::Gltf(g1)) = resolved[t1] else {
+                    continue;
+                };
+                let narrow = nodes::nodes_for(g1.alpha()).is_none();
+                if g1.base != 1.0 || g1.metallic != 0.0 || !narrow {
+                    continue;
+                }
+                let base0 = (0..material_terms).find(|&t0| {
+                    matches!(resolved[t0], Resolved::Grey(Brdf::Gltf(g0))
+                        if g0.base == 0.0 && g0.metallic == 0.0 && g0.roughness == g1.roughness)
+                });
+                if let Some(t0) = base0 {
+                    smooth_of[t1] = Some((t0 as u32, resolved.len() as u32));
+                    resolved.push(Resolved::Grey(Brdf::GltfSmooth(g1)));
+                }
+            }
+        }
         // Lambertian parts need no lobe resolution: the plain rule for the degree.
         let lambert_quad = quadrature(n, &Brdf::lambert(1.0)?, self.grid)?;
         let quads: Vec<_> = resolved
             .iter()
             .map(|t| quadrature(n, t.reference(), self.grid))
             .collect::<Result<_>>()?;
-        let quad = |e: &Entry| match e.part {
+        // Each entry's term as integrated: a split base-1 entry whose base-0 sibling has an
+        // entry at the same place takes the smooth term, and the sibling's weights are added
+        // to it at the end (`split_pairs`: base-1 entry, base-0 entry).
+        let (eff, split_pairs) = self.split_entries(&smooth_of);
+        let quad = |ei: usize| match self.entries[ei].part {
             Part::Lambert(_) => lambert_quad,
-            _ => quads[e.term as usize],
+            _ => quads[eff[ei] as usize],
         };
         // Node tables for grey terms whose lobe is broad enough (nodes::nodes_for), on the
         // grid the sky alone needs (the Lambertian rule's): each term's nodes per axis.
@@ -769,17 +806,15 @@ impl<'a> Relighter<'a> {
             })
             .collect();
         // An entry's nodes per axis, or `None` on the direct rule.
-        let entry_nodes = |e: &Entry| match e.part {
+        let entry_nodes = |ei: usize| match self.entries[ei].part {
             Part::Lambert(_) => None,
-            _ => term_nodes[e.term as usize],
+            _ => term_nodes[eff[ei] as usize],
         };
         // One shared sky grid per grid size M.
-        let mut sizes: Vec<usize> = self
-            .entries
-            .iter()
-            .map(|e| match entry_nodes(e) {
+        let mut sizes: Vec<usize> = (0..self.entries.len())
+            .map(|ei| match entry_nodes(ei) {
                 Some(_) => lambert_quad.m,
-                None => quad(e).m,
+                None => quad(ei).m,
             })
             .collect();
         sizes.sort_unstable();
@@ -790,7 +825,7 @@ impl<'a> Relighter<'a> {
             .map(|&m| ColourGrid::new(sky, sampling, m, spectral))
             .collect();
         let grid_of = |m: usize| &grids[sizes.binary_search(&m).expect("a grid per size")];
-        let mut node_sizes: Vec<usize> = self.entries.iter().filter_map(entry_nodes).collect();
+        let mut node_sizes: Vec<usize> = (0..self.entries.len()).filter_map(entry_nodes).collect();
         node_sizes.sort_unstable();
         node_sizes.dedup();
         let tables: Vec<NodeTable> = node_sizes
@@ -826,10 +861,10 @@ impl<'a> Relighter<'a> {
             let (v, r) = std::mem::take(&mut rest).split_at_mut(count * 3 * nn);
             let (mo, rm) = std::mem::take(&mut rest_mono).split_at_mut(count);
             (rest, rest_mono) = (r, rm);
-            match entry_nodes(e) {
+            match entry_nodes(ei) {
                 Some(p) => {
                     let table = node_sizes.binary_search(&p).expect("a table per size");
-                    node_ids.entry((table, e.term)).or_default().push(ei);
+                    node_ids.entry((table, eff[ei])).or_default().push(ei);
                     if slots.len() <= ei {
                         slots.resize_with(ei + 1, || None);
                     }
@@ -848,7 +883,7 @@ impl<'a> Relighter<'a> {
             .par_iter_mut()
             .try_for_each(|(ei, out, mo)| -> Result<()> {
                 let e = &self.entries[*ei];
-                let q = quad(e);
+                let q = quad(*ei);
                 let grid = grid_of(q.m);
                 let frame = LocalFrame::new(e.normal)?;
                 let view = clamp_view(frame.to_local(e.view));
@@ -1041,11 +1076,89 @@ impl<'a> Relighter<'a> {
                     Ok(())
                 })?;
         }
+        drop(direct_jobs);
+        drop(slots);
+        // A split base-1 entry holds its smooth part: add its base-0 sibling's lobe.
+        for &(e1, e0) in split_pairs.iter() {
+            let count = if matches!(self.entries[e1 as usize].part, Part::Cosine(_)) {
+                3
+            } else {
+                1
+            };
+            let (a, b) = (e1 as usize * 3 * nn, e0 as usize * 3 * nn);
+            for x in 0..count * 3 * nn {
+                values[a + x] += values[b + x];
+            }
+            for c in 0..count {
+                mono[e1 as usize + c] &= mono[e0 as usize + c];
+            }
+        }
         Ok(WeightTable {
             degree: n,
             values,
             mono,
         })
+    }
+
+    /// Each entry's term as the weight table integrates it, and the split pairs (module docs
+    /// of [`Relighter::weight_table`]): a base-1 entry of a term in `smooth_of` whose base-0
+    /// sibling has an entry of the same part at the same normal and view takes the smooth
+    /// term. Kept from the last relight with the same split terms (hashing every entry cost
+    /// milliseconds a move on Sponza).
+    #[allow(clippy::type_complexity)]
+    fn split_entries(
+        &self,
+        smooth_of: &[Option<(u32, u32)>],
+    ) -> (Arc<Vec<u32>>, Arc<Vec<(u32, u32)>>) {
+        let mut kept = self.split.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((key, eff, pairs)) = kept.as_ref()
+            && key.as_slice() == smooth_of
+        {
+            return (eff.clone(), pairs.clone());
+        }
+        let mut eff: Vec<u32> = self.entries.iter().map(|e| e.term).collect();
+        let mut pairs = Vec::new();
+        if smooth_of.iter().any(Option::is_some) {
+            let bits = |v: DVec3| v.to_array().map(f64::to_bits);
+            let key = |e: &Entry| {
+                (
+                    e.term,
+                    matches!(e.part, Part::Cosine(_)),
+                    bits(e.normal),
+                    bits(e.view),
+                )
+            };
+            let first = |e: &Entry| matches!(e.part, Part::Whole | Part::Cosine(0));
+            let places: HashMap<_, usize> = self
+                .entries
+                .iter()
+                .enumerate()
+                .filter(|(_, e)| first(e))
+                .map(|(ei, e)| (key(e), ei))
+                .collect();
+            let mut ei = 0;
+            while ei < self.entries.len() {
+                let e = &self.entries[ei];
+                let count = if matches!(e.part, Part::Cosine(_)) {
+                    3
+                } else {
+                    1
+                };
+                if first(e)
+                    && let Some(Some((t0, smooth))) = smooth_of.get(e.term as usize)
+                {
+                    let sibling = Entry { term: *t0, ..*e };
+                    if let Some(&e0) = places.get(&key(&sibling)) {
+                        eff[ei..ei + count].fill(*smooth);
+                        pairs.push((ei as u32, e0 as u32));
+                    }
+                }
+                ei += count;
+            }
+        }
+        let (eff, pairs) = (Arc::new(eff), Arc::new(pairs));
+        *kept = Some((smooth_of.to_vec(), eff.clone(), pairs.clone()));
+        (eff, pairs)
     }
 
     /// Hands a weight table's buffer back for the next [`Relighter::weight_table`] to fill (a
