@@ -80,7 +80,14 @@ fn main() {
             vec![s; scene.materials.len().max(1)]
         }
     };
-    let r = Relighter::new(&full, &basis, &tracer, scene.ray_offset(), &shadings).unwrap();
+    let mut r = Relighter::new(&full, &basis, &tracer, scene.ray_offset(), &shadings).unwrap();
+    // KERNEL_MB=M: the relighter's budget for kept BRDF kernels and node values.
+    if let Some(mb) = std::env::var("KERNEL_MB")
+        .ok()
+        .and_then(|s| s.parse::<usize>().ok())
+    {
+        r.set_kernel_budget(mb << 20);
+    }
     if let Some(part) = part {
         let light = lighting(160.0);
         let table = r.weight_table(&light).unwrap();

@@ -302,11 +302,12 @@ type NodeLayout = (Vec<NodeIds>, Arc<NodeBatches>);
 type SplitLayout = (Vec<Option<(u32, u32)>>, Arc<Vec<u32>>, Arc<Vec<(u32, u32)>>);
 
 /// One entry's kept BRDF kernel and the quadrature it was made for (`None`: not kept).
-type KeptKernel = OnceLock<Option<(Quadrature, Vec<f64>)>>;
+type KeptKernel = OnceLock<Option<(Quadrature, Vec<f32>)>>;
 
-/// Most bytes of BRDF kernels a relighter keeps (entries past it evaluate their BRDF every
-/// relight, as without the cache).
-pub const KERNEL_BUDGET: usize = 256 << 20;
+/// Most bytes of BRDF kernels (f32) and node values a relighter keeps (entries past it evaluate
+/// their BRDF every relight, as without the cache): Sponza's 15,880 roughness-0.3 grid kernels
+/// (70 x 70) fit.
+pub const KERNEL_BUDGET: usize = 384 << 20;
 
 /// How a view-dependent entry's weights are integrated ([`crate::weights`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -891,20 +892,27 @@ impl<'a> Relighter<'a> {
                 // The BRDF side of the entry's grid, kept from the first relight within the
                 // budget, for the quadrature it was made for (a relight at another degree may
                 // take another).
-                let kernel = self.kernels[*ei]
+                // Past the budget the kernel is made for this relight alone, so that kept and
+                // unkept entries integrate the same f32 values (the same weights to the bit).
+                let make = || match e.part {
+                    Part::Cosine(_) => cosine_kernel(grid, t, &frame, view, q),
+                    part => colour_kernel(grid, t, part, &frame, view, q),
+                };
+                let kept = self.kernels[*ei]
                     .get_or_init(|| {
-                        if !has_kernel(t, e.part) || !self.reserve(q.m * q.m * 8) {
+                        if !has_kernel(t, e.part) || !self.reserve(q.m * q.m * 4) {
                             return None;
                         }
-                        match e.part {
-                            Part::Cosine(_) => cosine_kernel(grid, t, &frame, view, q),
-                            part => colour_kernel(grid, t, part, &frame, view, q),
-                        }
-                        .map(|k| (q, k))
+                        make().map(|k| (q, k))
                     })
                     .as_ref()
                     .filter(|(kq, _)| *kq == q)
                     .map(|(_, k)| k.as_slice());
+                let fresh = match kept {
+                    None if has_kernel(t, e.part) => make(),
+                    _ => None,
+                };
+                let kernel = kept.or(fresh.as_deref());
                 match e.part {
                     Part::Cosine(_) => {
                         let (w, is_mono) = compute_cosines_with(

@@ -747,7 +747,7 @@ pub fn colour_kernel(
     frame: &LocalFrame,
     view: DVec3,
     q: Quadrature,
-) -> Option<Vec<f64>> {
+) -> Option<Vec<f32>> {
     grey_kernel(grid, term, part, frame, view, q, |s, l| {
         part_factor(part, s, l)
     })
@@ -763,7 +763,7 @@ fn grey_kernel(
     view: DVec3,
     q: Quadrature,
     factor: impl Fn(DVec3, DVec3) -> f64,
-) -> Option<Vec<f64>> {
+) -> Option<Vec<f32>> {
     let Resolved::Grey(brdf) = term else {
         return None;
     };
@@ -777,7 +777,7 @@ fn grey_kernel(
             .iter()
             .map(|&s| {
                 let l = rule.local.to_local(s);
-                rho_continued(brdf, l, view, rule.full, rule.cos_core) * factor(s, l)
+                (rho_continued(brdf, l, view, rule.full, rule.cos_core) * factor(s, l)) as f32
             })
             .collect(),
     )
@@ -797,7 +797,7 @@ pub fn compute_colour_with(
     view: DVec3,
     n: usize,
     q: Quadrature,
-    kernel: Option<&[f64]>,
+    kernel: Option<&[f32]>,
 ) -> Result<([Vec<f64>; 3], bool)> {
     let EntryRule {
         m,
@@ -819,7 +819,7 @@ pub fn compute_colour_with(
             Some(kern) => {
                 let (sky_row, kern_row) = (&lum[k * m..(k + 1) * m], &kern[k * m..(k + 1) * m]);
                 for ((r, &y), &b) in row.iter_mut().zip(sky_row).zip(kern_row) {
-                    r[0] = if y == 0.0 { 0.0 } else { b * y };
+                    r[0] = if y == 0.0 { 0.0 } else { f64::from(b) * y };
                 }
             }
             None => direct(k, row),
@@ -956,7 +956,7 @@ pub fn cosine_kernel(
     frame: &LocalFrame,
     view: DVec3,
     q: Quadrature,
-) -> Option<Vec<f64>> {
+) -> Option<Vec<f32>> {
     grey_kernel(grid, term, Part::Cosine(0), frame, view, q, |_, _| 1.0)
 }
 
@@ -972,7 +972,7 @@ pub fn compute_cosines_with(
     view: DVec3,
     n: usize,
     q: Quadrature,
-    kernel: Option<&[f64]>,
+    kernel: Option<&[f32]>,
 ) -> Result<([[Vec<f64>; 3]; 3], bool)> {
     let EntryRule {
         m,
@@ -998,7 +998,7 @@ pub fn compute_cosines_with(
                 } else {
                     let s = grid.points.dirs[i];
                     let rho = match kernel {
-                        Some(k) => k[i],
+                        Some(k) => f64::from(k[i]),
                         None => rho_continued(brdf, local.to_local(s), view, full, cos_core),
                     } * y;
                     [rho * s.x, rho * s.y, rho * s.z]
