@@ -1136,6 +1136,11 @@ impl<'a> Relighter<'a> {
                     bits(e.view),
                 )
             };
+            // Facets' whole-BRDF entries too: on the demo (kernels all kept) their node
+            // entries cost 0.8 ms more weights than the grid (a whole entry contracts three
+            // components); on Sponza without them the grid kernels overflow the budget and
+            // roughness 0.3 took 0.69 s of weights against 0.50-0.61 s with them (single runs
+            // of `relight_parts`, 2026-12-18).
             let first = |e: &Entry| matches!(e.part, Part::Whole | Part::Cosine(0));
             let places: HashMap<_, usize> = self
                 .entries
