@@ -7,8 +7,7 @@
 //! `cargo run --release -p skycore --example sensor_study [K] [SKY: clear|overcast]`, with the
 //! settings from the environment: `GATHER` (rays a sensor), `RAYS` (a patch), `SPACING` (m).
 use glam::Vec3;
-use rayon::prelude::*;
-use skycore::bounce::{BounceParams, Bounces, path_traced_parts};
+use skycore::bounce::{BounceParams, Bounces, path_traced_receivers};
 use skycore::material::Shading;
 use skycore::pipeline::light::default_sampling;
 use skycore::scene::{Scene, Tracer};
@@ -66,26 +65,21 @@ fn main() {
             .collect(),
         Err(_) => {
             let t = Instant::now();
-            let j: Vec<[f64; 4]> = receivers
-                .par_iter()
-                .enumerate()
-                .map(|(i, r)| {
-                    let [(a, a_se), (c, c_se)] = path_traced_parts(
-                        &scene,
-                        &tracer,
-                        &shadings,
-                        *r,
-                        &sky,
-                        &sampling,
-                        light.as_ref(),
-                        k,
-                        paths,
-                        7 * i as u64,
-                    )
-                    .unwrap();
-                    [a, a_se, c, c_se]
-                })
-                .collect();
+            let j: Vec<[f64; 4]> = path_traced_receivers(
+                &scene,
+                &tracer,
+                &shadings,
+                &receivers,
+                &sky,
+                &sampling,
+                light.as_ref(),
+                k,
+                paths,
+            )
+            .unwrap()
+            .into_iter()
+            .map(|[(a, a_se), (c, c_se)]| [a, a_se, c, c_se])
+            .collect();
             let text: String = j
                 .iter()
                 .map(|v| format!("{} {} {} {}\n", v[0], v[1], v[2], v[3]))

@@ -1811,6 +1811,40 @@ pub fn path_traced_parts(
     Ok([from_sky, from_sun])
 }
 
+/// [`path_traced_parts`] at every receiver (in parallel), receiver `i` seeded `7 i`: the judge
+/// of `skycli bench bounce`, which `examples/sensor_study` caches, so both seed it alike.
+#[allow(clippy::too_many_arguments)]
+pub fn path_traced_receivers(
+    scene: &Scene,
+    tracer: &Tracer,
+    shadings: &[Shading],
+    receivers: &[(Vec3, Vec3)],
+    sky: &Sky,
+    sampling: &Sampling,
+    sun: Option<&SunLight>,
+    bounces: usize,
+    paths: usize,
+) -> Result<Vec<[(f64, f64); 2]>> {
+    receivers
+        .par_iter()
+        .enumerate()
+        .map(|(i, &r)| {
+            path_traced_parts(
+                scene,
+                tracer,
+                shadings,
+                r,
+                sky,
+                sampling,
+                sun,
+                bounces,
+                paths,
+                7 * i as u64,
+            )
+        })
+        .collect()
+}
+
 /// The brute-force indirect illuminance (lux, luminance) at a receiver by path tracing: `paths`
 /// cosine-distributed paths (stratified first directions, seed `seed`), each reflected
 /// Lambertianly ([`diffuse_albedo`] of the hit material at the hit's base colour) up to

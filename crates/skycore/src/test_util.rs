@@ -80,6 +80,16 @@ pub fn box_triangles(b: &Aabb) -> Vec<[glam::Vec3; 3]> {
 
 /// Panics unless two lists of visible sections have the same count and every end agrees within
 /// `tol` radians; `what` names the line in the message.
+/// A seeded xorshift64 generator of uniform `f32` in `[0, 1)`, for tests' random scenes.
+pub fn xorshift(mut seed: u64) -> impl FnMut() -> f32 {
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f32 / (1u64 << 53) as f32
+    }
+}
+
 /// [`box_triangles`] with every face subdivided `k x k` (two triangles a cell, outward).
 pub fn subdivided_box_triangles(b: &Aabb, k: usize) -> Vec<[glam::Vec3; 3]> {
     use glam::Vec3;

@@ -5,7 +5,7 @@
 #[allow(unused_imports)]
 use super::*;
 use rayon::prelude::*;
-use skycore::bounce::{BounceParams, Bounces, path_traced_indirect, path_traced_parts};
+use skycore::bounce::{BounceParams, Bounces, path_traced_indirect, path_traced_receivers};
 use skycore::pipeline::light::default_sampling;
 
 /// Paths of the judge a sensor and source on the demo: its standard error (reported) is then
@@ -95,29 +95,26 @@ pub(super) fn bounce_study(out: &Path) -> Result<()> {
                 let t = Instant::now();
                 let ind = b.indirect(&tracer, &sky, &sampling, light.as_ref(), &shadings);
                 let move_ms = 1e3 * t.elapsed().as_secs_f64();
-                let reference: Vec<(f64, f64)> = receivers
-                    .par_iter()
-                    .enumerate()
-                    .map(|(i, r)| {
-                        let [(a, a_se), (c, c_se)] = path_traced_parts(
-                            &scene,
-                            &tracer,
-                            &shadings,
-                            *r,
-                            &sky,
-                            &sampling,
-                            light.as_ref(),
-                            k,
-                            paths,
-                            7 * i as u64,
-                        )?;
-                        // The two estimates' standard errors (lux) as one, relative.
-                        Ok((
-                            a + c,
-                            (a_se * a_se + c_se * c_se).sqrt() / (a + c).max(1e-30),
-                        ))
-                    })
-                    .collect::<Result<_>>()?;
+                let reference: Vec<(f64, f64)> = path_traced_receivers(
+                    &scene,
+                    &tracer,
+                    &shadings,
+                    &receivers,
+                    &sky,
+                    &sampling,
+                    light.as_ref(),
+                    k,
+                    paths,
+                )?
+                .into_iter()
+                // The two estimates' standard errors (lux) as one, relative.
+                .map(|[(a, a_se), (c, c_se)]| {
+                    (
+                        a + c,
+                        (a_se * a_se + c_se * c_se).sqrt() / (a + c).max(1e-30),
+                    )
+                })
+                .collect();
                 let mut noise: Vec<f64> = reference.iter().map(|r| 100.0 * r.1).collect();
                 noise.sort_by(f64::total_cmp);
                 let reference: Vec<f64> = reference.iter().map(|r| r.0).collect();

@@ -636,13 +636,7 @@ mod tests {
     fn jittered_meshes_merge_into_convex_polygons_of_the_same_area() {
         // A 24 x 24 grid in the plane y = 1.5 with its vertices moved at random (some by 1e-7 of
         // a cell: nearly straight corners, needle triangles) and its cells split either way.
-        let mut seed = 0x1234_5678_9abc_def1u64;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f32 / (1u64 << 53) as f32
-        };
+        let mut rnd = crate::test_util::xorshift(0x1234_5678_9abc_def1);
         for jitter in [0.3f32, 1e-7, 0.0] {
             let k = 24;
             let mut v = vec![Vec3::ZERO; (k + 1) * (k + 1)];

@@ -410,6 +410,19 @@ fn polygon_span(fan: &Fan, corners: &[Vec3]) -> Option<(f64, f64)> {
         return None;
     }
     let mut pts = [(0.0, 0.0); MAX_CORNERS];
+    let m = cut_points(&c[..n], &mut pts);
+    if m < 2 {
+        return None;
+    }
+    segment_span(&pts[..m])
+}
+
+/// Where the fan's plane cuts the boundary of a convex polygon whose corners have the fan
+/// coordinates `c` (in order): its corners in the plane and the crossings of the edges whose
+/// ends lie on either side ([`edge_point`]), at most `pts.len()` of them; their count.
+#[inline(always)]
+fn cut_points(c: &[(f64, f64, f64)], pts: &mut [(f64, f64)]) -> usize {
+    let n = c.len();
     let mut m = 0;
     for i in 0..n {
         let j = if i + 1 == n { 0 } else { i + 1 };
@@ -420,12 +433,19 @@ fn polygon_span(fan: &Fan, corners: &[Vec3]) -> Option<(f64, f64)> {
             pts[m] = edge_point(c[i], c[j]);
             m += 1;
         }
+        if m == pts.len() {
+            break;
+        }
     }
-    if m < 2 {
-        return None;
-    }
-    // As for a triangle: a segment through the origin blocks nothing that can be seen past.
-    match Span::of(&pts[..m]) {
+    m
+}
+
+/// The angles the segment through the cut points `pts` (at least two) blocks. A segment through
+/// the origin itself (an adjacent face of the surface the point lies on) blocks only the two
+/// directions along it: nothing that can be seen past.
+#[inline(always)]
+fn segment_span(pts: &[(f64, f64)]) -> Option<(f64, f64)> {
+    match Span::of(pts) {
         Some((lo, hi)) if hi > lo && !(lo == 0.0 && hi == Q_MAX) => Some((lo, hi)),
         _ => None,
     }
@@ -448,29 +468,10 @@ fn triangle_span(fan: &Fan, t: &[Vec3; 3]) -> Option<(f64, f64)> {
         return None; // in the plane: no area to block
     }
     let mut pts = [(0.0, 0.0); 3];
-    let mut n = 0;
-    for i in 0..3 {
-        let j = (i + 1) % 3;
-        if c[i].0 == 0.0 {
-            pts[n] = (c[i].1, c[i].2);
-            n += 1;
-        } else if c[j].0 != 0.0 && (c[i].0 < 0.0) != (c[j].0 < 0.0) {
-            pts[n] = edge_point(c[i], c[j]);
-            n += 1;
-        }
-        if n == 3 {
-            break;
-        }
-    }
-    if n < 2 {
+    if cut_points(&c, &mut pts) < 2 {
         return None; // touches the plane at one vertex
     }
-    // A segment through the origin itself (an adjacent triangle of the surface the point lies
-    // on) blocks only the two directions along it: nothing that can be seen past.
-    match Span::of(&pts[..2]) {
-        Some((lo, hi)) if hi > lo && !(lo == 0.0 && hi == Q_MAX) => Some((lo, hi)),
-        _ => None,
-    }
+    segment_span(&pts[..2])
 }
 
 /// Squared distance from `p` to a box (0 inside).

@@ -276,36 +276,40 @@ mod tests {
         }
     }
 
+    /// `count` random triangles of every size (0.05 to 3 m) in a 40 x 20 x 40 m block.
+    fn soup(rnd: &mut impl FnMut() -> f32, count: usize) -> Vec<[Vec3; 3]> {
+        (0..count)
+            .map(|_| {
+                let c = Vec3::new(rnd() * 40.0 - 20.0, rnd() * 20.0, rnd() * 40.0 - 20.0);
+                let size = 0.05 + 3.0 * rnd() * rnd();
+                let mut v = || c + (Vec3::new(rnd(), rnd(), rnd()) - 0.5) * size;
+                [v(), v(), v()]
+            })
+            .collect()
+    }
+
+    /// A fan `(origin, x, u)` from a random point of the soup's block; `aligned`: `x` is +X.
+    fn random_fan(rnd: &mut impl FnMut() -> f32, aligned: bool) -> (Vec3A, Vec3A, Vec3A) {
+        let o = Vec3A::new(rnd() * 30.0 - 15.0, rnd() * 15.0, rnd() * 30.0 - 15.0);
+        let x = if aligned {
+            Vec3A::X
+        } else {
+            Vec3A::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize()
+        };
+        let w = Vec3A::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5);
+        (o, x, (w - x * w.dot(x)).normalize())
+    }
+
     /// A soup of random triangles of every size and fans from random points among them, each
     /// fan's culled sections against those of every triangle its plane cuts; `aligned`: the
     /// fans' `x` is +X (the shared frame, whose box test is [`super::super::fan`]'s rectangle).
     fn culled_fans_match_unculled(aligned: bool) {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f32 / (1u64 << 53) as f32
-        };
-        let mut tris = Vec::new();
-        for _ in 0..3000 {
-            let c = Vec3::new(rnd() * 40.0 - 20.0, rnd() * 20.0, rnd() * 40.0 - 20.0);
-            let size = 0.05 + 3.0 * rnd() * rnd();
-            let mut v = || c + (Vec3::new(rnd(), rnd(), rnd()) - 0.5) * size;
-            tris.push([v(), v(), v()]);
-        }
-        let scene = Scene::from_triangles(tris, Material::gltf_default());
+        let mut rnd = crate::test_util::xorshift(0x2545_f491_4f6c_dd1d);
+        let scene = Scene::from_triangles(soup(&mut rnd, 3000), Material::gltf_default());
         let t = Tracer::new(&scene).unwrap();
         let mut lines = 0;
         for _ in 0..300 {
-            let o = Vec3A::new(rnd() * 30.0 - 15.0, rnd() * 15.0, rnd() * 30.0 - 15.0);
-            let x = if aligned {
-                Vec3A::X
-            } else {
-                Vec3A::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize()
-            };
-            let w = Vec3A::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5);
-            let u = (w - x * w.dot(x)).normalize();
+            let (o, x, u) = random_fan(&mut rnd, aligned);
             let (culled, work) = t.slice_sections(o, x, u);
             let all = t.slice_sections_unculled(o, x, u);
             crate::test_util::assert_same_sections(&culled, &all, 1e-12, &format!("{o} {x} {u}"));
@@ -322,13 +326,7 @@ mod tests {
     /// among a soup of random triangles: the merged occluders' sections against every
     /// triangle's, to 1e-12 rad.
     fn merged_fans_match_triangles(aligned: bool) {
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f32 / (1u64 << 53) as f32
-        };
+        let mut rnd = crate::test_util::xorshift(0x9e37_79b9_7f4a_7c15);
         let mut tris = Vec::new();
         // Occluders expected: a face of an unturned box is one rectangle.
         let mut expected = 0;
@@ -350,12 +348,7 @@ mod tests {
             expected += if b % 3 == 0 { faces.len() } else { 6 };
             tris.extend(faces.into_iter().map(|t| t.map(|v| c + turn * (v - c))));
         }
-        for _ in 0..500 {
-            let c = Vec3::new(rnd() * 40.0 - 20.0, rnd() * 20.0, rnd() * 40.0 - 20.0);
-            let size = 0.05 + 3.0 * rnd() * rnd();
-            let mut v = || c + (Vec3::new(rnd(), rnd(), rnd()) - 0.5) * size;
-            tris.push([v(), v(), v()]);
-        }
+        tris.extend(soup(&mut rnd, 500));
         let scene = Scene::from_triangles(tris, Material::gltf_default());
         let merged = Tracer::new(&scene).unwrap();
         let each = Tracer::unmerged(&scene).unwrap();
@@ -363,14 +356,7 @@ mod tests {
         assert_eq!(merged.fan_occluders(), expected + 500);
         let (mut lines, mut fewer) = (0, 0);
         for _ in 0..400 {
-            let o = Vec3A::new(rnd() * 30.0 - 15.0, rnd() * 15.0, rnd() * 30.0 - 15.0);
-            let x = if aligned {
-                Vec3A::X
-            } else {
-                Vec3A::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize()
-            };
-            let w = Vec3A::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5);
-            let u = (w - x * w.dot(x)).normalize();
+            let (o, x, u) = random_fan(&mut rnd, aligned);
             let (got, wm) = merged.slice_sections(o, x, u);
             let (want, wt) = each.slice_sections(o, x, u);
             crate::test_util::assert_same_sections(&got, &want, 1e-12, &format!("{o} {x} {u}"));
