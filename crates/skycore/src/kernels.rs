@@ -174,6 +174,113 @@ fn kernel<const K: usize>(ws: &[&[f32]; K], b: &[f32]) -> [f32; K] {
     out
 }
 
+/// Lanes of a [`row_projection`] block: its tables' rows are padded to a multiple of this.
+pub const PROJECTION_LANES: usize = 4;
+
+/// `out[c * nl + l] = Σ_j row[j][c] table[j * nl + l]` for `l < nl` and every channel `c`: one
+/// row of a separable transform (the weights' `Σ_j sin(l a_j) f_c(a_j, d_k)`), `nl` a multiple
+/// of [`PROJECTION_LANES`], the sum taken in the order of `j` for every `l` (rows that are zero
+/// in every channel skipped: they add nothing). On x86-64 CPUs with AVX2 and FMA (checked
+/// once) each step is a fused multiply-add, elsewhere a multiply and an add, so the two differ
+/// in the last bits; the vector width changes nothing else.
+pub fn row_projection<const C: usize>(row: &[[f64; C]], table: &[f64], nl: usize, out: &mut [f64]) {
+    assert!(nl > 0 && nl.is_multiple_of(PROJECTION_LANES));
+    assert!(table.len() >= row.len() * nl && out.len() >= C * nl);
+    macro_rules! by_blocks {
+        ($($b:literal)*) => {
+            match nl / PROJECTION_LANES {
+                $($b => projection_dispatch::<C, $b>(row, table, out),)*
+                _ => projection_wide::<C>(row, table, nl, out),
+            }
+        };
+    }
+    by_blocks!(1 2 3 4 5 6);
+}
+
+fn projection_dispatch<const C: usize, const B: usize>(
+    row: &[[f64; C]],
+    table: &[f64],
+    out: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if fma_available() {
+            // SAFETY: the CPU has AVX2 and FMA (checked at run time just above).
+            return unsafe { projection_fma::<C, B>(row, table, out) };
+        }
+    }
+    projection_blocks::<C, B, false>(row, table, out)
+}
+
+/// [`projection_blocks`] compiled for AVX2 + FMA.
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn projection_fma<const C: usize, const B: usize>(
+    row: &[[f64; C]],
+    table: &[f64],
+    out: &mut [f64],
+) {
+    projection_blocks::<C, B, true>(row, table, out)
+}
+
+/// The projection with its `C x B` blocks of sums in registers (`nl = 4 B`).
+#[inline(always)]
+fn projection_blocks<const C: usize, const B: usize, const FMA: bool>(
+    row: &[[f64; C]],
+    table: &[f64],
+    out: &mut [f64],
+) {
+    const L: usize = PROJECTION_LANES;
+    let nl = B * L;
+    let mut acc = [[[0f64; L]; B]; C];
+    for (x, t) in row.iter().zip(table.chunks_exact(nl)) {
+        if x.iter().all(|&v| v == 0.0) {
+            continue;
+        }
+        let mut tb = [[0f64; L]; B];
+        for (b, chunk) in tb.iter_mut().zip(t.chunks_exact(L)) {
+            b.copy_from_slice(chunk);
+        }
+        for c in 0..C {
+            let xc = x[c];
+            for b in 0..B {
+                for i in 0..L {
+                    acc[c][b][i] = if FMA {
+                        tb[b][i].mul_add(xc, acc[c][b][i])
+                    } else {
+                        acc[c][b][i] + xc * tb[b][i]
+                    };
+                }
+            }
+        }
+    }
+    for (c, blocks) in acc.iter().enumerate() {
+        for (b, lanes) in blocks.iter().enumerate() {
+            out[c * nl + b * L..c * nl + (b + 1) * L].copy_from_slice(lanes);
+        }
+    }
+}
+
+/// The projection for long rows (`nl > 24`), its sums in `out` (the order of `j` kept, as in
+/// [`projection_blocks`]; always a multiply and an add).
+fn projection_wide<const C: usize>(row: &[[f64; C]], table: &[f64], nl: usize, out: &mut [f64]) {
+    out[..C * nl].fill(0.0);
+    for (x, t) in row.iter().zip(table.chunks_exact(nl)) {
+        if x.iter().all(|&v| v == 0.0) {
+            continue;
+        }
+        for c in 0..C {
+            let xc = x[c];
+            for (o, &tv) in out[c * nl..(c + 1) * nl].iter_mut().zip(t) {
+                *o += xc * tv;
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -232,6 +339,73 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// Against sums in the order of `j` with exact products (`mul_add` of the f64 sum), for
+    /// one and three channels, widths in registers and beyond, rows with zero channels, on
+    /// the dispatched loop and the portable one.
+    #[test]
+    fn row_projection_matches_plain_sums() {
+        let mut rng = crate::vq::Rng::new(0x9e37_79b9_7f4a_7c15);
+        let mut next = || rng.uniform() * 2.0 - 1.0;
+        fn check<const C: usize>(rows: usize, nl: usize, next: &mut impl FnMut() -> f64) {
+            let row: Vec<[f64; C]> = (0..rows)
+                .map(|j| match j % 5 {
+                    3 => [0.0; C],
+                    _ => std::array::from_fn(|_| next()),
+                })
+                .collect();
+            let table: Vec<f64> = (0..rows * nl).map(|_| next()).collect();
+            let mut out = vec![f64::NAN; C * nl + 3];
+            row_projection(&row, &table, nl, &mut out);
+            let mut portable = vec![0.0; C * nl];
+            if nl / PROJECTION_LANES <= 6 {
+                macro_rules! p {
+                    ($($b:literal)*) => {
+                        match nl / PROJECTION_LANES {
+                            $($b => projection_blocks::<C, $b, false>(&row, &table, &mut portable),)*
+                            _ => unreachable!(),
+                        }
+                    };
+                }
+                p!(1 2 3 4 5 6);
+            } else {
+                projection_wide::<C>(&row, &table, nl, &mut portable);
+            }
+            for c in 0..C {
+                for l in 0..nl {
+                    let terms = row
+                        .iter()
+                        .enumerate()
+                        .map(|(j, x)| x[c] * table[j * nl + l]);
+                    let exact: f64 = terms.clone().sum();
+                    let scale: f64 = terms.map(f64::abs).sum::<f64>().max(1e-300);
+                    let (got, port) = (out[c * nl + l], portable[c * nl + l]);
+                    assert!(
+                        (got - exact).abs() <= 1e-14 * scale,
+                        "C {C} rows {rows} nl {nl} ({c}, {l}): {got} vs {exact}"
+                    );
+                    assert!((port - exact).abs() <= 1e-14 * scale, "portable");
+                }
+            }
+            assert!(
+                out[C * nl..].iter().all(|v| v.is_nan()),
+                "only C nl written"
+            );
+        }
+        for rows in [0, 1, 2, 7, 70, 129] {
+            for nl in [4, 8, 12, 24, 28, 64] {
+                check::<1>(rows, nl, &mut next);
+                check::<3>(rows, nl, &mut next);
+            }
+        }
+    }
+
+    #[test]
+    #[should_panic]
+    fn a_projection_width_off_the_lanes_is_refused() {
+        let mut out = [0.0; 6];
+        row_projection::<1>(&[[1.0]], &[1.0; 6], 6, &mut out);
     }
 
     #[test]

@@ -50,6 +50,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use crate::basis::{coefficients, cos_multiples};
 use crate::brdf::Brdf;
 use crate::frame::{LocalFrame, SHARED};
+use crate::kernels::{PROJECTION_LANES, row_projection};
 use crate::material::Resolved;
 use crate::sky::Sky;
 use crate::spectrum::Sampling;
@@ -469,9 +470,83 @@ fn end_estimate(t: &[f64], at_end: bool) -> (f64, f64) {
     (value, if at_end { -slope } else { slope })
 }
 
+/// [`transform`]'s tables for one `(M, N)`: `sin(l a_j)` at `[j * nl + l - 1]` (`l = 1..=N`)
+/// and `cos(mm d_k)` at `[k * wl + mm]` (`mm = 0..=N`), each row padded with zeros to `nl`
+/// and `wl`, multiples of [`PROJECTION_LANES`].
+///
+/// For [`transform_cosines`] also `sin(l a_j)` (`l = 1..=N+1`) followed by `cos(l a_j)`
+/// (`l = 0..=N+1`) at `[j * sl ..]` (padded to `sl`), and `(sin d_k, cos d_k)`.
+struct TransformTables {
+    m: usize,
+    n: usize,
+    nl: usize,
+    wl: usize,
+    sl: usize,
+    sines: Vec<f64>,
+    cosines: Vec<f64>,
+    shifted: Vec<f64>,
+    trig: Vec<(f64, f64)>,
+}
+
+impl TransformTables {
+    fn new(m: usize, n: usize) -> Self {
+        let (st, ct) = midpoint_multiples(m, n);
+        let pad = |x: usize| x.div_ceil(PROJECTION_LANES).max(1) * PROJECTION_LANES;
+        let (nl, w) = (pad(n), n + 1);
+        let wl = pad(w);
+        let sl = pad(2 * n + 3);
+        let h = PI / m as f64;
+        let mut sines = vec![0.0; m * nl];
+        let mut cosines = vec![0.0; m * wl];
+        let mut shifted = vec![0.0; m * sl];
+        let mut trig = Vec::with_capacity(m);
+        for j in 0..m {
+            sines[j * nl..j * nl + n].copy_from_slice(&st[j * n..(j + 1) * n]);
+            cosines[j * wl..j * wl + w].copy_from_slice(&ct[j * w..(j + 1) * w]);
+            let x = (j as f64 + 0.5) * h;
+            let row = &mut shifted[j * sl..(j + 1) * sl];
+            sin_multiples(x, n + 1, &mut row[..n + 1]);
+            cos_multiples(x, n + 1, &mut row[n + 1..2 * n + 3]);
+            trig.push(x.sin_cos());
+        }
+        Self {
+            m,
+            n,
+            nl,
+            wl,
+            sl,
+            sines,
+            cosines,
+            shifted,
+            trig,
+        }
+    }
+}
+
 thread_local! {
-    /// [`transform`]'s integrand grid, kept per thread (a relight calls it per entry).
-    static TRANSFORM_ROWS: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// [`transform`]'s tables of the sizes this thread used last (a relight calls it per
+    /// entry with one or two sizes), and its row of integrand values.
+    static TRANSFORM_TABLES: std::cell::RefCell<Vec<std::rc::Rc<TransformTables>>> =
+        const { std::cell::RefCell::new(Vec::new()) };
+    static TRANSFORM_ROW: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// The tables of `(m, n)`, from this thread's cache of the last four sizes.
+fn transform_tables(m: usize, n: usize) -> std::rc::Rc<TransformTables> {
+    TRANSFORM_TABLES.with(|cache| {
+        let mut cache = cache.borrow_mut();
+        if let Some(i) = cache.iter().position(|t| t.m == m && t.n == n) {
+            let t = cache.remove(i);
+            cache.push(t.clone());
+            return t;
+        }
+        let t = std::rc::Rc::new(TransformTables::new(m, n));
+        if cache.len() >= 4 {
+            cache.remove(0);
+        }
+        cache.push(t.clone());
+        t
+    })
 }
 
 /// The transform that turns integrand values into weights (module docs), for `C` channels
@@ -484,56 +559,80 @@ pub fn transform<const C: usize>(
     mut fill: impl FnMut(usize, &mut [[f64; C]]),
     samples: &[(f64, f64, [f64; C])],
 ) -> [Vec<f64>; C] {
-    let h = PI / m as f64;
-    let w = n + 1;
-    // S[l][j] = sin((l+1) a_j), Cm[mm][k] = cos(mm d_k).
-    let (st, ct) = midpoint_multiples(m, n);
-    let mut sines = vec![0.0; n * m];
-    let mut cosines = vec![0.0; w * m];
-    for j in 0..m {
-        for l in 0..n {
-            sines[l * m + j] = st[j * n + l];
-        }
-        for mm in 0..w {
-            cosines[mm * m + j] = ct[j * w + mm];
-        }
-    }
-    // T[l][k] = Σ_j S[l][j] f(a_j, d_k): per channel the product S (n x m) x F^T, by
-    // matrixmultiply's register-blocked dgemm (F, `[k][j][c]`, in a per-thread buffer: at
-    // M = 128 it is 393 KB a call).
+    let tables = transform_tables(m, n);
+    let nl = tables.nl;
+    // T[l][k] = Σ_j sin((l+1) a_j) f(a_j, d_k), one row k at a time as it is filled (the
+    // row stays in the first-level cache; `row_projection` keeps the sums in registers).
     let mut t: [Vec<f64>; C] = std::array::from_fn(|_| vec![0.0; n * m]);
-    TRANSFORM_ROWS.with(|buf| {
+    TRANSFORM_ROW.with(|buf| {
         let mut buf = buf.borrow_mut();
-        buf.clear();
-        buf.resize(m * m * C, 0.0);
-        let (rows, _) = buf.as_chunks_mut::<C>();
-        for (k, row) in rows.chunks_exact_mut(m).enumerate() {
+        buf.resize(m * C + C * nl, 0.0);
+        let (row, sums) = buf.split_at_mut(m * C);
+        let (row, _) = row.as_chunks_mut::<C>();
+        for k in 0..m {
             fill(k, row);
-        }
-        for (c, tc) in t.iter_mut().enumerate() {
-            // SAFETY: `sines` is n x m row-major; the channel's F^T is m x m with strides C
-            // (along j) and m C (along k) from offset c, inside `buf` (m m C values); `tc`
-            // is n x m row-major.
-            unsafe {
-                matrixmultiply::dgemm(
-                    n,
-                    m,
-                    m,
-                    1.0,
-                    sines.as_ptr(),
-                    m as isize,
-                    1,
-                    buf.as_ptr().add(c),
-                    C as isize,
-                    (m * C) as isize,
-                    0.0,
-                    tc.as_mut_ptr(),
-                    m as isize,
-                    1,
-                );
+            row_projection(row, &tables.sines, nl, sums);
+            for (c, tc) in t.iter_mut().enumerate() {
+                for l in 0..n {
+                    tc[l * m + k] = sums[c * nl + l];
+                }
             }
         }
     });
+    finish_transform(&tables, t, samples)
+}
+
+/// [`transform`] of the three products `f(a, d) s_c(a, d)` of one integrand with the
+/// shared-frame components of the direction, `s = (cos a, sin a cos d, sin a sin d)`, from
+/// `f` alone (`fill(k, row)` writes `f(a_j, d_k)`): per row,
+/// `Σ_j sin(l a_j) cos a_j f = (U_{l+1} + U_{l-1}) / 2` and
+/// `Σ_j sin(l a_j) sin a_j f = (V_{l-1} - V_{l+1}) / 2` with `U_l = Σ_j sin(l a_j) f`,
+/// `V_l = Σ_j cos(l a_j) f` (`U_0 = 0`), the latter times `cos d_k` or `sin d_k`: the
+/// product-to-sum identities hold at every midpoint, so this is the same rule as the three
+/// products' own transform (to rounding), with one integrand row instead of three.
+pub fn transform_cosines(
+    m: usize,
+    n: usize,
+    mut fill: impl FnMut(usize, &mut [[f64; 1]]),
+    samples: &[(f64, f64, [f64; 3])],
+) -> [Vec<f64>; 3] {
+    let tables = transform_tables(m, n);
+    let sl = tables.sl;
+    let mut t: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; n * m]);
+    TRANSFORM_ROW.with(|buf| {
+        let mut buf = buf.borrow_mut();
+        buf.resize(m + sl, 0.0);
+        let (row, sums) = buf.split_at_mut(m);
+        let (row, _) = row.as_chunks_mut::<1>();
+        for k in 0..m {
+            fill(k, row);
+            row_projection(row, &tables.shifted, sl, sums);
+            // U_l at [l - 1] (l = 1..=n+1), V_l at [n + 1 + l] (l = 0..=n+1).
+            let (u, v) = sums.split_at(n + 1);
+            let (sd, cd) = tables.trig[k];
+            for l in 1..=n {
+                let u_below = if l == 1 { 0.0 } else { u[l - 2] };
+                t[0][(l - 1) * m + k] = 0.5 * (u[l] + u_below);
+                let sa = 0.5 * (v[l - 1] - v[l + 1]);
+                t[1][(l - 1) * m + k] = sa * cd;
+                t[2][(l - 1) * m + k] = sa * sd;
+            }
+        }
+    });
+    finish_transform(&tables, t, samples)
+}
+
+/// What [`transform`] and [`transform_cosines`] share after the sums over `a`
+/// (`t[c][l * m + k] = Σ_j sin((l+1) a_j) f_c(a_j, d_k)`): the sums over `d` with their end
+/// correction, the point samples, and the projection's norms.
+fn finish_transform<const C: usize>(
+    tables: &TransformTables,
+    t: [Vec<f64>; C],
+    samples: &[(f64, f64, [f64; C])],
+) -> [Vec<f64>; C] {
+    let (m, n) = (tables.m, tables.n);
+    let h = PI / m as f64;
+    let w = n + 1;
     // The integrand does not vanish at the horizon (d = 0, pi) and its even continuation has a
     // kink there, so the plain midpoint rule in d errs by O(h^2): add the Euler–Maclaurin end
     // term (h^2 / 24)(F'(pi) - F'(0)), F = T_l(d) cos(m d), with T_l' at the ends from the
@@ -541,6 +640,8 @@ pub fn transform<const C: usize>(
     // both ends with a zero slope (f ~ sin a, times sin(l a)), so the midpoint rule is O(h^4)
     // already.
     let ends = m >= 3;
+    let wl = tables.wl;
+    let mut sums = vec![0.0; wl];
     let mut out: [Vec<f64>; C] = std::array::from_fn(|_| vec![0.0; coefficients(n)]);
     for c in 0..C {
         let values = &mut out[c];
@@ -552,11 +653,11 @@ pub fn transform<const C: usize>(
             } else {
                 (0.0, 0.0)
             };
-            for mm in 0..w {
-                let cs = &cosines[mm * m..(mm + 1) * m];
+            // Σ_k T_l(d_k) cos(mm d_k) for every mm at once (in the order of k).
+            row_projection(tl.as_chunks::<1>().0, &tables.cosines, wl, &mut sums);
+            for (mm, (v, s)) in values[l * w..(l + 1) * w].iter_mut().zip(&sums).enumerate() {
                 let sign = if mm % 2 == 0 { 1.0 } else { -1.0 };
-                let sum = tl.iter().zip(cs).map(|(a, b)| a * b).sum::<f64>();
-                values[l * w + mm] = (sum + (sign * dpi - d0) / 24.0) * h * h;
+                *v = (s + (sign * dpi - d0) / 24.0) * h * h;
             }
         }
     }
@@ -819,7 +920,7 @@ pub fn compute_colour_with(
             Some(kern) => {
                 let (sky_row, kern_row) = (&lum[k * m..(k + 1) * m], &kern[k * m..(k + 1) * m]);
                 for ((r, &y), &b) in row.iter_mut().zip(sky_row).zip(kern_row) {
-                    r[0] = if y == 0.0 { 0.0 } else { f64::from(b) * y };
+                    r[0] = f64::from(b) * y;
                 }
             }
             None => direct(k, row),
@@ -989,19 +1090,22 @@ pub fn compute_cosines_with(
     };
     let kernel = kernel.filter(|k| k.len() == m * m);
     if let (Some(lum), Resolved::Grey(brdf)) = (&grid.luminance, term) {
-        let fill = |k: usize, row: &mut [[f64; 3]]| {
-            for (j, r) in row.iter_mut().enumerate() {
-                let i = k * m + j;
-                let y = lum[i];
-                *r = if y == 0.0 {
-                    [0.0; 3]
+        // `rho L sin a` alone: the transform applies the three components.
+        let fill = |k: usize, row: &mut [[f64; 1]]| {
+            let sky_row = &lum[k * m..(k + 1) * m];
+            if let Some(kern) = kernel {
+                // The kept BRDF side times the sky side.
+                for ((r, &y), &b) in row.iter_mut().zip(sky_row).zip(&kern[k * m..(k + 1) * m]) {
+                    r[0] = f64::from(b) * y;
+                }
+                return;
+            }
+            let dirs = &grid.points.dirs[k * m..(k + 1) * m];
+            for ((r, &y), s) in row.iter_mut().zip(sky_row).zip(dirs) {
+                r[0] = if y == 0.0 {
+                    0.0
                 } else {
-                    let s = grid.points.dirs[i];
-                    let rho = match kernel {
-                        Some(k) => f64::from(k[i]),
-                        None => rho_continued(brdf, local.to_local(s), view, full, cos_core),
-                    } * y;
-                    [rho * s.x, rho * s.y, rho * s.z]
+                    rho_continued(brdf, local.to_local(*s), view, full, cos_core) * y
                 };
             }
         };
@@ -1018,7 +1122,7 @@ pub fn compute_cosines_with(
                 })
             })
             .collect();
-        let w = transform(m, n, fill, &samples);
+        let w = transform_cosines(m, n, fill, &samples);
         return Ok((w.map(|wc| [wc.clone(), wc.clone(), wc]), true));
     }
     // [component * 3 + channel]
