@@ -839,12 +839,15 @@ impl<'a> Relighter<'a> {
         // term, so that a batch shares both.
         let len = self.entries.len() * 3 * nn;
         let mut values = std::mem::take(&mut *self.spare.lock().unwrap_or_else(|e| e.into_inner()));
-        if values.len() == len {
-            // A recycled table of this view: cleared on every core.
-            values.par_chunks_mut(1 << 16).for_each(|c| c.fill(0.0));
-        } else {
+        if values.len() != len {
             values.clear();
             values.resize(len, 0.0);
+        }
+        // Every entry's job below writes all of its slice, so a recycled table of this view is
+        // not cleared (32 MB a move on Sponza's glTF materials). Builds with debug assertions
+        // (the tests) poison it first and check below that nothing was left out.
+        if cfg!(debug_assertions) {
+            values.fill(f32::NAN);
         }
         let mut mono = vec![false; self.entries.len()];
         let mut direct_jobs = Vec::new();
@@ -1087,20 +1090,35 @@ impl<'a> Relighter<'a> {
         drop(direct_jobs);
         drop(slots);
         // A split base-1 entry holds its smooth part: add its base-0 sibling's lobe.
-        for &(e1, e0) in split_pairs.iter() {
-            let count = if matches!(self.entries[e1 as usize].part, Part::Cosine(_)) {
+        // Per entry its slice of the table: the split base-1 entries' slices taken out to be
+        // added to, the rest (their base-0 siblings among them) read; then on every core.
+        let count_of = |e: u32| {
+            if matches!(self.entries[e as usize].part, Part::Cosine(_)) {
                 3
             } else {
                 1
-            };
-            let (a, b) = (e1 as usize * 3 * nn, e0 as usize * 3 * nn);
-            for x in 0..count * 3 * nn {
-                values[a + x] += values[b + x];
             }
-            for c in 0..count {
+        };
+        let mut slices: Vec<Option<&mut [f32]>> = values.chunks_mut(3 * nn).map(Some).collect();
+        let mut targets = Vec::new();
+        for &(e1, e0) in split_pairs.iter() {
+            for c in 0..count_of(e1) {
+                let t = slices[e1 as usize + c]
+                    .take()
+                    .expect("a base-1 entry split once");
+                targets.push((t, e0 as usize + c));
                 mono[e1 as usize + c] &= mono[e0 as usize + c];
             }
         }
+        let sources: Vec<Option<&[f32]>> = slices.into_iter().map(|s| s.map(|s| &*s)).collect();
+        targets.par_iter_mut().for_each(|(t, e0)| {
+            let s = sources[*e0].expect("a base-0 sibling is not split itself");
+            t.iter_mut().zip(s).for_each(|(t, s)| *t += s);
+        });
+        debug_assert!(
+            !values.iter().any(|v| v.is_nan()),
+            "every weight written, none NaN"
+        );
         Ok(WeightTable {
             degree: n,
             values,
