@@ -32,7 +32,8 @@
 //!
 //! * **Grid**: midpoint rule on an `M x M` grid of `(a, d)`, evaluated as a separable transform
 //!   in `M^2 N + M N^2` operations after `M^2` evaluations of `f`, with the Euler–Maclaurin end
-//!   correction in `d` (the integrand does not vanish at the horizon; [`transform`]).
+//!   correction in `d` (the integrand does not vanish at the horizon; [`transform`]). The
+//!   three components of a cosine part share one row of `f` ([`transform_cosines`]).
 //! * **M** (unless overridden): `max(4 N, 64, M_lobe)`, where `M_lobe = ceil(2 pi / width)`
 //!   puts two grid steps across a specular lobe of microfacet width `width` (GGX alpha or
 //!   Beckmann m) — but only while `M_lobe <= 256`.
