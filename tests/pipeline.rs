@@ -816,8 +816,9 @@ fn kept_brdf_kernels_relight_to_the_bit() {
     // A relighter keeps the BRDF side of its direct-rule entries' sky grids and its node-table
     // entries' node values after the first relight, and refills the weight table's buffer it
     // recycles (same size, then another degree's); later relights (another sun, another
-    // degree) must equal those of a relighter that keeps none, to the bit. The scene's materials put the roughness-0.3 facade on whole-BRDF facet
-    // entries, roughness 0.3 everywhere puts the small facets on cosine groups.
+    // degree) must equal those of a relighter that keeps none, to the bit. The scene's
+    // materials put the roughness-0.3 facade on whole-BRDF facet entries, roughness 0.3
+    // everywhere puts the small facets on cosine groups.
     let (scene, tracer, g) = demo_view(64, 52);
     let b = basis_of(&scene, &tracer, &g, 8, 16);
     let rough = vec![
@@ -838,6 +839,9 @@ fn kept_brdf_kernels_relight_to_the_bit() {
         scene.materials.len()
     ];
     let own: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
+    // Aluminium everywhere: one Cook–Torrance BRDF per spectral sample, a kept value per
+    // sample and grid point (facets' whole-BRDF entries and cosine groups).
+    let aluminium = vec![Shading::parse_preset("aluminium").unwrap(); scene.materials.len()];
     let light = |alt: f64, az: f64, n: usize| {
         let sun = Sun::from_degrees(alt, az).unwrap();
         Lighting::new(
@@ -846,7 +850,7 @@ fn kept_brdf_kernels_relight_to_the_bit() {
             n,
         )
     };
-    for shadings in [&own, &rough, &dielectric] {
+    for shadings in [&own, &rough, &dielectric, &aluminium] {
         let kept = Relighter::new(&g, &b, &tracer, scene.ray_offset(), shadings).unwrap();
         kept.relight(&light(35.0, 120.0, 8)).unwrap();
         for (alt, az, n) in [(20.0, 250.0, 8), (60.0, 180.0, 5)] {

@@ -6,7 +6,8 @@
 //! with a part named, only that part is repeated (for a profiler), and its median and fastest
 //! time are printed. `SPONZA=lambert|default|r0.3` relights the criterion bench's Sponza atrium
 //! (512 x 420, its cheap basis) with every material Lambert 0.5, glTF's default or a glTF
-//! dielectric of roughness 0.3 instead.
+//! dielectric of roughness 0.3 instead; `ALUMINIUM=1` makes the demo's four wall materials
+//! aluminium.
 use glam::DVec3;
 use skycore::material::Shading;
 use skycore::pipeline::gbuffer::GBuffer;
@@ -62,8 +63,19 @@ fn main() {
     let tracer = Tracer::new(&scene).unwrap();
     let full = GBuffer::trace(&scene, &tracer, camera, 512, 420).unwrap();
     let basis = precompute(&tracer, &full, scene.ray_offset(), p, &|_, _| {}).unwrap();
+    // ALUMINIUM=1: the demo's four wall materials aluminium (the seed's Figure 7 d-f).
+    let aluminium = std::env::var("ALUMINIUM").is_ok();
     let shadings: Vec<Shading> = match sponza.as_deref() {
-        None => scene.materials.iter().map(Shading::from_material).collect(),
+        None => scene
+            .materials
+            .iter()
+            .map(|m| match m.name.as_str() {
+                "brick" | "concrete" | "plaster" | "metal" if aluminium => {
+                    Shading::parse_preset("aluminium").expect("the aluminium preset")
+                }
+                _ => Shading::from_material(m),
+            })
+            .collect(),
         Some(kind) => {
             let s = match kind {
                 "lambert" => Shading::Lambert { albedo: 0.5 },

@@ -51,7 +51,7 @@ use crate::sun::SunLight;
 use crate::weights::nodes::{self, NodeTable};
 use crate::weights::{
     ColourGrid, Part, Quadrature, colour_kernel, compute_colour_with, compute_cosines_with,
-    cosine_kernel, has_kernel, quadrature, shared_local,
+    cosine_kernel, has_kernel, kernel_len, quadrature, shared_local,
 };
 use crate::{Error, Result};
 
@@ -903,7 +903,7 @@ impl<'a> Relighter<'a> {
                 };
                 let kept = self.kernels[*ei]
                     .get_or_init(|| {
-                        if !has_kernel(t, e.part) || !self.reserve(q.m * q.m * 4) {
+                        if !has_kernel(t, e.part) || !self.reserve(kernel_len(t, q.m) * 4) {
                             return None;
                         }
                         make().map(|k| (q, k))

@@ -833,15 +833,42 @@ pub fn compute_colour(
 }
 
 /// Whether a direct-rule entry has a sky-independent BRDF side to keep ([`colour_kernel`],
-/// [`cosine_kernel`]): a grey term's view-dependent parts (Lambertian parts cost no BRDF).
+/// [`cosine_kernel`]): the view-dependent parts of a grey term, or of a term with one BRDF
+/// per spectral sample (aluminium, glass: a value per sample and grid point); Lambertian
+/// parts cost no BRDF, and a glTF material with a spectral base colour two.
 pub fn has_kernel(term: &Resolved, part: Part) -> bool {
-    matches!(term, Resolved::Grey(_)) && !matches!(part, Part::Lambert(_))
+    matches!(term, Resolved::Grey(_) | Resolved::PerSample { .. })
+        && !matches!(part, Part::Lambert(_))
 }
 
-/// The BRDF side of a grey entry's grid ([`compute_colour`]'s integrand without the sky):
-/// `rho (l, v) x part factor` at the midpoints of `grid` (of `q`'s size), which no sky
-/// changes. A relight that keeps it per entry ([`compute_colour_with`]) evaluates no BRDF on
-/// the grid again.
+/// Values in the kernel of `term` on an `m x m` grid: one per grid point, times the
+/// samples of a per-sample term.
+pub fn kernel_len(term: &Resolved, m: usize) -> usize {
+    m * m
+        * match term {
+            Resolved::PerSample { brdfs, .. } => brdfs.len(),
+            _ => 1,
+        }
+}
+
+/// `Σ_k to_rgb_k rho_k L_k`: a per-sample term's channels ([`Resolved::channels`]) from its
+/// kept values `rho` at one grid point (`kernel[i * K..(i + 1) * K]`).
+#[inline]
+fn kernel_channels(rho: &[f32], samples: &[f64], sampling: &Sampling) -> [f64; 3] {
+    let mut o = [0.0; 3];
+    for ((&r, l), p) in rho.iter().zip(samples).zip(&sampling.to_rgb) {
+        let v = f64::from(r) * l;
+        for c in 0..3 {
+            o[c] += p[c] * v;
+        }
+    }
+    o
+}
+
+/// The BRDF side of an entry's grid ([`compute_colour`]'s integrand without the sky):
+/// `rho (l, v) x part factor` at the midpoints of `grid` (of `q`'s size; per sample for a
+/// per-sample term, at `[i * K + k]`), which no sky changes. A relight that keeps it per entry
+/// ([`compute_colour_with`]) evaluates no BRDF on the grid again.
 pub fn colour_kernel(
     grid: &ColourGrid,
     term: &Resolved,
@@ -866,23 +893,26 @@ fn grey_kernel(
     q: Quadrature,
     factor: impl Fn(DVec3, DVec3) -> f64,
 ) -> Option<Vec<f32>> {
-    let Resolved::Grey(brdf) = term else {
-        return None;
-    };
     if !has_kernel(term, part) || grid.m != q.m {
         return None;
     }
     let rule = EntryRule::of(term, frame, q);
-    Some(
-        grid.points
-            .dirs
-            .iter()
-            .map(|&s| {
-                let l = rule.local.to_local(s);
-                (rho_continued(brdf, l, view, rule.full, rule.cos_core) * factor(s, l)) as f32
-            })
-            .collect(),
-    )
+    let brdfs = match term {
+        Resolved::Grey(brdf) => std::slice::from_ref(brdf),
+        Resolved::PerSample { brdfs, .. } => brdfs.as_slice(),
+        Resolved::Affine { .. } => return None,
+    };
+    let mut out = Vec::with_capacity(kernel_len(term, grid.m));
+    for &s in &grid.points.dirs {
+        let l = rule.local.to_local(s);
+        let f = factor(s, l);
+        out.extend(
+            brdfs
+                .iter()
+                .map(|b| (rho_continued(b, l, view, rule.full, rule.cos_core) * f) as f32),
+        );
+    }
+    Some(out)
 }
 
 /// [`compute_colour`] with the entry's [`colour_kernel`] when given (of the same `q`: an
@@ -938,6 +968,13 @@ pub fn compute_colour_with(
         let [w] = transform(m, n, fill, &samples);
         return Ok(([w.clone(), w.clone(), w], true));
     }
+    // A per-sample term's kept values (the same integrand as evaluating its BRDFs here).
+    let spectral = kernel.filter(|k| {
+        matches!(term, Resolved::PerSample { .. })
+            && !lambert
+            && grid.is_spectral()
+            && k.len() == kernel_len(term, m)
+    });
     let fill = |k: usize, row: &mut [[f64; 3]]| {
         for (j, r) in row.iter_mut().enumerate() {
             let i = k * m + j;
@@ -947,6 +984,8 @@ pub fn compute_colour_with(
                 [0.0; 3]
             } else if let Part::Lambert(c) = part {
                 term.channels(rgb, samples, sampling, |b| b.lambertian() * s[c])
+            } else if let Some(kern) = spectral {
+                kernel_channels(&kern[i * kk..(i + 1) * kk], samples, sampling)
             } else {
                 let l = local.to_local(s);
                 let k = part_factor(part, s, l);
@@ -1089,6 +1128,11 @@ pub fn compute_cosines_with(
         Some(qn) => lobe_points(reference, frame, view, qn, theta_core).collect(),
         None => Vec::new(),
     };
+    let spectral = kernel.filter(|k| {
+        matches!(term, Resolved::PerSample { .. })
+            && grid.is_spectral()
+            && k.len() == kernel_len(term, m)
+    });
     let kernel = kernel.filter(|k| k.len() == m * m);
     if let (Some(lum), Resolved::Grey(brdf)) = (&grid.luminance, term) {
         // `rho L sin a` alone: the transform applies the three components.
@@ -1135,10 +1179,15 @@ pub fn compute_cosines_with(
                 [0.0; 9]
             } else {
                 let s = grid.points.dirs[i];
-                let l = local.to_local(s);
-                let c = term.channels(rgb, samples, sampling, |b| {
-                    rho_continued(b, l, view, full, cos_core)
-                });
+                let c = match spectral {
+                    Some(kern) => kernel_channels(&kern[i * kk..(i + 1) * kk], samples, sampling),
+                    None => {
+                        let l = local.to_local(s);
+                        term.channels(rgb, samples, sampling, |b| {
+                            rho_continued(b, l, view, full, cos_core)
+                        })
+                    }
+                };
                 std::array::from_fn(|x| c[x % 3] * s[x / 3])
             };
         }
