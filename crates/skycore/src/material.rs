@@ -266,6 +266,21 @@ impl Resolved {
                 let [r0, r1] = Brdf::eval_two(zero, one, l, v);
                 affine_channels(r0, r1, t, samples, sampling)
             }
+            // The samples' BRDFs at once (a conductor's share the lobe's geometry), summed as
+            // `channels` sums them.
+            Resolved::PerSample { brdfs, .. } if brdfs.len() <= MAX_SHARED => {
+                let mut rho = [0.0; MAX_SHARED];
+                let rho = &mut rho[..brdfs.len()];
+                Brdf::eval_samples(brdfs, l, v, rho);
+                let mut o = [0.0; 3];
+                for ((r, l), p) in rho.iter().zip(samples).zip(&sampling.to_rgb) {
+                    let v = r * l;
+                    for c in 0..3 {
+                        o[c] += p[c] * v;
+                    }
+                }
+                o
+            }
             _ => self.channels(rgb, samples, sampling, |b| b.eval(l, v)),
         }
     }
@@ -302,6 +317,10 @@ impl Resolved {
         }
     }
 }
+
+/// Most samples whose BRDFs [`Resolved::eval_channels`] evaluates together (more take one
+/// evaluation each).
+const MAX_SHARED: usize = 128;
 
 /// `Σ_k to_rgb_k ((1 - t_k) r0 + t_k r1) L_k`: an affine term's channels from its two ends.
 #[inline]

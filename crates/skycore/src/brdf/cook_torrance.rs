@@ -102,6 +102,37 @@ impl CookTorrance {
         fresnel_conductor(vh, self.eta) * d * Self::g_over_nl_nv(l.z, v.z, nh, vh) / 4.0
     }
 
+    /// [`super::Brdf::eval`] of Cook–Torrance BRDFs that share the slope `m` (a conductor's
+    /// spectral samples, which differ in their index and diffuse part) at one pair of
+    /// directions, into `out`: the half vector, D and G once, each value the same to the bit
+    /// as its own evaluation.
+    pub(super) fn eval_shared<'a>(
+        cs: impl Iterator<Item = &'a CookTorrance>,
+        m: f64,
+        l: DVec3,
+        v: DVec3,
+        out: &mut [f64],
+    ) {
+        let smooth = |c: &CookTorrance| if l.z <= 0.0 { 0.0 } else { c.kd * FRAC_1_PI };
+        let h = (l + v).normalize_or_zero();
+        let nh = h.z;
+        if l.z <= 0.0 || v.z <= 0.0 || nh <= 0.0 {
+            for (o, c) in out.iter_mut().zip(cs) {
+                *o = smooth(c) + 0.0;
+            }
+            return;
+        }
+        let vh = v.dot(h).max(1e-300);
+        let c2 = nh * nh;
+        let tan2 = (1.0 - c2) / c2;
+        let m2 = m * m;
+        let d = (-tan2 / m2).exp() / (PI * m2 * c2 * c2);
+        let g = Self::g_over_nl_nv(l.z, v.z, nh, vh);
+        for (o, c) in out.iter_mut().zip(cs) {
+            *o = smooth(c) + fresnel_conductor(vh, c.eta) * d * g / 4.0;
+        }
+    }
+
     /// `lobe (n·l) / pdf(l)` with `pdf(l) = D (n·h) / (4 v·h)`: `F G (v·h) / ((n·v)(n·h))`.
     pub(super) fn lobe_sample_weight(&self, l: DVec3, v: DVec3, h: DVec3) -> f64 {
         let (nh, vh) = (h.z, v.dot(h));

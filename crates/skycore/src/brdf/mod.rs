@@ -92,6 +92,29 @@ impl Brdf {
         }
     }
 
+    /// `out[k] = brdfs[k].eval(l, v)` to the bit (`out` as long as `brdfs`); Cook–Torrance
+    /// BRDFs of one slope (a conductor's spectral samples) share the lobe's geometry.
+    pub fn eval_samples(brdfs: &[Brdf], l: DVec3, v: DVec3, out: &mut [f64]) {
+        assert_eq!(out.len(), brdfs.len(), "a value per BRDF");
+        let slope = match brdfs.first() {
+            Some(Brdf::CookTorrance(c)) => c.m,
+            _ => f64::NAN,
+        };
+        let shared = brdfs
+            .iter()
+            .all(|b| matches!(b, Brdf::CookTorrance(c) if c.m == slope));
+        if shared {
+            let cs = brdfs.iter().map(|b| match b {
+                Brdf::CookTorrance(c) => c,
+                _ => unreachable!("checked above"),
+            });
+            return CookTorrance::eval_shared(cs, slope, l, v, out);
+        }
+        for (o, b) in out.iter_mut().zip(brdfs) {
+            *o = b.eval(l, v);
+        }
+    }
+
     /// The smooth (diffuse) part of [`Brdf::eval`].
     #[inline]
     pub fn smooth(&self, l: DVec3, v: DVec3) -> f64 {
@@ -231,6 +254,40 @@ impl Brdf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A conductor's spectral samples at once equal each one's own evaluation to the bit, in
+    /// front of, at and behind the plane; a mixed list falls back to one at a time.
+    #[test]
+    fn samples_evaluated_together_equal_their_own_values() {
+        let mut rng = crate::vq::Rng::new(0x5851_f42d_4c95_7f2d);
+        let metal: Vec<Brdf> = (0..17)
+            .map(|k| {
+                Brdf::CookTorrance(CookTorrance::aluminium(380.0 + 20.0 * k as f64, 0.15).unwrap())
+            })
+            .collect();
+        let mut mixed = metal.clone();
+        mixed[3] = Brdf::lambert(0.4).unwrap();
+        let mut dir = || {
+            let z = rng.uniform() * 2.0 - 1.0;
+            let p = rng.uniform() * std::f64::consts::TAU;
+            let r = (1.0 - z * z).sqrt();
+            DVec3::new(r * p.cos(), r * p.sin(), z)
+        };
+        for i in 0..2000 {
+            let (l, v) = match i {
+                0 => (DVec3::Z, DVec3::Z),
+                1 => (DVec3::X, DVec3::Z),
+                _ => (dir(), dir()),
+            };
+            for list in [&metal, &mixed] {
+                let mut out = vec![f64::NAN; list.len()];
+                Brdf::eval_samples(list, l, v, &mut out);
+                for (o, b) in out.iter().zip(list.iter()) {
+                    assert_eq!(o.to_bits(), b.eval(l, v).to_bits(), "l {l}, v {v}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn two_brdfs_at_once_equal_each_to_the_bit() {

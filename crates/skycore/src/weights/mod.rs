@@ -903,14 +903,19 @@ fn grey_kernel(
         Resolved::Affine { .. } => return None,
     };
     let mut out = Vec::with_capacity(kernel_len(term, grid.m));
+    let mut rho = vec![0.0; brdfs.len()];
     for &s in &grid.points.dirs {
         let l = rule.local.to_local(s);
         let f = factor(s, l);
-        out.extend(
-            brdfs
-                .iter()
-                .map(|b| (rho_continued(b, l, view, rule.full, rule.cos_core) * f) as f32),
-        );
+        if rule.full && l.z >= 0.0 {
+            // `rho_continued` in front of the plane, the samples' BRDFs at once.
+            Brdf::eval_samples(brdfs, l, view, &mut rho);
+        } else {
+            for (r, b) in rho.iter_mut().zip(brdfs) {
+                *r = rho_continued(b, l, view, rule.full, rule.cos_core);
+            }
+        }
+        out.extend(rho.iter().map(|r| (r * f) as f32));
     }
     Some(out)
 }
