@@ -11,17 +11,18 @@
 //!
 //! | preset | model | data |
 //! |---|---|---|
-//! | `aluminium[:SLOPE]` | Cook–Torrance, exact conductor Fresnel of `n + ik` at every sampled wavelength, Beckmann slope (default 0.15) | Rakić 1998 ([`crate::brdf::ALUMINIUM_NK`]) |
+//! | `aluminium[:SLOPE]` | Cook–Torrance, exact conductor Fresnel of `n + ik` at every sampled wavelength (tabulated to 1e-6 where a relight evaluates it at every pixel or grid point: [`crate::brdf::FresnelTable`]), Beckmann slope (default 0.15) | Rakić 1998 ([`crate::brdf::ALUMINIUM_NK`]) |
 //! | `glass[:ROUGHNESS]` | glTF metal lobe with `F0(λ) = ((n - 1) / (n + 1))^2` (Schlick), roughness default 0.02; front-surface reflection only (light through the pane is not modelled) | BK7 Sellmeier coefficients, Schott datasheet |
 //! | `brick`, `concrete`, `tile` | glTF dielectric (F0 0.04 lobe) with a spectral base colour, roughness 0.9 / 0.85 / 0.7 | [`REFLECTANCES`] |
 //!
 //! Terms are resolved per [`Sampling`] ([`Term::resolve`]).
 
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 use glam::DVec3;
 
-use crate::brdf::{Brdf, CookTorrance, GltfPbr};
+use crate::brdf::{Brdf, CookTorrance, FresnelTable, GltfPbr};
 use crate::scene::Material;
 use crate::spectrum::Sampling;
 use crate::{Error, Result};
@@ -173,14 +174,30 @@ impl Term {
         let reference = self.reference()?;
         Ok(match self {
             Term::Grey(b) => Resolved::Grey(b.clone()),
-            Term::Spectral(Spectral::Aluminium { .. }) => Resolved::PerSample {
-                brdfs: sampling
+            Term::Spectral(Spectral::Aluminium { .. }) => {
+                let brdfs: Vec<Brdf> = sampling
                     .lambdas
                     .iter()
                     .map(|&l| self.at(l))
-                    .collect::<Result<_>>()?,
-                reference,
-            },
+                    .collect::<Result<_>>()?;
+                let fresnel = brdfs
+                    .iter()
+                    .filter_map(|b| match b {
+                        Brdf::CookTorrance(c) => Some(FresnelTable::of(c.eta)),
+                        _ => None,
+                    })
+                    .collect::<Vec<_>>();
+                let fresnel = if fresnel.len() == brdfs.len() {
+                    fresnel
+                } else {
+                    Vec::new()
+                };
+                Resolved::PerSample {
+                    brdfs,
+                    fresnel,
+                    reference,
+                }
+            }
             Term::Spectral(Spectral::Gltf {
                 base,
                 metallic,
@@ -199,10 +216,12 @@ impl Term {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Resolved {
     Grey(Brdf),
-    /// One BRDF per sample.
+    /// One BRDF per sample, and when they are conductors each one's Fresnel table (for the
+    /// evaluations at very many angles: [`Brdf::eval_samples_with`]; empty otherwise).
     PerSample {
         reference: Brdf,
         brdfs: Vec<Brdf>,
+        fresnel: Vec<Arc<FresnelTable>>,
     },
     /// `rho_k = (1 - t_k) zero + t_k one` (glTF with a spectral base colour).
     Affine {
@@ -268,10 +287,10 @@ impl Resolved {
             }
             // The samples' BRDFs at once (a conductor's share the lobe's geometry), summed as
             // `channels` sums them.
-            Resolved::PerSample { brdfs, .. } if brdfs.len() <= MAX_SHARED => {
+            Resolved::PerSample { brdfs, fresnel, .. } if brdfs.len() <= MAX_SHARED => {
                 let mut rho = [0.0; MAX_SHARED];
                 let rho = &mut rho[..brdfs.len()];
-                Brdf::eval_samples(brdfs, l, v, rho);
+                Brdf::eval_samples_with(brdfs, fresnel, l, v, rho);
                 let mut o = [0.0; 3];
                 for ((r, l), p) in rho.iter().zip(samples).zip(&sampling.to_rgb) {
                     let v = r * l;

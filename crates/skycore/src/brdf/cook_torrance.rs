@@ -106,12 +106,14 @@ impl CookTorrance {
     /// spectral samples, which differ in their index and diffuse part) at one pair of
     /// directions, into `out`: the half vector, D and G once, each value the same to the bit
     /// as its own evaluation.
+    /// `fresnel(k, c, v·h)` gives sample `k`'s reflectance (the exact equations, or a table).
     pub(super) fn eval_shared<'a>(
         cs: impl Iterator<Item = &'a CookTorrance>,
         m: f64,
         l: DVec3,
         v: DVec3,
         out: &mut [f64],
+        fresnel: impl Fn(usize, &CookTorrance, f64) -> f64,
     ) {
         let smooth = |c: &CookTorrance| if l.z <= 0.0 { 0.0 } else { c.kd * FRAC_1_PI };
         let h = (l + v).normalize_or_zero();
@@ -128,8 +130,8 @@ impl CookTorrance {
         let m2 = m * m;
         let d = (-tan2 / m2).exp() / (PI * m2 * c2 * c2);
         let g = Self::g_over_nl_nv(l.z, v.z, nh, vh);
-        for (o, c) in out.iter_mut().zip(cs) {
-            *o = smooth(c) + fresnel_conductor(vh, c.eta) * d * g / 4.0;
+        for (k, (o, c)) in out.iter_mut().zip(cs).enumerate() {
+            *o = smooth(c) + fresnel(k, c, vh) * d * g / 4.0;
         }
     }
 

@@ -65,9 +65,86 @@ pub fn fresnel_conductor(cos_i: f64, eta: Complex) -> f64 {
     0.5 * (r_par.norm2() + r_perp.norm2())
 }
 
+/// Intervals of a [`FresnelTable`] over `cos ∈ [0, 1]`.
+pub const FRESNEL_STEPS: usize = 4096;
+
+/// [`fresnel_conductor`] of one index at `FRESNEL_STEPS + 1` evenly spaced cosines, linearly
+/// interpolated between them: within 1e-6 of the exact value for aluminium's indices from 300
+/// to 2000 nm and for dielectrics (tested), a tenth of the 17 complex divisions and square
+/// roots' cost. Only where the same index is evaluated at very many angles (the sun at every
+/// pixel of a spectral term, its grid values at a first relight); everything else, the
+/// brute-force reference included, takes the exact equations.
+#[derive(Debug, PartialEq)]
+pub struct FresnelTable {
+    values: Vec<f64>,
+}
+
+impl FresnelTable {
+    fn new(eta: Complex) -> Self {
+        Self {
+            values: (0..=FRESNEL_STEPS)
+                .map(|i| fresnel_conductor(i as f64 / FRESNEL_STEPS as f64, eta))
+                .collect(),
+        }
+    }
+
+    /// The table of `eta`, built at its first use and shared (a spectral sampling has a few
+    /// dozen indices a material; the cache starts over past 4,096 of them).
+    pub fn of(eta: Complex) -> std::sync::Arc<FresnelTable> {
+        use std::collections::HashMap;
+        use std::sync::{Arc, Mutex, OnceLock};
+        type Cache = Mutex<HashMap<(u64, u64), Arc<FresnelTable>>>;
+        static CACHE: OnceLock<Cache> = OnceLock::new();
+        let key = (eta.re.to_bits(), eta.im.to_bits());
+        let mut cache = CACHE
+            .get_or_init(Default::default)
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        if let Some(t) = cache.get(&key) {
+            return t.clone();
+        }
+        if cache.len() >= 4096 {
+            cache.clear();
+        }
+        let t = Arc::new(Self::new(eta));
+        cache.insert(key, t.clone());
+        t
+    }
+
+    /// The interpolated reflectance at `cos_i` (clamped to `[0, 1]`).
+    #[inline]
+    pub fn at(&self, cos_i: f64) -> f64 {
+        let x = cos_i.clamp(0.0, 1.0) * FRESNEL_STEPS as f64;
+        let i = (x as usize).min(FRESNEL_STEPS - 1);
+        let t = x - i as f64;
+        let (a, b) = (self.values[i], self.values[i + 1]);
+        a + t * (b - a)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The table against the exact equations at 100,001 cosines, for aluminium at every 10 nm
+    /// of its data and for dielectrics of index 1.33 and 1.5.
+    #[test]
+    fn the_table_is_within_a_millionth_of_the_equations() {
+        let mut etas: Vec<Complex> = (30..=200)
+            .map(|l| crate::brdf::aluminium_nk(10.0 * l as f64))
+            .collect();
+        etas.extend([Complex::new(1.33, 0.0), Complex::new(1.5, 0.0)]);
+        for eta in etas {
+            let t = FresnelTable::of(eta);
+            let worst = (0..=100_000)
+                .map(|i| {
+                    let c = i as f64 / 100_000.0;
+                    (t.at(c) - fresnel_conductor(c, eta)).abs()
+                })
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-6, "eta {eta:?}: {worst:e}");
+        }
+    }
 
     #[test]
     fn normal_incidence_closed_form() {

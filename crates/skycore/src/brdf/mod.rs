@@ -17,7 +17,7 @@ mod fresnel;
 mod gltf;
 
 pub use cook_torrance::{ALUMINIUM_NK, CookTorrance, aluminium_nk};
-pub use fresnel::{Complex, fresnel_conductor, schlick};
+pub use fresnel::{Complex, FRESNEL_STEPS, FresnelTable, fresnel_conductor, schlick};
 pub use gltf::GltfPbr;
 
 use glam::DVec3;
@@ -95,6 +95,19 @@ impl Brdf {
     /// `out[k] = brdfs[k].eval(l, v)` to the bit (`out` as long as `brdfs`); Cook–Torrance
     /// BRDFs of one slope (a conductor's spectral samples) share the lobe's geometry.
     pub fn eval_samples(brdfs: &[Brdf], l: DVec3, v: DVec3, out: &mut [f64]) {
+        Self::eval_samples_with(brdfs, &[], l, v, out);
+    }
+
+    /// [`Brdf::eval_samples`] with each Cook–Torrance sample's Fresnel reflectance from its
+    /// [`FresnelTable`] (`tables[k]` for `brdfs[k]`; within 1e-6 of the equations), or from
+    /// the equations when `tables` is not one a BRDF.
+    pub fn eval_samples_with(
+        brdfs: &[Brdf],
+        tables: &[std::sync::Arc<FresnelTable>],
+        l: DVec3,
+        v: DVec3,
+        out: &mut [f64],
+    ) {
         assert_eq!(out.len(), brdfs.len(), "a value per BRDF");
         let slope = match brdfs.first() {
             Some(Brdf::CookTorrance(c)) => c.m,
@@ -108,7 +121,13 @@ impl Brdf {
                 Brdf::CookTorrance(c) => c,
                 _ => unreachable!("checked above"),
             });
-            return CookTorrance::eval_shared(cs, slope, l, v, out);
+            return if tables.len() == brdfs.len() {
+                CookTorrance::eval_shared(cs, slope, l, v, out, |k, _, vh| tables[k].at(vh))
+            } else {
+                CookTorrance::eval_shared(cs, slope, l, v, out, |_, c, vh| {
+                    fresnel_conductor(vh, c.eta)
+                })
+            };
         }
         for (o, b) in out.iter_mut().zip(brdfs) {
             *o = b.eval(l, v);

@@ -897,9 +897,9 @@ fn grey_kernel(
         return None;
     }
     let rule = EntryRule::of(term, frame, q);
-    let brdfs = match term {
-        Resolved::Grey(brdf) => std::slice::from_ref(brdf),
-        Resolved::PerSample { brdfs, .. } => brdfs.as_slice(),
+    let (brdfs, fresnel) = match term {
+        Resolved::Grey(brdf) => (std::slice::from_ref(brdf), &[][..]),
+        Resolved::PerSample { brdfs, fresnel, .. } => (brdfs.as_slice(), fresnel.as_slice()),
         Resolved::Affine { .. } => return None,
     };
     let mut out = Vec::with_capacity(kernel_len(term, grid.m));
@@ -909,7 +909,7 @@ fn grey_kernel(
         let f = factor(s, l);
         if rule.full && l.z >= 0.0 {
             // `rho_continued` in front of the plane, the samples' BRDFs at once.
-            Brdf::eval_samples(brdfs, l, view, &mut rho);
+            Brdf::eval_samples_with(brdfs, fresnel, l, view, &mut rho);
         } else {
             for (r, b) in rho.iter_mut().zip(brdfs) {
                 *r = rho_continued(b, l, view, rule.full, rule.cos_core);
