@@ -834,7 +834,7 @@ pub fn compute_colour(
 
 /// Whether a direct-rule entry has a sky-independent BRDF side to keep ([`colour_kernel`],
 /// [`cosine_kernel`]): the view-dependent parts of a grey term, or of a term with one BRDF
-/// per spectral sample (aluminium, glass: a value per sample and grid point); Lambertian
+/// per spectral sample (aluminium: a value per sample and grid point); Lambertian
 /// parts cost no BRDF, and a glTF material with a spectral base colour two.
 pub fn has_kernel(term: &Resolved, part: Part) -> bool {
     matches!(term, Resolved::Grey(_) | Resolved::PerSample { .. })
