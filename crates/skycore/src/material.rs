@@ -180,18 +180,15 @@ impl Term {
                     .iter()
                     .map(|&l| self.at(l))
                     .collect::<Result<_>>()?;
+                // A table a sample when every one is a conductor, else none.
                 let fresnel = brdfs
                     .iter()
-                    .filter_map(|b| match b {
+                    .map(|b| match b {
                         Brdf::CookTorrance(c) => Some(FresnelTable::of(c.eta)),
                         _ => None,
                     })
-                    .collect::<Vec<_>>();
-                let fresnel = if fresnel.len() == brdfs.len() {
-                    fresnel
-                } else {
-                    Vec::new()
-                };
+                    .collect::<Option<Vec<_>>>()
+                    .unwrap_or_default();
                 Resolved::PerSample {
                     brdfs,
                     fresnel,
@@ -291,14 +288,7 @@ impl Resolved {
                 let mut rho = [0.0; MAX_SHARED];
                 let rho = &mut rho[..brdfs.len()];
                 Brdf::eval_samples_with(brdfs, fresnel, l, v, rho);
-                let mut o = [0.0; 3];
-                for ((r, l), p) in rho.iter().zip(samples).zip(&sampling.to_rgb) {
-                    let v = r * l;
-                    for c in 0..3 {
-                        o[c] += p[c] * v;
-                    }
-                }
-                o
+                sample_channels(rho.iter().copied(), samples, sampling)
             }
             _ => self.channels(rgb, samples, sampling, |b| b.eval(l, v)),
         }
@@ -321,20 +311,31 @@ impl Resolved {
                 rgb.map(|c| r * c)
             }
             Resolved::PerSample { brdfs, .. } => {
-                let mut o = [0.0; 3];
-                for ((b, l), p) in brdfs.iter().zip(samples).zip(&sampling.to_rgb) {
-                    let v = rho(b) * l;
-                    for c in 0..3 {
-                        o[c] += p[c] * v;
-                    }
-                }
-                o
+                sample_channels(brdfs.iter().map(rho), samples, sampling)
             }
             Resolved::Affine { zero, one, t, .. } => {
                 affine_channels(rho(zero), rho(one), t, samples, sampling)
             }
         }
     }
+}
+
+/// `Σ_k to_rgb_k rho_k L_k`: a per-sample term's channels from its values `rho` (one per
+/// sample) under light of spectral samples `samples`.
+#[inline]
+pub(crate) fn sample_channels(
+    rho: impl Iterator<Item = f64>,
+    samples: &[f64],
+    sampling: &Sampling,
+) -> [f64; 3] {
+    let mut o = [0.0; 3];
+    for ((r, l), p) in rho.zip(samples).zip(&sampling.to_rgb) {
+        let v = r * l;
+        for c in 0..3 {
+            o[c] += p[c] * v;
+        }
+    }
+    o
 }
 
 /// Most samples whose BRDFs [`Resolved::eval_channels`] evaluates together (more take one

@@ -294,6 +294,16 @@ pub struct Relighter<'a> {
     split: Mutex<Option<SplitLayout>>,
 }
 
+/// Entries one weight-table job covers from its first: a cosine group's three components,
+/// else one.
+fn job_span(part: Part) -> usize {
+    if matches!(part, Part::Cosine(_)) {
+        3
+    } else {
+        1
+    }
+}
+
 /// Node entries per `(table, term)` and how they were batched.
 type NodeLayout = (Vec<NodeIds>, Arc<NodeBatches>);
 
@@ -857,11 +867,7 @@ impl<'a> Relighter<'a> {
         let mut ei = 0;
         while ei < self.entries.len() {
             let e = &self.entries[ei];
-            let count = if matches!(e.part, Part::Cosine(_)) {
-                3
-            } else {
-                1
-            };
+            let count = job_span(e.part);
             let (v, r) = std::mem::take(&mut rest).split_at_mut(count * 3 * nn);
             let (mo, rm) = std::mem::take(&mut rest_mono).split_at_mut(count);
             (rest, rest_mono) = (r, rm);
@@ -1092,17 +1098,10 @@ impl<'a> Relighter<'a> {
         // A split base-1 entry holds its smooth part: add its base-0 sibling's lobe.
         // Per entry its slice of the table: the split base-1 entries' slices taken out to be
         // added to, the rest (their base-0 siblings among them) read; then on every core.
-        let count_of = |e: u32| {
-            if matches!(self.entries[e as usize].part, Part::Cosine(_)) {
-                3
-            } else {
-                1
-            }
-        };
         let mut slices: Vec<Option<&mut [f32]>> = values.chunks_mut(3 * nn).map(Some).collect();
         let mut targets = Vec::new();
         for &(e1, e0) in split_pairs.iter() {
-            for c in 0..count_of(e1) {
+            for c in 0..job_span(self.entries[e1 as usize].part) {
                 let t = slices[e1 as usize + c]
                     .take()
                     .expect("a base-1 entry split once");
@@ -1170,11 +1169,7 @@ impl<'a> Relighter<'a> {
             let mut ei = 0;
             while ei < self.entries.len() {
                 let e = &self.entries[ei];
-                let count = if matches!(e.part, Part::Cosine(_)) {
-                    3
-                } else {
-                    1
-                };
+                let count = job_span(e.part);
                 if first(e)
                     && let Some(Some((t0, smooth))) = smooth_of.get(e.term as usize)
                 {

@@ -52,7 +52,7 @@ use crate::basis::{coefficients, cos_multiples};
 use crate::brdf::Brdf;
 use crate::frame::{LocalFrame, SHARED};
 use crate::kernels::{PROJECTION_LANES, row_projection};
-use crate::material::Resolved;
+use crate::material::{Resolved, sample_channels};
 use crate::sky::Sky;
 use crate::spectrum::Sampling;
 use crate::{Error, MAX_DEGREE, Result};
@@ -851,18 +851,26 @@ pub fn kernel_len(term: &Resolved, m: usize) -> usize {
         }
 }
 
-/// `Σ_k to_rgb_k rho_k L_k`: a per-sample term's channels ([`Resolved::channels`]) from its
-/// kept values `rho` at one grid point (`kernel[i * K..(i + 1) * K]`).
+/// A per-sample term's channels ([`Resolved::channels`]) from its kept values `rho` at one
+/// grid point (`kernel[i * K..(i + 1) * K]`).
 #[inline]
 fn kernel_channels(rho: &[f32], samples: &[f64], sampling: &Sampling) -> [f64; 3] {
-    let mut o = [0.0; 3];
-    for ((&r, l), p) in rho.iter().zip(samples).zip(&sampling.to_rgb) {
-        let v = f64::from(r) * l;
-        for c in 0..3 {
-            o[c] += p[c] * v;
-        }
-    }
-    o
+    sample_channels(rho.iter().map(|&r| f64::from(r)), samples, sampling)
+}
+
+/// `kernel` when it is a per-sample term's kept values on this grid (`m x m` points times
+/// the samples, a spectral grid), for an entry that is not Lambertian.
+fn spectral_kernel<'k>(
+    kernel: Option<&'k [f32]>,
+    term: &Resolved,
+    grid: &ColourGrid,
+    m: usize,
+) -> Option<&'k [f32]> {
+    kernel.filter(|k| {
+        matches!(term, Resolved::PerSample { .. })
+            && grid.is_spectral()
+            && k.len() == kernel_len(term, m)
+    })
 }
 
 /// The BRDF side of an entry's grid ([`compute_colour`]'s integrand without the sky):
@@ -877,14 +885,15 @@ pub fn colour_kernel(
     view: DVec3,
     q: Quadrature,
 ) -> Option<Vec<f32>> {
-    grey_kernel(grid, term, part, frame, view, q, |s, l| {
+    brdf_kernel(grid, term, part, frame, view, q, |s, l| {
         part_factor(part, s, l)
     })
 }
 
 /// What [`colour_kernel`] and [`cosine_kernel`] share: `rho (l, v) x factor (s, l)` at the
-/// midpoints of `grid` for a grey term with a kernel on `q`'s grid (`None` otherwise).
-fn grey_kernel(
+/// midpoints of `grid` for a term with a kernel ([`has_kernel`]) on `q`'s grid, one value a
+/// point or, for a per-sample term, one a sample and point (`None` otherwise).
+fn brdf_kernel(
     grid: &ColourGrid,
     term: &Resolved,
     part: Part,
@@ -974,12 +983,7 @@ pub fn compute_colour_with(
         return Ok(([w.clone(), w.clone(), w], true));
     }
     // A per-sample term's kept values (the same integrand as evaluating its BRDFs here).
-    let spectral = kernel.filter(|k| {
-        matches!(term, Resolved::PerSample { .. })
-            && !lambert
-            && grid.is_spectral()
-            && k.len() == kernel_len(term, m)
-    });
+    let spectral = spectral_kernel(kernel, term, grid, m).filter(|_| !lambert);
     let fill = |k: usize, row: &mut [[f64; 3]]| {
         for (j, r) in row.iter_mut().enumerate() {
             let i = k * m + j;
@@ -1103,7 +1107,7 @@ pub fn cosine_kernel(
     view: DVec3,
     q: Quadrature,
 ) -> Option<Vec<f32>> {
-    grey_kernel(grid, term, Part::Cosine(0), frame, view, q, |_, _| 1.0)
+    brdf_kernel(grid, term, Part::Cosine(0), frame, view, q, |_, _| 1.0)
 }
 
 /// [`compute_cosines`] with the group's [`cosine_kernel`] when given (of the same `q`); the
@@ -1133,11 +1137,7 @@ pub fn compute_cosines_with(
         Some(qn) => lobe_points(reference, frame, view, qn, theta_core).collect(),
         None => Vec::new(),
     };
-    let spectral = kernel.filter(|k| {
-        matches!(term, Resolved::PerSample { .. })
-            && grid.is_spectral()
-            && k.len() == kernel_len(term, m)
-    });
+    let spectral = spectral_kernel(kernel, term, grid, m);
     let kernel = kernel.filter(|k| k.len() == m * m);
     if let (Some(lum), Resolved::Grey(brdf)) = (&grid.luminance, term) {
         // `rho L sin a` alone: the transform applies the three components.
