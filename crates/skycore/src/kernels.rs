@@ -7,6 +7,12 @@
 //! filled by fused multiply-adds while the shared vector is loaded once per chunk; its sums
 //! round differently from the portable loop in the last bits (both within 1e-6 of the f64 sum
 //! relative to the sum of the terms' magnitudes); every other CPU runs the portable loop.
+//!
+//! The weights' inner loops live here too, each with the same two paths: [`row_projection`]
+//! (a grid row on the sines), [`tinted_channels`] and [`conductor_channels`] (a spectral
+//! term's kept values against the sky's samples at a row of grid points).
+
+use crate::brdf::FresnelBank;
 
 /// Most products one call computes (four corners times three channels).
 pub const MAX_DOTS: usize = 12;
@@ -281,6 +287,193 @@ fn projection_wide<const C: usize>(row: &[[f64; C]], table: &[f64], nl: usize, o
     }
 }
 
+/// `out[j][c] = Σ_s rho[j K + s] tinted[(3 j + c) K + s]` for every point `j < out.len()` of a
+/// row and channel `c < 3`, `K = k`: a per-sample term's channels at a row of grid points from
+/// its kept BRDF values (f32) and the sky's samples already times each sample's linear-sRGB
+/// weights (`tinted`, the weights' `ColourGrid`). Each sum is taken in four lanes (samples
+/// `s ≡ i mod 4`, then the rest) and a fused multiply-add on x86-64 CPUs with AVX2 and FMA
+/// (checked once), a multiply and an add elsewhere: the two differ in the last bits.
+pub fn tinted_channels(rho: &[f32], tinted: &[f64], k: usize, out: &mut [[f64; 3]]) {
+    assert!(k > 0 && rho.len() >= out.len() * k && tinted.len() >= out.len() * 3 * k);
+    #[cfg(target_arch = "x86_64")]
+    {
+        if fma_available() {
+            // SAFETY: the CPU has AVX2 and FMA (checked at run time just above).
+            return unsafe { tinted_fma(rho, tinted, k, out) };
+        }
+    }
+    tinted_lanes::<false>(rho, tinted, k, out)
+}
+
+/// [`tinted_lanes`] compiled for AVX2 + FMA.
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn tinted_fma(rho: &[f32], tinted: &[f64], k: usize, out: &mut [[f64; 3]]) {
+    tinted_lanes::<true>(rho, tinted, k, out)
+}
+
+/// [`tinted_channels`]' loop: per point, three sums of four lanes.
+#[inline(always)]
+fn tinted_lanes<const FMA: bool>(rho: &[f32], tinted: &[f64], k: usize, out: &mut [[f64; 3]]) {
+    const L: usize = 4;
+    let whole = k / L * L;
+    let madd = |a: f64, b: f64, acc: f64| if FMA { a.mul_add(b, acc) } else { acc + a * b };
+    for ((o, r), t) in out
+        .iter_mut()
+        .zip(rho.chunks_exact(k))
+        .zip(tinted.chunks_exact(3 * k))
+    {
+        let mut acc = [[0f64; L]; 3];
+        for (i, rs) in r[..whole].chunks_exact(L).enumerate() {
+            let rv: [f64; L] = std::array::from_fn(|x| f64::from(rs[x]));
+            for (c, a) in acc.iter_mut().enumerate() {
+                let tc = &t[c * k + i * L..c * k + (i + 1) * L];
+                for x in 0..L {
+                    a[x] = madd(rv[x], tc[x], a[x]);
+                }
+            }
+        }
+        for (c, a) in acc.iter().enumerate() {
+            let mut sum = (a[0] + a[2]) + (a[1] + a[3]);
+            for s in whole..k {
+                sum = madd(f64::from(r[s]), t[c * k + s], sum);
+            }
+            o[c] = sum;
+        }
+    }
+}
+
+/// `out[j][c] = A_j Σ_s F_s(x_j) tinted[(3 j + c) K + s]` for every point `j < out.len()` of a
+/// row, from a bare conductor's kept pairs `kernel[2 j] = A_j` (its lobe geometry) and
+/// `kernel[2 j + 1] = x_j` (the position of its `v·h` on `bank`, [`FresnelBank::position`]),
+/// `F_s(x) = values_s + t steps_s` the bank's interpolation ([`FresnelBank::rows`]), `K` the
+/// bank's length; zero where `A_j` is. Sums in four lanes as [`tinted_channels`], a fused
+/// multiply-add on x86-64 CPUs with AVX2 and FMA (checked once).
+pub fn conductor_channels(
+    kernel: &[f32],
+    bank: &FresnelBank,
+    tinted: &[f64],
+    out: &mut [[f64; 3]],
+) {
+    let k = bank.len();
+    assert!(k > 0 && kernel.len() >= out.len() * 2 && tinted.len() >= out.len() * 3 * k);
+    #[cfg(target_arch = "x86_64")]
+    {
+        if fma_available() {
+            // SAFETY: the CPU has AVX2 and FMA (checked at run time just above).
+            return unsafe { conductor_fma(kernel, bank, tinted, out) };
+        }
+    }
+    conductor_lanes::<false>(kernel, bank, tinted, out)
+}
+
+/// [`conductor_channels`] with AVX2 + FMA: each four samples' reflectances and their products
+/// with the three channels in 4-lane registers (the lanes of [`conductor_lanes`], summed in
+/// its order).
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn conductor_fma(kernel: &[f32], bank: &FresnelBank, tinted: &[f64], out: &mut [[f64; 3]]) {
+    use std::arch::x86_64::{
+        _mm256_fmadd_pd, _mm256_loadu_pd, _mm256_set1_pd, _mm256_setzero_pd, _mm256_storeu_pd,
+    };
+    const L: usize = 4;
+    let k = bank.len();
+    let whole = k / L * L;
+    for ((o, ax), t) in out
+        .iter_mut()
+        .zip(kernel.chunks_exact(2))
+        .zip(tinted.chunks_exact(3 * k))
+    {
+        let a = f64::from(ax[0]);
+        if a == 0.0 {
+            *o = [0.0; 3];
+            continue;
+        }
+        let (values, steps, u) = bank.rows(f64::from(ax[1]));
+        let uu = _mm256_set1_pd(u);
+        let mut acc = [_mm256_setzero_pd(); 3];
+        let mut i = 0;
+        while i < whole {
+            // SAFETY: `i + 4 <= whole <= k`: `values` and `steps` hold `k` values, each
+            // channel's run of `t` too.
+            unsafe {
+                let f = _mm256_fmadd_pd(
+                    uu,
+                    _mm256_loadu_pd(steps.as_ptr().add(i)),
+                    _mm256_loadu_pd(values.as_ptr().add(i)),
+                );
+                for (c, acc) in acc.iter_mut().enumerate() {
+                    *acc = _mm256_fmadd_pd(f, _mm256_loadu_pd(t.as_ptr().add(c * k + i)), *acc);
+                }
+            }
+            i += L;
+        }
+        for (c, acc) in acc.iter().enumerate() {
+            let mut lanes = [0f64; L];
+            // SAFETY: four f64 into a four-lane array.
+            unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), *acc) };
+            let mut sum = (lanes[0] + lanes[2]) + (lanes[1] + lanes[3]);
+            for s in whole..k {
+                sum = u.mul_add(steps[s], values[s]).mul_add(t[c * k + s], sum);
+            }
+            o[c] = a * sum;
+        }
+    }
+}
+
+/// [`conductor_channels`]' loop.
+#[inline(always)]
+fn conductor_lanes<const FMA: bool>(
+    kernel: &[f32],
+    bank: &FresnelBank,
+    tinted: &[f64],
+    out: &mut [[f64; 3]],
+) {
+    const L: usize = 4;
+    let k = bank.len();
+    let whole = k / L * L;
+    let madd = |a: f64, b: f64, acc: f64| if FMA { a.mul_add(b, acc) } else { acc + a * b };
+    for ((o, ax), t) in out
+        .iter_mut()
+        .zip(kernel.chunks_exact(2))
+        .zip(tinted.chunks_exact(3 * k))
+    {
+        let a = f64::from(ax[0]);
+        if a == 0.0 {
+            *o = [0.0; 3];
+            continue;
+        }
+        let (values, steps, u) = bank.rows(f64::from(ax[1]));
+        let mut acc = [[0f64; L]; 3];
+        for (i, (v, d)) in values[..whole]
+            .chunks_exact(L)
+            .zip(steps[..whole].chunks_exact(L))
+            .enumerate()
+        {
+            let f: [f64; L] = std::array::from_fn(|x| madd(u, d[x], v[x]));
+            for (c, acc) in acc.iter_mut().enumerate() {
+                let tc = &t[c * k + i * L..c * k + (i + 1) * L];
+                for x in 0..L {
+                    acc[x] = madd(f[x], tc[x], acc[x]);
+                }
+            }
+        }
+        for (c, acc) in acc.iter().enumerate() {
+            let mut sum = (acc[0] + acc[2]) + (acc[1] + acc[3]);
+            for s in whole..k {
+                sum = madd(madd(u, steps[s], values[s]), t[c * k + s], sum);
+            }
+            o[c] = a * sum;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -397,6 +590,95 @@ mod tests {
             for nl in [4, 8, 12, 24, 28, 64] {
                 check::<1>(rows, nl, &mut next);
                 check::<3>(rows, nl, &mut next);
+            }
+        }
+    }
+
+    /// Against f64 sums of the exact products, for sample counts below, at and around the
+    /// lanes, on the dispatched loop and the portable one.
+    #[test]
+    fn tinted_channels_match_plain_sums() {
+        let mut rng = crate::vq::Rng::new(0x51_7cc1_b727_220a);
+        let mut next = || rng.uniform() * 2.0 - 1.0;
+        for k in [1, 3, 4, 5, 8, 17, 33] {
+            for points in [0, 1, 6] {
+                let rho: Vec<f32> = (0..points * k).map(|_| next() as f32).collect();
+                let tinted: Vec<f64> = (0..points * 3 * k).map(|_| next()).collect();
+                let mut out = vec![[f64::NAN; 3]; points + 1];
+                tinted_channels(&rho, &tinted, k, &mut out[..points]);
+                let mut portable = vec![[f64::NAN; 3]; points];
+                tinted_lanes::<false>(&rho, &tinted, k, &mut portable);
+                for j in 0..points {
+                    for c in 0..3 {
+                        let terms =
+                            (0..k).map(|s| f64::from(rho[j * k + s]) * tinted[(3 * j + c) * k + s]);
+                        let exact: f64 = terms.clone().sum();
+                        let scale: f64 = terms.map(f64::abs).sum::<f64>().max(1e-300);
+                        assert!(
+                            (out[j][c] - exact).abs() <= 1e-14 * scale,
+                            "k {k} point {j} channel {c}: {} vs {exact}",
+                            out[j][c]
+                        );
+                        assert!((portable[j][c] - exact).abs() <= 1e-14 * scale, "portable");
+                    }
+                }
+                assert!(
+                    out[points].iter().all(|v| v.is_nan()),
+                    "only the row written"
+                );
+            }
+        }
+    }
+
+    /// Against f64 sums of each index's table value times the tinted sky, at positions over
+    /// the whole table (its ends included) and zero geometry, on both loops.
+    #[test]
+    fn conductor_channels_match_each_table() {
+        use crate::brdf::{Complex, FresnelTable};
+        let mut rng = crate::vq::Rng::new(0x2f1a_9bc3_55e7_0d41);
+        let mut next = || rng.uniform();
+        for k in [1, 4, 17] {
+            let etas: Vec<Complex> = (0..k)
+                .map(|s| crate::brdf::aluminium_nk(380.0 + 400.0 * s as f64 / k as f64))
+                .collect();
+            let bank = FresnelBank::of(&etas);
+            let points = 40;
+            let cosines: Vec<f64> = (0..points)
+                .map(|j| match j {
+                    0 => 0.0,
+                    1 => 1.0,
+                    _ => next(),
+                })
+                .collect();
+            let geometry: Vec<f64> = (0..points)
+                .map(|j| if j % 7 == 3 { 0.0 } else { 3.0 * next() })
+                .collect();
+            let kernel: Vec<f32> = (0..points)
+                .flat_map(|j| [geometry[j] as f32, FresnelBank::position(cosines[j]) as f32])
+                .collect();
+            let tinted: Vec<f64> = (0..points * 3 * k).map(|_| next() * 2.0 - 1.0).collect();
+            let mut out = vec![[f64::NAN; 3]; points];
+            conductor_channels(&kernel, &bank, &tinted, &mut out);
+            let mut portable = vec![[f64::NAN; 3]; points];
+            conductor_lanes::<false>(&kernel, &bank, &tinted, &mut portable);
+            for j in 0..points {
+                let c = f64::from(kernel[2 * j + 1]) / 4096.0;
+                for ch in 0..3 {
+                    let terms = (0..k).map(|s| {
+                        f64::from(kernel[2 * j])
+                            * FresnelTable::of(etas[s]).at(c)
+                            * tinted[(3 * j + ch) * k + s]
+                    });
+                    let exact: f64 = terms.clone().sum();
+                    let scale: f64 = terms.map(f64::abs).sum::<f64>();
+                    let tol = 1e-13 * scale;
+                    assert!(
+                        (out[j][ch] - exact).abs() <= tol,
+                        "k {k} point {j}: {} vs {exact}",
+                        out[j][ch]
+                    );
+                    assert!((portable[j][ch] - exact).abs() <= tol, "portable");
+                }
             }
         }
     }

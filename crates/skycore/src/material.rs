@@ -22,7 +22,7 @@ use std::sync::Arc;
 
 use glam::DVec3;
 
-use crate::brdf::{Brdf, CookTorrance, FresnelTable, GltfPbr};
+use crate::brdf::{Brdf, CookTorrance, FresnelBank, FresnelTable, GltfPbr};
 use crate::scene::Material;
 use crate::spectrum::Sampling;
 use crate::{Error, Result};
@@ -189,9 +189,11 @@ impl Term {
                     })
                     .collect::<Option<Vec<_>>>()
                     .unwrap_or_default();
+                let conductor = BareConductor::of(&brdfs);
                 Resolved::PerSample {
                     brdfs,
                     fresnel,
+                    conductor,
                     reference,
                 }
             }
@@ -219,6 +221,9 @@ pub enum Resolved {
         reference: Brdf,
         brdfs: Vec<Brdf>,
         fresnel: Vec<Arc<FresnelTable>>,
+        /// `Some` when the samples are a bare conductor's (their values one lobe geometry
+        /// times each one's Fresnel factor: the weights keep two values a grid point).
+        conductor: Option<BareConductor>,
     },
     /// `rho_k = (1 - t_k) zero + t_k one` (glTF with a spectral base colour).
     Affine {
@@ -227,6 +232,36 @@ pub enum Resolved {
         one: Brdf,
         t: Vec<f64>,
     },
+}
+
+/// A per-sample term whose every BRDF is Cook–Torrance of one slope with no diffuse part (bare
+/// aluminium): sample `k`'s value is `fresnel_k(v·h) D G / (4 (n·l)(n·v))`, the geometry shared
+/// ([`crate::brdf::CookTorrance::lobe_geometry`]), the reflectances interpolated from one
+/// [`FresnelBank`] as each sample's [`FresnelTable`] would.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BareConductor {
+    pub slope: f64,
+    pub bank: Arc<FresnelBank>,
+}
+
+impl BareConductor {
+    fn of(brdfs: &[Brdf]) -> Option<Self> {
+        let slope = match brdfs.first()? {
+            Brdf::CookTorrance(c) => c.m,
+            _ => return None,
+        };
+        let etas = brdfs
+            .iter()
+            .map(|b| match b {
+                Brdf::CookTorrance(c) if c.m == slope && c.kd == 0.0 => Some(c.eta),
+                _ => None,
+            })
+            .collect::<Option<Vec<_>>>()?;
+        Some(Self {
+            slope,
+            bank: FresnelBank::of(&etas),
+        })
+    }
 }
 
 impl Resolved {
@@ -265,9 +300,11 @@ impl Resolved {
         })
     }
 
-    /// [`Resolved::channels`] of the whole BRDF at local directions `l`, `v`, to the bit; a
-    /// glTF term with a spectral base colour evaluates the lobe geometry of its two ends once
-    /// ([`Brdf::eval_two`]).
+    /// [`Resolved::channels`] of the whole BRDF at local directions `l`, `v`: a glTF term with
+    /// a spectral base colour evaluates the lobe geometry of its two ends once
+    /// ([`Brdf::eval_two`], to the bit), a conductor's samples share theirs with each one's
+    /// Fresnel factor from its table ([`FresnelTable`], within 1e-6 of the equations; a bare
+    /// conductor's from one row pair of its [`FresnelBank`]).
     #[inline]
     pub fn eval_channels(
         &self,
@@ -282,6 +319,18 @@ impl Resolved {
                 let [r0, r1] = Brdf::eval_two(zero, one, l, v);
                 affine_channels(r0, r1, t, samples, sampling)
             }
+            // A bare conductor: one lobe geometry, every sample's reflectance from one row
+            // pair of its bank.
+            Resolved::PerSample {
+                conductor: Some(c), ..
+            } => match CookTorrance::lobe_geometry(c.slope, l, v, true) {
+                Some((g, vh)) => {
+                    let (values, steps, u) = c.bank.rows(FresnelBank::position(vh));
+                    let rho = values.iter().zip(steps).map(|(&f, &d)| g * (f + u * d));
+                    sample_channels(rho, samples, sampling)
+                }
+                None => [0.0; 3],
+            },
             // The samples' BRDFs at once (a conductor's share the lobe's geometry), summed as
             // `channels` sums them.
             Resolved::PerSample { brdfs, fresnel, .. } if brdfs.len() <= MAX_SHARED => {

@@ -21,12 +21,19 @@ fn frame(worker: &Worker, settings: &Settings) -> Frame {
 }
 
 /// Largest relative difference over surface pixels and channels, against the pixel's
-/// luminance (so dark channels of a bright pixel do not dominate).
+/// luminance (so dark channels of a bright pixel do not dominate), floored at 1e-3 of the
+/// image's mean surface luminance: a pixel whose sky light cancels to nearly nothing (dark
+/// aluminium under the physical sky: 0.03 cd/m^2 among pixels of 3,000, its red and green
+/// clamped at 0) differs between two orders of f32 sums by their rounding of terms a
+/// hundred thousand times its size.
 fn max_rel(gpu: &[[f32; 4]], cpu: &skycore::image::Image) -> f64 {
+    let surfaces = (0..cpu.rgb.len()).filter(|&i| cpu.surface[i]);
+    let count = surfaces.clone().count().max(1);
+    let mean = surfaces.map(|i| cpu.luminance(i) as f64).sum::<f64>() / count as f64;
     let mut worst = 0f64;
     for (i, (g, c)) in gpu.iter().zip(&cpu.rgb).enumerate() {
         assert_eq!(g[3] > 0.5, cpu.surface[i], "surface mask of pixel {i}");
-        let l = (cpu.luminance(i) as f64).max(1e-3);
+        let l = (cpu.luminance(i) as f64).max(1e-3 * mean).max(1e-3);
         // A saturated pixel (channels clamped at 0) is measured against its largest channel.
         let l = c.iter().fold(l, |a, &x| a.max(x as f64));
         for ch in 0..3 {

@@ -135,6 +135,25 @@ impl CookTorrance {
         }
     }
 
+    /// The lobe of slope `m` without its Fresnel factor, `D G / (4 (n·l)(n·v))`, and the `v·h`
+    /// its Fresnel factor takes, as the whole BRDF ([`super::Brdf::eval_samples_with`];
+    /// `whole`: zero unless `l` and `v` are above the surface) or the lobe alone evaluate
+    /// them: a bare conductor's value at every sample is `fresnel_k(v·h)` times the first
+    /// (`None` where it is zero).
+    pub fn lobe_geometry(m: f64, l: DVec3, v: DVec3, whole: bool) -> Option<(f64, f64)> {
+        let h = (l + v).normalize_or_zero();
+        let nh = h.z;
+        if nh <= 0.0 || (whole && (l.z <= 0.0 || v.z <= 0.0)) {
+            return None;
+        }
+        let vh = v.dot(h).max(1e-300);
+        let c2 = nh * nh;
+        let tan2 = (1.0 - c2) / c2;
+        let m2 = m * m;
+        let d = (-tan2 / m2).exp() / (PI * m2 * c2 * c2);
+        Some((d * Self::g_over_nl_nv(l.z, v.z, nh, vh) / 4.0, vh))
+    }
+
     /// `lobe (n·l) / pdf(l)` with `pdf(l) = D (n·h) / (4 v·h)`: `F G (v·h) / ((n·v)(n·h))`.
     pub(super) fn lobe_sample_weight(&self, l: DVec3, v: DVec3, h: DVec3) -> f64 {
         let (nh, vh) = (h.z, v.dot(h));

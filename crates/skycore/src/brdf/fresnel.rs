@@ -122,6 +122,94 @@ impl FresnelTable {
     }
 }
 
+/// The [`FresnelTable`]s of several indices side by side (a conductor's spectral samples): at
+/// each of the `FRESNEL_STEPS + 1` cosines the `K` reflectances, `values[j K + k]`, and their
+/// steps to the next cosine, `steps[j K + k] = values[(j + 1) K + k] - values[j K + k]`; so one
+/// position on the tables ([`FresnelBank::position`]) interpolates every index as
+/// [`FresnelTable::at`] does, `values + t steps` from two adjacent rows.
+#[derive(Debug, PartialEq)]
+pub struct FresnelBank {
+    k: usize,
+    values: Vec<f64>,
+    steps: Vec<f64>,
+}
+
+impl FresnelBank {
+    fn new(etas: &[Complex]) -> Self {
+        let tables: Vec<_> = etas.iter().map(|&e| FresnelTable::of(e)).collect();
+        let k = tables.len();
+        let mut values = Vec::with_capacity((FRESNEL_STEPS + 1) * k);
+        for j in 0..=FRESNEL_STEPS {
+            values.extend(tables.iter().map(|t| t.values[j]));
+        }
+        let steps = (0..FRESNEL_STEPS * k)
+            .map(|i| values[i + k] - values[i])
+            .collect();
+        Self { k, values, steps }
+    }
+
+    /// The bank of `etas` (in their order), built at its first use and shared (the cache
+    /// starts over past 64 banks).
+    pub fn of(etas: &[Complex]) -> std::sync::Arc<FresnelBank> {
+        use std::collections::HashMap;
+        use std::sync::{Arc, Mutex, OnceLock};
+        type Cache = Mutex<HashMap<Vec<(u64, u64)>, Arc<FresnelBank>>>;
+        static CACHE: OnceLock<Cache> = OnceLock::new();
+        let key: Vec<(u64, u64)> = etas
+            .iter()
+            .map(|e| (e.re.to_bits(), e.im.to_bits()))
+            .collect();
+        let mut cache = CACHE
+            .get_or_init(Default::default)
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        if let Some(b) = cache.get(&key) {
+            return b.clone();
+        }
+        if cache.len() >= 64 {
+            cache.clear();
+        }
+        let b = Arc::new(Self::new(etas));
+        cache.insert(key, b.clone());
+        b
+    }
+
+    /// Indices in the bank.
+    pub fn len(&self) -> usize {
+        self.k
+    }
+
+    /// Whether the bank holds no index.
+    pub fn is_empty(&self) -> bool {
+        self.k == 0
+    }
+
+    /// `cos` (clamped to `[0, 1]`) as a position on the tables, `[0, FRESNEL_STEPS]`.
+    #[inline]
+    pub fn position(cos: f64) -> f64 {
+        cos.clamp(0.0, 1.0) * FRESNEL_STEPS as f64
+    }
+
+    /// The rows around position `x` ([`FresnelBank::position`]): values, steps and the
+    /// fraction `t` of the step, so that index `k` reflects `values[k] + t steps[k]`.
+    #[inline]
+    pub fn rows(&self, x: f64) -> (&[f64], &[f64], f64) {
+        let j = (x as usize).min(FRESNEL_STEPS - 1);
+        let k = self.k;
+        (
+            &self.values[j * k..(j + 1) * k],
+            &self.steps[j * k..(j + 1) * k],
+            x - j as f64,
+        )
+    }
+
+    /// Every row of values and of steps (`FRESNEL_STEPS + 1` and `FRESNEL_STEPS` rows of
+    /// [`FresnelBank::len`]).
+    pub fn tables(&self) -> (&[f64], &[f64]) {
+        (&self.values, &self.steps)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -143,6 +231,24 @@ mod tests {
                 })
                 .fold(0.0, f64::max);
             assert!(worst < 1e-6, "eta {eta:?}: {worst:e}");
+        }
+    }
+
+    /// Each index of a bank interpolates as its own table, within rounding.
+    #[test]
+    fn a_bank_interpolates_as_its_tables() {
+        let etas: Vec<Complex> = (0..17)
+            .map(|k| crate::brdf::aluminium_nk(380.0 + 25.0 * k as f64))
+            .collect();
+        let bank = FresnelBank::of(&etas);
+        assert_eq!(bank.len(), 17);
+        for i in 0..=10_000 {
+            let c = i as f64 / 10_000.0;
+            let (v, s, t) = bank.rows(FresnelBank::position(c));
+            for (k, &eta) in etas.iter().enumerate() {
+                let want = FresnelTable::of(eta).at(c);
+                assert!((v[k] + t * s[k] - want).abs() < 1e-15, "cos {c}, index {k}");
+            }
         }
     }
 

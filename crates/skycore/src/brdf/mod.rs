@@ -17,7 +17,7 @@ mod fresnel;
 mod gltf;
 
 pub use cook_torrance::{ALUMINIUM_NK, CookTorrance, aluminium_nk};
-pub use fresnel::{Complex, FresnelTable, fresnel_conductor, schlick};
+pub use fresnel::{Complex, FresnelBank, FresnelTable, fresnel_conductor, schlick};
 pub use gltf::GltfPbr;
 
 use glam::DVec3;

@@ -49,10 +49,10 @@ use glam::DVec3;
 use std::f64::consts::{FRAC_PI_2, PI};
 
 use crate::basis::{coefficients, cos_multiples};
-use crate::brdf::Brdf;
+use crate::brdf::{Brdf, CookTorrance, FresnelBank};
 use crate::frame::{LocalFrame, SHARED};
 use crate::kernels::{PROJECTION_LANES, row_projection};
-use crate::material::{Resolved, sample_channels};
+use crate::material::Resolved;
 use crate::sky::Sky;
 use crate::spectrum::Sampling;
 use crate::{Error, MAX_DEGREE, Result};
@@ -703,6 +703,10 @@ pub struct ColourGrid {
     rgb: Vec<[f64; 3]>,
     /// `K` per point, or empty.
     samples: Vec<f64>,
+    /// `3 K` per point when spectral: the samples times each one's linear-sRGB weights,
+    /// `[(3 i + c) K + k] = samples[i K + k] to_rgb[k][c]` (a kept per-sample kernel's
+    /// channels are then three dot products, [`kernels::tinted_channels`]).
+    tinted: Vec<f64>,
 }
 
 impl ColourGrid {
@@ -742,12 +746,56 @@ impl ColourGrid {
                 out.iter_mut().for_each(|x| *x *= f);
             }
         }
+        let mut tinted = vec![0.0; samples.len() * 3];
+        for (t, l) in tinted
+            .chunks_exact_mut(3 * kk)
+            .zip(samples.chunks_exact(kk))
+        {
+            for (c, tc) in t.chunks_exact_mut(kk).enumerate() {
+                for ((x, &y), w) in tc.iter_mut().zip(l).zip(&sampling.to_rgb) {
+                    *x = y * w[c];
+                }
+            }
+        }
         Self {
             m,
             points,
             luminance,
             rgb,
             samples,
+            tinted,
+        }
+    }
+
+    /// A per-sample term's channels at the `m` points of row `k` from its kept values
+    /// `kernel` over the whole grid: a bare conductor's pairs ([`kernel_len`],
+    /// [`kernels::conductor_channels`]) or the values of every sample (`[i K + s]`,
+    /// [`kernels::tinted_channels`]).
+    fn kernel_row(
+        &self,
+        term: &Resolved,
+        kernel: &[f32],
+        k: usize,
+        kk: usize,
+        out: &mut [[f64; 3]],
+    ) {
+        let m = self.m;
+        let tinted = &self.tinted[k * m * 3 * kk..(k + 1) * m * 3 * kk];
+        match term {
+            Resolved::PerSample {
+                conductor: Some(c), ..
+            } => crate::kernels::conductor_channels(
+                &kernel[k * m * 2..(k + 1) * m * 2],
+                &c.bank,
+                tinted,
+                out,
+            ),
+            _ => crate::kernels::tinted_channels(
+                &kernel[k * m * kk..(k + 1) * m * kk],
+                tinted,
+                kk,
+                out,
+            ),
         }
     }
 
@@ -842,20 +890,17 @@ pub fn has_kernel(term: &Resolved, part: Part) -> bool {
 }
 
 /// Values in the kernel of `term` on an `m x m` grid: one per grid point, times the
-/// samples of a per-sample term.
+/// samples of a per-sample term, or two (the lobe geometry and the position of `v·h` on its
+/// Fresnel bank) for a bare conductor's.
 pub fn kernel_len(term: &Resolved, m: usize) -> usize {
     m * m
         * match term {
+            Resolved::PerSample {
+                conductor: Some(_), ..
+            } => 2,
             Resolved::PerSample { brdfs, .. } => brdfs.len(),
             _ => 1,
         }
-}
-
-/// A per-sample term's channels ([`Resolved::channels`]) from its kept values `rho` at one
-/// grid point (`kernel[i * K..(i + 1) * K]`).
-#[inline]
-fn kernel_channels(rho: &[f32], samples: &[f64], sampling: &Sampling) -> [f64; 3] {
-    sample_channels(rho.iter().map(|&r| f64::from(r)), samples, sampling)
 }
 
 /// `kernel` when it is a per-sample term's kept values on this grid (`m x m` points times
@@ -908,6 +953,9 @@ fn brdf_kernel(
     let rule = EntryRule::of(term, frame, q);
     let (brdfs, fresnel) = match term {
         Resolved::Grey(brdf) => (std::slice::from_ref(brdf), &[][..]),
+        Resolved::PerSample {
+            conductor: Some(c), ..
+        } => return Some(conductor_kernel(grid, c.slope, &rule, view, factor)),
         Resolved::PerSample { brdfs, fresnel, .. } => (brdfs.as_slice(), fresnel.as_slice()),
         Resolved::Affine { .. } => return None,
     };
@@ -927,6 +975,37 @@ fn brdf_kernel(
         out.extend(rho.iter().map(|r| (r * f) as f32));
     }
     Some(out)
+}
+
+/// [`brdf_kernel`] of a bare conductor of slope `slope` (no diffuse part): at each midpoint
+/// its lobe geometry times the factor and the position of `v·h` on its Fresnel bank, where
+/// [`rho_continued`] has a lobe (zero geometry elsewhere: behind the tangent plane, in the
+/// sampled core, where the lobe vanishes).
+fn conductor_kernel(
+    grid: &ColourGrid,
+    slope: f64,
+    rule: &EntryRule,
+    view: DVec3,
+    factor: impl Fn(DVec3, DVec3) -> f64,
+) -> Vec<f32> {
+    let mut out = Vec::with_capacity(2 * grid.points.dirs.len());
+    for &s in &grid.points.dirs {
+        let l = rule.local.to_local(s);
+        let lobe = if l.z < 0.0 {
+            None
+        } else if rule.full {
+            CookTorrance::lobe_geometry(slope, l, view, true)
+        } else if (l + view).normalize_or_zero().z > rule.cos_core {
+            None
+        } else {
+            CookTorrance::lobe_geometry(slope, l, view, false)
+        };
+        let (a, x) = lobe.map_or((0.0, 0.0), |(g, vh)| {
+            (g * factor(s, l), FresnelBank::position(vh))
+        });
+        out.extend([a as f32, x as f32]);
+    }
+    out
 }
 
 /// [`compute_colour`] with the entry's [`colour_kernel`] when given (of the same `q`: an
@@ -985,6 +1064,10 @@ pub fn compute_colour_with(
     // A per-sample term's kept values (the same integrand as evaluating its BRDFs here).
     let spectral = spectral_kernel(kernel, term, grid, m).filter(|_| !lambert);
     let fill = |k: usize, row: &mut [[f64; 3]]| {
+        if let Some(kern) = spectral {
+            // The kept values times the tinted sky (zero where the sky is dark).
+            return grid.kernel_row(term, kern, k, kk, row);
+        }
         for (j, r) in row.iter_mut().enumerate() {
             let i = k * m + j;
             let (rgb, samples) = grid.light(i, kk);
@@ -993,8 +1076,6 @@ pub fn compute_colour_with(
                 [0.0; 3]
             } else if let Part::Lambert(c) = part {
                 term.channels(rgb, samples, sampling, |b| b.lambertian() * s[c])
-            } else if let Some(kern) = spectral {
-                kernel_channels(&kern[i * kk..(i + 1) * kk], samples, sampling)
             } else {
                 let l = local.to_local(s);
                 let k = part_factor(part, s, l);
@@ -1177,22 +1258,26 @@ pub fn compute_cosines_with(
     }
     // [component * 3 + channel]
     let fill = |k: usize, row: &mut [[f64; 9]]| {
-        for (j, r) in row.iter_mut().enumerate() {
-            let i = k * m + j;
-            let (rgb, samples) = grid.light(i, kk);
+        let dirs = &grid.points.dirs[k * m..(k + 1) * m];
+        if let Some(kern) = spectral {
+            // The kept values times the tinted sky (zero where the sky is dark), then the
+            // components.
+            let mut c = vec![[0.0; 3]; m];
+            grid.kernel_row(term, kern, k, kk, &mut c);
+            for ((r, c), s) in row.iter_mut().zip(&c).zip(dirs) {
+                *r = std::array::from_fn(|x| c[x % 3] * s[x / 3]);
+            }
+            return;
+        }
+        for (j, (r, &s)) in row.iter_mut().zip(dirs).enumerate() {
+            let (rgb, samples) = grid.light(k * m + j, kk);
             *r = if rgb == [0.0; 3] {
                 [0.0; 9]
             } else {
-                let s = grid.points.dirs[i];
-                let c = match spectral {
-                    Some(kern) => kernel_channels(&kern[i * kk..(i + 1) * kk], samples, sampling),
-                    None => {
-                        let l = local.to_local(s);
-                        term.channels(rgb, samples, sampling, |b| {
-                            rho_continued(b, l, view, full, cos_core)
-                        })
-                    }
-                };
+                let l = local.to_local(s);
+                let c = term.channels(rgb, samples, sampling, |b| {
+                    rho_continued(b, l, view, full, cos_core)
+                });
                 std::array::from_fn(|x| c[x % 3] * s[x / 3])
             };
         }
@@ -1223,6 +1308,7 @@ pub fn compute_cosines_with(
 mod tests {
     use super::*;
     use crate::brdf::GltfPbr;
+    use crate::material::Term;
 
     /// The CIE clear sky (zenith luminance 1) with the sun at `altitude`, `azimuth` degrees.
     pub(super) fn clear_sky(altitude: f64, azimuth: f64) -> Sky {
@@ -1356,6 +1442,113 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A bare conductor's kept pairs (lobe geometry and the position of `v·h` on its Fresnel
+    /// bank) give the weights of evaluating every sample's BRDF with the exact Fresnel
+    /// equations, within 2e-6 of the largest weight (the tables' 1e-6 and f32 rounding; it
+    /// passes at 1e-6, and a position off by 0.1% of `v·h` fails it by 5x), for whole-BRDF
+    /// entries and cosine groups, on the grid alone and with the lobe core sampled (slope
+    /// 0.02), on a roof, a wall and a surface facing down, viewed near the normal and at
+    /// grazing.
+    #[test]
+    fn bare_conductor_kernels_match_every_sample_evaluated() {
+        use crate::material::Spectral;
+        let sky = clear_sky(25.0, 140.0);
+        let sampling = crate::pipeline::light::default_sampling();
+        let sampling: &crate::spectrum::Sampling = &sampling;
+        // Entries with any light (a narrow lobe facing the ground has none: zero both ways).
+        let mut lit = 0;
+        for slope in [0.15, 0.02] {
+            let term = Term::Spectral(Spectral::Aluminium { slope })
+                .resolve(sampling)
+                .unwrap();
+            assert!(matches!(
+                term,
+                Resolved::PerSample {
+                    conductor: Some(_),
+                    ..
+                }
+            ));
+            let n = 10;
+            let q = quadrature(n, term.reference(), None).unwrap();
+            assert_eq!(
+                q.lobe_q.is_some(),
+                slope < 0.1,
+                "slope {slope}: its core sampled"
+            );
+            let grid = ColourGrid::new(&sky, sampling, q.m, true);
+            for normal in [
+                DVec3::Y,
+                DVec3::new(0.9, 0.1, 0.2),
+                DVec3::new(0.2, -1.0, 0.4),
+            ] {
+                let frame = LocalFrame::new(normal).unwrap();
+                for view in [
+                    frame
+                        .to_local(normal + DVec3::new(0.1, 0.2, 0.0))
+                        .normalize(),
+                    DVec3::new(0.95, 0.0, 0.1).normalize(),
+                ] {
+                    let mut close = |a: &[Vec<f64>], b: &[Vec<f64>], what: &str| {
+                        let scale = b.iter().flatten().map(|x| x.abs()).fold(0.0, f64::max);
+                        // Light, not the exact side's underflow (f32 kernels round 1e-300 to 0).
+                        lit += usize::from(scale > 1e-30);
+                        for (x, y) in a.iter().flatten().zip(b.iter().flatten()) {
+                            assert!(
+                                (x - y).abs() <= 2e-6 * scale + 1e-30,
+                                "slope {slope} n {normal} v {view} {what}: {x} vs {y} (scale {scale})"
+                            );
+                        }
+                    };
+                    let kernel = colour_kernel(&grid, &term, Part::Whole, &frame, view, q).unwrap();
+                    assert_eq!(kernel.len(), 2 * q.m * q.m, "two values a grid point");
+                    let (kept, _) = compute_colour_with(
+                        &grid,
+                        &sky,
+                        sampling,
+                        &term,
+                        Part::Whole,
+                        &frame,
+                        view,
+                        n,
+                        q,
+                        Some(&kernel),
+                    )
+                    .unwrap();
+                    let (exact, _) = compute_colour(
+                        &grid,
+                        &sky,
+                        sampling,
+                        &term,
+                        Part::Whole,
+                        &frame,
+                        view,
+                        n,
+                        q,
+                    )
+                    .unwrap();
+                    close(&kept, &exact, "whole");
+                    let kernel = cosine_kernel(&grid, &term, &frame, view, q).unwrap();
+                    let (kept, _) = compute_cosines_with(
+                        &grid,
+                        &sky,
+                        sampling,
+                        &term,
+                        &frame,
+                        view,
+                        n,
+                        q,
+                        Some(&kernel),
+                    )
+                    .unwrap();
+                    let (exact, _) =
+                        compute_cosines(&grid, &sky, sampling, &term, &frame, view, n, q).unwrap();
+                    close(&kept.concat(), &exact.concat(), "cosines");
+                }
+            }
+        }
+        assert!(lit >= 20, "{lit} of 24 entries lit");
     }
 
     #[test]
