@@ -2,7 +2,7 @@
 //! open to a uniform sky, and against each other in real scenes.
 
 use glam::Vec3;
-use skycore::bounce::{BounceParams, Bounces, luminance, path_traced_indirect};
+use skycore::bounce::{BounceParams, Bounces, PathJudge, luminance};
 use skycore::material::Shading;
 use skycore::pipeline::light::default_sampling;
 use skycore::scene::{Material, Scene, Tracer};
@@ -85,18 +85,15 @@ fn an_open_sphere_under_a_uniform_sky_bounces_as_its_closed_form() {
         let b = Bounces::new(&scene, &tracer, &receivers, params, k).unwrap();
         let ind = b.indirect(&tracer, &sky, &sampling, None, &shadings);
         for (i, (&got, rec)) in ind.sky.iter().zip(&receivers).enumerate() {
-            let (pt, se) = path_traced_indirect(
-                &scene,
-                &tracer,
-                &shadings,
-                *rec,
-                &sky,
-                &sampling,
-                None,
-                k,
-                20_000,
-                11 + i as u64,
-            );
+            let judge = PathJudge {
+                scene: &scene,
+                tracer: &tracer,
+                shadings: &shadings,
+                sampling: &sampling,
+                bounces: k,
+                paths: 20_000,
+            };
+            let (pt, se) = judge.indirect(*rec, &sky, None, 11 + i as u64);
             println!(
                 "K {k} receiver {i}: closed form {want:.2}, patches {got:.2} ({:+.2}%), path traced {pt:.2} ± {se:.2} ({:+.2}%)",
                 100.0 * (got / want - 1.0),
@@ -142,32 +139,18 @@ fn sponza_bounces_follow_the_path_tracer() {
     let ind = b.indirect(&tracer, &sky, &sampling, Some(&light), &sh);
     let mut ours = Vec::new();
     let mut theirs = Vec::new();
+    let judge = PathJudge {
+        scene: &scene,
+        tracer: &tracer,
+        shadings: &sh,
+        sampling: &sampling,
+        bounces: 2,
+        paths: 100_000,
+    };
     for (i, r) in receivers.iter().enumerate() {
-        let (a, ea) = path_traced_indirect(
-            &scene,
-            &tracer,
-            &sh,
-            *r,
-            &sky,
-            &sampling,
-            None,
-            2,
-            100_000,
-            40 + i as u64,
-        );
+        let (a, ea) = judge.indirect(*r, &sky, None, 40 + i as u64);
         let dark = Sky::new(SkyModel::Uniform, sun, 0.0).unwrap();
-        let (c, ec) = path_traced_indirect(
-            &scene,
-            &tracer,
-            &sh,
-            *r,
-            &dark,
-            &sampling,
-            Some(&light),
-            2,
-            100_000,
-            80 + i as u64,
-        );
+        let (c, ec) = judge.indirect(*r, &dark, Some(&light), 80 + i as u64);
         let (x, y) = (ind.sky[i] + ind.sun[i], a + c);
         println!(
             "receiver {i}: patches {x:.1} lx vs paths {y:.1} ± {:.1} lx ({:+.1}%)",
@@ -270,6 +253,14 @@ fn demo_image_bounces_follow_the_path_tracer() {
             );
         }
         for k in [2usize, 4] {
+            let judge = PathJudge {
+                scene: &scene,
+                tracer: &tracer,
+                shadings: &shadings,
+                sampling: &sampling,
+                bounces: k,
+                paths: 20_000,
+            };
             let mut found = Vec::new();
             for yy in 0..4 {
                 for xx in 0..6 {
@@ -279,18 +270,8 @@ fn demo_image_bounces_follow_the_path_tracer() {
                         continue;
                     }
                     let surf = &g.surfaces[s as usize];
-                    let (r, se) = path_traced_indirect(
-                        &scene,
-                        &tracer,
-                        &shadings,
-                        (surf.pos, surf.normal),
-                        &sky,
-                        &sampling,
-                        sl.as_ref(),
-                        k,
-                        20_000,
-                        s as u64,
-                    );
+                    let (r, se) =
+                        judge.indirect((surf.pos, surf.normal), &sky, sl.as_ref(), s as u64);
                     let m = luminance(per_k[k][s as usize]);
                     if std::env::var("VERBOSE").is_ok() {
                         eprintln!(
@@ -437,18 +418,16 @@ fn image_bounces_measurement() {
                         continue;
                     }
                     let surf = &g.surfaces[s as usize];
-                    let (r, se) = path_traced_indirect(
-                        &scene,
-                        &tracer,
-                        &shadings,
-                        (surf.pos, surf.normal),
-                        &sky,
-                        &default_sampling(),
-                        sl.as_ref(),
-                        k,
-                        std::env::var("PATHS").map_or(20_000, |v| v.parse().unwrap()),
-                        s as u64,
-                    );
+                    let judge = PathJudge {
+                        scene: &scene,
+                        tracer: &tracer,
+                        shadings: &shadings,
+                        sampling: &default_sampling(),
+                        bounces: k,
+                        paths: std::env::var("PATHS").map_or(20_000, |v| v.parse().unwrap()),
+                    };
+                    let (r, se) =
+                        judge.indirect((surf.pos, surf.normal), &sky, sl.as_ref(), s as u64);
                     let m = skycore::bounce::luminance(e[s as usize]);
                     errs.push(((m - r) / r, se / r, r));
                 }

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result, bail};
 use glam::Vec3;
-use skycore::bounce::{BounceParams, Bounces, MAX_BOUNCES, path_traced_indirect};
+use skycore::bounce::{BounceParams, Bounces, MAX_BOUNCES, PathJudge};
 use skycore::display::{FalseColor, tick_label};
 use skycore::io::skyb::{BasisFile, write_atomic};
 use skycore::pipeline::brute::{self, BruteParams};
@@ -818,33 +818,24 @@ pub fn sensors_cmd(a: SensorsArgs) -> Result<()> {
             bail!("--paths {paths} is invalid: 1 .. 100,000,000");
         }
         use rayon::prelude::*;
+        let judge = PathJudge {
+            scene: &scene,
+            tracer: &tracer,
+            shadings: &sh,
+            sampling: &light.sampling,
+            bounces,
+            paths,
+        };
         let sky_only = receivers
             .par_iter()
             .enumerate()
             .map(|(i, r)| {
-                let sky = path_traced_indirect(
-                    &scene,
-                    &tracer,
-                    &sh,
-                    *r,
-                    &light.sky,
-                    &light.sampling,
-                    None,
-                    bounces,
-                    paths,
-                    2 * i as u64,
-                );
+                let sky = judge.indirect(*r, &light.sky, None, 2 * i as u64);
                 let sun = match &light.sun {
-                    Some(s) => path_traced_indirect(
-                        &scene,
-                        &tracer,
-                        &sh,
+                    Some(s) => judge.indirect(
                         *r,
                         &Sky::Uniform(UniformSky::new(0.0)),
-                        &light.sampling,
                         Some(s),
-                        bounces,
-                        paths,
                         2 * i as u64 + 1,
                     ),
                     None => (0.0, 0.0),

@@ -7,7 +7,7 @@
 //! `cargo run --release -p skycore --example sensor_study [K] [SKY: clear|overcast]`, with the
 //! settings from the environment: `GATHER` (rays a sensor), `RAYS` (a patch), `SPACING` (m).
 use glam::Vec3;
-use skycore::bounce::{BounceParams, Bounces, path_traced_receivers};
+use skycore::bounce::{BounceParams, Bounces, PathJudge};
 use skycore::material::Shading;
 use skycore::pipeline::light::default_sampling;
 use skycore::scene::{Scene, Tracer};
@@ -65,21 +65,20 @@ fn main() {
             .collect(),
         Err(_) => {
             let t = Instant::now();
-            let j: Vec<[f64; 4]> = path_traced_receivers(
-                &scene,
-                &tracer,
-                &shadings,
-                &receivers,
-                &sky,
-                &sampling,
-                light.as_ref(),
-                k,
+            let judge = PathJudge {
+                scene: &scene,
+                tracer: &tracer,
+                shadings: &shadings,
+                sampling: &sampling,
+                bounces: k,
                 paths,
-            )
-            .unwrap()
-            .into_iter()
-            .map(|[(a, a_se), (c, c_se)]| [a, a_se, c, c_se])
-            .collect();
+            };
+            let j: Vec<[f64; 4]> = judge
+                .receivers(&receivers, &sky, light.as_ref())
+                .unwrap()
+                .into_iter()
+                .map(|[(a, a_se), (c, c_se)]| [a, a_se, c, c_se])
+                .collect();
             let text: String = j
                 .iter()
                 .map(|v| format!("{} {} {} {}\n", v[0], v[1], v[2], v[3]))

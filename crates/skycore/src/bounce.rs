@@ -1772,183 +1772,157 @@ impl Bounces {
 /// Most bounces.
 pub const MAX_BOUNCES: usize = 8;
 
-/// [`path_traced_indirect`] of the sky and of the sun apart (the sun's under a dark sky, seed
-/// `seed + 3`; zero without a sun): `[(sky, its standard error), (sun, its standard error)]`.
-#[allow(clippy::too_many_arguments)]
-pub fn path_traced_parts(
-    scene: &Scene,
-    tracer: &Tracer,
-    shadings: &[Shading],
-    receiver: (Vec3, Vec3),
-    sky: &Sky,
-    sampling: &Sampling,
-    sun: Option<&SunLight>,
-    bounces: usize,
-    paths: usize,
-    seed: u64,
-) -> Result<[(f64, f64); 2]> {
-    let from_sky = path_traced_indirect(
-        scene, tracer, shadings, receiver, sky, sampling, None, bounces, paths, seed,
-    );
-    let from_sun = match sun {
-        Some(l) => {
-            let dark = Sky::new(crate::sky::SkyModel::Uniform, l.sun, 0.0)?;
-            path_traced_indirect(
-                scene,
-                tracer,
-                shadings,
-                receiver,
-                &dark,
-                sampling,
-                Some(l),
-                bounces,
-                paths,
-                seed + 3,
-            )
-        }
-        None => (0.0, 0.0),
-    };
-    Ok([from_sky, from_sun])
+/// The brute-force judge of interreflection (`skycli bench bounce`, `skycli sensors
+/// --bounces`, the bounce tests): `paths` cosine-distributed paths a receiver (stratified
+/// first directions), each reflected Lambertianly ([`diffuse_albedo`] of the hit material at
+/// the hit's base colour) up to `bounces` times, the sun added at every hit by a shadow ray,
+/// the sky where a path escapes after at least one reflection. Independent of the patches: no
+/// binning, no voxels, exact geometry at every hit.
+#[derive(Clone, Copy)]
+pub struct PathJudge<'a> {
+    pub scene: &'a Scene,
+    pub tracer: &'a Tracer,
+    /// Per scene material.
+    pub shadings: &'a [Shading],
+    pub sampling: &'a Sampling,
+    pub bounces: usize,
+    pub paths: usize,
 }
 
-/// [`path_traced_parts`] at every receiver (in parallel), receiver `i` seeded `7 i`: the judge
-/// of `skycli bench bounce`, which `examples/sensor_study` caches, so both seed it alike.
-#[allow(clippy::too_many_arguments)]
-pub fn path_traced_receivers(
-    scene: &Scene,
-    tracer: &Tracer,
-    shadings: &[Shading],
-    receivers: &[(Vec3, Vec3)],
-    sky: &Sky,
-    sampling: &Sampling,
-    sun: Option<&SunLight>,
-    bounces: usize,
-    paths: usize,
-) -> Result<Vec<[(f64, f64); 2]>> {
-    receivers
-        .par_iter()
-        .enumerate()
-        .map(|(i, &r)| {
-            path_traced_parts(
-                scene,
-                tracer,
-                shadings,
-                r,
-                sky,
-                sampling,
-                sun,
-                bounces,
-                paths,
-                7 * i as u64,
-            )
-        })
-        .collect()
-}
-
-/// The brute-force indirect illuminance (lux, luminance) at a receiver by path tracing: `paths`
-/// cosine-distributed paths (stratified first directions, seed `seed`), each reflected
-/// Lambertianly ([`diffuse_albedo`] of the hit material at the hit's base colour) up to
-/// `bounces` times, the sun added at every hit by a shadow ray, the sky where a path escapes
-/// after at least one reflection. Returns the mean and its standard error. Independent of the
-/// patches: no binning, no voxels, exact geometry at every hit.
-#[allow(clippy::too_many_arguments)]
-pub fn path_traced_indirect(
-    scene: &Scene,
-    tracer: &Tracer,
-    shadings: &[Shading],
-    receiver: (Vec3, Vec3),
-    sky: &Sky,
-    sampling: &Sampling,
-    sun: Option<&SunLight>,
-    bounces: usize,
-    paths: usize,
-    seed: u64,
-) -> (f64, f64) {
-    let (rgb, se) = path_traced_rgb(
-        scene, tracer, shadings, receiver, sky, sampling, sun, bounces, paths, seed,
-    );
-    (luminance(rgb.map(|v| v as f32)), se)
-}
-
-/// [`path_traced_indirect`] in linear sRGB (lux per channel), with the standard error of
-/// its luminance.
-#[allow(clippy::too_many_arguments)]
-pub fn path_traced_rgb(
-    scene: &Scene,
-    tracer: &Tracer,
-    shadings: &[Shading],
-    receiver: (Vec3, Vec3),
-    sky: &Sky,
-    sampling: &Sampling,
-    sun: Option<&SunLight>,
-    bounces: usize,
-    paths: usize,
-    seed: u64,
-) -> ([f64; 3], f64) {
-    if bounces == 0 || paths == 0 {
-        return ([0.0; 3], 0.0);
+impl PathJudge<'_> {
+    /// The indirect illuminance (lux, luminance) at `receiver` (point, normal) under `sky`
+    /// and `sun`, paths seeded `seed`: the mean and its standard error.
+    pub fn indirect(
+        &self,
+        receiver: (Vec3, Vec3),
+        sky: &Sky,
+        sun: Option<&SunLight>,
+        seed: u64,
+    ) -> (f64, f64) {
+        let (rgb, se) = self.rgb(receiver, sky, sun, seed);
+        (luminance(rgb.map(|v| v as f32)), se)
     }
-    let mut total = [0.0f64; 3];
-    let offset = scene.ray_offset();
-    let (p0, n0) = (receiver.0, receiver.1.normalize());
-    let mut rng = rng(seed ^ 0x7a7a);
-    let (mut sum, mut sum2) = (0.0f64, 0.0f64);
-    let sun_dir = sun.map(|s| s.sun.direction());
-    for k in 0..paths {
-        let (u, v) = stratified(k, paths, &mut rng);
-        let mut dir = cosine_dir(n0.as_dvec3(), u, v);
-        let mut origin = p0 + n0 * offset;
-        let mut thr = [1.0f64; 3];
-        let mut acc = [0.0f64; 3];
-        for depth in 1..=bounces + 1 {
-            let d32 = dir.as_vec3();
-            let Some(hit) = tracer.closest(origin, d32) else {
-                if depth > 1 && dir.y > 0.0 {
-                    let l = sky.rgb(dir, sampling);
-                    for ch in 0..3 {
-                        acc[ch] += thr[ch] * PI * l[ch];
+
+    /// [`PathJudge::indirect`] of the sky and of the sun apart (the sun's under a dark sky,
+    /// seed `seed + 3`; zero without a sun): `[(sky, its standard error), (sun, its standard
+    /// error)]`.
+    pub fn parts(
+        &self,
+        receiver: (Vec3, Vec3),
+        sky: &Sky,
+        sun: Option<&SunLight>,
+        seed: u64,
+    ) -> Result<[(f64, f64); 2]> {
+        let from_sky = self.indirect(receiver, sky, None, seed);
+        let from_sun = match sun {
+            Some(l) => {
+                let dark = Sky::new(crate::sky::SkyModel::Uniform, l.sun, 0.0)?;
+                self.indirect(receiver, &dark, Some(l), seed + 3)
+            }
+            None => (0.0, 0.0),
+        };
+        Ok([from_sky, from_sun])
+    }
+
+    /// [`PathJudge::parts`] at every receiver (in parallel), receiver `i` seeded `7 i`: the
+    /// judge of `skycli bench bounce`, which `examples/sensor_study` caches, so both seed it
+    /// alike.
+    pub fn receivers(
+        &self,
+        receivers: &[(Vec3, Vec3)],
+        sky: &Sky,
+        sun: Option<&SunLight>,
+    ) -> Result<Vec<[(f64, f64); 2]>> {
+        receivers
+            .par_iter()
+            .enumerate()
+            .map(|(i, &r)| self.parts(r, sky, sun, 7 * i as u64))
+            .collect()
+    }
+
+    /// [`PathJudge::indirect`] in linear sRGB (lux per channel), with the standard error of
+    /// its luminance.
+    pub fn rgb(
+        &self,
+        receiver: (Vec3, Vec3),
+        sky: &Sky,
+        sun: Option<&SunLight>,
+        seed: u64,
+    ) -> ([f64; 3], f64) {
+        let PathJudge {
+            scene,
+            tracer,
+            shadings,
+            sampling,
+            bounces,
+            paths,
+        } = *self;
+        if bounces == 0 || paths == 0 {
+            return ([0.0; 3], 0.0);
+        }
+        let mut total = [0.0f64; 3];
+        let offset = scene.ray_offset();
+        let (p0, n0) = (receiver.0, receiver.1.normalize());
+        let mut rng = rng(seed ^ 0x7a7a);
+        let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+        let sun_dir = sun.map(|s| s.sun.direction());
+        for k in 0..paths {
+            let (u, v) = stratified(k, paths, &mut rng);
+            let mut dir = cosine_dir(n0.as_dvec3(), u, v);
+            let mut origin = p0 + n0 * offset;
+            let mut thr = [1.0f64; 3];
+            let mut acc = [0.0f64; 3];
+            for depth in 1..=bounces + 1 {
+                let d32 = dir.as_vec3();
+                let Some(hit) = tracer.closest(origin, d32) else {
+                    if depth > 1 && dir.y > 0.0 {
+                        let l = sky.rgb(dir, sampling);
+                        for ch in 0..3 {
+                            acc[ch] += thr[ch] * PI * l[ch];
+                        }
+                    }
+                    break;
+                };
+                if depth > bounces {
+                    break;
+                }
+                let x = origin + d32 * hit.t;
+                let n = facing(scene.normal(hit.triangle), d32);
+                if n == Vec3::ZERO {
+                    break;
+                }
+                let m = scene.triangle_material[hit.triangle] as usize;
+                let rho = shadings.get(m).map_or([0.0; 3], |s| {
+                    diffuse_albedo(s, scene.base_color(hit.triangle, hit.bary))
+                });
+                for ch in 0..3 {
+                    thr[ch] *= rho[ch] as f64;
+                }
+                if thr.iter().all(|&t| t == 0.0) {
+                    break;
+                }
+                origin = x + n * offset;
+                if let (Some(s), Some(sd)) = (sun, sun_dir) {
+                    let cos = n.as_dvec3().dot(sd);
+                    if cos > 0.0 && tracer.sees_sky(Vec3A::from(origin), Vec3A::from(sd.as_vec3()))
+                    {
+                        for ch in 0..3 {
+                            acc[ch] += thr[ch] * s.illuminance * cos;
+                        }
                     }
                 }
-                break;
-            };
-            if depth > bounces {
-                break;
+                dir = cosine_dir(n.as_dvec3(), rng.uniform(), rng.uniform());
             }
-            let x = origin + d32 * hit.t;
-            let n = facing(scene.normal(hit.triangle), d32);
-            if n == Vec3::ZERO {
-                break;
+            let y = 0.2126 * acc[0] + 0.7152 * acc[1] + 0.0722 * acc[2];
+            sum += y;
+            sum2 += y * y;
+            for (t, a) in total.iter_mut().zip(acc) {
+                *t += a;
             }
-            let m = scene.triangle_material[hit.triangle] as usize;
-            let rho = shadings.get(m).map_or([0.0; 3], |s| {
-                diffuse_albedo(s, scene.base_color(hit.triangle, hit.bary))
-            });
-            for ch in 0..3 {
-                thr[ch] *= rho[ch] as f64;
-            }
-            if thr.iter().all(|&t| t == 0.0) {
-                break;
-            }
-            origin = x + n * offset;
-            if let (Some(s), Some(sd)) = (sun, sun_dir) {
-                let cos = n.as_dvec3().dot(sd);
-                if cos > 0.0 && tracer.sees_sky(Vec3A::from(origin), Vec3A::from(sd.as_vec3())) {
-                    for ch in 0..3 {
-                        acc[ch] += thr[ch] * s.illuminance * cos;
-                    }
-                }
-            }
-            dir = cosine_dir(n.as_dvec3(), rng.uniform(), rng.uniform());
         }
-        let y = 0.2126 * acc[0] + 0.7152 * acc[1] + 0.0722 * acc[2];
-        sum += y;
-        sum2 += y * y;
-        for (t, a) in total.iter_mut().zip(acc) {
-            *t += a;
-        }
+        let n = paths as f64;
+        let mean = sum / n;
+        let var = (sum2 / n - mean * mean).max(0.0);
+        (total.map(|t| t / n), (var / n).sqrt())
     }
-    let n = paths as f64;
-    let mean = sum / n;
-    let var = (sum2 / n - mean * mean).max(0.0);
-    (total.map(|t| t / n), (var / n).sqrt())
 }

@@ -5,7 +5,7 @@
 #[allow(unused_imports)]
 use super::*;
 use rayon::prelude::*;
-use skycore::bounce::{BounceParams, Bounces, path_traced_indirect, path_traced_receivers};
+use skycore::bounce::{BounceParams, Bounces, PathJudge};
 use skycore::pipeline::light::default_sampling;
 
 /// Paths of the judge a sensor and source on the demo: its standard error (reported) is then
@@ -95,26 +95,25 @@ pub(super) fn bounce_study(out: &Path) -> Result<()> {
                 let t = Instant::now();
                 let ind = b.indirect(&tracer, &sky, &sampling, light.as_ref(), &shadings);
                 let move_ms = 1e3 * t.elapsed().as_secs_f64();
-                let reference: Vec<(f64, f64)> = path_traced_receivers(
-                    &scene,
-                    &tracer,
-                    &shadings,
-                    &receivers,
-                    &sky,
-                    &sampling,
-                    light.as_ref(),
-                    k,
+                let judge = PathJudge {
+                    scene: &scene,
+                    tracer: &tracer,
+                    shadings: &shadings,
+                    sampling: &sampling,
+                    bounces: k,
                     paths,
-                )?
-                .into_iter()
-                // The two estimates' standard errors (lux) as one, relative.
-                .map(|[(a, a_se), (c, c_se)]| {
-                    (
-                        a + c,
-                        (a_se * a_se + c_se * c_se).sqrt() / (a + c).max(1e-30),
-                    )
-                })
-                .collect();
+                };
+                let reference: Vec<(f64, f64)> = judge
+                    .receivers(&receivers, &sky, light.as_ref())?
+                    .into_iter()
+                    // The two estimates' standard errors (lux) as one, relative.
+                    .map(|[(a, a_se), (c, c_se)]| {
+                        (
+                            a + c,
+                            (a_se * a_se + c_se * c_se).sqrt() / (a + c).max(1e-30),
+                        )
+                    })
+                    .collect();
                 let mut noise: Vec<f64> = reference.iter().map(|r| 100.0 * r.1).collect();
                 noise.sort_by(f64::total_cmp);
                 let reference: Vec<f64> = reference.iter().map(|r| r.0).collect();
@@ -282,23 +281,21 @@ pub(super) fn image_study(out: &Path) -> Result<()> {
             let (mut errors, mut ratio) = (Vec::new(), Vec::new());
             if k > 0 {
                 let e = b.irradiance(&tracer, &lighting, &shadings, k)?;
+                let judge = PathJudge {
+                    scene: &scene,
+                    tracer: &tracer,
+                    shadings: &shadings,
+                    sampling: &sampling,
+                    bounces: k,
+                    paths: 100_000,
+                };
                 let found: Vec<(f64, f64)> = samples
                     .par_iter()
                     .map(|&i| {
                         let si = g.index[i] as usize;
                         let s = &g.surfaces[si];
-                        let (r, _) = path_traced_indirect(
-                            &scene,
-                            &tracer,
-                            &shadings,
-                            (s.pos, s.normal),
-                            &sky,
-                            &sampling,
-                            light.as_ref(),
-                            k,
-                            100_000,
-                            si as u64,
-                        );
+                        let (r, _) =
+                            judge.indirect((s.pos, s.normal), &sky, light.as_ref(), si as u64);
                         (skycore::bounce::luminance(e[si]), r)
                     })
                     .collect();

@@ -37,7 +37,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::bounce::{
-    BounceParams, MAX_BOUNCES, Patches, Rows, bin_luminance, diffuse_albedo, path_traced_rgb,
+    BounceParams, MAX_BOUNCES, Patches, PathJudge, Rows, bin_luminance, diffuse_albedo,
 };
 use crate::material::Shading;
 use crate::pipeline::gbuffer::{GBuffer, SKY, Surface};
@@ -552,7 +552,7 @@ impl PartialEq for ImageBounces {
 }
 
 /// The brute-force bounced light of every pixel of `g` (cd/m^2, linear sRGB): per surface,
-/// [`path_traced_rgb`] with `paths` paths (seed: the surface index) times its diffuse albedo
+/// [`PathJudge::rgb`] with `paths` paths (seed: the surface index) times its diffuse albedo
 /// over pi. Also returns each surface's relative standard error (of its indirect
 /// luminance; 0 where it is black). `progress(done, total)` as rows finish.
 #[allow(clippy::too_many_arguments)]
@@ -573,23 +573,20 @@ pub fn path_traced_image(
     }
     let sun = lighting.sun.as_ref().filter(|s| s.sun.altitude > 0.0);
     let done = std::sync::atomic::AtomicUsize::new(0);
+    let judge = PathJudge {
+        scene,
+        tracer,
+        shadings,
+        sampling: &lighting.sampling,
+        bounces,
+        paths,
+    };
     let per: Vec<([f32; 3], f64)> = g
         .surfaces
         .par_iter()
         .enumerate()
         .map(|(i, surf)| {
-            let (e, se) = path_traced_rgb(
-                scene,
-                tracer,
-                shadings,
-                (surf.pos, surf.normal),
-                &lighting.sky,
-                &lighting.sampling,
-                sun,
-                bounces,
-                paths,
-                i as u64,
-            );
+            let (e, se) = judge.rgb((surf.pos, surf.normal), &lighting.sky, sun, i as u64);
             let rho = shadings
                 .get(surf.material as usize)
                 .map_or([0.0; 3], |sh| diffuse_albedo(sh, surf.base));
