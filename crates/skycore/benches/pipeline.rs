@@ -2,6 +2,8 @@
 //!
 //! * `relight/512x420_N10` — issue 3's relight target (CPU, unquantized, sky + sun, <= 100 ms):
 //!   the weight table for a new sun and the per-pixel dot products and shadow rays.
+//! * `relight/512x420_N10_aluminium` — the glossy issue's target (<= 50 ms): the same with the
+//!   four wall materials aluminium (the seed's Figure 7 d-f; spectral Cook–Torrance).
 //! * `precompute/128x105_N10_{planes,rays}` — band visibility and basis (the 512x420 figure,
 //!   30 s target, is measured by `skycli precompute`, see docs/benchmarks.md).
 //! * `precompute/sponza_32x26_N10_{draft,balanced}` — the real model (187,364 triangles) at
@@ -103,6 +105,20 @@ fn bench(c: &mut Criterion) {
     // The same with every glossy entry on the sky grid (the node tables' baseline).
     relighter.set_lobe_rule(LobeRule::Direct);
     relight_bench(&mut g, "512x420_N10_direct", &relighter);
+    // The seed's Figure 7 d-f: the four wall materials aluminium (spectral Cook–Torrance).
+    let aluminium: Vec<Shading> = scene
+        .materials
+        .iter()
+        .map(|m| match m.name.as_str() {
+            "brick" | "concrete" | "plaster" | "metal" => {
+                Shading::parse_preset("aluminium").expect("the aluminium preset")
+            }
+            _ => Shading::from_material(m),
+        })
+        .collect();
+    let r = Relighter::new(&full, &basis, &tracer, scene.ray_offset(), &aluminium).unwrap();
+    relight_bench(&mut g, "512x420_N10_aluminium", &r);
+    drop(r);
 
     // The demo with two bounces, every material Lambert 0.5.
     let lambert = vec![Shading::Lambert { albedo: 0.5 }; scene.materials.len().max(1)];
