@@ -9,8 +9,8 @@
 //! relative to the sum of the terms' magnitudes); every other CPU runs the portable loop.
 //!
 //! The weights' inner loops live here too, each with the same two paths: [`row_projection`]
-//! (a grid row on the sines), [`tinted_channels`] and [`conductor_channels`] (a spectral
-//! term's kept values against the sky's samples at a row of grid points).
+//! (a grid row on the sines) and [`conductor_channels`] (a bare conductor's kept values
+//! against the sky's samples at a row of grid points).
 
 use crate::brdf::FresnelBank;
 
@@ -287,70 +287,12 @@ fn projection_wide<const C: usize>(row: &[[f64; C]], table: &[f64], nl: usize, o
     }
 }
 
-/// `out[j][c] = Σ_s rho[j K + s] tinted[(3 j + c) K + s]` for every point `j < out.len()` of a
-/// row and channel `c < 3`, `K = k`: a per-sample term's channels at a row of grid points from
-/// its kept BRDF values (f32) and the sky's samples already times each sample's linear-sRGB
-/// weights (`tinted`, the weights' `ColourGrid`). Each sum is taken in four lanes (samples
-/// `s ≡ i mod 4`, then the rest) and a fused multiply-add on x86-64 CPUs with AVX2 and FMA
-/// (checked once), a multiply and an add elsewhere: the two differ in the last bits.
-pub fn tinted_channels(rho: &[f32], tinted: &[f64], k: usize, out: &mut [[f64; 3]]) {
-    assert!(k > 0 && rho.len() >= out.len() * k && tinted.len() >= out.len() * 3 * k);
-    #[cfg(target_arch = "x86_64")]
-    {
-        if fma_available() {
-            // SAFETY: the CPU has AVX2 and FMA (checked at run time just above).
-            return unsafe { tinted_fma(rho, tinted, k, out) };
-        }
-    }
-    tinted_lanes::<false>(rho, tinted, k, out)
-}
-
-/// [`tinted_lanes`] compiled for AVX2 + FMA.
-///
-/// # Safety
-/// The CPU must support AVX2 and FMA.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn tinted_fma(rho: &[f32], tinted: &[f64], k: usize, out: &mut [[f64; 3]]) {
-    tinted_lanes::<true>(rho, tinted, k, out)
-}
-
-/// [`tinted_channels`]' loop: per point, three sums of four lanes.
-#[inline(always)]
-fn tinted_lanes<const FMA: bool>(rho: &[f32], tinted: &[f64], k: usize, out: &mut [[f64; 3]]) {
-    const L: usize = 4;
-    let whole = k / L * L;
-    let madd = |a: f64, b: f64, acc: f64| if FMA { a.mul_add(b, acc) } else { acc + a * b };
-    for ((o, r), t) in out
-        .iter_mut()
-        .zip(rho.chunks_exact(k))
-        .zip(tinted.chunks_exact(3 * k))
-    {
-        let mut acc = [[0f64; L]; 3];
-        for (i, rs) in r[..whole].chunks_exact(L).enumerate() {
-            let rv: [f64; L] = std::array::from_fn(|x| f64::from(rs[x]));
-            for (c, a) in acc.iter_mut().enumerate() {
-                let tc = &t[c * k + i * L..c * k + (i + 1) * L];
-                for x in 0..L {
-                    a[x] = madd(rv[x], tc[x], a[x]);
-                }
-            }
-        }
-        for (c, a) in acc.iter().enumerate() {
-            let mut sum = (a[0] + a[2]) + (a[1] + a[3]);
-            for s in whole..k {
-                sum = madd(f64::from(r[s]), t[c * k + s], sum);
-            }
-            o[c] = sum;
-        }
-    }
-}
-
 /// `out[j][c] = A_j Σ_s F_s(x_j) tinted[(3 j + c) K + s]` for every point `j < out.len()` of a
 /// row, from a bare conductor's kept pairs `kernel[2 j] = A_j` (its lobe geometry) and
 /// `kernel[2 j + 1] = x_j` (the position of its `v·h` on `bank`, [`FresnelBank::position`]),
 /// `F_s(x) = values_s + t steps_s` the bank's interpolation ([`FresnelBank::rows`]), `K` the
-/// bank's length; zero where `A_j` is. Sums in four lanes as [`tinted_channels`], a fused
+/// bank's length; zero where `A_j` is. Sums in four lanes (samples `s ≡ i mod 4`, then the
+/// rest), a fused
 /// multiply-add on x86-64 CPUs with AVX2 and FMA (checked once).
 pub fn conductor_channels(
     kernel: &[f32],
@@ -590,42 +532,6 @@ mod tests {
             for nl in [4, 8, 12, 24, 28, 64] {
                 check::<1>(rows, nl, &mut next);
                 check::<3>(rows, nl, &mut next);
-            }
-        }
-    }
-
-    /// Against f64 sums of the exact products, for sample counts below, at and around the
-    /// lanes, on the dispatched loop and the portable one.
-    #[test]
-    fn tinted_channels_match_plain_sums() {
-        let mut rng = crate::vq::Rng::new(0x51_7cc1_b727_220a);
-        let mut next = || rng.uniform() * 2.0 - 1.0;
-        for k in [1, 3, 4, 5, 8, 17, 33] {
-            for points in [0, 1, 6] {
-                let rho: Vec<f32> = (0..points * k).map(|_| next() as f32).collect();
-                let tinted: Vec<f64> = (0..points * 3 * k).map(|_| next()).collect();
-                let mut out = vec![[f64::NAN; 3]; points + 1];
-                tinted_channels(&rho, &tinted, k, &mut out[..points]);
-                let mut portable = vec![[f64::NAN; 3]; points];
-                tinted_lanes::<false>(&rho, &tinted, k, &mut portable);
-                for j in 0..points {
-                    for c in 0..3 {
-                        let terms =
-                            (0..k).map(|s| f64::from(rho[j * k + s]) * tinted[(3 * j + c) * k + s]);
-                        let exact: f64 = terms.clone().sum();
-                        let scale: f64 = terms.map(f64::abs).sum::<f64>().max(1e-300);
-                        assert!(
-                            (out[j][c] - exact).abs() <= 1e-14 * scale,
-                            "k {k} point {j} channel {c}: {} vs {exact}",
-                            out[j][c]
-                        );
-                        assert!((portable[j][c] - exact).abs() <= 1e-14 * scale, "portable");
-                    }
-                }
-                assert!(
-                    out[points].iter().all(|v| v.is_nan()),
-                    "only the row written"
-                );
             }
         }
     }

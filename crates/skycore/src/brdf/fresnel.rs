@@ -1,6 +1,10 @@
 //! Fresnel reflectance: Schlick's approximation (glTF) and the exact unpolarised reflectance of
 //! a conductor with complex index `eta = n + i k` seen from air (Born and Wolf, section 14.4).
 
+use std::collections::HashMap;
+use std::hash::Hash;
+use std::sync::{Arc, Mutex, OnceLock};
+
 /// A complex number, just enough for Fresnel's equations.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Complex {
@@ -65,6 +69,37 @@ pub fn fresnel_conductor(cos_i: f64, eta: Complex) -> f64 {
     0.5 * (r_par.norm2() + r_perp.norm2())
 }
 
+/// A process-wide cache of shared values by key ([`FresnelTable::of`], [`FresnelBank::of`]).
+type Cache<K, V> = OnceLock<Mutex<HashMap<K, Arc<V>>>>;
+
+/// The value of `key` in `cache`, made by `make` at its first use (the cache starts over
+/// past `capacity` values).
+fn shared<K: Eq + Hash, V>(
+    cache: &Cache<K, V>,
+    key: K,
+    capacity: usize,
+    make: impl FnOnce() -> V,
+) -> Arc<V> {
+    let mut cache = cache
+        .get_or_init(Default::default)
+        .lock()
+        .unwrap_or_else(|e| e.into_inner());
+    if let Some(v) = cache.get(&key) {
+        return v.clone();
+    }
+    if cache.len() >= capacity {
+        cache.clear();
+    }
+    let v = Arc::new(make());
+    cache.insert(key, v.clone());
+    v
+}
+
+/// An index as a cache key (its parts' bits).
+fn bits(eta: Complex) -> (u64, u64) {
+    (eta.re.to_bits(), eta.im.to_bits())
+}
+
 /// Intervals of a [`FresnelTable`] over `cos ∈ [0, 1]`.
 pub const FRESNEL_STEPS: usize = 4096;
 
@@ -90,25 +125,9 @@ impl FresnelTable {
 
     /// The table of `eta`, built at its first use and shared (a spectral sampling has a few
     /// dozen indices a material; the cache starts over past 4,096 of them).
-    pub fn of(eta: Complex) -> std::sync::Arc<FresnelTable> {
-        use std::collections::HashMap;
-        use std::sync::{Arc, Mutex, OnceLock};
-        type Cache = Mutex<HashMap<(u64, u64), Arc<FresnelTable>>>;
-        static CACHE: OnceLock<Cache> = OnceLock::new();
-        let key = (eta.re.to_bits(), eta.im.to_bits());
-        let mut cache = CACHE
-            .get_or_init(Default::default)
-            .lock()
-            .unwrap_or_else(|e| e.into_inner());
-        if let Some(t) = cache.get(&key) {
-            return t.clone();
-        }
-        if cache.len() >= 4096 {
-            cache.clear();
-        }
-        let t = Arc::new(Self::new(eta));
-        cache.insert(key, t.clone());
-        t
+    pub fn of(eta: Complex) -> Arc<FresnelTable> {
+        static CACHE: Cache<(u64, u64), FresnelTable> = OnceLock::new();
+        shared(&CACHE, bits(eta), 4096, || Self::new(eta))
     }
 
     /// The interpolated reflectance at `cos_i` (clamped to `[0, 1]`).
@@ -150,28 +169,10 @@ impl FresnelBank {
 
     /// The bank of `etas` (in their order), built at its first use and shared (the cache
     /// starts over past 64 banks).
-    pub fn of(etas: &[Complex]) -> std::sync::Arc<FresnelBank> {
-        use std::collections::HashMap;
-        use std::sync::{Arc, Mutex, OnceLock};
-        type Cache = Mutex<HashMap<Vec<(u64, u64)>, Arc<FresnelBank>>>;
-        static CACHE: OnceLock<Cache> = OnceLock::new();
-        let key: Vec<(u64, u64)> = etas
-            .iter()
-            .map(|e| (e.re.to_bits(), e.im.to_bits()))
-            .collect();
-        let mut cache = CACHE
-            .get_or_init(Default::default)
-            .lock()
-            .unwrap_or_else(|e| e.into_inner());
-        if let Some(b) = cache.get(&key) {
-            return b.clone();
-        }
-        if cache.len() >= 64 {
-            cache.clear();
-        }
-        let b = Arc::new(Self::new(etas));
-        cache.insert(key, b.clone());
-        b
+    pub fn of(etas: &[Complex]) -> Arc<FresnelBank> {
+        static CACHE: Cache<Vec<(u64, u64)>, FresnelBank> = OnceLock::new();
+        let key = etas.iter().map(|&e| bits(e)).collect();
+        shared(&CACHE, key, 64, || Self::new(etas))
     }
 
     /// Indices in the bank.

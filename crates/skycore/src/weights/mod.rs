@@ -52,7 +52,7 @@ use crate::basis::{coefficients, cos_multiples};
 use crate::brdf::{Brdf, CookTorrance, FresnelBank};
 use crate::frame::{LocalFrame, SHARED};
 use crate::kernels::{PROJECTION_LANES, row_projection};
-use crate::material::Resolved;
+use crate::material::{BareConductor, Resolved};
 use crate::sky::Sky;
 use crate::spectrum::Sampling;
 use crate::{Error, MAX_DEGREE, Result};
@@ -704,8 +704,8 @@ pub struct ColourGrid {
     /// `K` per point, or empty.
     samples: Vec<f64>,
     /// `3 K` per point when spectral: the samples times each one's linear-sRGB weights,
-    /// `[(3 i + c) K + k] = samples[i K + k] to_rgb[k][c]` (a kept per-sample kernel's
-    /// channels are then three dot products, [`kernels::tinted_channels`]).
+    /// `[(3 i + c) K + k] = samples[i K + k] to_rgb[k][c]` (a bare conductor's kept values
+    /// then give its channels by three dot products, [`kernels::conductor_channels`]).
     tinted: Vec<f64>,
 }
 
@@ -767,36 +767,16 @@ impl ColourGrid {
         }
     }
 
-    /// A per-sample term's channels at the `m` points of row `k` from its kept values
-    /// `kernel` over the whole grid: a bare conductor's pairs ([`kernel_len`],
-    /// [`kernels::conductor_channels`]) or the values of every sample (`[i K + s]`,
-    /// [`kernels::tinted_channels`]).
-    fn kernel_row(
-        &self,
-        term: &Resolved,
-        kernel: &[f32],
-        k: usize,
-        kk: usize,
-        out: &mut [[f64; 3]],
-    ) {
-        let m = self.m;
-        let tinted = &self.tinted[k * m * 3 * kk..(k + 1) * m * 3 * kk];
-        match term {
-            Resolved::PerSample {
-                conductor: Some(c), ..
-            } => crate::kernels::conductor_channels(
-                &kernel[k * m * 2..(k + 1) * m * 2],
-                &c.bank,
-                tinted,
-                out,
-            ),
-            _ => crate::kernels::tinted_channels(
-                &kernel[k * m * kk..(k + 1) * m * kk],
-                tinted,
-                kk,
-                out,
-            ),
-        }
+    /// A bare conductor's channels at the `m` points of row `k` from its kept pairs `kernel`
+    /// over the whole grid ([`kernel_len`], [`kernels::conductor_channels`]).
+    fn kernel_row(&self, c: &BareConductor, kernel: &[f32], k: usize, out: &mut [[f64; 3]]) {
+        let (m, kk) = (self.m, c.bank.len());
+        crate::kernels::conductor_channels(
+            &kernel[k * m * 2..(k + 1) * m * 2],
+            &c.bank,
+            &self.tinted[k * m * 3 * kk..(k + 1) * m * 3 * kk],
+            out,
+        );
     }
 
     /// Whether the grid holds spectral samples.
@@ -881,46 +861,54 @@ pub fn compute_colour(
 }
 
 /// Whether a direct-rule entry has a sky-independent BRDF side to keep ([`colour_kernel`],
-/// [`cosine_kernel`]): the view-dependent parts of a grey term, or of a term with one BRDF
-/// per spectral sample (aluminium: a value per sample and grid point); Lambertian
-/// parts cost no BRDF, and a glTF material with a spectral base colour two.
+/// [`cosine_kernel`]): the view-dependent parts of a grey term or of a bare conductor
+/// (aluminium: two values a grid point, [`kernel_len`]); Lambertian parts cost no BRDF, and
+/// other spectral terms (a glTF material with a spectral base colour) evaluate theirs.
 pub fn has_kernel(term: &Resolved, part: Part) -> bool {
-    matches!(term, Resolved::Grey(_) | Resolved::PerSample { .. })
-        && !matches!(part, Part::Lambert(_))
+    matches!(
+        term,
+        Resolved::Grey(_)
+            | Resolved::PerSample {
+                conductor: Some(_),
+                ..
+            }
+    ) && !matches!(part, Part::Lambert(_))
 }
 
-/// Values in the kernel of `term` on an `m x m` grid: one per grid point, times the
-/// samples of a per-sample term, or two (the lobe geometry and the position of `v·h` on its
-/// Fresnel bank) for a bare conductor's.
+/// Values in the kernel of `term` on an `m x m` grid: one per grid point, or two for a bare
+/// conductor (the lobe geometry and the position of `v·h` on its Fresnel bank).
 pub fn kernel_len(term: &Resolved, m: usize) -> usize {
     m * m
         * match term {
             Resolved::PerSample {
                 conductor: Some(_), ..
             } => 2,
-            Resolved::PerSample { brdfs, .. } => brdfs.len(),
             _ => 1,
         }
 }
 
-/// `kernel` when it is a per-sample term's kept values on this grid (`m x m` points times
-/// the samples, a spectral grid), for an entry that is not Lambertian.
-fn spectral_kernel<'k>(
+/// `kernel` and the conductor when it is a bare conductor's kept pairs on this grid (a
+/// spectral grid), for an entry that is not Lambertian.
+fn spectral_kernel<'k, 't>(
     kernel: Option<&'k [f32]>,
-    term: &Resolved,
+    term: &'t Resolved,
     grid: &ColourGrid,
     m: usize,
-) -> Option<&'k [f32]> {
-    kernel.filter(|k| {
-        matches!(term, Resolved::PerSample { .. })
-            && grid.is_spectral()
-            && k.len() == kernel_len(term, m)
-    })
+) -> Option<(&'k [f32], &'t BareConductor)> {
+    let Resolved::PerSample {
+        conductor: Some(c), ..
+    } = term
+    else {
+        return None;
+    };
+    kernel
+        .filter(|k| grid.is_spectral() && k.len() == kernel_len(term, m))
+        .map(|k| (k, c))
 }
 
 /// The BRDF side of an entry's grid ([`compute_colour`]'s integrand without the sky):
-/// `rho (l, v) x part factor` at the midpoints of `grid` (of `q`'s size; per sample for a
-/// per-sample term, at `[i * K + k]`), which no sky changes. A relight that keeps it per entry
+/// `rho (l, v) x part factor` at the midpoints of `grid` (of `q`'s size; a bare conductor's
+/// pairs, [`kernel_len`]), which no sky changes. A relight that keeps it per entry
 /// ([`compute_colour_with`]) evaluates no BRDF on the grid again.
 pub fn colour_kernel(
     grid: &ColourGrid,
@@ -937,7 +925,7 @@ pub fn colour_kernel(
 
 /// What [`colour_kernel`] and [`cosine_kernel`] share: `rho (l, v) x factor (s, l)` at the
 /// midpoints of `grid` for a term with a kernel ([`has_kernel`]) on `q`'s grid, one value a
-/// point or, for a per-sample term, one a sample and point (`None` otherwise).
+/// point ([`conductor_kernel`]'s pairs for a bare conductor; `None` without a kernel).
 fn brdf_kernel(
     grid: &ColourGrid,
     term: &Resolved,
@@ -951,30 +939,22 @@ fn brdf_kernel(
         return None;
     }
     let rule = EntryRule::of(term, frame, q);
-    let (brdfs, fresnel) = match term {
-        Resolved::Grey(brdf) => (std::slice::from_ref(brdf), &[][..]),
+    match term {
+        Resolved::Grey(brdf) => Some(
+            grid.points
+                .dirs
+                .iter()
+                .map(|&s| {
+                    let l = rule.local.to_local(s);
+                    (rho_continued(brdf, l, view, rule.full, rule.cos_core) * factor(s, l)) as f32
+                })
+                .collect(),
+        ),
         Resolved::PerSample {
             conductor: Some(c), ..
-        } => return Some(conductor_kernel(grid, c.slope, &rule, view, factor)),
-        Resolved::PerSample { brdfs, fresnel, .. } => (brdfs.as_slice(), fresnel.as_slice()),
-        Resolved::Affine { .. } => return None,
-    };
-    let mut out = Vec::with_capacity(kernel_len(term, grid.m));
-    let mut rho = vec![0.0; brdfs.len()];
-    for &s in &grid.points.dirs {
-        let l = rule.local.to_local(s);
-        let f = factor(s, l);
-        if rule.full && l.z >= 0.0 {
-            // `rho_continued` in front of the plane, the samples' BRDFs at once.
-            Brdf::eval_samples_with(brdfs, fresnel, l, view, &mut rho);
-        } else {
-            for (r, b) in rho.iter_mut().zip(brdfs) {
-                *r = rho_continued(b, l, view, rule.full, rule.cos_core);
-            }
-        }
-        out.extend(rho.iter().map(|r| (r * f) as f32));
+        } => Some(conductor_kernel(grid, c.slope, &rule, view, factor)),
+        _ => None,
     }
-    Some(out)
 }
 
 /// [`brdf_kernel`] of a bare conductor of slope `slope` (no diffuse part): at each midpoint
@@ -1064,9 +1044,9 @@ pub fn compute_colour_with(
     // A per-sample term's kept values (the same integrand as evaluating its BRDFs here).
     let spectral = spectral_kernel(kernel, term, grid, m).filter(|_| !lambert);
     let fill = |k: usize, row: &mut [[f64; 3]]| {
-        if let Some(kern) = spectral {
+        if let Some((kern, c)) = spectral {
             // The kept values times the tinted sky (zero where the sky is dark).
-            return grid.kernel_row(term, kern, k, kk, row);
+            return grid.kernel_row(c, kern, k, row);
         }
         for (j, r) in row.iter_mut().enumerate() {
             let i = k * m + j;
@@ -1257,14 +1237,14 @@ pub fn compute_cosines_with(
         return Ok((w.map(|wc| [wc.clone(), wc.clone(), wc]), true));
     }
     // [component * 3 + channel]
+    let mut channels = vec![[0.0; 3]; if spectral.is_some() { m } else { 0 }];
     let fill = |k: usize, row: &mut [[f64; 9]]| {
         let dirs = &grid.points.dirs[k * m..(k + 1) * m];
-        if let Some(kern) = spectral {
+        if let Some((kern, c)) = spectral {
             // The kept values times the tinted sky (zero where the sky is dark), then the
             // components.
-            let mut c = vec![[0.0; 3]; m];
-            grid.kernel_row(term, kern, k, kk, &mut c);
-            for ((r, c), s) in row.iter_mut().zip(&c).zip(dirs) {
+            grid.kernel_row(c, kern, k, &mut channels);
+            for ((r, c), s) in row.iter_mut().zip(&channels).zip(dirs) {
                 *r = std::array::from_fn(|x| c[x % 3] * s[x / 3]);
             }
             return;
