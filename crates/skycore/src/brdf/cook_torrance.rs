@@ -154,6 +154,14 @@ impl CookTorrance {
         Some((d * Self::g_over_nl_nv(l.z, v.z, nh, vh) / 4.0, vh))
     }
 
+    /// The lobe's sample weight `lobe (n·l) / pdf(l)` without the Fresnel factor, `G (v·h) / ((n·v)(n·h))`
+    /// (unit local light `l`, view `v` and their half vector `h`, all above the surface).
+    #[inline]
+    pub fn sample_geometry(l: DVec3, v: DVec3, h: DVec3) -> f64 {
+        let (nh, vh) = (h.z, v.dot(h));
+        Self::g_over_nl_nv(l.z, v.z, nh, vh) * l.z * vh / nh
+    }
+
     /// `lobe (n·l) / pdf(l)` with `pdf(l) = D (n·h) / (4 v·h)`: `F G (v·h) / ((n·v)(n·h))`.
     pub(super) fn lobe_sample_weight(&self, l: DVec3, v: DVec3, h: DVec3) -> f64 {
         let (nh, vh) = (h.z, v.dot(h));
