@@ -370,7 +370,6 @@ fn hdr_files_are_read_and_bad_ones_are_refused_by_name() {
 #[test]
 fn demo_under_the_physical_sky_matches_the_brute_force_reference_per_channel() {
     use skycore::material::{REFLECTANCES, Shading};
-    use skycore::pipeline::brute::{BruteParams, render};
     use skycore::pipeline::gbuffer::GBuffer;
     use skycore::pipeline::light::LightSpec;
     use skycore::pipeline::relight::Relighter;
@@ -400,21 +399,15 @@ fn demo_under_the_physical_sky_matches_the_brute_force_reference_per_channel() {
     let light = spec.lighting().unwrap();
     let relighter = Relighter::new(&g, &b, &tracer, scene.ray_offset(), &shadings).unwrap();
     let (img, _) = relighter.relight(&light).unwrap();
-    let (reference, _) = render(
-        &tracer,
-        &g,
-        scene.ray_offset(),
-        &shadings,
-        &light,
-        BruteParams::default(),
-        &|_, _| {},
-    )
-    .unwrap();
+    let reference = skylight_tests::reference_image(&scene, &tracer, &g, &shadings, &light);
     // Colour: each channel over the pixel's luminance, against the reference's. Level: the
     // luminance, which carries the grey pipeline's errors (truncation of the sharp Mie
-    // aureole at N = 16 on the sunlit walls, and the glossy-metal error of the aluminium,
-    // docs/tradeoff.md), so it is held to the RMS of the diffuse target and a looser max.
+    // aureole at N = 16 on the sunlit walls), so it is held to the RMS of the diffuse target
+    // and a looser max; the aluminium pixels too, since their lobes are sampled per surface
+    // (their colour applied per channel under this sky: measured 2026-12-18, level max 0.52%
+    // on them, 2.5% overall, colour 0.62%).
     let (mut colour, mut sum, mut count, mut level) = (0f64, 0f64, 0usize, 0f64);
+    let mut alu = 0f64;
     for i in 0..img.rgb.len() {
         if !img.surface[i] {
             assert_eq!(img.rgb[i], reference.rgb[i], "sky pixels show the same sky");
@@ -426,16 +419,17 @@ fn demo_under_the_physical_sky_matches_the_brute_force_reference_per_channel() {
             let (a, r) = (img.rgb[i][c] as f64, reference.rgb[i][c] as f64);
             colour = colour.max((a / yi - r / y).abs());
         }
-        if !matches!(shadings[m], Shading::Aluminium { .. }) {
-            let e = yi / y - 1.0;
-            level = level.max(e.abs());
-            sum += e * e;
-            count += 1;
+        let e = yi / y - 1.0;
+        if matches!(shadings[m], Shading::Aluminium { .. }) {
+            alu = alu.max(e.abs());
         }
+        level = level.max(e.abs());
+        sum += e * e;
+        count += 1;
     }
     let rms = (sum / count as f64).sqrt();
     assert!(colour < 0.015, "colour {:.3}%", 100.0 * colour);
     assert!(rms < 0.01, "level rms {:.3}%", 100.0 * rms);
     assert!(level < 0.05, "level max {:.3}%", 100.0 * level);
-    eprintln!("colour {colour:.4} level rms {rms:.4} max {level:.4}");
+    eprintln!("colour {colour:.4} level rms {rms:.4} max {level:.4} (aluminium {alu:.4})");
 }

@@ -12,7 +12,7 @@ use skycore::pipeline::light::Lighting;
 use skycore::pipeline::precompute::{
     BandSampling, LineMethod, PrecomputeParams, VisibilityParams, point_visibility, precompute,
 };
-use skycore::pipeline::relight::{Evaluation, LobeRule, Relighter};
+use skycore::pipeline::relight::{Evaluation, LobeMode, LobeRule, Relighter};
 use skycore::pipeline::sensors::{Method, Reading, Sensor, read};
 use skycore::scene::{Camera, Material, Scene, Tracer};
 use skycore::sky::{Sky, SkyModel, Sun};
@@ -20,7 +20,7 @@ use skycore::sun::SunLight;
 use skycore::test_util::{Aabb, box_triangles};
 use skycore::visibility::MarchParams;
 use skycore::vq;
-use skylight_tests::{assets, basis_of, demo_view, demo_view_antialiased};
+use skylight_tests::{assets, basis_of, demo_view, demo_view_antialiased, reference_image};
 use std::f64::consts::PI;
 
 fn basis(degree: usize) -> Method {
@@ -289,16 +289,7 @@ fn demo_image_matches_the_brute_force_reference() {
     );
     let relighter = Relighter::new(&g, &b, &tracer, scene.ray_offset(), &shadings).unwrap();
     let (img, _) = relighter.relight(&light).unwrap();
-    let (reference, _) = skycore::pipeline::brute::render(
-        &tracer,
-        &g,
-        scene.ray_offset(),
-        &shadings,
-        &light,
-        BruteParams::default(),
-        &|_, _| {},
-    )
-    .unwrap();
+    let reference = reference_image(&scene, &tracer, &g, &shadings, &light);
     let mut worst: f64 = 0.0;
     for i in 0..img.rgb.len() {
         if img.surface[i] {
@@ -311,6 +302,79 @@ fn demo_image_matches_the_brute_force_reference() {
     // Diffuse target (issue 3): max relative error <= 2% at N = 16, 32 bands. The reference's
     // own error at K = 64 is below 0.6% (docs/pipeline.md).
     assert!(worst < 0.02, "max relative error {:.3}%", 100.0 * worst);
+}
+
+/// Relative luminance error of `a` against `reference` over the reference's lit surface pixels
+/// (at least 1% of its mean, as `skycli bench table1` reports): (max, RMS).
+fn lit_errors(a: &skycore::image::Image, reference: &skycore::image::Image) -> (f64, f64) {
+    let surface: Vec<usize> = (0..a.rgb.len()).filter(|&i| reference.surface[i]).collect();
+    let mean = surface
+        .iter()
+        .map(|&i| reference.luminance(i) as f64)
+        .sum::<f64>()
+        / surface.len() as f64;
+    let rel: Vec<f64> = surface
+        .iter()
+        .filter(|&&i| reference.luminance(i) as f64 >= 0.01 * mean)
+        .map(|&i| {
+            let (x, r) = (a.luminance(i) as f64, reference.luminance(i) as f64);
+            (x - r).abs() / r
+        })
+        .collect();
+    let max = rel.iter().copied().fold(0.0, f64::max);
+    let rms = (rel.iter().map(|x| x * x).sum::<f64>() / rel.len() as f64).sqrt();
+    (max, rms)
+}
+
+#[test]
+fn aluminium_walls_match_the_brute_force_at_the_defaults() {
+    // The seed's Figure 7(f) in small: the demo's four wall materials aluminium (Beckmann
+    // slope 0.15, spectral), N = 10, 32 bands, CIE clear sky with the sun at 10 degrees. The
+    // glossy issue's target: max <= 5%, RMS <= 0.5% over lit pixels. The walls' lobes are
+    // sampled per surface (`pipeline::lobes`); the weight table alone is far off.
+    let (scene, tracer, g) = demo_view(64, 52);
+    let b = basis_of(&scene, &tracer, &g, 10, 32);
+    let walls = ["brick", "concrete", "plaster", "metal"];
+    let shadings: Vec<Shading> = scene
+        .materials
+        .iter()
+        .map(|m| {
+            if walls.contains(&m.name.as_str()) {
+                Shading::parse_preset("aluminium").unwrap()
+            } else {
+                Shading::from_material(m)
+            }
+        })
+        .collect();
+    let sun = Sun::from_degrees(10.0, 260.0).unwrap();
+    let light = Lighting::new(
+        Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
+        SunLight::for_sky(SkyModel::Cie(12), sun),
+        10,
+    );
+    let reference = reference_image(&scene, &tracer, &g, &shadings, &light);
+    let relit = |mode| {
+        let r = Relighter::with_lobes(&g, &b, &tracer, scene.ray_offset(), &shadings, 1.0, mode)
+            .unwrap();
+        r.relight(&light).unwrap().0
+    };
+    let (max, rms) = lit_errors(&relit(LobeMode::Sampled), &reference);
+    let (table_max, table_rms) = lit_errors(&relit(LobeMode::Table), &reference);
+    // Measured 2026-12-18: sampled 2.9% max, 0.34% RMS; the table alone 97% and 3.6%. The
+    // reference at K = 64 moves by under a third of the target against K = 128
+    // (docs/pipeline.md, "Narrow lobes").
+    assert!(
+        max < 0.05 && rms < 0.005,
+        "sampled lobes: max {:.2}%, RMS {:.3}%",
+        100.0 * max,
+        100.0 * rms
+    );
+    assert!(
+        table_max > 0.2 && table_rms > 0.01,
+        "the weight table alone: max {:.2}%, RMS {:.3}% (it was 97% and 3.6%)",
+        100.0 * table_max,
+        100.0 * table_rms
+    );
 }
 
 /// A basis file of the demo scene for `g` and `b`.
@@ -839,8 +903,9 @@ fn kept_brdf_kernels_relight_to_the_bit() {
         scene.materials.len()
     ];
     let own: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
-    // Aluminium everywhere: one Cook–Torrance BRDF per spectral sample, a kept value per
-    // sample and grid point (facets' whole-BRDF entries and cosine groups).
+    // Aluminium everywhere, its lobes in the weight table (as sampled per surface they take no
+    // entries): a bare conductor's two kept values a grid point (facets' whole-BRDF entries and
+    // cosine groups).
     let aluminium = vec![Shading::parse_preset("aluminium").unwrap(); scene.materials.len()];
     let light = |alt: f64, az: f64, n: usize| {
         let sun = Sun::from_degrees(alt, az).unwrap();
@@ -850,13 +915,25 @@ fn kept_brdf_kernels_relight_to_the_bit() {
             n,
         )
     };
+    let relighter = |shadings: &[Shading]| {
+        Relighter::with_lobes(
+            &g,
+            &b,
+            &tracer,
+            scene.ray_offset(),
+            shadings,
+            1.0,
+            LobeMode::Table,
+        )
+        .unwrap()
+    };
     for shadings in [&own, &rough, &dielectric, &aluminium] {
-        let kept = Relighter::new(&g, &b, &tracer, scene.ray_offset(), shadings).unwrap();
+        let kept = relighter(shadings);
         kept.relight(&light(35.0, 120.0, 8)).unwrap();
         for (alt, az, n) in [(20.0, 250.0, 8), (60.0, 180.0, 5)] {
             let (a, _) = kept.relight(&light(alt, az, n)).unwrap();
             // A relighter that keeps none evaluates every BRDF on the grid.
-            let mut fresh = Relighter::new(&g, &b, &tracer, scene.ray_offset(), shadings).unwrap();
+            let mut fresh = relighter(shadings);
             fresh.set_kernel_budget(0);
             let (f, _) = fresh.relight(&light(alt, az, n)).unwrap();
             assert!(

@@ -167,3 +167,25 @@ pub fn basis_of(
     )
     .unwrap()
 }
+
+/// The brute-force image of view `g` of `scene` under `light` at the reference's defaults
+/// ([`skycore::pipeline::brute::BruteParams::default`]), no progress.
+pub fn reference_image(
+    scene: &skycore::scene::Scene,
+    tracer: &skycore::scene::Tracer,
+    g: &skycore::pipeline::gbuffer::GBuffer,
+    shadings: &[skycore::material::Shading],
+    light: &skycore::pipeline::light::Lighting,
+) -> skycore::image::Image {
+    skycore::pipeline::brute::render(
+        tracer,
+        g,
+        scene.ray_offset(),
+        shadings,
+        light,
+        skycore::pipeline::brute::BruteParams::default(),
+        &|_, _| {},
+    )
+    .unwrap()
+    .0
+}

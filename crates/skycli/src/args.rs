@@ -5,7 +5,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use glam::DVec3;
 use skycore::display::FalseColor;
 use skycore::material::Shading;
-use skycore::pipeline::relight::LobeRule;
+use skycore::pipeline::relight::{LobeMode, LobeRule};
 use skycore::sky::{SkyModel, SkySpec};
 use skycore::spectrum::SamplingMode;
 use std::path::PathBuf;
@@ -404,6 +404,11 @@ pub struct RenderArgs {
     /// reference the node tables are measured against).
     #[arg(long, default_value = "auto", value_parser = parse_lobe_rule)]
     pub lobe_rule: LobeRule,
+    /// Narrow lobes (Beckmann slope below 0.2: the aluminium preset): `sampled` per surface with
+    /// their own visibility rays, traced on the first relight (skycore::pipeline::lobes), or
+    /// `table` (the weight table's Fourier series alone, for comparison: far less accurate).
+    #[arg(long, default_value = "sampled", value_parser = parse_lobe_mode)]
+    pub lobes: LobeMode,
     /// Print the time of each stage.
     #[arg(long)]
     pub timings: bool,
@@ -817,6 +822,15 @@ fn degree(s: &str) -> Result<usize, String> {
                 skycore::MAX_DEGREE
             )
         })
+}
+
+/// `--lobes`: `sampled` or `table`.
+fn parse_lobe_mode(s: &str) -> std::result::Result<LobeMode, String> {
+    match s {
+        "sampled" => Ok(LobeMode::Sampled),
+        "table" => Ok(LobeMode::Table),
+        _ => Err(format!("'{s}' is not a lobe mode: use sampled or table")),
+    }
 }
 
 /// `--lobe-rule`: `auto` or `direct`.

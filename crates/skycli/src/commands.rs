@@ -353,7 +353,7 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
     let sh = shadings(scene, &a.light.materials)?;
     let t0 = Instant::now();
     let mut relighter = view
-        .relighter_scaled(&sh, a.group_scale)
+        .relighter_with(&sh, a.group_scale, a.lobes)
         .with_context(|| format!("--group-scale {}", a.group_scale))?;
     relighter.set_lobe_rule(a.lobe_rule);
     let t_setup = t0.elapsed().as_secs_f64();
@@ -394,6 +394,17 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
             },
             t.pixels * 1e3
         );
+        if let Some(l) = relighter.lobe_set().filter(|l| l.surfaces > 0) {
+            eprintln!(
+                "sampled lobes: {} surfaces, {} rays ({} strata refined on edges), {} clusters, {:.1} MB, traced in {:.1} ms (part of the first relight)",
+                l.surfaces,
+                l.rays,
+                l.refined,
+                l.clusters(),
+                l.bytes() as f64 / 1e6,
+                l.seconds * 1e3
+            );
+        }
     }
     Ok(())
 }

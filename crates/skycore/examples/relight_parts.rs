@@ -7,13 +7,14 @@
 //! time are printed. `SPONZA=lambert|default|r0.3` relights the criterion bench's Sponza atrium
 //! (512 x 420, its cheap basis) with every material Lambert 0.5, glTF's default or a glTF
 //! dielectric of roughness 0.3 instead; `ALUMINIUM=1` makes the demo's four wall materials
-//! aluminium.
+//! aluminium, and `LOBES=table` keeps narrow lobes in the weight table instead of sampling
+//! them per surface.
 use glam::DVec3;
 use skycore::material::Shading;
 use skycore::pipeline::gbuffer::GBuffer;
 use skycore::pipeline::light::Lighting;
 use skycore::pipeline::precompute::{BandSampling, LineMethod, PrecomputeParams, precompute};
-use skycore::pipeline::relight::Relighter;
+use skycore::pipeline::relight::{LobeMode, Relighter};
 use skycore::scene::{Camera, Scene, Tracer};
 use skycore::sky::{Sky, SkyModel, Sun};
 use skycore::sun::SunLight;
@@ -92,7 +93,21 @@ fn main() {
             vec![s; scene.materials.len().max(1)]
         }
     };
-    let mut r = Relighter::new(&full, &basis, &tracer, scene.ray_offset(), &shadings).unwrap();
+    // LOBES=table: narrow lobes in the weight table instead of sampled per surface.
+    let lobes = match std::env::var("LOBES").as_deref() {
+        Ok("table") => LobeMode::Table,
+        _ => LobeMode::Sampled,
+    };
+    let mut r = Relighter::with_lobes(
+        &full,
+        &basis,
+        &tracer,
+        scene.ray_offset(),
+        &shadings,
+        1.0,
+        lobes,
+    )
+    .unwrap();
     // KERNEL_MB=M: the relighter's budget for kept BRDF kernels and node values.
     if let Some(mb) = std::env::var("KERNEL_MB")
         .ok()
@@ -135,6 +150,25 @@ fn main() {
         std::hint::black_box(r.combine(&table, &direct).unwrap());
         r.recycle(table);
         let t3 = Instant::now();
+        if i == 0 {
+            if let Some(l) = r.lobe_set() {
+                println!(
+                    "sampled lobes: {} surfaces, {} rays ({} strata refined), {} clusters, {:.1} MB, traced in {:.2} s",
+                    l.surfaces,
+                    l.rays,
+                    l.refined,
+                    l.clusters(),
+                    l.bytes() as f64 / 1e6,
+                    l.seconds
+                );
+            }
+            println!(
+                "first relight: weights {:.1} ms, direct {:.1} ms (the sampled lobes traced), combine {:.1} ms",
+                (t1 - t0).as_secs_f64() * 1e3,
+                (t2 - t1).as_secs_f64() * 1e3,
+                (t3 - t2).as_secs_f64() * 1e3
+            );
+        }
         // The first two warm the relighter's kept BRDF values.
         if i >= 2 {
             tw += (t1 - t0).as_secs_f64();

@@ -14,7 +14,7 @@ use crate::pipeline::gbuffer::GBuffer;
 use crate::pipeline::indirect::{ImageBounceReport, ImageBounces, ImageParams};
 use crate::pipeline::light::Lighting;
 use crate::pipeline::precompute::{PrecomputeParams, precompute_cancellable};
-use crate::pipeline::relight::Relighter;
+use crate::pipeline::relight::{LobeMode, Relighter};
 use crate::scene::{Camera, Scene, Tracer};
 use crate::vq::LbgReport;
 use crate::{Error, Result};
@@ -305,13 +305,25 @@ impl View {
     /// [`View::relighter`] with glossy entries grouped on a lattice `scale` times the default
     /// ([`Relighter::with_view_step`]).
     pub fn relighter_scaled(&self, shadings: &[Shading], scale: f64) -> Result<Relighter<'_>> {
-        Relighter::with_view_step(
+        self.relighter_with(shadings, scale, LobeMode::Sampled)
+    }
+
+    /// [`View::relighter_scaled`] with narrow lobes integrated as `lobes` says
+    /// ([`Relighter::with_lobes`]).
+    pub fn relighter_with(
+        &self,
+        shadings: &[Shading],
+        scale: f64,
+        lobes: LobeMode,
+    ) -> Result<Relighter<'_>> {
+        Relighter::with_lobes(
             &self.file.gbuffer,
             &self.file.basis,
             &self.tracer,
             self.file.offset,
             shadings,
             scale,
+            lobes,
         )
     }
 

@@ -80,7 +80,15 @@ fn gpu_relighting_equals_the_cpu_path_on_a_real_basis_file() {
         let mut s = Settings::new(&view.scene, 8);
         let mut gpu: Option<GpuView> = None;
         let mut used_pairs = false;
-        for (alt, degree, preset) in [(35.0, 8, 0), (12.0, 5, 0), (60.0, 8, 1), (20.0, 7, 2)] {
+        // Preset 3: half the materials the aluminium preset, whose lobes are sampled per
+        // surface (`pipeline::lobes`) and reach the GPU with the direct sun.
+        for (alt, degree, preset) in [
+            (35.0, 8, 0),
+            (12.0, 5, 0),
+            (60.0, 8, 1),
+            (20.0, 7, 2),
+            (25.0, 8, 3),
+        ] {
             s.sun_altitude_deg = alt;
             s.degree = degree;
             let lambert = preset == 1;
@@ -94,6 +102,9 @@ fn gpu_relighting_equals_the_cpu_path_on_a_real_basis_file() {
                     1 => Some(Shading::Lambert { albedo: 0.6 }),
                     2 if i % 2 == 0 => Some(Shading::Aluminium { slope: 0.2 }),
                     2 => Some(Shading::Measured { index: i % 3 }),
+                    3 if i % 2 == 1 => Some(Shading::Aluminium {
+                        slope: skycore::material::ALUMINIUM_SLOPE,
+                    }),
                     _ => None,
                 })
                 .collect();

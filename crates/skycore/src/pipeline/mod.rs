@@ -18,6 +18,7 @@ pub mod brute;
 pub mod gbuffer;
 pub mod indirect;
 pub mod light;
+pub mod lobes;
 pub mod precompute;
 pub mod relight;
 pub mod reuse;

@@ -38,6 +38,7 @@ use rayon::prelude::*;
 
 use super::gbuffer::{GBuffer, SKY, Surface};
 use super::light::{Backdrop, Lighting};
+use super::lobes::{LobeSet, LobeSplit, SkyTable, SurfaceLobe};
 use super::precompute::BasisImage;
 use crate::basis::coefficients;
 use crate::brdf::Brdf;
@@ -46,7 +47,7 @@ use crate::image::Image;
 use crate::kernels::{MAX_DOTS, multi_dot, prefetch};
 use crate::material::{Resolved, Shading, Term};
 use crate::scene::Tracer;
-use crate::spectrum::Sampling;
+use crate::spectrum::{Sampling, SamplingMode};
 use crate::sun::SunLight;
 use crate::weights::nodes::{self, NodeTable};
 use crate::weights::{
@@ -292,6 +293,22 @@ pub struct Relighter<'a> {
     /// The last relight's split terms with each entry's term and the split pairs
     /// ([`Relighter::split_entries`]).
     split: Mutex<Option<SplitLayout>>,
+    /// Per term, whether its lobe is sampled per surface ([`super::lobes`]).
+    splits: Vec<LobeSplit>,
+    /// The surfaces' sampled lobes, traced on the first [`Relighter::direct`] (per sampling
+    /// mode: the spectral terms' colours depend on it).
+    lobes: Mutex<Option<(SamplingMode, Arc<LobeSet>)>>,
+}
+
+/// How a relighter integrates narrow lobes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LobeMode {
+    /// Lobes narrower than [`super::lobes::SAMPLED_WIDTH`] sampled per surface with their own
+    /// visibility rays; the rest in the weight table.
+    #[default]
+    Sampled,
+    /// Every term in the weight table (the Fourier series alone, for comparison).
+    Table,
 }
 
 /// Entries one weight-table job covers from its first: a cosine group's three components,
@@ -373,6 +390,27 @@ impl<'a> Relighter<'a> {
         shadings: &[Shading],
         scale: f64,
     ) -> Result<Self> {
+        Self::with_lobes(
+            gbuffer,
+            basis,
+            tracer,
+            offset,
+            shadings,
+            scale,
+            LobeMode::Sampled,
+        )
+    }
+
+    /// [`Relighter::with_view_step`] with narrow lobes integrated as `lobes` says.
+    pub fn with_lobes(
+        gbuffer: &'a GBuffer,
+        basis: &'a BasisImage,
+        tracer: &'a Tracer,
+        offset: f32,
+        shadings: &[Shading],
+        scale: f64,
+        lobes: LobeMode,
+    ) -> Result<Self> {
         if !(scale.is_finite() && (0.1..=10.0).contains(&scale)) {
             return Err(Error::Setting(format!(
                 "view-step scale {scale} is invalid: between 0.1 and 10"
@@ -406,7 +444,30 @@ impl<'a> Relighter<'a> {
             }
             material_terms.push(ids);
         }
-
+        // Narrow lobes sampled per surface ([`super::lobes`]): each term's split.
+        let mut splits: Vec<LobeSplit> = match lobes {
+            LobeMode::Sampled => terms.iter().map(LobeSplit::of).collect::<Result<_>>()?,
+            LobeMode::Table => vec![LobeSplit::Table; terms.len()],
+        };
+        // The sampled terms of one material must share the first one's distribution.
+        for ids in &material_terms {
+            let sampled: Vec<u32> = ids
+                .iter()
+                .copied()
+                .filter(|&t| splits[t as usize].is_sampled())
+                .collect();
+            let Some(&first) = sampled.first() else {
+                continue;
+            };
+            let a = terms[first as usize].reference()?;
+            for &t in &sampled[1..] {
+                if !a.same_distribution(&terms[t as usize].reference()?) {
+                    for &u in &sampled {
+                        splits[u as usize] = LobeSplit::Table;
+                    }
+                }
+            }
+        }
         // The distinct frames of the view (one per exact normal), each pixel's, and the pixels
         // per frame: a facet that many pixels share gets its own view grid.
         let mut frames: Vec<LocalFrame> = Vec::new();
@@ -453,6 +514,10 @@ impl<'a> Relighter<'a> {
                 coefs: shadings[m].coefs(s.base),
             };
             for (k, &t) in tids.iter().enumerate() {
+                // A sampled lobe has nothing in the table.
+                if splits[t as usize].is_sampled() {
+                    continue;
+                }
                 if let (Some(step), true) = (steps[t as usize], facet) {
                     // A facet many pixels share: whole-BRDF entries at its exact normal on a
                     // view grid in its frame, the pixel's view bilinear between four of them.
@@ -581,6 +646,8 @@ impl<'a> Relighter<'a> {
             spare: Mutex::new(Vec::new()),
             node_batches: Mutex::new(None),
             split: Mutex::new(None),
+            splits,
+            lobes: Mutex::new(None),
         };
         relighter.kernels = (0..relighter.entries.len())
             .map(|_| OnceLock::new())
@@ -1252,7 +1319,69 @@ impl<'a> Relighter<'a> {
                 *o = o.map(|v| v * f);
             }
         }
+        let lobes = self.lobes(sampling, &resolved, view_local);
+        if lobes.surfaces > 0 {
+            lobes.add_light(&SkyTable::new(&lighting.sky, sampling), &mut per_surface);
+        }
         Ok(g.resolve_rgb(&per_surface, |d| backdrop.rgb(d)))
+    }
+
+    /// The sampled lobes of the last relight ([`super::lobes`]), once one has traced them:
+    /// surfaces, rays, refined strata, clusters, bytes and the tracing time.
+    pub fn lobe_set(&self) -> Option<Arc<LobeSet>> {
+        let kept = self.lobes.lock().unwrap_or_else(|e| e.into_inner());
+        kept.as_ref().map(|(_, s)| s.clone())
+    }
+
+    /// The surfaces' sampled lobes under `sampling` (traced on first use).
+    fn lobes(
+        &self,
+        sampling: &Sampling,
+        resolved: &[Resolved],
+        view_local: &[DVec3],
+    ) -> Arc<LobeSet> {
+        let mut kept = self.lobes.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((mode, set)) = kept.as_ref()
+            && *mode == sampling.mode
+        {
+            return set.clone();
+        }
+        let g = self.gbuffer;
+        let any = self.splits.iter().any(LobeSplit::is_sampled);
+        let set = Arc::new(if any {
+            LobeSet::trace(
+                g.surfaces.len(),
+                |si| {
+                    let px = &self.pixels[si];
+                    let tids = &self.material_terms[px.material as usize];
+                    let terms: Vec<([f32; 3], &Resolved)> = tids
+                        .iter()
+                        .enumerate()
+                        .filter(|&(_, &t)| self.splits[t as usize].is_sampled())
+                        .map(|(k, &t)| {
+                            let coef = std::array::from_fn(|c| px.coefs[c][k.min(2)]);
+                            (coef, &resolved[t as usize])
+                        })
+                        .collect();
+                    if terms.is_empty() {
+                        return None;
+                    }
+                    let s = &g.surfaces[si];
+                    Some(SurfaceLobe {
+                        origin: Vec3A::from(s.pos + s.normal * self.offset),
+                        frame: self.frames[px.frame as usize],
+                        view: view_local[si],
+                        terms,
+                    })
+                },
+                self.tracer,
+                sampling,
+            )
+        } else {
+            LobeSet::default()
+        });
+        *kept = Some((sampling.mode, set.clone()));
+        set
     }
 
     /// The image from a weight table and the direct light: per surface pixel, term and
