@@ -304,6 +304,28 @@ fn demo_image_matches_the_brute_force_reference() {
     assert!(worst < 0.02, "max relative error {:.3}%", 100.0 * worst);
 }
 
+/// The CIE clear sky (type 12) with its sun at `alt` / `az` degrees, relit at degree `n`.
+fn clear_sky(alt: f64, az: f64, n: usize) -> Lighting {
+    let sun = Sun::from_degrees(alt, az).unwrap();
+    Lighting::new(
+        Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
+        SunLight::for_sky(SkyModel::Cie(12), sun),
+        n,
+    )
+}
+
+/// A relighter of view `g` with narrow lobes as `mode` says.
+fn relighter_with<'a>(
+    scene: &Scene,
+    tracer: &'a Tracer,
+    g: &'a GBuffer,
+    b: &'a skycore::pipeline::precompute::BasisImage,
+    shadings: &[Shading],
+    mode: LobeMode,
+) -> Relighter<'a> {
+    Relighter::with_lobes(g, b, tracer, scene.ray_offset(), shadings, 1.0, mode).unwrap()
+}
+
 /// Relative luminance error of `a` against `reference` over the reference's lit surface pixels
 /// (at least 1% of its mean, as `skycli bench table1` reports): (max, RMS).
 fn lit_errors(a: &skycore::image::Image, reference: &skycore::image::Image) -> (f64, f64) {
@@ -346,16 +368,10 @@ fn aluminium_walls_match_the_brute_force_at_the_defaults() {
             }
         })
         .collect();
-    let sun = Sun::from_degrees(10.0, 260.0).unwrap();
-    let light = Lighting::new(
-        Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
-        SunLight::for_sky(SkyModel::Cie(12), sun),
-        10,
-    );
+    let light = clear_sky(10.0, 260.0, 10);
     let reference = reference_image(&scene, &tracer, &g, &shadings, &light);
     let relit = |mode| {
-        let r = Relighter::with_lobes(&g, &b, &tracer, scene.ray_offset(), &shadings, 1.0, mode)
-            .unwrap();
+        let r = relighter_with(&scene, &tracer, &g, &b, &shadings, mode);
         r.relight(&light).unwrap().0
     };
     let (max, rms) = lit_errors(&relit(LobeMode::Sampled), &reference);
@@ -375,6 +391,53 @@ fn aluminium_walls_match_the_brute_force_at_the_defaults() {
         100.0 * table_max,
         100.0 * table_rms
     );
+}
+
+#[test]
+fn traced_lobes_are_kept_across_relighters_of_a_view() {
+    // Two relighters that share a lobe cache: the second changes another material (the roof to
+    // Lambert) and keeps the aluminium walls, so it reuses their traced lobes; its image equals
+    // that of a relighter that traces them afresh, to the bit.
+    let (scene, tracer, g) = demo_view(48, 40);
+    let b = basis_of(&scene, &tracer, &g, 6, 16);
+    let walls = ["brick", "concrete", "plaster", "metal"];
+    let alu = Shading::parse_preset("aluminium").unwrap();
+    let first: Vec<Shading> = scene
+        .materials
+        .iter()
+        .map(|m| {
+            if walls.contains(&m.name.as_str()) {
+                alu.clone()
+            } else {
+                Shading::from_material(m)
+            }
+        })
+        .collect();
+    let mut second = first.clone();
+    let other = (0..second.len())
+        .find(|&i| second[i] != alu)
+        .expect("a material that is not a wall");
+    second[other] = Shading::Lambert { albedo: 0.3 };
+    let light = clear_sky(30.0, 150.0, 6);
+    let make =
+        |shadings: &[Shading]| relighter_with(&scene, &tracer, &g, &b, shadings, LobeMode::Sampled);
+    let cache = std::sync::Arc::new(skycore::pipeline::lobes::LobeCache::default());
+    let mut a = make(&first);
+    a.set_lobe_cache(cache.clone());
+    a.relight(&light).unwrap();
+    let traced = a.lobe_stats().unwrap();
+    assert!(traced.surfaces > 0 && traced.reused == 0, "{traced:?}");
+    let mut reuse = make(&second);
+    reuse.set_lobe_cache(cache);
+    let (kept, _) = reuse.relight(&light).unwrap();
+    let stats = reuse.lobe_stats().unwrap();
+    // Every aluminium material's lobes came from the cache.
+    let alu_materials = first.iter().filter(|s| **s == alu).count();
+    assert!(alu_materials > 0);
+    assert_eq!(stats.reused, alu_materials);
+    assert_eq!(stats.surfaces, traced.surfaces);
+    let (fresh, _) = make(&second).relight(&light).unwrap();
+    assert!(kept.rgb == fresh.rgb, "reused lobes changed the image");
 }
 
 /// A basis file of the demo scene for `g` and `b`.
@@ -907,26 +970,9 @@ fn kept_brdf_kernels_relight_to_the_bit() {
     // entries): a bare conductor's two kept values a grid point (facets' whole-BRDF entries and
     // cosine groups).
     let aluminium = vec![Shading::parse_preset("aluminium").unwrap(); scene.materials.len()];
-    let light = |alt: f64, az: f64, n: usize| {
-        let sun = Sun::from_degrees(alt, az).unwrap();
-        Lighting::new(
-            Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap(),
-            SunLight::for_sky(SkyModel::Cie(12), sun),
-            n,
-        )
-    };
-    let relighter = |shadings: &[Shading]| {
-        Relighter::with_lobes(
-            &g,
-            &b,
-            &tracer,
-            scene.ray_offset(),
-            shadings,
-            1.0,
-            LobeMode::Table,
-        )
-        .unwrap()
-    };
+    let light = clear_sky;
+    let relighter =
+        |shadings: &[Shading]| relighter_with(&scene, &tracer, &g, &b, shadings, LobeMode::Table);
     for shadings in [&own, &rough, &dielectric, &aluminium] {
         let kept = relighter(shadings);
         kept.relight(&light(35.0, 120.0, 8)).unwrap();

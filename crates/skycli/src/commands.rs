@@ -394,14 +394,14 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
             },
             t.pixels * 1e3
         );
-        if let Some(l) = relighter.lobe_set().filter(|l| l.surfaces > 0) {
+        if let Some(l) = relighter.lobe_stats().filter(|l| l.surfaces > 0) {
             eprintln!(
                 "sampled lobes: {} surfaces, {} rays ({} strata refined on edges), {} clusters, {:.1} MB, traced in {:.1} ms (part of the first relight)",
                 l.surfaces,
                 l.rays,
                 l.refined,
-                l.clusters(),
-                l.bytes() as f64 / 1e6,
+                l.clusters,
+                l.bytes as f64 / 1e6,
                 l.seconds * 1e3
             );
         }

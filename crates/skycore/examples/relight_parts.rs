@@ -151,14 +151,14 @@ fn main() {
         r.recycle(table);
         let t3 = Instant::now();
         if i == 0 {
-            if let Some(l) = r.lobe_set() {
+            if let Some(l) = r.lobe_stats() {
                 println!(
                     "sampled lobes: {} surfaces, {} rays ({} strata refined), {} clusters, {:.1} MB, traced in {:.2} s",
                     l.surfaces,
                     l.rays,
                     l.refined,
-                    l.clusters(),
-                    l.bytes() as f64 / 1e6,
+                    l.clusters,
+                    l.bytes as f64 / 1e6,
                     l.seconds
                 );
             }

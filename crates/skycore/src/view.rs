@@ -13,6 +13,7 @@ use crate::material::Shading;
 use crate::pipeline::gbuffer::GBuffer;
 use crate::pipeline::indirect::{ImageBounceReport, ImageBounces, ImageParams};
 use crate::pipeline::light::Lighting;
+use crate::pipeline::lobes::LobeCache;
 use crate::pipeline::precompute::{PrecomputeParams, precompute_cancellable};
 use crate::pipeline::relight::{LobeMode, Relighter};
 use crate::scene::{Camera, Scene, Tracer};
@@ -236,6 +237,9 @@ pub struct View {
     pub file: BasisFile,
     /// Where the basis was read from.
     pub path: PathBuf,
+    /// Sampled lobes traced by this view's relighters, kept for the next ones (a material
+    /// change elsewhere does not trace them again).
+    pub lobes: Arc<LobeCache>,
 }
 
 impl View {
@@ -294,6 +298,7 @@ impl View {
             tracer,
             file,
             path,
+            lobes: Arc::default(),
         })
     }
 
@@ -316,7 +321,7 @@ impl View {
         scale: f64,
         lobes: LobeMode,
     ) -> Result<Relighter<'_>> {
-        Relighter::with_lobes(
+        let mut r = Relighter::with_lobes(
             &self.file.gbuffer,
             &self.file.basis,
             &self.tracer,
@@ -324,7 +329,9 @@ impl View {
             shadings,
             scale,
             lobes,
-        )
+        )?;
+        r.set_lobe_cache(self.lobes.clone());
+        Ok(r)
     }
 
     /// Reflections the file prepared (0: none).

@@ -39,10 +39,10 @@ use rayon::prelude::*;
 use crate::Result;
 use crate::brdf::{Brdf, CookTorrance};
 use crate::frame::LocalFrame;
-use crate::material::{Resolved, Spectral, Term};
+use crate::material::{Resolved, Shading, Spectral, Term};
 use crate::scene::Tracer;
 use crate::sky::Sky;
-use crate::spectrum::Sampling;
+use crate::spectrum::{Sampling, SamplingMode};
 
 /// Beckmann lobes narrower than this (RMS slope) are sampled per surface: the aluminium
 /// preset's default 0.15.
@@ -174,6 +174,48 @@ struct Cluster {
     fx: f32,
     fy: f32,
     w: [f32; 3],
+}
+
+/// Most bytes of traced lobes a [`LobeCache`] keeps (the oldest go first).
+pub const LOBE_CACHE_BYTES: usize = 256 << 20;
+
+/// Traced lobes of one view kept across relighters, per scene material, its shading and the
+/// spectral sampling mode (what the clusters depend on besides the view): a material change
+/// elsewhere, or back to a shading traced before, reuses them instead of tracing again.
+#[derive(Debug, Default)]
+pub struct LobeCache {
+    sets: Mutex<Vec<(LobeKey, Arc<LobeSet>)>>,
+}
+
+/// A kept set's scene material, its shading and the sampling mode.
+type LobeKey = (u32, Shading, SamplingMode);
+
+impl LobeCache {
+    /// The lobes of `material` under `shading` and `mode`, traced by `trace` when not kept.
+    pub fn get_or_trace(
+        &self,
+        material: u32,
+        shading: &Shading,
+        mode: SamplingMode,
+        trace: impl FnOnce() -> LobeSet,
+    ) -> (Arc<LobeSet>, bool) {
+        let key = (material, shading.clone(), mode);
+        {
+            let sets = self.sets.lock().unwrap_or_else(|e| e.into_inner());
+            if let Some((_, set)) = sets.iter().find(|(k, _)| *k == key) {
+                return (set.clone(), true);
+            }
+        }
+        let set = Arc::new(trace());
+        let mut sets = self.sets.lock().unwrap_or_else(|e| e.into_inner());
+        sets.push((key, set.clone()));
+        while sets.len() > 1
+            && sets.iter().map(|(_, s)| s.bytes()).sum::<usize>() > LOBE_CACHE_BYTES
+        {
+            sets.remove(0);
+        }
+        (set, false)
+    }
 }
 
 /// Every sampled surface's clusters: surface `s` has `clusters[start[s]..start[s + 1]]`.

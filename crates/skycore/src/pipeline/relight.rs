@@ -38,7 +38,7 @@ use rayon::prelude::*;
 
 use super::gbuffer::{GBuffer, SKY, Surface};
 use super::light::{Backdrop, Lighting};
-use super::lobes::{LobeSet, LobeSplit, SkyTable, SurfaceLobe};
+use super::lobes::{LobeCache, LobeSet, LobeSplit, SkyTable, SurfaceLobe};
 use super::precompute::BasisImage;
 use crate::basis::coefficients;
 use crate::brdf::Brdf;
@@ -295,9 +295,34 @@ pub struct Relighter<'a> {
     split: Mutex<Option<SplitLayout>>,
     /// Per term, whether its lobe is sampled per surface ([`super::lobes`]).
     splits: Vec<LobeSplit>,
-    /// The surfaces' sampled lobes, traced on the first [`Relighter::direct`] (per sampling
-    /// mode: the spectral terms' colours depend on it).
-    lobes: Mutex<Option<(SamplingMode, Arc<LobeSet>)>>,
+    /// The surfaces' sampled lobes per scene material, traced on the first
+    /// [`Relighter::direct`] (per sampling mode: the spectral terms' colours depend on it), and
+    /// how many of them came from the cache.
+    lobes: Mutex<Option<MaterialLobes>>,
+    /// Where traced lobes are kept across relighters of the same view.
+    lobe_cache: Arc<LobeCache>,
+    /// The shading of each scene material.
+    shadings: Vec<Shading>,
+}
+
+/// A relighter's sampled lobes: the sampling mode, one set per material that has any, and how
+/// many came from the cache.
+type MaterialLobes = (SamplingMode, Vec<Arc<LobeSet>>, usize);
+
+/// What a relighter's sampled lobes hold and cost ([`Relighter::lobe_stats`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LobeStats {
+    /// Surfaces with a sampled lobe.
+    pub surfaces: usize,
+    /// Visibility rays traced and strata refined on edges.
+    pub rays: u64,
+    pub refined: u64,
+    pub clusters: usize,
+    pub bytes: usize,
+    /// Seconds their tracing took (when it was done, not reused).
+    pub seconds: f64,
+    /// Materials whose lobes came from the [`LobeCache`] instead of being traced.
+    pub reused: usize,
 }
 
 /// How a relighter integrates narrow lobes.
@@ -648,6 +673,8 @@ impl<'a> Relighter<'a> {
             split: Mutex::new(None),
             splits,
             lobes: Mutex::new(None),
+            lobe_cache: Arc::new(LobeCache::default()),
+            shadings: shadings.to_vec(),
         };
         relighter.kernels = (0..relighter.entries.len())
             .map(|_| OnceLock::new())
@@ -1320,68 +1347,98 @@ impl<'a> Relighter<'a> {
             }
         }
         let lobes = self.lobes(sampling, &resolved, view_local);
-        if lobes.surfaces > 0 {
-            lobes.add_light(&SkyTable::new(&lighting.sky, sampling), &mut per_surface);
+        if lobes.iter().any(|l| l.surfaces > 0) {
+            let table = SkyTable::new(&lighting.sky, sampling);
+            for l in &lobes {
+                l.add_light(&table, &mut per_surface);
+            }
         }
         Ok(g.resolve_rgb(&per_surface, |d| backdrop.rgb(d)))
     }
 
-    /// The sampled lobes of the last relight ([`super::lobes`]), once one has traced them:
-    /// surfaces, rays, refined strata, clusters, bytes and the tracing time.
-    pub fn lobe_set(&self) -> Option<Arc<LobeSet>> {
-        let kept = self.lobes.lock().unwrap_or_else(|e| e.into_inner());
-        kept.as_ref().map(|(_, s)| s.clone())
+    /// Keeps traced lobes in `cache`, shared with other relighters of the same view (a view's
+    /// [`crate::view::View`] does; by default a relighter has its own).
+    pub fn set_lobe_cache(&mut self, cache: Arc<LobeCache>) {
+        self.lobe_cache = cache;
     }
 
-    /// The surfaces' sampled lobes under `sampling` (traced on first use).
+    /// The sampled lobes of the last relight ([`super::lobes`]), once one has made them.
+    pub fn lobe_stats(&self) -> Option<LobeStats> {
+        let kept = self.lobes.lock().unwrap_or_else(|e| e.into_inner());
+        kept.as_ref().map(|(_, sets, reused)| {
+            let mut s = LobeStats {
+                reused: *reused,
+                ..LobeStats::default()
+            };
+            for set in sets {
+                s.surfaces += set.surfaces;
+                s.rays += set.rays;
+                s.refined += set.refined;
+                s.clusters += set.clusters();
+                s.bytes += set.bytes();
+                s.seconds += set.seconds;
+            }
+            s
+        })
+    }
+
+    /// The surfaces' sampled lobes under `sampling`, one set per scene material that has any
+    /// (from the cache, or traced on first use).
     fn lobes(
         &self,
         sampling: &Sampling,
         resolved: &[Resolved],
         view_local: &[DVec3],
-    ) -> Arc<LobeSet> {
+    ) -> Vec<Arc<LobeSet>> {
         let mut kept = self.lobes.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some((mode, set)) = kept.as_ref()
+        if let Some((mode, sets, _)) = kept.as_ref()
             && *mode == sampling.mode
         {
-            return set.clone();
+            return sets.clone();
         }
         let g = self.gbuffer;
-        let any = self.splits.iter().any(LobeSplit::is_sampled);
-        let set = Arc::new(if any {
-            LobeSet::trace(
-                g.surfaces.len(),
-                |si| {
-                    let px = &self.pixels[si];
-                    let tids = &self.material_terms[px.material as usize];
-                    let terms: Vec<([f32; 3], &Resolved)> = tids
-                        .iter()
-                        .enumerate()
-                        .filter(|&(_, &t)| self.splits[t as usize].is_sampled())
-                        .map(|(k, &t)| {
-                            let coef = std::array::from_fn(|c| px.coefs[c][k.min(2)]);
-                            (coef, &resolved[t as usize])
-                        })
-                        .collect();
-                    if terms.is_empty() {
-                        return None;
-                    }
-                    let s = &g.surfaces[si];
-                    Some(SurfaceLobe {
-                        origin: Vec3A::from(s.pos + s.normal * self.offset),
-                        frame: self.frames[px.frame as usize],
-                        view: view_local[si],
-                        terms,
-                    })
-                },
-                self.tracer,
-                sampling,
-            )
-        } else {
-            LobeSet::default()
-        });
-        *kept = Some((sampling.mode, set.clone()));
-        set
+        let (mut sets, mut reused) = (Vec::new(), 0);
+        for (m, tids) in self.material_terms.iter().enumerate() {
+            if !tids.iter().any(|&t| self.splits[t as usize].is_sampled()) {
+                continue;
+            }
+            let m = m as u32;
+            let (set, hit) =
+                self.lobe_cache
+                    .get_or_trace(m, &self.shadings[m as usize], sampling.mode, || {
+                        LobeSet::trace(
+                            g.surfaces.len(),
+                            |si| {
+                                let px = &self.pixels[si];
+                                if px.material != m {
+                                    return None;
+                                }
+                                let terms: Vec<([f32; 3], &Resolved)> = tids
+                                    .iter()
+                                    .enumerate()
+                                    .filter(|&(_, &t)| self.splits[t as usize].is_sampled())
+                                    .map(|(k, &t)| {
+                                        let coef = std::array::from_fn(|c| px.coefs[c][k.min(2)]);
+                                        (coef, &resolved[t as usize])
+                                    })
+                                    .collect();
+                                let s = &g.surfaces[si];
+                                Some(SurfaceLobe {
+                                    origin: Vec3A::from(s.pos + s.normal * self.offset),
+                                    frame: self.frames[px.frame as usize],
+                                    view: view_local[si],
+                                    terms,
+                                })
+                            },
+                            self.tracer,
+                            sampling,
+                        )
+                    });
+            reused += hit as usize;
+            sets.push(set);
+        }
+        *kept = Some((sampling.mode, sets.clone(), reused));
+        sets
     }
 
     /// The image from a weight table and the direct light: per surface pixel, term and
