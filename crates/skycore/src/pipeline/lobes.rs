@@ -218,9 +218,10 @@ impl LobeCache {
     }
 }
 
-/// Every sampled surface's clusters: surface `s` has `clusters[start[s]..start[s + 1]]`.
+/// Sampled surfaces' clusters: surface `index[k]` has `clusters[start[k]..start[k + 1]]`.
 #[derive(Debug, Default)]
 pub struct LobeSet {
+    index: Vec<u32>,
     start: Vec<u32>,
     clusters: Vec<Cluster>,
     /// Surfaces with a sampled lobe.
@@ -280,9 +281,9 @@ impl Pattern {
 }
 
 impl LobeSet {
-    /// Traces the lobes of `count` surfaces, `surface(s)` giving each one's (or `None`).
+    /// Traces the lobes of the surfaces `surfaces`, `surface(s)` giving each one's (or `None`).
     pub fn trace<'a>(
-        count: usize,
+        surfaces: &[u32],
         surface: impl Fn(usize) -> Option<SurfaceLobe<'a>> + Sync,
         tracer: &Tracer,
         sampling: &Sampling,
@@ -302,9 +303,10 @@ impl LobeSet {
             p.push((d, x.clone()));
             x
         };
-        let per: Vec<(Vec<Cluster>, u64, u64)> = (0..count)
-            .into_par_iter()
-            .map(|si| {
+        let per: Vec<(Vec<Cluster>, u64, u64)> = surfaces
+            .par_iter()
+            .map(|&si| {
+                let si = si as usize;
                 let Some(s) = surface(si) else {
                     return (Vec::new(), 0, 0);
                 };
@@ -440,21 +442,24 @@ impl LobeSet {
                 (out, rays, refined)
             })
             .collect();
-        let mut start = Vec::with_capacity(count + 1);
-        start.push(0u32);
+        let mut index = Vec::new();
+        let mut start = vec![0u32];
         let mut clusters = Vec::with_capacity(per.iter().map(|p| p.0.len()).sum());
-        let (mut surfaces, mut rays, mut refined) = (0, 0, 0);
-        for (c, r, e) in per {
-            surfaces += (!c.is_empty()) as usize;
+        let (mut rays, mut refined) = (0, 0);
+        for (&si, (c, r, e)) in surfaces.iter().zip(per) {
             rays += r;
             refined += e;
-            clusters.extend(c);
-            start.push(clusters.len() as u32);
+            if !c.is_empty() {
+                index.push(si);
+                clusters.extend(c);
+                start.push(clusters.len() as u32);
+            }
         }
         Self {
+            surfaces: index.len(),
+            index,
             start,
             clusters,
-            surfaces,
             rays,
             refined,
             seconds: t0.elapsed().as_secs_f64(),
@@ -468,45 +473,46 @@ impl LobeSet {
 
     /// Bytes the clusters hold.
     pub fn bytes(&self) -> usize {
-        self.clusters.len() * std::mem::size_of::<Cluster>() + self.start.len() * 4
+        self.clusters.len() * std::mem::size_of::<Cluster>()
+            + (self.start.len() + self.index.len()) * 4
     }
 
     /// Adds each surface's sampled sky light (linear sRGB, cd/m^2) under `table` to `out`.
     pub fn add_light(&self, table: &SkyTable, out: &mut [[f32; 3]]) {
-        if self.clusters.is_empty() {
-            return;
+        let light: Vec<[f32; 3]> = (0..self.index.len())
+            .into_par_iter()
+            .map(|k| {
+                let clusters = &self.clusters[self.start[k] as usize..self.start[k + 1] as usize];
+                let mut acc = [0f32; 3];
+                match &table.values {
+                    Values::Luminance(v) => {
+                        for c in clusters {
+                            let l = bilinear(v, c, |x, y, f| x + f * (y - x));
+                            for (a, w) in acc.iter_mut().zip(c.w) {
+                                *a += w * l;
+                            }
+                        }
+                    }
+                    Values::Rgb(v) => {
+                        for c in clusters {
+                            let l = bilinear(v, c, |x, y, f| {
+                                std::array::from_fn(|k| x[k] + f * (y[k] - x[k]))
+                            });
+                            for ((a, w), l) in acc.iter_mut().zip(c.w).zip(l) {
+                                *a += w * l;
+                            }
+                        }
+                    }
+                }
+                acc
+            })
+            .collect();
+        for (&si, l) in self.index.iter().zip(light) {
+            let o = &mut out[si as usize];
+            for (o, l) in o.iter_mut().zip(l) {
+                *o += l;
+            }
         }
-        out.par_iter_mut().enumerate().for_each(|(si, o)| {
-            let (a, b) = (self.start[si] as usize, self.start[si + 1] as usize);
-            if a == b {
-                return;
-            }
-            let mut acc = [0f32; 3];
-            let clusters = &self.clusters[a..b];
-            match &table.values {
-                Values::Luminance(v) => {
-                    for c in clusters {
-                        let l = bilinear(v, c, |x, y, f| x + f * (y - x));
-                        for (a, w) in acc.iter_mut().zip(c.w) {
-                            *a += w * l;
-                        }
-                    }
-                }
-                Values::Rgb(v) => {
-                    for c in clusters {
-                        let l = bilinear(v, c, |x, y, f| {
-                            std::array::from_fn(|k| x[k] + f * (y[k] - x[k]))
-                        });
-                        for ch in 0..3 {
-                            acc[ch] += c.w[ch] * l[ch];
-                        }
-                    }
-                }
-            }
-            for ch in 0..3 {
-                o[ch] += acc[ch];
-            }
-        });
     }
 }
 
@@ -618,7 +624,7 @@ mod tests {
         let coefs = shading.coefs([0.8, 0.6, 0.4]);
         let v = frame.to_local(view);
         let set = LobeSet::trace(
-            1,
+            &[0],
             |_| {
                 Some(SurfaceLobe {
                     origin,

@@ -1398,21 +1398,31 @@ impl<'a> Relighter<'a> {
         }
         let g = self.gbuffer;
         let (mut sets, mut reused) = (Vec::new(), 0);
+        // The surfaces of each material that has a sampled term.
+        let sampled: Vec<bool> = self
+            .material_terms
+            .iter()
+            .map(|tids| tids.iter().any(|&t| self.splits[t as usize].is_sampled()))
+            .collect();
+        let mut of_material: Vec<Vec<u32>> = vec![Vec::new(); sampled.len()];
+        for (si, px) in self.pixels.iter().enumerate() {
+            if sampled[px.material as usize] {
+                of_material[px.material as usize].push(si as u32);
+            }
+        }
         for (m, tids) in self.material_terms.iter().enumerate() {
-            if !tids.iter().any(|&t| self.splits[t as usize].is_sampled()) {
+            if !sampled[m] {
                 continue;
             }
+            let surfaces = &of_material[m];
             let m = m as u32;
             let (set, hit) =
                 self.lobe_cache
                     .get_or_trace(m, &self.shadings[m as usize], sampling.mode, || {
                         LobeSet::trace(
-                            g.surfaces.len(),
+                            surfaces,
                             |si| {
                                 let px = &self.pixels[si];
-                                if px.material != m {
-                                    return None;
-                                }
                                 let terms: Vec<([f32; 3], &Resolved)> = tids
                                     .iter()
                                     .enumerate()
