@@ -244,6 +244,9 @@ struct Pattern {
     /// `(cos, sin)` of the azimuth per stratum, and `[j * REFINE + y]` per part.
     az: Vec<(f64, f64)>,
     az_sub: Vec<(f64, f64)>,
+    /// The same in `REFINE / 2` parts (the first level of an edge's refinement).
+    polar_half: Vec<(f64, f64, f64)>,
+    az_half: Vec<(f64, f64)>,
 }
 
 impl Pattern {
@@ -271,11 +274,23 @@ impl Pattern {
         let az_sub = (0..AZIMUTHS * REFINE)
             .map(|k| az_at((k as f64 + 0.5) / r))
             .collect();
+        let h = (REFINE / 2) as f64;
+        let polar_half = rings
+            .iter()
+            .flat_map(|g| {
+                (0..REFINE / 2).map(move |x| polar_at(g, x as f64 / h, (x + 1) as f64 / h))
+            })
+            .collect();
+        let az_half = (0..AZIMUTHS * REFINE / 2)
+            .map(|k| az_at((k as f64 + 0.5) / h))
+            .collect();
         Self {
             polar,
             polar_sub,
             az,
             az_sub,
+            polar_half,
+            az_half,
         }
     }
 }
@@ -398,15 +413,56 @@ impl LobeSet {
                             continue;
                         }
                         refined += 1;
-                        for x in 0..REFINE {
-                            for y in 0..REFINE {
-                                let (st, w, d) = sample(
-                                    pat.polar_sub[i * REFINE + x],
-                                    pat.az_sub[j * REFINE + y],
-                                    share,
+                        // Two levels: REFINE / 2 parts a side, then each part whose state
+                        // differs from a neighbour's in halves again (REFINE a side there).
+                        const H: usize = REFINE / 2;
+                        let mut part = [(0u8, 0.0f64, DVec3::ZERO); H * H];
+                        for x in 0..H {
+                            for y in 0..H {
+                                part[x * H + y] = sample(
+                                    pat.polar_half[i * H + x],
+                                    pat.az_half[j * H + y],
+                                    2.0 * share,
                                 );
-                                if st == 3 {
-                                    add(c, (w, d));
+                            }
+                        }
+                        for x in 0..H {
+                            for y in 0..H {
+                                let (st, w, d) = part[x * H + y];
+                                let differs = [
+                                    (x > 0).then(|| (x - 1) * H + y),
+                                    (x + 1 < H).then(|| (x + 1) * H + y),
+                                    (y > 0).then(|| x * H + y - 1),
+                                    (y + 1 < H).then(|| x * H + y + 1),
+                                ]
+                                .iter()
+                                .flatten()
+                                .any(|&o| part[o].0 != st)
+                                    // On the stratum's border, against the neighbour beyond.
+                                    || [
+                                        (x == 0 && i > 0).then(|| (i - 1) * q + j),
+                                        (x + 1 == H && i + 1 < nrings).then(|| (i + 1) * q + j),
+                                        (y == 0).then(|| i * q + (j + q - 1) % q),
+                                        (y + 1 == H).then(|| i * q + (j + 1) % q),
+                                    ]
+                                    .iter()
+                                    .flatten()
+                                    .any(|&o| states[o] != st);
+                                if !differs {
+                                    if st == 3 {
+                                        add(c, (w, d));
+                                    }
+                                    continue;
+                                }
+                                for (a, b) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                                    let (st, w, d) = sample(
+                                        pat.polar_sub[i * REFINE + 2 * x + a],
+                                        pat.az_sub[j * REFINE + 2 * y + b],
+                                        share,
+                                    );
+                                    if st == 3 {
+                                        add(c, (w, d));
+                                    }
                                 }
                             }
                         }
