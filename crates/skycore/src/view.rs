@@ -308,7 +308,7 @@ impl View {
     }
 
     /// [`View::relighter`] with glossy entries grouped on a lattice `scale` times the default
-    /// ([`Relighter::with_view_step`]).
+    /// ([`Relighter::with_lobes`]).
     pub fn relighter_scaled(&self, shadings: &[Shading], scale: f64) -> Result<Relighter<'_>> {
         self.relighter_with(shadings, scale, LobeMode::Sampled)
     }

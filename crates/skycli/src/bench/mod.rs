@@ -39,7 +39,7 @@ use skycore::pipeline::light::Lighting;
 use skycore::pipeline::precompute::{
     BasisImage, LineMethod, PrecomputeParams, VisibilityParams, precompute,
 };
-use skycore::pipeline::relight::Relighter;
+use skycore::pipeline::relight::{LobeMode, Relighter};
 use skycore::scene::{Camera, Material, Scene, Tracer};
 use skycore::sky::{Sky, SkyModel, Sun};
 use skycore::sun::SunLight;

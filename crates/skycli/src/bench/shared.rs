@@ -78,13 +78,14 @@ pub(super) fn relight(
     grid: Option<usize>,
     view_scale: f64,
 ) -> Result<(Image, f64, usize)> {
-    let mut r = Relighter::with_view_step(
+    let mut r = Relighter::with_lobes(
         &v.gbuffer,
         b,
         &v.tracer,
         v.scene.ray_offset(),
         shadings,
         view_scale,
+        LobeMode::Sampled,
     )?;
     r.set_grid(grid);
     // Best of two: the first one also warms caches.

@@ -216,101 +216,43 @@ impl Brdf {
     /// `∫_core lobe(l, v) g(l) (n·l) dω ≈ Σ weight g(l)`. Samples below the surface are dropped.
     pub fn sample_lobe(&self, v: DVec3, q: usize, theta_core: f64) -> Vec<LobeSample> {
         let mut out = Vec::with_capacity(q * q);
-        self.visit_lobe(v, q, theta_core, |_, _, s| out.push(s));
-        out
-    }
-
-    /// [`Brdf::sample_lobe`] one sample at a time: `visit(i, j, sample)` for the stratum of
-    /// polar (cumulative-probability) index `i` and azimuthal index `j`, both `0..q`, in that
-    /// order; strata whose light falls below the surface are skipped.
-    pub fn visit_lobe(
-        &self,
-        v: DVec3,
-        q: usize,
-        theta_core: f64,
-        mut visit: impl FnMut(usize, usize, LobeSample),
-    ) {
-        if v.z <= 0.0 {
-            return;
+        if v.z <= 0.0 || matches!(self, Brdf::Lambert { .. } | Brdf::GltfSmooth(_)) {
+            return out;
         }
         let u_max = self.lobe_cdf(theta_core);
         let mass = u_max / (q * q) as f64;
         for i in 0..q {
-            let u = u_max * (i as f64 + 0.5) / q as f64;
+            let u1 = u_max * (i as f64 + 0.5) / q as f64;
+            let tan2 = match self {
+                Brdf::Lambert { .. } | Brdf::GltfSmooth(_) => unreachable!(),
+                Brdf::Gltf(g) => g.alpha() * g.alpha() * u1 / (1.0 - u1),
+                Brdf::CookTorrance(c) => -c.m * c.m * (-u1).ln_1p(),
+            };
+            let cos_t = 1.0 / (1.0 + tan2).sqrt();
+            let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
             for j in 0..q {
                 let phi = 2.0 * PI * (j as f64 + 0.5) / q as f64;
-                if let Some(s) = self.lobe_sample_at(v, u, 1.0 - u, phi) {
-                    visit(
-                        i,
-                        j,
-                        LobeSample {
-                            dir: s.dir,
-                            weight: s.weight * mass,
-                        },
-                    );
+                let h = DVec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t);
+                let vh = v.dot(h);
+                if vh <= 0.0 {
+                    continue;
                 }
+                let l = 2.0 * vh * h - v;
+                if l.z <= 0.0 {
+                    continue;
+                }
+                let weight = match self {
+                    Brdf::Lambert { .. } | Brdf::GltfSmooth(_) => 0.0,
+                    Brdf::Gltf(g) => g.lobe_sample_weight(l, v, h),
+                    Brdf::CookTorrance(c) => c.lobe_sample_weight(l, v, h),
+                };
+                out.push(LobeSample {
+                    dir: l,
+                    weight: weight * mass,
+                });
             }
         }
-    }
-
-    /// The lobe's light direction for view `v` (`v.z > 0`) where its half vector has the
-    /// microfacet distribution's cumulative probability `u` (`rest = 1 - u`) and azimuth
-    /// `phi`, with the weight `lobe(l, v) (n·l) / pdf(l)` (no stratum mass); `None` where the
-    /// light falls below the surface or the BRDF has no lobe.
-    #[inline]
-    pub fn lobe_sample_at(&self, v: DVec3, u: f64, rest: f64, phi: f64) -> Option<LobeSample> {
-        let tan2 = match self {
-            Brdf::Lambert { .. } | Brdf::GltfSmooth(_) => return None,
-            Brdf::Gltf(g) => g.alpha() * g.alpha() * u / rest,
-            Brdf::CookTorrance(c) if u <= 0.5 => -c.m * c.m * (-u).ln_1p(),
-            Brdf::CookTorrance(c) => -c.m * c.m * rest.ln(),
-        };
-        let cos_t = 1.0 / (1.0 + tan2).sqrt();
-        let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
-        let h = DVec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t);
-        let vh = v.dot(h);
-        if vh <= 0.0 {
-            return None;
-        }
-        let l = 2.0 * vh * h - v;
-        if l.z <= 0.0 {
-            return None;
-        }
-        Some(LobeSample {
-            dir: l,
-            weight: self.lobe_weight(l, v, h),
-        })
-    }
-
-    /// `lobe(l, v) (n·l) / pdf(l)` for light `l` reflected about the half vector `h` (all local,
-    /// above the surface), with `pdf(l) = D (n·h) / (4 v·h)`; 0 without a lobe.
-    #[inline]
-    pub fn lobe_weight(&self, l: DVec3, v: DVec3, h: DVec3) -> f64 {
-        match self {
-            Brdf::Lambert { .. } | Brdf::GltfSmooth(_) => 0.0,
-            Brdf::Gltf(g) => g.lobe_sample_weight(l, v, h),
-            Brdf::CookTorrance(c) => c.lobe_sample_weight(l, v, h),
-        }
-    }
-
-    /// Whether two BRDFs have the same microfacet distribution (kind and width), so one's lobe
-    /// samples serve the other.
-    pub fn same_distribution(&self, other: &Brdf) -> bool {
-        match (self, other) {
-            (Brdf::Gltf(a), Brdf::Gltf(b)) => a.alpha() == b.alpha(),
-            (Brdf::CookTorrance(a), Brdf::CookTorrance(b)) => a.m == b.m,
-            _ => false,
-        }
-    }
-
-    /// Whether the BRDF is its specular lobe alone (no smooth part at any angle): a glTF metal
-    /// or a glTF material of base colour 0, a Cook–Torrance conductor without a diffuse term.
-    pub fn is_pure_lobe(&self) -> bool {
-        match self {
-            Brdf::Lambert { .. } | Brdf::GltfSmooth(_) => false,
-            Brdf::Gltf(g) => g.metallic == 1.0 || g.base == 0.0,
-            Brdf::CookTorrance(c) => c.kd == 0.0,
-        }
+        out
     }
 
     /// Directional albedo `∫ f(l, v) (n·l) dω` by dense quadrature (for energy checks).

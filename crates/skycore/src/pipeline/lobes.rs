@@ -5,8 +5,8 @@
 //! edge (`docs/numerics.md`: Beckmann slope 0.15 walls are off by 60-130% in single pixels at
 //! N = 10). But a surface's normal and view are fixed by the camera, so its lobe sits at a
 //! known place of the sky: the relighter traces, once per surface, one ray for each stratum of
-//! the lobe's own microfacet distribution ([`rings`] x [`AZIMUTHS`], the
-//! sampling of [`Brdf::visit_lobe`] with the tail stretched), keeps what is visible, and at every move sums
+//! the lobe's own microfacet distribution ([`rings`] x [`AZIMUTHS`]: the strata of
+//! [`Brdf::sample_lobe`] with the tail stretched), keeps what is visible, and at every move sums
 //! `weight · L(direction)` against a table of the sky.
 //!
 //! **The rule.** A term that is a Beckmann lobe alone (a conductor without a diffuse part: the
@@ -39,7 +39,7 @@ use rayon::prelude::*;
 use crate::Result;
 use crate::brdf::{Brdf, CookTorrance};
 use crate::frame::LocalFrame;
-use crate::material::{Resolved, Shading, Spectral, Term};
+use crate::material::{Resolved, Shading, Term};
 use crate::scene::Tracer;
 use crate::sky::Sky;
 use crate::spectrum::{Sampling, SamplingMode};
@@ -125,40 +125,35 @@ const NX: usize = 360;
 const NY: usize = 90;
 
 /// Where a term's sky light is integrated.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LobeSplit {
     /// The weight table integrates the whole term.
     Table,
-    /// The term is its lobe alone and is sampled per surface; it has no weight-table entries.
-    Sampled,
+    /// The term is a Beckmann lobe of this slope alone and is sampled per surface; it has no
+    /// weight-table entries.
+    Sampled { slope: f64 },
 }
 
 impl LobeSplit {
-    /// The split of `term` ([module docs](self)): a pure Beckmann lobe (no smooth part) of
-    /// slope below [`SAMPLED_WIDTH`] is sampled.
+    /// The split of `term` ([module docs](self)): a Cook–Torrance conductor without a diffuse
+    /// part (grey, or the spectral aluminium) of slope below [`SAMPLED_WIDTH`] is sampled.
     pub fn of(term: &Term) -> Result<Self> {
-        let reference = term.reference()?;
-        let narrow = matches!(&reference, Brdf::CookTorrance(c) if c.m < SAMPLED_WIDTH);
-        let conductor = match term {
-            Term::Grey(b) => b.is_pure_lobe(),
-            Term::Spectral(Spectral::Aluminium { .. }) => reference.is_pure_lobe(),
-            Term::Spectral(Spectral::Gltf { .. }) => false,
-        };
-        Ok(if narrow && conductor {
-            Self::Sampled
-        } else {
-            Self::Table
+        Ok(match term.reference()? {
+            Brdf::CookTorrance(c) if c.m < SAMPLED_WIDTH && c.kd == 0.0 => {
+                Self::Sampled { slope: c.m }
+            }
+            _ => Self::Table,
         })
     }
 
     pub fn is_sampled(&self) -> bool {
-        *self == Self::Sampled
+        matches!(self, Self::Sampled { .. })
     }
 }
 
 /// One surface's lobe, ready to trace: the offset ray origin, its frame and local view, and
-/// its sampled terms with each one's colour coefficients (`coef[c]` of channel `c`). The first
-/// term's Beckmann distribution is sampled; the others must share its slope.
+/// its sampled terms (of the slope [`LobeSet::trace`] is given) with each one's colour
+/// coefficients (`coef[c]` of channel `c`).
 pub struct SurfaceLobe<'a> {
     pub origin: Vec3A,
     pub frame: LocalFrame,
@@ -224,8 +219,6 @@ pub struct LobeSet {
     index: Vec<u32>,
     start: Vec<u32>,
     clusters: Vec<Cluster>,
-    /// Surfaces with a sampled lobe.
-    pub surfaces: usize,
     /// Visibility rays traced.
     pub rays: u64,
     /// Strata refined on an edge.
@@ -296,207 +289,20 @@ impl Pattern {
 }
 
 impl LobeSet {
-    /// Traces the lobes of the surfaces `surfaces`, `surface(s)` giving each one's (or `None`).
+    /// Traces the lobes of the surfaces `surfaces`, `surface(s)` giving each one's, every one a
+    /// Beckmann lobe of slope `slope`.
     pub fn trace<'a>(
         surfaces: &[u32],
-        surface: impl Fn(usize) -> Option<SurfaceLobe<'a>> + Sync,
+        slope: f64,
+        surface: impl Fn(usize) -> SurfaceLobe<'a> + Sync,
         tracer: &Tracer,
         sampling: &Sampling,
     ) -> Self {
         let t0 = std::time::Instant::now();
-        let (cr, ca) = CLUSTER;
-        let q = AZIMUTHS;
-        let nrings = CORE_RINGS + TAIL_RINGS;
-        let (nr, na) = (nrings.div_ceil(cr), q.div_ceil(ca));
-        let patterns: Mutex<Vec<(f64, Arc<Pattern>)>> = Mutex::new(Vec::new());
-        let pattern = |d: f64| {
-            let mut p = patterns.lock().unwrap_or_else(|e| e.into_inner());
-            if let Some((_, x)) = p.iter().find(|(k, _)| *k == d) {
-                return x.clone();
-            }
-            let x = Arc::new(Pattern::new(d));
-            p.push((d, x.clone()));
-            x
-        };
+        let pat = Pattern::new(slope);
         let per: Vec<(Vec<Cluster>, u64, u64)> = surfaces
             .par_iter()
-            .map(|&si| {
-                let si = si as usize;
-                let Some(s) = surface(si) else {
-                    return (Vec::new(), 0, 0);
-                };
-                let Some(&(_, first)) = s.terms.first() else {
-                    return (Vec::new(), 0, 0);
-                };
-                let Brdf::CookTorrance(c) = first.reference() else {
-                    return (Vec::new(), 0, 0);
-                };
-                let m = c.m;
-                let v = s.view;
-                if v.z <= 0.0 {
-                    return (Vec::new(), 0, 0);
-                }
-                let pat = pattern(m);
-                // One sample at polar `(cos, sin, mass)` and azimuth `(cos, sin)` of
-                // azimuthal share `share`: its state (0 below the surface, 1 below the
-                // horizon, 2 blocked, 3 visible) and, when visible, its weight and weighted
-                // direction. The weight leaves out the Fresnel factor: the terms' colours take
-                // it per cluster (a conductor's exact Fresnel is dear, and it varies little
-                // over a cluster).
-                let mut rays = 0u64;
-                let mut sample =
-                    |(ct, st, mass): (f64, f64, f64), (cp, sp): (f64, f64), share: f64| {
-                        let h = DVec3::new(st * cp, st * sp, ct);
-                        let vh = v.dot(h);
-                        let l = 2.0 * vh * h - v;
-                        if vh <= 0.0 || l.z <= 0.0 {
-                            return (0u8, 0.0, DVec3::ZERO);
-                        }
-                        let world = s.frame.to_world(l);
-                        if world.y <= 0.0 {
-                            return (1, 0.0, DVec3::ZERO);
-                        }
-                        rays += 1;
-                        if !tracer.sees_sky(s.origin, Vec3A::from(world.as_vec3())) {
-                            return (2, 0.0, DVec3::ZERO);
-                        }
-                        let w = CookTorrance::sample_geometry(l, v, h) * mass * share;
-                        (3, w, w * world)
-                    };
-                let mut states = vec![0u8; nrings * q];
-                let mut base = vec![(0.0f64, DVec3::ZERO); nrings * q];
-                for i in 0..nrings {
-                    for j in 0..q {
-                        let (st, w, d) = sample(pat.polar[i], pat.az[j], 1.0 / q as f64);
-                        states[i * q + j] = st;
-                        base[i * q + j] = (w, d);
-                    }
-                }
-                // The probability the visible strata hold: an edge stratum of less than
-                // REFINE_SHARE of it is not refined.
-                let seen: f64 = (0..nrings)
-                    .map(|i| {
-                        let n = states[i * q..(i + 1) * q]
-                            .iter()
-                            .filter(|&&x| x == 3)
-                            .count();
-                        pat.polar[i].2 * n as f64 / q as f64
-                    })
-                    .sum();
-                // Per cluster: the weight sum and the weighted direction sum.
-                let add = |c: &mut (f64, DVec3), (w, d): (f64, DVec3)| {
-                    c.0 += w;
-                    c.1 += d;
-                };
-                let mut sums = vec![(0.0f64, DVec3::ZERO); nr * na];
-                let mut refined = 0u64;
-                let share = 1.0 / (q * REFINE) as f64;
-                for i in 0..nrings {
-                    let small = pat.polar[i].2 / (q as f64) < REFINE_SHARE * seen;
-                    for j in 0..q {
-                        let me = states[i * q + j];
-                        let edge = !small
-                            && [
-                                (i > 0).then(|| (i - 1) * q + j),
-                                (i + 1 < nrings).then(|| (i + 1) * q + j),
-                                Some(i * q + (j + q - 1) % q),
-                                Some(i * q + (j + 1) % q),
-                            ]
-                            .iter()
-                            .flatten()
-                            .any(|&o| states[o] != me);
-                        let c = &mut sums[(i / cr) * na + j / ca];
-                        if !edge {
-                            if me == 3 {
-                                add(c, base[i * q + j]);
-                            }
-                            continue;
-                        }
-                        refined += 1;
-                        // Two levels: REFINE / 2 parts a side, then each part whose state
-                        // differs from a neighbour's in halves again (REFINE a side there).
-                        const H: usize = REFINE / 2;
-                        let mut part = [(0u8, 0.0f64, DVec3::ZERO); H * H];
-                        for x in 0..H {
-                            for y in 0..H {
-                                part[x * H + y] = sample(
-                                    pat.polar_half[i * H + x],
-                                    pat.az_half[j * H + y],
-                                    2.0 * share,
-                                );
-                            }
-                        }
-                        for x in 0..H {
-                            for y in 0..H {
-                                let (st, w, d) = part[x * H + y];
-                                let differs = [
-                                    (x > 0).then(|| (x - 1) * H + y),
-                                    (x + 1 < H).then(|| (x + 1) * H + y),
-                                    (y > 0).then(|| x * H + y - 1),
-                                    (y + 1 < H).then(|| x * H + y + 1),
-                                ]
-                                .iter()
-                                .flatten()
-                                .any(|&o| part[o].0 != st)
-                                    // On the stratum's border, against the neighbour beyond.
-                                    || [
-                                        (x == 0 && i > 0).then(|| (i - 1) * q + j),
-                                        (x + 1 == H && i + 1 < nrings).then(|| (i + 1) * q + j),
-                                        (y == 0).then(|| i * q + (j + q - 1) % q),
-                                        (y + 1 == H).then(|| i * q + (j + 1) % q),
-                                    ]
-                                    .iter()
-                                    .flatten()
-                                    .any(|&o| states[o] != st);
-                                if !differs {
-                                    if st == 3 {
-                                        add(c, (w, d));
-                                    }
-                                    continue;
-                                }
-                                for (a, b) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
-                                    let (st, w, d) = sample(
-                                        pat.polar_sub[i * REFINE + 2 * x + a],
-                                        pat.az_sub[j * REFINE + 2 * y + b],
-                                        share,
-                                    );
-                                    if st == 3 {
-                                        add(c, (w, d));
-                                    }
-                                }
-                            }
-                        }
-                    }
-                }
-                let mut out = Vec::new();
-                for (w, d) in sums {
-                    if w <= 0.0 {
-                        continue;
-                    }
-                    let dir = d.normalize();
-                    let local = s.frame.to_local(dir);
-                    let Some((g, _)) = CookTorrance::lobe_geometry(m, local, v, true) else {
-                        continue;
-                    };
-                    let mut rgb = [0.0f64; 3];
-                    for (coef, t) in s.terms.iter().take(3) {
-                        // The term's value per unit luminance of the achromatic skies, over its
-                        // lobe without the Fresnel factor: its colour at the cluster.
-                        let col = t.eval_channels([1.0; 3], &sampling.white, sampling, local, v);
-                        for ch in 0..3 {
-                            rgb[ch] += coef[ch] as f64 * w * col[ch] / g;
-                        }
-                    }
-                    let (cell, fx, fy) = cell_of(dir);
-                    out.push(Cluster {
-                        cell,
-                        fx,
-                        fy,
-                        w: rgb.map(|x| x as f32),
-                    });
-                }
-                (out, rays, refined)
-            })
+            .map(|&si| surface_clusters(&surface(si as usize), slope, &pat, tracer, sampling))
             .collect();
         let mut index = Vec::new();
         let mut start = vec![0u32];
@@ -512,7 +318,6 @@ impl LobeSet {
             }
         }
         Self {
-            surfaces: index.len(),
             index,
             start,
             clusters,
@@ -520,6 +325,11 @@ impl LobeSet {
             refined,
             seconds: t0.elapsed().as_secs_f64(),
         }
+    }
+
+    /// Surfaces with a sampled lobe (some of it visible).
+    pub fn surfaces(&self) -> usize {
+        self.index.len()
     }
 
     /// Clusters kept.
@@ -570,6 +380,183 @@ impl LobeSet {
             }
         }
     }
+}
+
+/// One surface's clusters ([`LobeSet::trace`]) for a Beckmann lobe of slope `m` on the strata
+/// `pat`, with the rays it traced and the strata it refined.
+fn surface_clusters(
+    s: &SurfaceLobe,
+    m: f64,
+    pat: &Pattern,
+    tracer: &Tracer,
+    sampling: &Sampling,
+) -> (Vec<Cluster>, u64, u64) {
+    let (cr, ca) = CLUSTER;
+    let q = AZIMUTHS;
+    let nrings = CORE_RINGS + TAIL_RINGS;
+    let (nr, na) = (nrings.div_ceil(cr), q.div_ceil(ca));
+    let v = s.view;
+    if v.z <= 0.0 {
+        return (Vec::new(), 0, 0);
+    }
+    // One sample at polar `(cos, sin, mass)` and azimuth `(cos, sin)` of
+    // azimuthal share `share`: its state (0 below the surface, 1 below the
+    // horizon, 2 blocked, 3 visible) and, when visible, its weight and weighted
+    // direction. The weight leaves out the Fresnel factor: the terms' colours take
+    // it per cluster (a conductor's exact Fresnel is dear, and it varies little
+    // over a cluster).
+    let mut rays = 0u64;
+    let mut sample = |(ct, st, mass): (f64, f64, f64), (cp, sp): (f64, f64), share: f64| {
+        let h = DVec3::new(st * cp, st * sp, ct);
+        let vh = v.dot(h);
+        let l = 2.0 * vh * h - v;
+        if vh <= 0.0 || l.z <= 0.0 {
+            return (0u8, 0.0, DVec3::ZERO);
+        }
+        let world = s.frame.to_world(l);
+        if world.y <= 0.0 {
+            return (1, 0.0, DVec3::ZERO);
+        }
+        rays += 1;
+        if !tracer.sees_sky(s.origin, Vec3A::from(world.as_vec3())) {
+            return (2, 0.0, DVec3::ZERO);
+        }
+        let w = CookTorrance::sample_geometry(l, v, h) * mass * share;
+        (3, w, w * world)
+    };
+    let mut states = vec![0u8; nrings * q];
+    let mut base = vec![(0.0f64, DVec3::ZERO); nrings * q];
+    for i in 0..nrings {
+        for j in 0..q {
+            let (st, w, d) = sample(pat.polar[i], pat.az[j], 1.0 / q as f64);
+            states[i * q + j] = st;
+            base[i * q + j] = (w, d);
+        }
+    }
+    // The probability the visible strata hold: an edge stratum of less than
+    // REFINE_SHARE of it is not refined.
+    let seen: f64 = (0..nrings)
+        .map(|i| {
+            let n = states[i * q..(i + 1) * q]
+                .iter()
+                .filter(|&&x| x == 3)
+                .count();
+            pat.polar[i].2 * n as f64 / q as f64
+        })
+        .sum();
+    // Per cluster: the weight sum and the weighted direction sum.
+    let add = |c: &mut (f64, DVec3), (w, d): (f64, DVec3)| {
+        c.0 += w;
+        c.1 += d;
+    };
+    let mut sums = vec![(0.0f64, DVec3::ZERO); nr * na];
+    let mut refined = 0u64;
+    let share = 1.0 / (q * REFINE) as f64;
+    for i in 0..nrings {
+        let small = pat.polar[i].2 / (q as f64) < REFINE_SHARE * seen;
+        for j in 0..q {
+            let me = states[i * q + j];
+            let edge = !small
+                && [
+                    (i > 0).then(|| (i - 1) * q + j),
+                    (i + 1 < nrings).then(|| (i + 1) * q + j),
+                    Some(i * q + (j + q - 1) % q),
+                    Some(i * q + (j + 1) % q),
+                ]
+                .iter()
+                .flatten()
+                .any(|&o| states[o] != me);
+            let c = &mut sums[(i / cr) * na + j / ca];
+            if !edge {
+                if me == 3 {
+                    add(c, base[i * q + j]);
+                }
+                continue;
+            }
+            refined += 1;
+            // Two levels: REFINE / 2 parts a side, then each part whose state
+            // differs from a neighbour's in halves again (REFINE a side there).
+            const H: usize = REFINE / 2;
+            let mut part = [(0u8, 0.0f64, DVec3::ZERO); H * H];
+            for x in 0..H {
+                for y in 0..H {
+                    part[x * H + y] = sample(
+                        pat.polar_half[i * H + x],
+                        pat.az_half[j * H + y],
+                        2.0 * share,
+                    );
+                }
+            }
+            for x in 0..H {
+                for y in 0..H {
+                    let (st, w, d) = part[x * H + y];
+                    let differs = [
+                            (x > 0).then(|| (x - 1) * H + y),
+                            (x + 1 < H).then(|| (x + 1) * H + y),
+                            (y > 0).then(|| x * H + y - 1),
+                            (y + 1 < H).then(|| x * H + y + 1),
+                        ]
+                        .iter()
+                        .flatten()
+                        .any(|&o| part[o].0 != st)
+                            // On the stratum's border, against the neighbour beyond.
+                            || [
+                                (x == 0 && i > 0).then(|| (i - 1) * q + j),
+                                (x + 1 == H && i + 1 < nrings).then(|| (i + 1) * q + j),
+                                (y == 0).then(|| i * q + (j + q - 1) % q),
+                                (y + 1 == H).then(|| i * q + (j + 1) % q),
+                            ]
+                            .iter()
+                            .flatten()
+                            .any(|&o| states[o] != st);
+                    if !differs {
+                        if st == 3 {
+                            add(c, (w, d));
+                        }
+                        continue;
+                    }
+                    for (a, b) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                        let (st, w, d) = sample(
+                            pat.polar_sub[i * REFINE + 2 * x + a],
+                            pat.az_sub[j * REFINE + 2 * y + b],
+                            share,
+                        );
+                        if st == 3 {
+                            add(c, (w, d));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for (w, d) in sums {
+        if w <= 0.0 {
+            continue;
+        }
+        let dir = d.normalize();
+        let local = s.frame.to_local(dir);
+        let Some((g, _)) = CookTorrance::lobe_geometry(m, local, v, true) else {
+            continue;
+        };
+        let mut rgb = [0.0f64; 3];
+        for (coef, t) in s.terms.iter().take(3) {
+            // The term's value per unit luminance of the achromatic skies, over its
+            // lobe without the Fresnel factor: its colour at the cluster.
+            let col = t.eval_channels([1.0; 3], &sampling.white, sampling, local, v);
+            for ch in 0..3 {
+                rgb[ch] += coef[ch] as f64 * w * col[ch] / g;
+            }
+        }
+        let (cell, fx, fy) = cell_of(dir);
+        out.push(Cluster {
+            cell,
+            fx,
+            fy,
+            w: rgb.map(|x| x as f32),
+        });
+    }
+    (out, rays, refined)
 }
 
 /// The sky-table cell below and west of the unit world direction `dir` (above the horizon)
@@ -679,19 +666,22 @@ mod tests {
             .collect();
         let coefs = shading.coefs([0.8, 0.6, 0.4]);
         let v = frame.to_local(view);
+        let LobeSplit::Sampled { slope } = LobeSplit::of(&shading.terms().unwrap()[0]).unwrap()
+        else {
+            panic!("{shading:?} is not sampled");
+        };
         let set = LobeSet::trace(
             &[0],
-            |_| {
-                Some(SurfaceLobe {
-                    origin,
-                    frame,
-                    view: v,
-                    terms: terms
-                        .iter()
-                        .enumerate()
-                        .map(|(k, t)| (std::array::from_fn(|c| coefs[c][k]), t))
-                        .collect(),
-                })
+            slope,
+            |_| SurfaceLobe {
+                origin,
+                frame,
+                view: v,
+                terms: terms
+                    .iter()
+                    .enumerate()
+                    .map(|(k, t)| (std::array::from_fn(|c| coefs[c][k]), t))
+                    .collect(),
             },
             tracer,
             sampling,

@@ -402,31 +402,20 @@ impl<'a> Relighter<'a> {
         offset: f32,
         shadings: &[Shading],
     ) -> Result<Self> {
-        Self::with_view_step(gbuffer, basis, tracer, offset, shadings, 1.0)
-    }
-
-    /// [`Relighter::new`] with the grouping lattice of glossy terms `scale` times as coarse as
-    /// [`Shading::view_step`] (the trade-off benchmark's weight-table resolution; 0.1..10).
-    pub fn with_view_step(
-        gbuffer: &'a GBuffer,
-        basis: &'a BasisImage,
-        tracer: &'a Tracer,
-        offset: f32,
-        shadings: &[Shading],
-        scale: f64,
-    ) -> Result<Self> {
         Self::with_lobes(
             gbuffer,
             basis,
             tracer,
             offset,
             shadings,
-            scale,
+            1.0,
             LobeMode::Sampled,
         )
     }
 
-    /// [`Relighter::with_view_step`] with narrow lobes integrated as `lobes` says.
+    /// [`Relighter::new`] with the grouping lattice of glossy terms `scale` times as coarse as
+    /// [`Shading::view_step`] (the trade-off benchmark's weight-table resolution; 0.1..10) and
+    /// narrow lobes integrated as `lobes` says.
     pub fn with_lobes(
         gbuffer: &'a GBuffer,
         basis: &'a BasisImage,
@@ -474,22 +463,20 @@ impl<'a> Relighter<'a> {
             LobeMode::Sampled => terms.iter().map(LobeSplit::of).collect::<Result<_>>()?,
             LobeMode::Table => vec![LobeSplit::Table; terms.len()],
         };
-        // The sampled terms of one material must share the first one's distribution.
+        // The sampled terms of one material must share the first one's slope (its strata serve
+        // them all).
         for ids in &material_terms {
             let sampled: Vec<u32> = ids
                 .iter()
                 .copied()
                 .filter(|&t| splits[t as usize].is_sampled())
                 .collect();
-            let Some(&first) = sampled.first() else {
-                continue;
-            };
-            let a = terms[first as usize].reference()?;
-            for &t in &sampled[1..] {
-                if !a.same_distribution(&terms[t as usize].reference()?) {
-                    for &u in &sampled {
-                        splits[u as usize] = LobeSplit::Table;
-                    }
+            if sampled
+                .iter()
+                .any(|&t| splits[t as usize] != splits[sampled[0] as usize])
+            {
+                for &t in &sampled {
+                    splits[t as usize] = LobeSplit::Table;
                 }
             }
         }
@@ -1347,7 +1334,7 @@ impl<'a> Relighter<'a> {
             }
         }
         let lobes = self.lobes(sampling, &resolved, view_local);
-        if lobes.iter().any(|l| l.surfaces > 0) {
+        if lobes.iter().any(|l| l.surfaces() > 0) {
             let table = SkyTable::new(&lighting.sky, sampling);
             for l in &lobes {
                 l.add_light(&table, &mut per_surface);
@@ -1371,7 +1358,7 @@ impl<'a> Relighter<'a> {
                 ..LobeStats::default()
             };
             for set in sets {
-                s.surfaces += set.surfaces;
+                s.surfaces += set.surfaces();
                 s.rays += set.rays;
                 s.refined += set.refined;
                 s.clusters += set.clusters();
@@ -1415,12 +1402,21 @@ impl<'a> Relighter<'a> {
                 continue;
             }
             let surfaces = &of_material[m];
+            // Its sampled terms share one slope (checked when the relighter was made).
+            let slope = tids
+                .iter()
+                .find_map(|&t| match self.splits[t as usize] {
+                    LobeSplit::Sampled { slope } => Some(slope),
+                    LobeSplit::Table => None,
+                })
+                .expect("a material with a sampled term");
             let m = m as u32;
             let (set, hit) =
                 self.lobe_cache
                     .get_or_trace(m, &self.shadings[m as usize], sampling.mode, || {
                         LobeSet::trace(
                             surfaces,
+                            slope,
                             |si| {
                                 let px = &self.pixels[si];
                                 let terms: Vec<([f32; 3], &Resolved)> = tids
@@ -1433,12 +1429,12 @@ impl<'a> Relighter<'a> {
                                     })
                                     .collect();
                                 let s = &g.surfaces[si];
-                                Some(SurfaceLobe {
+                                SurfaceLobe {
                                     origin: Vec3A::from(s.pos + s.normal * self.offset),
                                     frame: self.frames[px.frame as usize],
                                     view: view_local[si],
                                     terms,
-                                })
+                                }
                             },
                             self.tracer,
                             sampling,
