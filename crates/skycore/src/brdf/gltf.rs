@@ -59,10 +59,29 @@ impl GltfPbr {
 
     #[inline]
     fn vis(&self, nl: f64, nv: f64) -> f64 {
-        let a2 = self.alpha() * self.alpha();
-        let gl = nl + (a2 + (1.0 - a2) * nl * nl).sqrt();
-        let gv = nv + (a2 + (1.0 - a2) * nv * nv).sqrt();
-        1.0 / (gl * gv)
+        ggx_vis(self.alpha() * self.alpha(), nl, nv)
+    }
+
+    /// The lobe of GGX `alpha` without its Fresnel factor, `Vis D`, and the `v·h` its Fresnel
+    /// factor takes, for `l` and `v` above the surface (`None` elsewhere): a metal's value is
+    /// `F(v·h)` times the first.
+    pub fn lobe_geometry(alpha: f64, l: DVec3, v: DVec3) -> Option<(f64, f64)> {
+        let h = (l + v).normalize_or_zero();
+        let nh = h.z;
+        if nh <= 0.0 || l.z <= 0.0 || v.z <= 0.0 {
+            return None;
+        }
+        let a2 = alpha * alpha;
+        let t = nh * nh * (a2 - 1.0) + 1.0;
+        Some((a2 / (PI * t * t) * ggx_vis(a2, l.z, v.z), v.dot(h).abs()))
+    }
+
+    /// The lobe's sample weight `lobe (n·l) / pdf(l)` without the Fresnel factor,
+    /// `4 Vis (n·l)(v·h) / (n·h)` (unit local `l`, `v` and their half vector `h`, above the
+    /// surface).
+    #[inline]
+    pub fn sample_geometry(alpha: f64, l: DVec3, v: DVec3, h: DVec3) -> f64 {
+        4.0 * ggx_vis(alpha * alpha, l.z, v.z) * l.z * v.dot(h) / h.z
     }
 
     /// `smooth + lobe` in one pass (one half vector, one Schlick term each).
@@ -127,4 +146,12 @@ impl GltfPbr {
         let vh = v.dot(h);
         4.0 * self.fresnel_weight(vh) * self.vis(l.z, v.z) * l.z * vh / h.z
     }
+}
+
+/// The height-correlated Smith visibility `Vis` of GGX `alpha^2 = a2`.
+#[inline]
+fn ggx_vis(a2: f64, nl: f64, nv: f64) -> f64 {
+    let gl = nl + (a2 + (1.0 - a2) * nl * nl).sqrt();
+    let gv = nv + (a2 + (1.0 - a2) * nv * nv).sqrt();
+    1.0 / (gl * gv)
 }

@@ -223,11 +223,7 @@ impl Brdf {
         let mass = u_max / (q * q) as f64;
         for i in 0..q {
             let u1 = u_max * (i as f64 + 0.5) / q as f64;
-            let tan2 = match self {
-                Brdf::Lambert { .. } | Brdf::GltfSmooth(_) => unreachable!(),
-                Brdf::Gltf(g) => g.alpha() * g.alpha() * u1 / (1.0 - u1),
-                Brdf::CookTorrance(c) => -c.m * c.m * (-u1).ln_1p(),
-            };
+            let tan2 = self.lobe_tan2(u1);
             let cos_t = 1.0 / (1.0 + tan2).sqrt();
             let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
             for j in 0..q {
@@ -253,6 +249,45 @@ impl Brdf {
             }
         }
         out
+    }
+
+    /// `tan^2` of the half vector's polar angle inside which the microfacet distribution holds
+    /// probability `u` (the inverse of [`Brdf::lobe_cdf`]; 0 for a model without a lobe).
+    #[inline]
+    pub fn lobe_tan2(&self, u: f64) -> f64 {
+        match self {
+            Brdf::Lambert { .. } | Brdf::GltfSmooth(_) => 0.0,
+            Brdf::Gltf(g) => g.alpha() * g.alpha() * u / (1.0 - u),
+            Brdf::CookTorrance(c) => -c.m * c.m * (-u).ln_1p(),
+        }
+    }
+
+    /// One stratum of the lobe for view `v`: cumulative probability `u` in `[u0, u1]`, half
+    /// vector azimuth in `[p0, p1]`, sampled at its middle, its weight times its probability
+    /// ([`Brdf::sample_lobe`]'s estimator on one stratum); `None` below the surface.
+    pub fn lobe_stratum(&self, v: DVec3, u: [f64; 2], phi: [f64; 2]) -> Option<LobeSample> {
+        if v.z <= 0.0 {
+            return None;
+        }
+        let cos_t = 1.0 / (1.0 + self.lobe_tan2(0.5 * (u[0] + u[1]))).sqrt();
+        let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+        let (sp, cp) = (0.5 * (phi[0] + phi[1])).sin_cos();
+        let h = DVec3::new(sin_t * cp, sin_t * sp, cos_t);
+        let vh = v.dot(h);
+        let l = 2.0 * vh * h - v;
+        if vh <= 0.0 || l.z <= 0.0 {
+            return None;
+        }
+        let weight = match self {
+            Brdf::Lambert { .. } | Brdf::GltfSmooth(_) => return None,
+            Brdf::Gltf(g) => g.lobe_sample_weight(l, v, h),
+            Brdf::CookTorrance(c) => c.lobe_sample_weight(l, v, h),
+        };
+        let mass = (u[1] - u[0]) * (phi[1] - phi[0]) / (2.0 * PI);
+        Some(LobeSample {
+            dir: l,
+            weight: weight * mass,
+        })
     }
 
     /// Directional albedo `∫ f(l, v) (n·l) dω` by dense quadrature (for energy checks).

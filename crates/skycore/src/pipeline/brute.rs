@@ -8,8 +8,9 @@
 //! neighbour's straddles an edge; it is integrated again with `R x R` sub-cells, one ray each
 //! (the midpoint rule's error is all at edges, so this buys the accuracy of an `R` times
 //! finer grid for a few times the rays). A glossy term whose lobe width is below four polar steps has its core (half
-//! vectors within `core_angle` of the normal) integrated by `q x q` samples of its microfacet
-//! distribution, each with its own ray, and the grid takes the rest (as the weights do). The
+//! vectors within `core_angle` of the normal) integrated by `q x q` strata of its microfacet
+//! distribution, each with its own ray and refined on edges the same way, and the grid takes
+//! the rest (as the weights do). The
 //! direct sun is the same as the method's ([`super::relight::sun_terms`]).
 //! Its own convergence is measured by doubling `K` (`docs/pipeline.md`).
 
@@ -183,24 +184,79 @@ pub fn point_terms(
             add(&mut acc, &sub);
         }
     }
+    // Sampled cores: `lobe_q x lobe_q` strata of the microfacet distribution, one ray each;
+    // a stratum whose state differs from a neighbour's is integrated again with `R x R`
+    // sub-strata (as the grid's cells: an occluder edge through the core).
     let mut buf = vec![0.0; sampling.len()];
     for (t, term) in terms.iter().enumerate() {
-        if let Some(core) = sampled[t] {
-            let reference = term.reference();
-            for s in reference.sample_lobe(view, params.lobe_q, core) {
-                let world = frame.to_world(s.dir);
-                let rgb = sky.rgb(world, sampling);
-                if rgb == [0.0; 3] {
+        let Some(core) = sampled[t] else {
+            continue;
+        };
+        let reference = term.reference();
+        let q = params.lobe_q;
+        let u_max = reference.lobe_cdf(core);
+        let (du, dp) = (u_max / q as f64, 2.0 * PI / q as f64);
+        // One stratum: its state (0 below the surface or dark, 1 blocked, 2 visible) and
+        // its contribution per channel.
+        let mut stratum = |u: [f64; 2], phi: [f64; 2]| -> (u8, [f64; 3]) {
+            let Some(s) = reference.lobe_stratum(view, u, phi) else {
+                return (0, [0.0; 3]);
+            };
+            let world = frame.to_world(s.dir);
+            let rgb = sky.rgb(world, sampling);
+            if rgb == [0.0; 3] {
+                return (0, [0.0; 3]);
+            }
+            rays += 1;
+            if !visible(world) {
+                return (1, [0.0; 3]);
+            }
+            if !term.is_grey() {
+                sky.samples(world, sampling, &mut buf);
+            }
+            (
+                2,
+                term.lobe_channels(rgb, &buf, sampling, s.dir, view, s.weight),
+            )
+        };
+        let mut state = vec![0u8; q * q];
+        let mut contrib = vec![[0.0; 3]; q * q];
+        for i in 0..q {
+            for j in 0..q {
+                let u = [i as f64 * du, (i + 1) as f64 * du];
+                let phi = [j as f64 * dp, (j + 1) as f64 * dp];
+                (state[i * q + j], contrib[i * q + j]) = stratum(u, phi);
+            }
+        }
+        let r = params.refine;
+        for i in 0..q {
+            for j in 0..q {
+                let c = i * q + j;
+                let edge = r > 1
+                    && [
+                        (i > 0).then(|| c - q),
+                        (i + 1 < q).then(|| c + q),
+                        Some(i * q + (j + q - 1) % q),
+                        Some(i * q + (j + 1) % q),
+                    ]
+                    .iter()
+                    .flatten()
+                    .any(|&n| state[n] != state[c]);
+                if !edge {
+                    for ch in 0..3 {
+                        acc[t][ch] += contrib[c][ch];
+                    }
                     continue;
                 }
-                rays += 1;
-                if visible(world) {
-                    if !term.is_grey() {
-                        sky.samples(world, sampling, &mut buf);
-                    }
-                    let c = term.lobe_channels(rgb, &buf, sampling, s.dir, view, s.weight);
-                    for ch in 0..3 {
-                        acc[t][ch] += c[ch];
+                let (su, sp) = (du / r as f64, dp / r as f64);
+                for a in 0..r {
+                    let u0 = i as f64 * du + a as f64 * su;
+                    for b in 0..r {
+                        let p0 = j as f64 * dp + b as f64 * sp;
+                        let (_, x) = stratum([u0, u0 + su], [p0, p0 + sp]);
+                        for ch in 0..3 {
+                            acc[t][ch] += x[ch];
+                        }
                     }
                 }
             }

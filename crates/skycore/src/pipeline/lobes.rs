@@ -9,14 +9,20 @@
 //! [`Brdf::sample_lobe`] with the tail stretched), keeps what is visible, and at every move sums
 //! `weight · L(direction)` against a table of the sky.
 //!
-//! **The rule.** A term that is a Beckmann lobe alone (a conductor without a diffuse part: the
-//! aluminium preset) of slope below [`SAMPLED_WIDTH`] is *sampled* ([`LobeSplit`]); GGX lobes
-//! (glTF, glass) stay in the weight table: their heavy tails reach the whole hemisphere, and
-//! sampled with these rings they were off by 5-13% at points whose core was blocked
-//! (`docs/pipeline.md`, "Narrow lobes"). Per surface the strata are merged into clusters of [`CLUSTER`] strata: a cluster keeps the sum of its visible strata's
-//! weights per colour channel and their weighted mean direction, so the sky, which varies
-//! slowly over a few strata, is evaluated once a cluster (the error is second order in the
-//! cluster's size) while the visibility is resolved stratum by stratum.
+//! **The rule.** A term that is a lobe alone without a smooth part — a Cook–Torrance
+//! conductor (the aluminium preset) of Beckmann slope below [`SAMPLED_WIDTH`], or a glTF metal
+//! of GGX alpha below [`SAMPLED_GGX`] — is *sampled* ([`LobeSplit`]). A GGX lobe keeps a few
+//! percent of itself over the whole hemisphere, so its rings past the core are even in angle
+//! rather than in probability, with more azimuths ([`rings`]): with the Beckmann lobe's rings
+//! it was off by 5-13% where its core was blocked (`docs/pipeline.md`, "Narrow lobes").
+//! Per surface the strata are merged into clusters of at most [`CLUSTER`] strata whose
+//! light directions lie within [`CLUSTER_ANGLE`]: a cluster keeps the sum of its visible
+//! strata's weights per colour channel and their weighted mean direction, so the sky, which
+//! varies slowly over a few degrees, is evaluated once a cluster (the error is second order
+//! in the cluster's size) while the visibility is resolved stratum by stratum. Clusters of a
+//! fixed 2 x 3 strata were up to 5% low where the view grazes: neighbouring azimuths then
+//! reflect to directions tens of degrees apart, and their mean lies above them, where the
+//! sky is darker.
 //!
 //! **Colour.** A grey term's weight is exact per stratum. A spectral term (aluminium's
 //! per-wavelength Fresnel, glass's) keeps per cluster the colour it gives to the achromatic
@@ -37,7 +43,7 @@ use glam::{DVec3, Vec3A};
 use rayon::prelude::*;
 
 use crate::Result;
-use crate::brdf::{Brdf, CookTorrance};
+use crate::brdf::{Brdf, CookTorrance, GltfPbr};
 use crate::frame::LocalFrame;
 use crate::material::{Resolved, Shading, Term};
 use crate::scene::Tracer;
@@ -48,77 +54,210 @@ use crate::spectrum::{Sampling, SamplingMode};
 /// preset's default 0.15.
 pub const SAMPLED_WIDTH: f64 = 0.2;
 
-/// Polar rings of a sampled lobe's half vectors: [`CORE_RINGS`] uniform in the microfacet
-/// distribution's cumulative probability up to `1 - TAIL_START`, then [`TAIL_RINGS`] whose
-/// remaining probability falls geometrically from [`TAIL_START`] to [`TAIL_END`] (the last
-/// one takes all the rest), so the tail that reaches past an occluder or the horizon when
-/// the core does not is sampled too.
+/// GGX lobes narrower than this (alpha, glTF's roughness squared: roughness 0.45) are sampled
+/// per surface when their term has no smooth part (a glTF metal).
+pub const SAMPLED_GGX: f64 = 0.2;
+
+/// Polar rings of a sampled Beckmann lobe's half vectors: [`CORE_RINGS`] uniform in the
+/// microfacet distribution's cumulative probability up to `1 - TAIL_START`, then
+/// [`TAIL_RINGS`] whose remaining probability falls geometrically from [`TAIL_START`] to
+/// [`TAIL_END`], so the tail that reaches past an occluder or the horizon when the core does
+/// not is sampled too.
 pub const CORE_RINGS: usize = 12;
 pub const TAIL_RINGS: usize = 8;
 pub const TAIL_START: f64 = 0.05;
 pub const TAIL_END: f64 = 1e-6;
 
-/// Azimuthal strata of each ring (one visibility ray each).
+/// Azimuthal strata of each Beckmann ring and of a GGX lobe's inner rings (one visibility ray
+/// each).
 pub const AZIMUTHS: usize = 24;
+
+/// A GGX lobe's rings past its core are at most this wide in half-vector angle, or this share
+/// of their inner angle if that is more (radians; [`rings`]).
+pub const ANGLE_STEP: f64 = 0.04;
+pub const ANGLE_SHARE: f64 = 0.12;
+
+/// Most azimuthal strata of a GGX ring.
+pub const MAX_AZIMUTHS: usize = 96;
 
 /// Sub-strata a side of a stratum on an edge (its visibility differs from a neighbour's): the
 /// brute force's refinement.
 pub const REFINE: usize = 8;
 
-/// An edge stratum whose probability is below this share of what the surface's visible strata
-/// hold is not refined (its error is at most its own share).
+/// The least probable edge strata are not refined while together they hold under this share
+/// of what the surface's visible strata hold (their error is at most that share). A bound per
+/// stratum instead left a GGX tail's hundreds of small edge strata unrefined.
 pub const REFINE_SHARE: f64 = 1e-3;
 
+/// The microfacet distribution of a sampled lobe and its width.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Lobe {
+    /// Beckmann of this RMS slope (Cook–Torrance).
+    Beckmann(f64),
+    /// GGX of this alpha (glTF: roughness squared).
+    Ggx(f64),
+}
+
+impl Lobe {
+    /// `tan^2` of the half vector's polar angle beyond which probability `rest` remains.
+    #[inline]
+    fn tan2(&self, rest: f64) -> f64 {
+        match *self {
+            Lobe::Beckmann(m) => -m * m * rest.ln(),
+            Lobe::Ggx(a) => a * a * (1.0 - rest) / rest,
+        }
+    }
+
+    /// The probability beyond half-vector polar angle `theta`.
+    fn rest(&self, theta: f64) -> f64 {
+        if theta >= FRAC_PI_2 {
+            return 0.0;
+        }
+        let t2 = theta.tan().powi(2);
+        match *self {
+            Lobe::Beckmann(m) => (-t2 / (m * m)).exp(),
+            Lobe::Ggx(a) => a * a / (a * a + t2),
+        }
+    }
+
+    /// The half-vector polar angle beyond which probability `rest` remains.
+    fn theta(&self, rest: f64) -> f64 {
+        self.tan2(rest).sqrt().atan()
+    }
+
+    /// The sample weight `lobe (n·l) / pdf(l)` without the Fresnel factor (`l` reflected about
+    /// `h`, both above the surface).
+    #[inline]
+    fn sample_geometry(&self, l: DVec3, v: DVec3, h: DVec3) -> f64 {
+        match *self {
+            Lobe::Beckmann(_) => CookTorrance::sample_geometry(l, v, h),
+            Lobe::Ggx(a) => GltfPbr::sample_geometry(a, l, v, h),
+        }
+    }
+
+    /// The lobe without its Fresnel factor at `(l, v)` and its `v·h` (`None` where zero).
+    fn geometry(&self, l: DVec3, v: DVec3) -> Option<(f64, f64)> {
+        match *self {
+            Lobe::Beckmann(m) => CookTorrance::lobe_geometry(m, l, v, true),
+            Lobe::Ggx(a) => GltfPbr::lobe_geometry(a, l, v),
+        }
+    }
+}
+
 /// One polar ring of a sampled lobe: the remaining probability `1 - u` of the microfacet
-/// distribution at its two bounds, and whether it is split linearly in `u` (core) or
-/// geometrically in `1 - u` (tail).
+/// distribution at its two bounds, how it is split into parts, and its azimuthal strata.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ring {
     hi: f64,
     lo: f64,
-    geometric: bool,
+    spacing: Spacing,
+    /// Azimuthal strata.
+    pub azimuths: usize,
+}
+
+/// How a ring's parts divide it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Spacing {
+    /// Evenly in `u`.
+    Linear,
+    /// Geometrically in `1 - u`.
+    Geometric,
+    /// Evenly in the half vector's polar angle, between these two.
+    Angle(f64, f64),
 }
 
 impl Ring {
     /// `(u, 1 - u)` at fraction `t` of the way from the ring's inner bound to its outer one.
     #[inline]
-    fn at(&self, t: f64) -> (f64, f64) {
-        let rest = if self.geometric {
-            self.hi * (self.lo / self.hi).powf(t)
-        } else {
-            self.hi + (self.lo - self.hi) * t
+    fn at(&self, lobe: &Lobe, t: f64) -> (f64, f64) {
+        let rest = match self.spacing {
+            Spacing::Linear => self.hi + (self.lo - self.hi) * t,
+            Spacing::Geometric => self.hi * (self.lo / self.hi).powf(t),
+            Spacing::Angle(a, b) => lobe.rest(a + (b - a) * t),
         };
         (1.0 - rest, rest)
     }
 
     /// Probability between fractions `a` and `b` of the ring.
     #[inline]
-    fn mass(&self, a: f64, b: f64) -> f64 {
-        self.at(a).1 - self.at(b).1
+    fn mass(&self, lobe: &Lobe, a: f64, b: f64) -> f64 {
+        self.at(lobe, a).1 - self.at(lobe, b).1
     }
 }
 
-/// The polar rings ([`CORE_RINGS`]).
-pub fn rings() -> Vec<Ring> {
+/// The polar rings of `lobe`. Beckmann: [`CORE_RINGS`] and [`TAIL_RINGS`] of [`AZIMUTHS`]
+/// each. GGX, whose tail keeps a few percent of the lobe over the whole hemisphere (2.4% of a
+/// roughness-0.3 lobe beyond 30 degrees of half vector), so that rings even in probability
+/// there would be tens of degrees wide: rings even in probability ([`CORE_RINGS`] to 0.95)
+/// while they are narrower than `max(ANGLE_STEP, ANGLE_SHARE theta)`, then rings of that
+/// width until `TAIL_END` remains; each pair of rings (a cluster's) takes as many azimuths as
+/// keep its strata about as wide as long in light directions (twice the half vector's angles
+/// near the mirror direction), from [`AZIMUTHS`] to [`MAX_AZIMUTHS`], in whole clusters.
+pub fn rings(lobe: &Lobe) -> Vec<Ring> {
     let core = 1.0 - TAIL_START;
-    let mut out: Vec<Ring> = (0..CORE_RINGS)
-        .map(|i| Ring {
-            hi: 1.0 - core * i as f64 / CORE_RINGS as f64,
-            lo: 1.0 - core * (i + 1) as f64 / CORE_RINGS as f64,
-            geometric: false,
-        })
-        .collect();
-    let bound = |k: usize| TAIL_START * (TAIL_END / TAIL_START).powf(k as f64 / TAIL_RINGS as f64);
-    out.extend((0..TAIL_RINGS).map(|k| Ring {
-        hi: bound(k),
-        lo: bound(k + 1),
-        geometric: true,
-    }));
-    out
+    let ring = |hi: f64, lo: f64, spacing| Ring {
+        hi,
+        lo,
+        spacing,
+        azimuths: AZIMUTHS,
+    };
+    match lobe {
+        Lobe::Beckmann(_) => {
+            let mut out: Vec<Ring> = (0..CORE_RINGS)
+                .map(|i| {
+                    ring(
+                        1.0 - core * i as f64 / CORE_RINGS as f64,
+                        1.0 - core * (i + 1) as f64 / CORE_RINGS as f64,
+                        Spacing::Linear,
+                    )
+                })
+                .collect();
+            let bound =
+                |k: usize| TAIL_START * (TAIL_END / TAIL_START).powf(k as f64 / TAIL_RINGS as f64);
+            out.extend((0..TAIL_RINGS).map(|k| ring(bound(k), bound(k + 1), Spacing::Geometric)));
+            out
+        }
+        Lobe::Ggx(_) => {
+            let step = |theta: f64| ANGLE_STEP.max(ANGLE_SHARE * theta);
+            let mut out = Vec::new();
+            let (mut rest, mut theta) = (1.0, 0.0);
+            for i in 1..=CORE_RINGS {
+                let next = 1.0 - core * i as f64 / CORE_RINGS as f64;
+                let t = lobe.theta(next);
+                if t - theta > step(theta) {
+                    break;
+                }
+                out.push(ring(rest, next, Spacing::Linear));
+                (rest, theta) = (next, t);
+            }
+            while theta < FRAC_PI_2 && rest > TAIL_END {
+                let t = (theta + step(theta)).min(FRAC_PI_2);
+                let next = lobe.rest(t);
+                out.push(ring(rest, next, Spacing::Angle(theta, t)));
+                (rest, theta) = (next, t);
+            }
+            let ca = CLUSTER.1;
+            for pair in out.chunks_mut(CLUSTER.0) {
+                let outer = pair.last().map_or(0.0, |r| lobe.theta(r.lo.max(1e-300)));
+                let width = 2.0 * step(outer);
+                let around = TAU * (2.0 * outer).min(FRAC_PI_2).sin();
+                let q = ((around / width).ceil() as usize).clamp(AZIMUTHS, MAX_AZIMUTHS);
+                let q = q.div_ceil(ca) * ca;
+                for r in pair {
+                    r.azimuths = q;
+                }
+            }
+            out
+        }
+    }
 }
 
-/// Strata a cluster merges, polar (cumulative probability) x azimuthal.
+/// Strata a cluster merges: polar (rings) x at most so many azimuths, those within
+/// [`CLUSTER_ANGLE`] of the first.
 pub const CLUSTER: (usize, usize) = (2, 3);
+
+/// Most angle between the light directions of a cluster's first and last azimuth (radians).
+pub const CLUSTER_ANGLE: f64 = 0.14;
 
 /// Azimuth and altitude cells of the sky table.
 const NX: usize = 360;
@@ -129,30 +268,34 @@ const NY: usize = 90;
 pub enum LobeSplit {
     /// The weight table integrates the whole term.
     Table,
-    /// The term is a Beckmann lobe of this slope alone and is sampled per surface; it has no
-    /// weight-table entries.
-    Sampled { slope: f64 },
+    /// The term is this lobe alone and is sampled per surface; it has no weight-table
+    /// entries.
+    Sampled(Lobe),
 }
 
 impl LobeSplit {
     /// The split of `term` ([module docs](self)): a Cook–Torrance conductor without a diffuse
-    /// part (grey, or the spectral aluminium) of slope below [`SAMPLED_WIDTH`] is sampled.
+    /// part (grey, or the spectral aluminium) of slope below [`SAMPLED_WIDTH`], and a glTF
+    /// metal (no smooth part) of alpha below [`SAMPLED_GGX`], are sampled.
     pub fn of(term: &Term) -> Result<Self> {
         Ok(match term.reference()? {
             Brdf::CookTorrance(c) if c.m < SAMPLED_WIDTH && c.kd == 0.0 => {
-                Self::Sampled { slope: c.m }
+                Self::Sampled(Lobe::Beckmann(c.m))
+            }
+            Brdf::Gltf(g) if g.metallic == 1.0 && g.alpha() < SAMPLED_GGX => {
+                Self::Sampled(Lobe::Ggx(g.alpha()))
             }
             _ => Self::Table,
         })
     }
 
     pub fn is_sampled(&self) -> bool {
-        matches!(self, Self::Sampled { .. })
+        matches!(self, Self::Sampled(_))
     }
 }
 
 /// One surface's lobe, ready to trace: the offset ray origin, its frame and local view, and
-/// its sampled terms (of the slope [`LobeSet::trace`] is given) with each one's colour
+/// its sampled terms (of the lobe [`LobeSet::trace`] is given) with each one's colour
 /// coefficients (`coef[c]` of channel `c`).
 pub struct SurfaceLobe<'a> {
     pub origin: Vec3A,
@@ -227,82 +370,104 @@ pub struct LobeSet {
     pub seconds: f64,
 }
 
-/// The strata of a Beckmann lobe of one slope: per ring its polar position and mass whole and
-/// in [`REFINE`] parts, per azimuthal stratum its direction whole and in [`REFINE`] parts.
-struct Pattern {
-    /// `(cos, sin)` of the half vector's polar angle and the probability, per ring.
-    polar: Vec<(f64, f64, f64)>,
-    /// The same per ring and part, `[ring * REFINE + x]`.
-    polar_sub: Vec<(f64, f64, f64)>,
-    /// `(cos, sin)` of the azimuth per stratum, and `[j * REFINE + y]` per part.
+/// Parts a side of an edge stratum at the first level of its refinement.
+const H: usize = REFINE / 2;
+
+/// `(cos, sin)` of a half vector's polar angle and the probability of its stratum in polar
+/// angle.
+type Polar = (f64, f64, f64);
+
+/// The strata of one lobe: per ring its polar position and mass whole, in [`H`] and in
+/// [`REFINE`] parts, its azimuths likewise, and where its strata and clusters start.
+struct PatternRing {
+    polar: Polar,
+    half: [Polar; H],
+    sub: [Polar; REFINE],
+    /// `(cos, sin)` of the azimuth per stratum, `[j * H + y]` per half part and
+    /// `[j * REFINE + y]` per part.
     az: Vec<(f64, f64)>,
-    az_sub: Vec<(f64, f64)>,
-    /// The same in `REFINE / 2` parts (the first level of an edge's refinement).
-    polar_half: Vec<(f64, f64, f64)>,
     az_half: Vec<(f64, f64)>,
+    az_sub: Vec<(f64, f64)>,
+    /// Index of its first stratum.
+    start: usize,
+}
+
+impl PatternRing {
+    fn q(&self) -> usize {
+        self.az.len()
+    }
+}
+
+struct Pattern {
+    rings: Vec<PatternRing>,
+    strata: usize,
 }
 
 impl Pattern {
-    fn new(m: f64) -> Self {
-        let rings = rings();
+    fn new(lobe: &Lobe) -> Self {
         // A stratum's sample sits at the middle of its probability (the midpoint rule in `u`,
         // whatever the spacing of the bounds).
         let polar_at = |ring: &Ring, a: f64, b: f64| {
-            let rest = 0.5 * (ring.at(a).1 + ring.at(b).1);
-            let tan2 = -m * m * rest.ln();
+            let rest = 0.5 * (ring.at(lobe, a).1 + ring.at(lobe, b).1);
+            let tan2 = lobe.tan2(rest);
             let cos = 1.0 / (1.0 + tan2).sqrt();
-            (cos, (1.0 - cos * cos).max(0.0).sqrt(), ring.mass(a, b))
+            (
+                cos,
+                (1.0 - cos * cos).max(0.0).sqrt(),
+                ring.mass(lobe, a, b),
+            )
         };
-        let r = REFINE as f64;
-        let polar = rings.iter().map(|g| polar_at(g, 0.0, 1.0)).collect();
-        let polar_sub = rings
-            .iter()
-            .flat_map(|g| (0..REFINE).map(move |x| polar_at(g, x as f64 / r, (x + 1) as f64 / r)))
-            .collect();
-        let az_at = |p: f64| {
-            let (s, c) = (TAU * p / AZIMUTHS as f64).sin_cos();
+        let az_at = |q: usize, p: f64| {
+            let (s, c) = (TAU * p / q as f64).sin_cos();
             (c, s)
         };
-        let az = (0..AZIMUTHS).map(|j| az_at(j as f64 + 0.5)).collect();
-        let az_sub = (0..AZIMUTHS * REFINE)
-            .map(|k| az_at((k as f64 + 0.5) / r))
-            .collect();
-        let h = (REFINE / 2) as f64;
-        let polar_half = rings
+        let (r, h) = (REFINE as f64, H as f64);
+        let mut strata = 0;
+        let rings = rings(lobe)
             .iter()
-            .flat_map(|g| {
-                (0..REFINE / 2).map(move |x| polar_at(g, x as f64 / h, (x + 1) as f64 / h))
+            .map(|g| {
+                let q = g.azimuths;
+                let ring = PatternRing {
+                    polar: polar_at(g, 0.0, 1.0),
+                    half: std::array::from_fn(|x| polar_at(g, x as f64 / h, (x + 1) as f64 / h)),
+                    sub: std::array::from_fn(|x| polar_at(g, x as f64 / r, (x + 1) as f64 / r)),
+                    az: (0..q).map(|j| az_at(q, j as f64 + 0.5)).collect(),
+                    az_half: (0..q * H).map(|k| az_at(q, (k as f64 + 0.5) / h)).collect(),
+                    az_sub: (0..q * REFINE)
+                        .map(|k| az_at(q, (k as f64 + 0.5) / r))
+                        .collect(),
+                    start: strata,
+                };
+                strata += q;
+                ring
             })
             .collect();
-        let az_half = (0..AZIMUTHS * REFINE / 2)
-            .map(|k| az_at((k as f64 + 0.5) / h))
-            .collect();
-        Self {
-            polar,
-            polar_sub,
-            az,
-            az_sub,
-            polar_half,
-            az_half,
-        }
+        Self { rings, strata }
+    }
+
+    /// The stratum of ring `i` at azimuth fraction `f` of the turn.
+    #[inline]
+    fn at(&self, i: usize, f: f64) -> usize {
+        let g = &self.rings[i];
+        g.start + ((f * g.q() as f64) as usize).min(g.q() - 1)
     }
 }
 
 impl LobeSet {
-    /// Traces the lobes of the surfaces `surfaces`, `surface(s)` giving each one's, every one a
-    /// Beckmann lobe of slope `slope`.
+    /// Traces the lobes of the surfaces `surfaces`, `surface(s)` giving each one's, every one
+    /// of the distribution `lobe`.
     pub fn trace<'a>(
         surfaces: &[u32],
-        slope: f64,
+        lobe: Lobe,
         surface: impl Fn(usize) -> SurfaceLobe<'a> + Sync,
         tracer: &Tracer,
         sampling: &Sampling,
     ) -> Self {
         let t0 = std::time::Instant::now();
-        let pat = Pattern::new(slope);
+        let pat = Pattern::new(&lobe);
         let per: Vec<(Vec<Cluster>, u64, u64)> = surfaces
             .par_iter()
-            .map(|&si| surface_clusters(&surface(si as usize), slope, &pat, tracer, sampling))
+            .map(|&si| surface_clusters(&surface(si as usize), &lobe, &pat, tracer, sampling))
             .collect();
         let mut index = Vec::new();
         let mut start = vec![0u32];
@@ -382,19 +547,16 @@ impl LobeSet {
     }
 }
 
-/// One surface's clusters ([`LobeSet::trace`]) for a Beckmann lobe of slope `m` on the strata
-/// `pat`, with the rays it traced and the strata it refined.
+/// One surface's clusters ([`LobeSet::trace`]) for `lobe` on the strata `pat`, with the rays
+/// it traced and the strata it refined.
 fn surface_clusters(
     s: &SurfaceLobe,
-    m: f64,
+    lobe: &Lobe,
     pat: &Pattern,
     tracer: &Tracer,
     sampling: &Sampling,
 ) -> (Vec<Cluster>, u64, u64) {
-    let (cr, ca) = CLUSTER;
-    let q = AZIMUTHS;
-    let nrings = CORE_RINGS + TAIL_RINGS;
-    let (nr, na) = (nrings.div_ceil(cr), q.div_ceil(ca));
+    let nrings = pat.rings.len();
     let v = s.view;
     if v.z <= 0.0 {
         return (Vec::new(), 0, 0);
@@ -406,7 +568,7 @@ fn surface_clusters(
     // it per cluster (a conductor's exact Fresnel is dear, and it varies little
     // over a cluster).
     let mut rays = 0u64;
-    let mut sample = |(ct, st, mass): (f64, f64, f64), (cp, sp): (f64, f64), share: f64| {
+    let mut sample = |(ct, st, mass): Polar, (cp, sp): (f64, f64), share: f64| {
         let h = DVec3::new(st * cp, st * sp, ct);
         let vh = v.dot(h);
         let l = 2.0 * vh * h - v;
@@ -421,27 +583,29 @@ fn surface_clusters(
         if !tracer.sees_sky(s.origin, Vec3A::from(world.as_vec3())) {
             return (2, 0.0, DVec3::ZERO);
         }
-        let w = CookTorrance::sample_geometry(l, v, h) * mass * share;
+        let w = lobe.sample_geometry(l, v, h) * mass * share;
         (3, w, w * world)
     };
-    let mut states = vec![0u8; nrings * q];
-    let mut base = vec![(0.0f64, DVec3::ZERO); nrings * q];
-    for i in 0..nrings {
-        for j in 0..q {
-            let (st, w, d) = sample(pat.polar[i], pat.az[j], 1.0 / q as f64);
-            states[i * q + j] = st;
-            base[i * q + j] = (w, d);
+    let mut states = vec![0u8; pat.strata];
+    let mut base = vec![(0.0f64, DVec3::ZERO); pat.strata];
+    for g in &pat.rings {
+        let share = 1.0 / g.q() as f64;
+        for (j, &az) in g.az.iter().enumerate() {
+            let (st, w, d) = sample(g.polar, az, share);
+            states[g.start + j] = st;
+            base[g.start + j] = (w, d);
         }
     }
-    // The probability the visible strata hold: an edge stratum of less than
-    // REFINE_SHARE of it is not refined.
-    let seen: f64 = (0..nrings)
-        .map(|i| {
-            let n = states[i * q..(i + 1) * q]
+    // The probability the visible strata hold (REFINE_SHARE's base).
+    let seen: f64 = pat
+        .rings
+        .iter()
+        .map(|g| {
+            let n = states[g.start..g.start + g.q()]
                 .iter()
                 .filter(|&&x| x == 3)
                 .count();
-            pat.polar[i].2 * n as f64 / q as f64
+            g.polar.2 * n as f64 / g.q() as f64
         })
         .sum();
     // Per cluster: the weight sum and the weighted direction sum.
@@ -449,47 +613,70 @@ fn surface_clusters(
         c.0 += w;
         c.1 += d;
     };
-    let mut sums = vec![(0.0f64, DVec3::ZERO); nr * na];
+    // Edge strata: their state differs from a neighbour's (the rings inside and
+    // outside at the same azimuth, the ring's neighbours).
+    let neighbours = |i: usize, j: usize| {
+        let g = &pat.rings[i];
+        let (q, f) = (g.q(), (j as f64 + 0.5) / g.q() as f64);
+        [
+            (i > 0).then(|| pat.at(i - 1, f)),
+            (i + 1 < nrings).then(|| pat.at(i + 1, f)),
+            Some(g.start + (j + q - 1) % q),
+            Some(g.start + (j + 1) % q),
+        ]
+    };
+    let mut edges: Vec<(f64, usize)> = Vec::new();
+    for (i, g) in pat.rings.iter().enumerate() {
+        for j in 0..g.q() {
+            let me = states[g.start + j];
+            if neighbours(i, j).iter().flatten().any(|&o| states[o] != me) {
+                edges.push((g.polar.2 / g.q() as f64, g.start + j));
+            }
+        }
+    }
+    // The least probable edge strata are left as they are while together they hold
+    // under REFINE_SHARE of what the surface sees (their error is at most that).
+    edges.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut left = REFINE_SHARE * seen;
+    let mut refine = vec![false; pat.strata];
+    for &(mass, k) in &edges {
+        if mass < left {
+            left -= mass;
+        } else {
+            refine[k] = true;
+        }
+    }
+    // Per stratum: the weight sum and the weighted direction sum.
+    let mut sums = vec![(0.0f64, DVec3::ZERO); pat.strata];
     let mut refined = 0u64;
-    let share = 1.0 / (q * REFINE) as f64;
-    for i in 0..nrings {
-        let small = pat.polar[i].2 / (q as f64) < REFINE_SHARE * seen;
+    for (i, g) in pat.rings.iter().enumerate() {
+        let q = g.q();
+        // The strata of the rings inside and outside at azimuth fraction `f`.
+        let inner = |f: f64| (i > 0).then(|| pat.at(i - 1, f));
+        let outer = |f: f64| (i + 1 < nrings).then(|| pat.at(i + 1, f));
         for j in 0..q {
-            let me = states[i * q + j];
-            let edge = !small
-                && [
-                    (i > 0).then(|| (i - 1) * q + j),
-                    (i + 1 < nrings).then(|| (i + 1) * q + j),
-                    Some(i * q + (j + q - 1) % q),
-                    Some(i * q + (j + 1) % q),
-                ]
-                .iter()
-                .flatten()
-                .any(|&o| states[o] != me);
-            let c = &mut sums[(i / cr) * na + j / ca];
-            if !edge {
+            let me = states[g.start + j];
+            let c = &mut sums[g.start + j];
+            if !refine[g.start + j] {
                 if me == 3 {
-                    add(c, base[i * q + j]);
+                    add(c, base[g.start + j]);
                 }
                 continue;
             }
             refined += 1;
-            // Two levels: REFINE / 2 parts a side, then each part whose state
-            // differs from a neighbour's in halves again (REFINE a side there).
-            const H: usize = REFINE / 2;
+            // Two levels: H parts a side, then each part whose state differs
+            // from a neighbour's in halves again (REFINE a side there).
+            let (half, sub) = (1.0 / (q * H) as f64, 1.0 / (q * REFINE) as f64);
             let mut part = [(0u8, 0.0f64, DVec3::ZERO); H * H];
             for x in 0..H {
                 for y in 0..H {
-                    part[x * H + y] = sample(
-                        pat.polar_half[i * H + x],
-                        pat.az_half[j * H + y],
-                        2.0 * share,
-                    );
+                    part[x * H + y] = sample(g.half[x], g.az_half[j * H + y], half);
                 }
             }
             for x in 0..H {
                 for y in 0..H {
                     let (st, w, d) = part[x * H + y];
+                    let fy = (j as f64 + (y as f64 + 0.5) / H as f64) / q as f64;
                     let differs = [
                             (x > 0).then(|| (x - 1) * H + y),
                             (x + 1 < H).then(|| (x + 1) * H + y),
@@ -501,10 +688,10 @@ fn surface_clusters(
                         .any(|&o| part[o].0 != st)
                             // On the stratum's border, against the neighbour beyond.
                             || [
-                                (x == 0 && i > 0).then(|| (i - 1) * q + j),
-                                (x + 1 == H && i + 1 < nrings).then(|| (i + 1) * q + j),
-                                (y == 0).then(|| i * q + (j + q - 1) % q),
-                                (y + 1 == H).then(|| i * q + (j + 1) % q),
+                                if x == 0 { inner(fy) } else { None },
+                                if x + 1 == H { outer(fy) } else { None },
+                                (y == 0).then(|| g.start + (j + q - 1) % q),
+                                (y + 1 == H).then(|| g.start + (j + 1) % q),
                             ]
                             .iter()
                             .flatten()
@@ -516,11 +703,8 @@ fn surface_clusters(
                         continue;
                     }
                     for (a, b) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
-                        let (st, w, d) = sample(
-                            pat.polar_sub[i * REFINE + 2 * x + a],
-                            pat.az_sub[j * REFINE + 2 * y + b],
-                            share,
-                        );
+                        let (st, w, d) =
+                            sample(g.sub[2 * x + a], g.az_sub[j * REFINE + 2 * y + b], sub);
                         if st == 3 {
                             add(c, (w, d));
                         }
@@ -529,14 +713,37 @@ fn surface_clusters(
             }
         }
     }
-    let mut out = Vec::new();
-    for (w, d) in sums {
-        if w <= 0.0 {
-            continue;
+    // Clusters: a ring pair's strata at one azimuth, then runs of up to `CLUSTER.1`
+    // consecutive azimuths whose directions stay within CLUSTER_ANGLE of the run's
+    // first (where the view grazes, neighbouring strata can be far apart).
+    let cos_max = CLUSTER_ANGLE.cos();
+    let mut merged: Vec<(f64, DVec3)> = Vec::new();
+    for pair in (0..nrings).step_by(CLUSTER.0) {
+        let mut run: Option<(f64, DVec3, DVec3, usize)> = None;
+        for j in 0..pat.rings[pair].q() {
+            let (w, d) = (pair..(pair + CLUSTER.0).min(nrings))
+                .map(|i| sums[pat.rings[i].start + j])
+                .fold((0.0, DVec3::ZERO), |a, b| (a.0 + b.0, a.1 + b.1));
+            let joins = matches!(run, Some((_, _, first, n))
+                if w > 0.0 && n < CLUSTER.1 && first.dot(d.normalize()) >= cos_max);
+            if joins && let Some(r) = run.as_mut() {
+                r.0 += w;
+                r.1 += d;
+                r.3 += 1;
+                continue;
+            }
+            merged.extend(run.take().map(|r| (r.0, r.1)));
+            if w > 0.0 {
+                run = Some((w, d, d.normalize(), 1));
+            }
         }
+        merged.extend(run.map(|r| (r.0, r.1)));
+    }
+    let mut out = Vec::new();
+    for (w, d) in merged {
         let dir = d.normalize();
         let local = s.frame.to_local(dir);
-        let Some((g, _)) = CookTorrance::lobe_geometry(m, local, v, true) else {
+        let Some((g, _)) = lobe.geometry(local, v) else {
             continue;
         };
         let mut rgb = [0.0f64; 3];
@@ -666,13 +873,12 @@ mod tests {
             .collect();
         let coefs = shading.coefs([0.8, 0.6, 0.4]);
         let v = frame.to_local(view);
-        let LobeSplit::Sampled { slope } = LobeSplit::of(&shading.terms().unwrap()[0]).unwrap()
-        else {
+        let LobeSplit::Sampled(lobe) = LobeSplit::of(&shading.terms().unwrap()[0]).unwrap() else {
             panic!("{shading:?} is not sampled");
         };
         let set = LobeSet::trace(
             &[0],
-            slope,
+            lobe,
             |_| SurfaceLobe {
                 origin,
                 frame,
@@ -720,9 +926,15 @@ mod tests {
         let floor = 1e-3 * sky.zenith_luminance();
         let mut worst: f64 = 0.0;
         for shading in [
-            Shading::parse_preset("aluminium").unwrap(),
-            Shading::parse_preset("aluminium:0.08").unwrap(),
-        ] {
+            "aluminium",
+            "aluminium:0.08",
+            "gltf:0.9,1,0.3",
+            "gltf:0.9,1,0.15",
+            "gltf:0.9,1,0.05",
+            "gltf:0.2,1,0.4",
+        ]
+        .map(|p| Shading::parse_preset(p).unwrap())
+        {
             for (normal, view) in [
                 (DVec3::Y, DVec3::new(-1.0, 1.0, 0.0)),
                 (DVec3::Y, DVec3::new(-1.0, 0.3, 0.2)),

@@ -1402,11 +1402,11 @@ impl<'a> Relighter<'a> {
                 continue;
             }
             let surfaces = &of_material[m];
-            // Its sampled terms share one slope (checked when the relighter was made).
-            let slope = tids
+            // Its sampled terms share one lobe (checked when the relighter was made).
+            let lobe = tids
                 .iter()
                 .find_map(|&t| match self.splits[t as usize] {
-                    LobeSplit::Sampled { slope } => Some(slope),
+                    LobeSplit::Sampled(lobe) => Some(lobe),
                     LobeSplit::Table => None,
                 })
                 .expect("a material with a sampled term");
@@ -1416,7 +1416,7 @@ impl<'a> Relighter<'a> {
                     .get_or_trace(m, &self.shadings[m as usize], sampling.mode, || {
                         LobeSet::trace(
                             surfaces,
-                            slope,
+                            lobe,
                             |si| {
                                 let px = &self.pixels[si];
                                 let terms: Vec<([f32; 3], &Resolved)> = tids
