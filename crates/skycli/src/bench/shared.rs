@@ -125,7 +125,6 @@ pub(super) fn reference(
 /// pixel at the low sun, where K = 72 is within 0.41% of K = 128 and K = 128 within 0.26% of
 /// K = 256 (`docs/pipeline.md`, "Narrow lobes").
 pub(super) fn judge(shadings: &[Shading]) -> Result<BruteParams> {
-    let base = BruteParams::default();
     let mut narrowest = f64::INFINITY;
     for s in shadings {
         for t in s.terms()? {
@@ -134,13 +133,7 @@ pub(super) fn judge(shadings: &[Shading]) -> Result<BruteParams> {
             }
         }
     }
-    // A lobe of width w is on the grid when w >= 4 dt, dt = (pi / 2) / K.
-    let k = (2.0 * std::f64::consts::PI / narrowest).ceil();
-    let k = if k.is_finite() { k as usize } else { 0 };
-    Ok(BruteParams {
-        k: if k <= 128 { base.k.max(k) } else { base.k },
-        ..base
-    })
+    Ok(BruteParams::default().gridding(narrowest, 128))
 }
 
 pub(super) fn scene_shadings(s: &Scene) -> Vec<Shading> {

@@ -72,8 +72,7 @@ impl GltfPbr {
             return None;
         }
         let a2 = alpha * alpha;
-        let t = nh * nh * (a2 - 1.0) + 1.0;
-        Some((a2 / (PI * t * t) * ggx_vis(a2, l.z, v.z), v.dot(h).abs()))
+        Some((ggx_d(a2, nh) * ggx_vis(a2, l.z, v.z), v.dot(h).abs()))
     }
 
     /// The lobe's sample weight `lobe (n·l) / pdf(l)` without the Fresnel factor,
@@ -104,8 +103,7 @@ impl GltfPbr {
             return diffuse;
         }
         let a2 = self.alpha() * self.alpha();
-        let t = nh * nh * (a2 - 1.0) + 1.0;
-        let d = a2 / (PI * t * t);
+        let d = ggx_d(a2, nh);
         let vis = self.vis(l.z, v.z);
         std::array::from_fn(|i| {
             let f = (1.0 - self.metallic) * fd + self.metallic * schlick(bases[i], vh);
@@ -135,8 +133,7 @@ impl GltfPbr {
             return 0.0;
         }
         let a2 = self.alpha() * self.alpha();
-        let t = nh * nh * (a2 - 1.0) + 1.0;
-        let d = a2 / (PI * t * t);
+        let d = ggx_d(a2, nh);
         self.fresnel_weight(v.dot(h)) * self.vis(l.z, v.z) * d
     }
 
@@ -146,6 +143,13 @@ impl GltfPbr {
         let vh = v.dot(h);
         4.0 * self.fresnel_weight(vh) * self.vis(l.z, v.z) * l.z * vh / h.z
     }
+}
+
+/// The GGX distribution `D` of `alpha^2 = a2` at `n·h = nh`.
+#[inline]
+fn ggx_d(a2: f64, nh: f64) -> f64 {
+    let t = nh * nh * (a2 - 1.0) + 1.0;
+    a2 / (PI * t * t)
 }
 
 /// The height-correlated Smith visibility `Vis` of GGX `alpha^2 = a2`.

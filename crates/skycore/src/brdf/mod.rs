@@ -229,23 +229,7 @@ impl Brdf {
             for j in 0..q {
                 let phi = 2.0 * PI * (j as f64 + 0.5) / q as f64;
                 let h = DVec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t);
-                let vh = v.dot(h);
-                if vh <= 0.0 {
-                    continue;
-                }
-                let l = 2.0 * vh * h - v;
-                if l.z <= 0.0 {
-                    continue;
-                }
-                let weight = match self {
-                    Brdf::Lambert { .. } | Brdf::GltfSmooth(_) => 0.0,
-                    Brdf::Gltf(g) => g.lobe_sample_weight(l, v, h),
-                    Brdf::CookTorrance(c) => c.lobe_sample_weight(l, v, h),
-                };
-                out.push(LobeSample {
-                    dir: l,
-                    weight: weight * mass,
-                });
+                out.extend(self.reflected(v, h, mass));
             }
         }
         out
@@ -273,9 +257,20 @@ impl Brdf {
         let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
         let (sp, cp) = (0.5 * (phi[0] + phi[1])).sin_cos();
         let h = DVec3::new(sin_t * cp, sin_t * sp, cos_t);
+        self.reflected(v, h, (u[1] - u[0]) * (phi[1] - phi[0]) / (2.0 * PI))
+    }
+
+    /// The lobe sample of half vector `h` for view `v` (its light direction, `v` reflected
+    /// about `h`, and its estimator weight times `mass`); `None` below the surface or for a
+    /// model without a lobe.
+    #[inline]
+    fn reflected(&self, v: DVec3, h: DVec3, mass: f64) -> Option<LobeSample> {
         let vh = v.dot(h);
+        if vh <= 0.0 {
+            return None;
+        }
         let l = 2.0 * vh * h - v;
-        if vh <= 0.0 || l.z <= 0.0 {
+        if l.z <= 0.0 {
             return None;
         }
         let weight = match self {
@@ -283,7 +278,6 @@ impl Brdf {
             Brdf::Gltf(g) => g.lobe_sample_weight(l, v, h),
             Brdf::CookTorrance(c) => c.lobe_sample_weight(l, v, h),
         };
-        let mass = (u[1] - u[0]) * (phi[1] - phi[0]) / (2.0 * PI);
         Some(LobeSample {
             dir: l,
             weight: weight * mass,

@@ -71,6 +71,22 @@ impl BruteParams {
     pub fn directions(&self) -> usize {
         2 * self.k * self.k
     }
+
+    /// These settings with enough polar cells, up to `most`, that a lobe of width `width` is
+    /// integrated on the refined grid instead of by sampling its core ([`point_terms`] samples
+    /// a lobe narrower than four polar steps `dt = (pi / 2) / K`); unchanged if that takes
+    /// more than `most`.
+    pub fn gridding(self, width: f64, most: usize) -> Self {
+        let k = (2.0 * PI / width).ceil();
+        if k <= most as f64 {
+            Self {
+                k: self.k.max(k as usize),
+                ..self
+            }
+        } else {
+            self
+        }
+    }
 }
 
 /// Sky light of each term per colour channel (`∫ rho_t L_c cos V dω`, cd/m^2) at `origin`
@@ -160,14 +176,7 @@ pub fn point_terms(
     for i in 0..k {
         for j in 0..cells {
             let c = i * cells + j;
-            let neighbours = [
-                (i > 0).then(|| (i - 1) * cells + j),
-                (i + 1 < k).then(|| (i + 1) * cells + j),
-                Some(i * cells + (j + cells - 1) % cells),
-                Some(i * cells + (j + 1) % cells),
-            ];
-            let edge = r > 1 && neighbours.iter().flatten().any(|&n| state[n] != state[c]);
-            if !edge {
+            if !(r > 1 && on_edge(&state, cells, i, j)) {
                 add(&mut acc, &contrib[c * nt..(c + 1) * nt]);
                 continue;
             }
@@ -232,17 +241,7 @@ pub fn point_terms(
         for i in 0..q {
             for j in 0..q {
                 let c = i * q + j;
-                let edge = r > 1
-                    && [
-                        (i > 0).then(|| c - q),
-                        (i + 1 < q).then(|| c + q),
-                        Some(i * q + (j + q - 1) % q),
-                        Some(i * q + (j + 1) % q),
-                    ]
-                    .iter()
-                    .flatten()
-                    .any(|&n| state[n] != state[c]);
-                if !edge {
+                if !(r > 1 && on_edge(&state, q, i, j)) {
                     for ch in 0..3 {
                         acc[t][ch] += contrib[c][ch];
                     }
@@ -263,6 +262,22 @@ pub fn point_terms(
         }
     }
     (acc, rays)
+}
+
+/// Whether cell `(i, j)` of a grid of `cols` columns (the azimuth, which wraps) whose cells
+/// have states `state` differs from a neighbour: it straddles an edge.
+fn on_edge(state: &[u8], cols: usize, i: usize, j: usize) -> bool {
+    let rows = state.len() / cols;
+    let c = i * cols + j;
+    [
+        (i > 0).then(|| c - cols),
+        (i + 1 < rows).then(|| c + cols),
+        Some(i * cols + (j + cols - 1) % cols),
+        Some(i * cols + (j + 1) % cols),
+    ]
+    .iter()
+    .flatten()
+    .any(|&n| state[n] != state[c])
 }
 
 /// The brute-force image of a G-buffer (edge pixels mix their parts, shadow edges as
@@ -365,4 +380,23 @@ pub fn render(
         },
         rays.into_inner(),
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gridding_puts_the_narrowest_lobe_on_the_grid() {
+        let base = BruteParams::default();
+        for (width, k) in [(0.09, 70), (0.15, 64), (0.01, 64), (f64::INFINITY, 64)] {
+            let p = base.gridding(width, 128);
+            assert_eq!(p.k, k, "width {width}");
+            if k > base.k {
+                // Not narrower than four polar steps at K, narrower at K - 1.
+                let step = |k: usize| 0.5 * PI / k as f64;
+                assert!(width >= 4.0 * step(p.k) && width < 4.0 * step(p.k - 1));
+            }
+        }
+    }
 }

@@ -72,8 +72,8 @@ pub const TAIL_END: f64 = 1e-6;
 /// each).
 pub const AZIMUTHS: usize = 24;
 
-/// A GGX lobe's rings past its core are at most this wide in half-vector angle, or this share
-/// of their inner angle if that is more (radians; [`rings`]).
+/// A GGX lobe's rings past its core are this wide in half-vector angle, or this share of
+/// their inner angle if that is more (radians; [`rings`]).
 pub const ANGLE_STEP: f64 = 0.04;
 pub const ANGLE_SHARE: f64 = 0.12;
 
@@ -192,7 +192,8 @@ impl Ring {
 /// while they are narrower than `max(ANGLE_STEP, ANGLE_SHARE theta)`, then rings of that
 /// width until `TAIL_END` remains; each pair of rings (a cluster's) takes as many azimuths as
 /// keep its strata about as wide as long in light directions (twice the half vector's angles
-/// near the mirror direction), from [`AZIMUTHS`] to [`MAX_AZIMUTHS`], in whole clusters.
+/// near the mirror direction), from [`AZIMUTHS`] to [`MAX_AZIMUTHS`], rounded up to a
+/// multiple of [`CLUSTER`]'s azimuths.
 pub fn rings(lobe: &Lobe) -> Vec<Ring> {
     let core = 1.0 - TAIL_START;
     let ring = |hi: f64, lo: f64, spacing| Ring {
@@ -608,19 +609,26 @@ fn surface_clusters(
             g.polar.2 * n as f64 / g.q() as f64
         })
         .sum();
-    // Per cluster: the weight sum and the weighted direction sum.
     let add = |c: &mut (f64, DVec3), (w, d): (f64, DVec3)| {
         c.0 += w;
         c.1 += d;
+    };
+    // The strata of the rings inside and outside ring `i` at azimuth fraction `f`.
+    let beside = |i: usize, f: f64| {
+        [
+            (i > 0).then(|| pat.at(i - 1, f)),
+            (i + 1 < nrings).then(|| pat.at(i + 1, f)),
+        ]
     };
     // Edge strata: their state differs from a neighbour's (the rings inside and
     // outside at the same azimuth, the ring's neighbours).
     let neighbours = |i: usize, j: usize| {
         let g = &pat.rings[i];
-        let (q, f) = (g.q(), (j as f64 + 0.5) / g.q() as f64);
+        let q = g.q();
+        let [inner, outer] = beside(i, (j as f64 + 0.5) / q as f64);
         [
-            (i > 0).then(|| pat.at(i - 1, f)),
-            (i + 1 < nrings).then(|| pat.at(i + 1, f)),
+            inner,
+            outer,
             Some(g.start + (j + q - 1) % q),
             Some(g.start + (j + 1) % q),
         ]
@@ -651,9 +659,6 @@ fn surface_clusters(
     let mut refined = 0u64;
     for (i, g) in pat.rings.iter().enumerate() {
         let q = g.q();
-        // The strata of the rings inside and outside at azimuth fraction `f`.
-        let inner = |f: f64| (i > 0).then(|| pat.at(i - 1, f));
-        let outer = |f: f64| (i + 1 < nrings).then(|| pat.at(i + 1, f));
         for j in 0..q {
             let me = states[g.start + j];
             let c = &mut sums[g.start + j];
@@ -688,8 +693,8 @@ fn surface_clusters(
                         .any(|&o| part[o].0 != st)
                             // On the stratum's border, against the neighbour beyond.
                             || [
-                                if x == 0 { inner(fy) } else { None },
-                                if x + 1 == H { outer(fy) } else { None },
+                                if x == 0 { beside(i, fy)[0] } else { None },
+                                if x + 1 == H { beside(i, fy)[1] } else { None },
                                 (y == 0).then(|| g.start + (j + q - 1) % q),
                                 (y + 1 == H).then(|| g.start + (j + 1) % q),
                             ]
