@@ -370,3 +370,24 @@ fn shared_frame_converges_as_section_9_says() {
         last = max;
     }
 }
+
+/// The glossy issue's occluder-edge row for the lobes the weight table keeps (GGX alpha 0.25
+/// and more, glTF roughness 0.5 to 1; narrower ones are sampled per surface,
+/// `pipeline::lobes::SAMPLED_GGX`): at the default N = 10 the worst of the six edge cases is
+/// within 3%. Measured 2026-12-18: alpha 0.25 / 0.3 / 0.4 / 0.5 / 0.7 / 1: 1.84 / 1.09 / 0.41
+/// / 0.27 / 0.51 / 0.67% (alpha 0.2: 3.0%, which is why the sampled rule ends at 0.25).
+#[test]
+fn table_lobes_meet_the_occluder_edge_row_at_n_10() {
+    // From the narrowest lobe the table takes.
+    for alpha in [
+        skycore::pipeline::lobes::SAMPLED_GGX,
+        0.3,
+        0.4,
+        0.5,
+        0.7,
+        1.0,
+    ] {
+        let w = glossy_worst(alpha, &[10]);
+        assert!(w[0] <= 0.03, "alpha {alpha}: N 10 worst {}", w[0]);
+    }
+}

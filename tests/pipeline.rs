@@ -394,6 +394,68 @@ fn aluminium_walls_match_the_brute_force_at_the_defaults() {
 }
 
 #[test]
+fn glossy_dielectric_walls_match_the_brute_force_at_the_defaults() {
+    // The demo's walls polished: brick and concrete as glTF dielectrics of roughness 0.3 with
+    // their own base colours, plaster and the metal facade black (base 0.02), N = 10, 32
+    // bands, CIE clear sky with the sun at 10 degrees. The dielectrics' lobes are sampled
+    // per surface and the table keeps their smooth parts (`pipeline::lobes`); white walls seen
+    // at n·v above about 0.5 take one sample a cluster (their lobe is under a tenth of the
+    // light).
+    let (scene, tracer, g) = demo_view(64, 52);
+    let b = basis_of(&scene, &tracer, &g, 10, 32);
+    let shadings: Vec<Shading> = scene
+        .materials
+        .iter()
+        .map(|m| match m.name.as_str() {
+            "brick" | "concrete" => Shading::Gltf {
+                metallic: 0.0,
+                roughness: 0.3,
+            },
+            "plaster" | "metal" => Shading::parse_preset("gltf:0.02,0,0.3").unwrap(),
+            _ => Shading::from_material(m),
+        })
+        .collect();
+    let light = clear_sky(10.0, 260.0, 10);
+    // The judge with the lobe (GGX alpha 0.09) on its refined grid, converged (below).
+    let reference = skycore::pipeline::brute::render(
+        &tracer,
+        &g,
+        scene.ray_offset(),
+        &shadings,
+        &light,
+        BruteParams {
+            k: 200,
+            ..BruteParams::default()
+        },
+        &|_, _| {},
+    )
+    .unwrap()
+    .0;
+    let relit = |mode| {
+        let r = relighter_with(&scene, &tracer, &g, &b, &shadings, mode);
+        r.relight(&light).unwrap().0
+    };
+    let (max, rms) = lit_errors(&relit(LobeMode::Sampled), &reference);
+    let (table_max, table_rms) = lit_errors(&relit(LobeMode::Table), &reference);
+    // Measured 2026-12-18: sampled 1.95% max, 0.28% RMS; the table alone 21% and 0.74%. The
+    // judge: three wall pixels that reflect the low sun's aureole move by 20% from K = 70
+    // (the lobe just on its grid) to K = 140 and by under 1 point from there to K = 200,
+    // where the sampled image is within 1.95% of it (2.7% at K = 140).
+    assert!(
+        max < 0.03 && rms < 0.005,
+        "sampled lobes: max {:.2}%, RMS {:.3}%",
+        100.0 * max,
+        100.0 * rms
+    );
+    assert!(
+        table_max > 0.1,
+        "the weight table alone: max {:.2}%, RMS {:.3}% (it was 21% and 0.74%)",
+        100.0 * table_max,
+        100.0 * table_rms
+    );
+}
+
+#[test]
 fn traced_lobes_are_kept_across_relighters_of_a_view() {
     // Two relighters that share a lobe cache: the second changes another material (the roof to
     // Lambert) and keeps the aluminium walls, so it reuses their traced lobes; its image equals
@@ -912,8 +974,10 @@ fn a_dielectrics_smooth_part_on_node_tables_follows_the_grid() {
             };
             scene.materials.len()
         ];
-        let split = Relighter::new(&g, &b, &tracer, scene.ray_offset(), &shadings).unwrap();
-        let mut grid = Relighter::new(&g, &b, &tracer, scene.ray_offset(), &shadings).unwrap();
+        // The lobes in the table (by default those narrower than roughness 0.45 are sampled
+        // per surface, and the table keeps the smooth part alone).
+        let split = relighter_with(&scene, &tracer, &g, &b, &shadings, LobeMode::Table);
+        let mut grid = relighter_with(&scene, &tracer, &g, &b, &shadings, LobeMode::Table);
         grid.set_lobe_rule(LobeRule::Direct);
         let (a, _) = split.relight(&light).unwrap();
         let (d, _) = grid.relight(&light).unwrap();

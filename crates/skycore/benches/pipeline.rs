@@ -171,6 +171,9 @@ fn bench(c: &mut Criterion) {
         let shadings = vec![shading; sponza.materials.len().max(1)];
         let mut r =
             Relighter::new(&big, &sb, &sponza_tracer, sponza.ray_offset(), &shadings).unwrap();
+        // The first relight traces the narrow lobes (roughness 0.3): a material change's
+        // cost, not a move's.
+        r.relight(&next_sun(&mut 150.0)).unwrap();
         relight_bench(&mut g, &format!("sponza_512x420_N10_{name}"), &r);
         if name == "gltf_default" {
             r.set_lobe_rule(LobeRule::Direct);

@@ -620,23 +620,28 @@ impl Shading {
 
     /// Step of the lattice that groups pixels for this shading's view-dependent (residual)
     /// weight entries (radians, for the normal and the view alike), or `None` when the weights
-    /// do not depend on the view: half the narrowest lobe width, between 0.5 and 5 degrees.
-    /// A group's members are within about a step of its mean, so the reflected lobe moves by
-    /// at most about one lobe width (`docs/pipeline.md` measures the error).
+    /// do not depend on the view: [`view_step_of`] its terms' BRDFs.
     pub fn view_step(&self) -> Result<Option<f64>> {
-        let widths: Vec<f64> = self
+        let brdfs = self
             .terms()?
             .iter()
             .map(|t| t.reference())
-            .collect::<Result<Vec<_>>>()?
-            .iter()
-            .filter_map(|b| b.lobe_width())
-            .collect();
-        Ok(widths
-            .into_iter()
-            .reduce(f64::min)
-            .map(|w| (0.5 * w).clamp(0.5 * PI / 180.0, 5.0 * PI / 180.0)))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(view_step_of(&brdfs))
     }
+}
+
+/// Step of the lattice that groups pixels for the view-dependent weight entries of `brdfs`
+/// (one material's, as the weight table integrates them), or `None` when none depends on the
+/// view: half the narrowest lobe width, between 0.5 and 5 degrees. A group's members are
+/// within about a step of its mean, so the reflected lobe moves by at most about one lobe
+/// width (`docs/pipeline.md` measures the error).
+pub fn view_step_of(brdfs: &[Brdf]) -> Option<f64> {
+    brdfs
+        .iter()
+        .filter_map(Brdf::lobe_width)
+        .reduce(f64::min)
+        .map(|w| (0.5 * w).clamp(0.5 * PI / 180.0, 5.0 * PI / 180.0))
 }
 
 #[cfg(test)]

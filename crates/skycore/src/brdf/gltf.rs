@@ -52,8 +52,10 @@ impl GltfPbr {
         self.roughness * self.roughness
     }
 
+    /// The lobe's Fresnel factor at `v·h`: affine in Schlick's `(1 - v·h)^5`, from
+    /// `fresnel_weight(1)` at 0 to 1 at 1.
     #[inline]
-    fn fresnel_weight(&self, vh: f64) -> f64 {
+    pub fn fresnel_weight(&self, vh: f64) -> f64 {
         (1.0 - self.metallic) * schlick(DIELECTRIC_F0, vh) + self.metallic * schlick(self.base, vh)
     }
 

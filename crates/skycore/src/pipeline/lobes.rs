@@ -9,9 +9,10 @@
 //! [`Brdf::sample_lobe`] with the tail stretched), keeps what is visible, and at every move sums
 //! `weight · L(direction)` against a table of the sky.
 //!
-//! **The rule.** A term that is a lobe alone without a smooth part — a Cook–Torrance
-//! conductor (the aluminium preset) of Beckmann slope below [`SAMPLED_WIDTH`], or a glTF metal
-//! of GGX alpha below [`SAMPLED_GGX`] — is *sampled* ([`LobeSplit`]). A GGX lobe keeps a few
+//! **The rule.** A Cook–Torrance conductor without a diffuse part (the aluminium preset) of
+//! Beckmann slope below [`SAMPLED_WIDTH`], and a glTF term of GGX alpha below [`SAMPLED_GGX`],
+//! have their lobe *sampled* ([`LobeSplit`]); a grey glTF term with a smooth part (a
+//! dielectric's base-1 term) keeps that part alone in the weight table. A GGX lobe keeps a few
 //! percent of itself over the whole hemisphere, so its rings past the core are even in angle
 //! rather than in probability, with more azimuths ([`rings`]): with the Beckmann lobe's rings
 //! it was off by 5-13% where its core was blocked (`docs/pipeline.md`, "Narrow lobes").
@@ -24,7 +25,12 @@
 //! reflect to directions tens of degrees apart, and their mean lies above them, where the
 //! sky is darker.
 //!
-//! **Colour.** A grey term's weight is exact per stratum. A spectral term (aluminium's
+//! A surface whose lobe holds under [`WEAK_SHARE`] of its reflection ([`lobe_share`]: a white
+//! dielectric seen from well above the grazing angle) is traced with one ray per cluster and
+//! no refinement: its lobe's error matters only in that proportion.
+//!
+//! **Colour.** A grey term's weight is exact per stratum (a glTF term's Schlick factor
+//! through the stratum's `w (1 - v·h)^5`). A spectral term (aluminium's
 //! per-wavelength Fresnel, glass's) keeps per cluster the colour it gives to the achromatic
 //! skies' spectrum (D65) at the cluster's mean direction, exact under those skies up to that
 //! direction; under a sky whose spectrum varies over the sky (physical, HDR) the term's colour
@@ -54,9 +60,10 @@ use crate::spectrum::{Sampling, SamplingMode};
 /// preset's default 0.15.
 pub const SAMPLED_WIDTH: f64 = 0.2;
 
-/// GGX lobes narrower than this (alpha, glTF's roughness squared: roughness 0.45) are sampled
-/// per surface when their term has no smooth part (a glTF metal).
-pub const SAMPLED_GGX: f64 = 0.2;
+/// GGX lobes narrower than this (alpha, glTF's roughness squared: roughness 0.5) are sampled
+/// per surface (beside an occluder edge the weight table at N = 10 is 3.0% off at alpha 0.2,
+/// 1.8% at 0.25: `tests/numerics.rs`).
+pub const SAMPLED_GGX: f64 = 0.25;
 
 /// Polar rings of a sampled Beckmann lobe's half vectors: [`CORE_RINGS`] uniform in the
 /// microfacet distribution's cumulative probability up to `1 - TAIL_START`, then
@@ -88,6 +95,11 @@ pub const REFINE: usize = 8;
 /// of what the surface's visible strata hold (their error is at most that share). A bound per
 /// stratum instead left a GGX tail's hundreds of small edge strata unrefined.
 pub const REFINE_SHARE: f64 = 1e-3;
+
+/// Below this share of a surface's reflection ([`lobe_share`]) a sampled lobe is weak: it is
+/// traced with one sample per cluster of strata and no refinement (a white glTF dielectric
+/// seen at n·v above about 0.5, whose lobe reflects 4-7% of the light).
+pub const WEAK_SHARE: f64 = 0.1;
 
 /// The microfacet distribution of a sampled lobe and its width.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -272,26 +284,82 @@ pub enum LobeSplit {
     /// The term is this lobe alone and is sampled per surface; it has no weight-table
     /// entries.
     Sampled(Lobe),
+    /// The term's lobe is sampled per surface and the weight table integrates its smooth part
+    /// alone ([`Brdf::GltfSmooth`]): a grey glTF term with a smooth part (metallic below 1,
+    /// base colour above 0), such as a dielectric's base-1 term.
+    Smooth(Lobe),
 }
 
 impl LobeSplit {
     /// The split of `term` ([module docs](self)): a Cook–Torrance conductor without a diffuse
-    /// part (grey, or the spectral aluminium) of slope below [`SAMPLED_WIDTH`], and a glTF
-    /// metal (no smooth part) of alpha below [`SAMPLED_GGX`], are sampled.
+    /// part (grey, or the spectral aluminium) of slope below [`SAMPLED_WIDTH`] and a glTF term
+    /// of alpha below [`SAMPLED_GGX`] have their lobe sampled; a grey glTF term with a smooth
+    /// part (metallic below 1, base colour above 0) keeps that part in the table.
     pub fn of(term: &Term) -> Result<Self> {
         Ok(match term.reference()? {
             Brdf::CookTorrance(c) if c.m < SAMPLED_WIDTH && c.kd == 0.0 => {
                 Self::Sampled(Lobe::Beckmann(c.m))
             }
-            Brdf::Gltf(g) if g.metallic == 1.0 && g.alpha() < SAMPLED_GGX => {
-                Self::Sampled(Lobe::Ggx(g.alpha()))
+            Brdf::Gltf(g) if g.alpha() < SAMPLED_GGX => {
+                if g.metallic == 1.0 || g.base == 0.0 {
+                    Self::Sampled(Lobe::Ggx(g.alpha()))
+                } else if matches!(term, Term::Grey(_)) {
+                    Self::Smooth(Lobe::Ggx(g.alpha()))
+                } else {
+                    // A spectral base colour's smooth part (the measured presets, all rough).
+                    Self::Table
+                }
             }
             _ => Self::Table,
         })
     }
 
+    /// The lobe sampled per surface, if any.
+    pub fn lobe(&self) -> Option<Lobe> {
+        match *self {
+            Self::Table => None,
+            Self::Sampled(lobe) | Self::Smooth(lobe) => Some(lobe),
+        }
+    }
+
     pub fn is_sampled(&self) -> bool {
-        matches!(self, Self::Sampled(_))
+        self.lobe().is_some()
+    }
+
+    /// Whether the weight table integrates some of the term.
+    pub fn in_table(&self) -> bool {
+        !matches!(self, Self::Sampled(_))
+    }
+
+    /// What the weight table integrates of the term `reference` (resolved or not): itself, its
+    /// smooth part, or nothing.
+    pub fn table_brdf(&self, reference: &Brdf) -> Option<Brdf> {
+        match (self, reference) {
+            (Self::Table, b) => Some(b.clone()),
+            (Self::Smooth(_), Brdf::Gltf(g)) => Some(Brdf::GltfSmooth(*g)),
+            (Self::Smooth(_), b) => unreachable!("a smooth split of {b:?}"),
+            (Self::Sampled(_), _) => None,
+        }
+    }
+
+    /// [`LobeSplit::table_brdf`] of a resolved term (the term itself where the table takes it
+    /// whole; `None` where it takes nothing).
+    pub fn table_term(&self, term: &Resolved) -> Option<Resolved> {
+        match (self, term) {
+            (Self::Table, t) => Some(t.clone()),
+            (Self::Smooth(_), Resolved::Grey(b)) => self.table_brdf(b).map(Resolved::Grey),
+            (Self::Smooth(_), t) => unreachable!("a smooth split of {t:?}"),
+            (Self::Sampled(_), _) => None,
+        }
+    }
+}
+
+/// A sampled term's lobe per linear-sRGB channel at `(l, v)` (its value per unit luminance of
+/// the achromatic skies' spectrum): a glTF term's lobe without its smooth part.
+fn lobe_channels(t: &Resolved, sampling: &Sampling, l: DVec3, v: DVec3) -> [f64; 3] {
+    match t {
+        Resolved::Grey(b) => [b.lobe(l, v); 3],
+        _ => t.eval_channels([1.0; 3], &sampling.white, sampling, l, v),
     }
 }
 
@@ -402,6 +470,9 @@ impl PatternRing {
 struct Pattern {
     rings: Vec<PatternRing>,
     strata: usize,
+    /// Per ring pair (a cluster's rings), its polar position at the middle of its probability
+    /// and its mass: a weak lobe's one sample per cluster ([`surface_clusters`]).
+    pairs: Vec<Polar>,
 }
 
 impl Pattern {
@@ -424,7 +495,8 @@ impl Pattern {
         };
         let (r, h) = (REFINE as f64, H as f64);
         let mut strata = 0;
-        let rings = rings(lobe)
+        let layout = rings(lobe);
+        let rings = layout
             .iter()
             .map(|g| {
                 let q = g.azimuths;
@@ -443,7 +515,22 @@ impl Pattern {
                 ring
             })
             .collect();
-        Self { rings, strata }
+        let pairs = layout
+            .chunks(CLUSTER.0)
+            .map(|pair| {
+                let (hi, lo) = (
+                    pair[0].at(lobe, 0.0).1,
+                    pair[pair.len() - 1].at(lobe, 1.0).1,
+                );
+                let cos = 1.0 / (1.0 + lobe.tan2(0.5 * (hi + lo))).sqrt();
+                (cos, (1.0 - cos * cos).max(0.0).sqrt(), hi - lo)
+            })
+            .collect();
+        Self {
+            rings,
+            strata,
+            pairs,
+        }
     }
 
     /// The stratum of ring `i` at azimuth fraction `f` of the turn.
@@ -548,6 +635,51 @@ impl LobeSet {
     }
 }
 
+/// Visible strata summed: their weight without the Fresnel factor, that weight times
+/// `(1 - v·h)^5` (Schlick's Fresnel factor is affine in it) and times the light direction.
+#[derive(Clone, Copy, Debug)]
+struct Sums {
+    w: f64,
+    w5: f64,
+    d: DVec3,
+}
+
+impl Sums {
+    const ZERO: Self = Self {
+        w: 0.0,
+        w5: 0.0,
+        d: DVec3::ZERO,
+    };
+
+    #[inline]
+    fn of(w: f64, vh: f64, dir: DVec3) -> Self {
+        Self {
+            w,
+            w5: w * (1.0 - vh).clamp(0.0, 1.0).powi(5),
+            d: w * dir,
+        }
+    }
+}
+
+impl std::ops::Add for Sums {
+    type Output = Self;
+    #[inline]
+    fn add(self, o: Self) -> Self {
+        Self {
+            w: self.w + o.w,
+            w5: self.w5 + o.w5,
+            d: self.d + o.d,
+        }
+    }
+}
+
+impl std::ops::AddAssign for Sums {
+    #[inline]
+    fn add_assign(&mut self, o: Self) {
+        *self = *self + o;
+    }
+}
+
 /// One surface's clusters ([`LobeSet::trace`]) for `lobe` on the strata `pat`, with the rays
 /// it traced and the strata it refined.
 fn surface_clusters(
@@ -564,37 +696,56 @@ fn surface_clusters(
     }
     // One sample at polar `(cos, sin, mass)` and azimuth `(cos, sin)` of
     // azimuthal share `share`: its state (0 below the surface, 1 below the
-    // horizon, 2 blocked, 3 visible) and, when visible, its weight and weighted
-    // direction. The weight leaves out the Fresnel factor: the terms' colours take
-    // it per cluster (a conductor's exact Fresnel is dear, and it varies little
-    // over a cluster).
+    // horizon, 2 blocked, 3 visible) and, when visible, its weight sums. The
+    // weight leaves out the Fresnel factor: a glTF term's (Schlick's, affine in
+    // `(1 - v·h)^5`) is exact per sample through the weight times that power,
+    // a conductor's is taken per cluster (its exact Fresnel is dear, and it
+    // varies little over a cluster).
     let mut rays = 0u64;
     let mut sample = |(ct, st, mass): Polar, (cp, sp): (f64, f64), share: f64| {
         let h = DVec3::new(st * cp, st * sp, ct);
         let vh = v.dot(h);
         let l = 2.0 * vh * h - v;
         if vh <= 0.0 || l.z <= 0.0 {
-            return (0u8, 0.0, DVec3::ZERO);
+            return (0u8, Sums::ZERO);
         }
         let world = s.frame.to_world(l);
         if world.y <= 0.0 {
-            return (1, 0.0, DVec3::ZERO);
+            return (1, Sums::ZERO);
         }
         rays += 1;
         if !tracer.sees_sky(s.origin, Vec3A::from(world.as_vec3())) {
-            return (2, 0.0, DVec3::ZERO);
+            return (2, Sums::ZERO);
         }
         let w = lobe.sample_geometry(l, v, h) * mass * share;
-        (3, w, w * world)
+        (3, Sums::of(w, vh, world))
     };
+    // A weak lobe (a small share of the surface's reflection): one sample per cluster of
+    // strata, at the middle of its probability, and no refinement.
+    if lobe_share(s) < WEAK_SHARE {
+        let mut merged = Vec::new();
+        for (p, &pair) in pat.pairs.iter().enumerate() {
+            let g = &pat.rings[p * CLUSTER.0];
+            let q = g.q();
+            debug_assert_eq!(q % CLUSTER.1, 0, "whole clusters a ring");
+            let share = CLUSTER.1 as f64 / q as f64;
+            for b in 0..q / CLUSTER.1 {
+                let (st, w) = sample(pair, g.az[b * CLUSTER.1 + CLUSTER.1 / 2], share);
+                if st == 3 {
+                    merged.push(w);
+                }
+            }
+        }
+        return (clusters_of(s, lobe, sampling, merged), rays, 0);
+    }
     let mut states = vec![0u8; pat.strata];
-    let mut base = vec![(0.0f64, DVec3::ZERO); pat.strata];
+    let mut base = vec![Sums::ZERO; pat.strata];
     for g in &pat.rings {
         let share = 1.0 / g.q() as f64;
         for (j, &az) in g.az.iter().enumerate() {
-            let (st, w, d) = sample(g.polar, az, share);
+            let (st, w) = sample(g.polar, az, share);
             states[g.start + j] = st;
-            base[g.start + j] = (w, d);
+            base[g.start + j] = w;
         }
     }
     // The probability the visible strata hold (REFINE_SHARE's base).
@@ -609,10 +760,6 @@ fn surface_clusters(
             g.polar.2 * n as f64 / g.q() as f64
         })
         .sum();
-    let add = |c: &mut (f64, DVec3), (w, d): (f64, DVec3)| {
-        c.0 += w;
-        c.1 += d;
-    };
     // The strata of the rings inside and outside ring `i` at azimuth fraction `f`.
     let beside = |i: usize, f: f64| {
         [
@@ -655,7 +802,7 @@ fn surface_clusters(
         }
     }
     // Per stratum: the weight sum and the weighted direction sum.
-    let mut sums = vec![(0.0f64, DVec3::ZERO); pat.strata];
+    let mut sums = vec![Sums::ZERO; pat.strata];
     let mut refined = 0u64;
     for (i, g) in pat.rings.iter().enumerate() {
         let q = g.q();
@@ -664,7 +811,7 @@ fn surface_clusters(
             let c = &mut sums[g.start + j];
             if !refine[g.start + j] {
                 if me == 3 {
-                    add(c, base[g.start + j]);
+                    *c += base[g.start + j];
                 }
                 continue;
             }
@@ -672,7 +819,7 @@ fn surface_clusters(
             // Two levels: H parts a side, then each part whose state differs
             // from a neighbour's in halves again (REFINE a side there).
             let (half, sub) = (1.0 / (q * H) as f64, 1.0 / (q * REFINE) as f64);
-            let mut part = [(0u8, 0.0f64, DVec3::ZERO); H * H];
+            let mut part = [(0u8, Sums::ZERO); H * H];
             for x in 0..H {
                 for y in 0..H {
                     part[x * H + y] = sample(g.half[x], g.az_half[j * H + y], half);
@@ -680,7 +827,7 @@ fn surface_clusters(
             }
             for x in 0..H {
                 for y in 0..H {
-                    let (st, w, d) = part[x * H + y];
+                    let (st, w) = part[x * H + y];
                     let fy = (j as f64 + (y as f64 + 0.5) / H as f64) / q as f64;
                     let differs = [
                             (x > 0).then(|| (x - 1) * H + y),
@@ -703,15 +850,15 @@ fn surface_clusters(
                             .any(|&o| states[o] != st);
                     if !differs {
                         if st == 3 {
-                            add(c, (w, d));
+                            *c += w;
                         }
                         continue;
                     }
                     for (a, b) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
-                        let (st, w, d) =
+                        let (st, w) =
                             sample(g.sub[2 * x + a], g.az_sub[j * REFINE + 2 * y + b], sub);
                         if st == 3 {
-                            add(c, (w, d));
+                            *c += w;
                         }
                     }
                 }
@@ -722,42 +869,59 @@ fn surface_clusters(
     // consecutive azimuths whose directions stay within CLUSTER_ANGLE of the run's
     // first (where the view grazes, neighbouring strata can be far apart).
     let cos_max = CLUSTER_ANGLE.cos();
-    let mut merged: Vec<(f64, DVec3)> = Vec::new();
+    let mut merged: Vec<Sums> = Vec::new();
     for pair in (0..nrings).step_by(CLUSTER.0) {
-        let mut run: Option<(f64, DVec3, DVec3, usize)> = None;
+        let mut run: Option<(Sums, DVec3, usize)> = None;
         for j in 0..pat.rings[pair].q() {
-            let (w, d) = (pair..(pair + CLUSTER.0).min(nrings))
+            let w = (pair..(pair + CLUSTER.0).min(nrings))
                 .map(|i| sums[pat.rings[i].start + j])
-                .fold((0.0, DVec3::ZERO), |a, b| (a.0 + b.0, a.1 + b.1));
-            let joins = matches!(run, Some((_, _, first, n))
-                if w > 0.0 && n < CLUSTER.1 && first.dot(d.normalize()) >= cos_max);
+                .fold(Sums::ZERO, |a, b| a + b);
+            let joins = matches!(run, Some((_, first, n))
+                if w.w > 0.0 && n < CLUSTER.1 && first.dot(w.d.normalize()) >= cos_max);
             if joins && let Some(r) = run.as_mut() {
                 r.0 += w;
-                r.1 += d;
-                r.3 += 1;
+                r.2 += 1;
                 continue;
             }
-            merged.extend(run.take().map(|r| (r.0, r.1)));
-            if w > 0.0 {
-                run = Some((w, d, d.normalize(), 1));
+            merged.extend(run.take().map(|r| r.0));
+            if w.w > 0.0 {
+                run = Some((w, w.d.normalize(), 1));
             }
         }
-        merged.extend(run.map(|r| (r.0, r.1)));
+        merged.extend(run.map(|r| r.0));
     }
+    (clusters_of(s, lobe, sampling, merged), rays, refined)
+}
+
+/// The clusters of summed visible strata `merged` of surface `s`: each one's sky-table cell
+/// and its weight per channel, the terms' Fresnel factors and colour coefficients applied.
+fn clusters_of(
+    s: &SurfaceLobe,
+    lobe: &Lobe,
+    sampling: &Sampling,
+    merged: Vec<Sums>,
+) -> Vec<Cluster> {
     let mut out = Vec::new();
-    for (w, d) in merged {
-        let dir = d.normalize();
+    for c in merged {
+        let dir = c.d.normalize();
         let local = s.frame.to_local(dir);
-        let Some((g, _)) = lobe.geometry(local, v) else {
+        let Some((g, _)) = lobe.geometry(local, s.view) else {
             continue;
         };
         let mut rgb = [0.0f64; 3];
         for (coef, t) in s.terms.iter().take(3) {
-            // The term's value per unit luminance of the achromatic skies, over its
-            // lobe without the Fresnel factor: its colour at the cluster.
-            let col = t.eval_channels([1.0; 3], &sampling.white, sampling, local, v);
+            let w = match t {
+                // Schlick's factor per sample: `F = F(1) + (F(0) - F(1)) (1 - v·h)^5`.
+                Resolved::Grey(Brdf::Gltf(p)) => {
+                    let (f1, f0) = (p.fresnel_weight(1.0), p.fresnel_weight(0.0));
+                    [f1 * c.w + (f0 - f1) * c.w5; 3]
+                }
+                // The term's lobe per unit luminance of the achromatic skies, over the lobe
+                // without the Fresnel factor: its colour at the cluster.
+                _ => lobe_channels(t, sampling, local, s.view).map(|x| c.w * x / g),
+            };
             for ch in 0..3 {
-                rgb[ch] += coef[ch] as f64 * w * col[ch] / g;
+                rgb[ch] += coef[ch] as f64 * w[ch];
             }
         }
         let (cell, fx, fy) = cell_of(dir);
@@ -768,7 +932,34 @@ fn surface_clusters(
             w: rgb.map(|x| x as f32),
         });
     }
-    (out, rays, refined)
+    out
+}
+
+/// The most share, over the channels, of surface `s`'s reflection that its sampled lobe
+/// holds under an even sky seen alike by the lobe and the smooth part: Fresnel's factor at
+/// `n·v` (the mirror direction's `v·h`) against the smooth part's albedo. 1 for a term that
+/// is not glTF (a conductor has no smooth part).
+pub fn lobe_share(s: &SurfaceLobe) -> f64 {
+    let v = s.view;
+    let mirror = DVec3::new(-v.x, -v.y, v.z);
+    (0..3)
+        .map(|c| {
+            let (mut lobe, mut smooth) = (0.0, 0.0);
+            for (coef, t) in &s.terms {
+                let Resolved::Grey(b @ Brdf::Gltf(p)) = t else {
+                    return 1.0;
+                };
+                let k = coef[c] as f64;
+                lobe += k * p.fresnel_weight(v.z);
+                smooth += k * b.smooth(mirror, v) * std::f64::consts::PI;
+            }
+            if lobe > 0.0 {
+                lobe / (lobe + smooth)
+            } else {
+                0.0
+            }
+        })
+        .fold(0.0, f64::max)
 }
 
 /// The sky-table cell below and west of the unit world direction `dir` (above the horizon)
@@ -859,7 +1050,9 @@ mod tests {
     use crate::sky::{SkyModel, Sun};
     use glam::Vec3;
 
-    /// The sampled lobe of one surface against the brute force's quadrature at the same point.
+    /// The sampled lobe of one surface against the brute force's quadrature at the same point:
+    /// the sampled light, the brute force's of the lobes alone and of the whole terms, and the
+    /// surface's [`lobe_share`].
     fn sampled_and_brute(
         tracer: &Tracer,
         shading: &Shading,
@@ -868,7 +1061,7 @@ mod tests {
         view: DVec3,
         sky: &Sky,
         sampling: &Sampling,
-    ) -> ([f64; 3], [f64; 3]) {
+    ) -> ([f64; 3], [f64; 3], [f64; 3], f64) {
         let frame = LocalFrame::new(normal).unwrap();
         let terms: Vec<Resolved> = shading
             .terms()
@@ -878,41 +1071,58 @@ mod tests {
             .collect();
         let coefs = shading.coefs([0.8, 0.6, 0.4]);
         let v = frame.to_local(view);
-        let LobeSplit::Sampled(lobe) = LobeSplit::of(&shading.terms().unwrap()[0]).unwrap() else {
+        let Some(lobe) = LobeSplit::of(&shading.terms().unwrap()[0]).unwrap().lobe() else {
             panic!("{shading:?} is not sampled");
         };
-        let set = LobeSet::trace(
-            &[0],
-            lobe,
-            |_| SurfaceLobe {
-                origin,
-                frame,
-                view: v,
-                terms: terms
-                    .iter()
-                    .enumerate()
-                    .map(|(k, t)| (std::array::from_fn(|c| coefs[c][k]), t))
-                    .collect(),
-            },
-            tracer,
-            sampling,
-        );
+        let surface = || SurfaceLobe {
+            origin,
+            frame,
+            view: v,
+            terms: terms
+                .iter()
+                .enumerate()
+                .map(|(k, t)| (std::array::from_fn(|c| coefs[c][k]), t))
+                .collect(),
+        };
+        let share = lobe_share(&surface());
+        let set = LobeSet::trace(&[0], lobe, |_| surface(), tracer, sampling);
         let mut out = [[0f32; 3]];
         set.add_light(&SkyTable::new(sky, sampling), &mut out);
-        let refs: Vec<&Resolved> = terms.iter().collect();
+        // The brute force of the whole terms less that of what the table keeps of them (a
+        // glTF dielectric's smooth part): the lobes alone.
         let params = BruteParams {
             k: 256,
             lobe_q: 128,
             refine: 8,
         };
-        let (j, _) = point_terms(tracer, origin, &frame, v, sky, sampling, &refs, params);
-        let mut want = [0.0; 3];
-        for (k, jt) in j.iter().enumerate() {
+        let brute = |refs: &[&Resolved]| {
+            point_terms(tracer, origin, &frame, v, sky, sampling, refs, params).0
+        };
+        let whole = brute(&terms.iter().collect::<Vec<_>>());
+        let kept: Vec<Option<Resolved>> = shading
+            .terms()
+            .unwrap()
+            .iter()
+            .zip(&terms)
+            .map(|(t, r)| LobeSplit::of(t).unwrap().table_term(r))
+            .collect();
+        let kept_refs: Vec<&Resolved> = kept.iter().flatten().collect();
+        let smooth = brute(&kept_refs);
+        let (mut want, mut total) = ([0.0; 3], [0.0; 3]);
+        let mut next = 0;
+        for (k, jt) in whole.iter().enumerate() {
             for c in 0..3 {
                 want[c] += coefs[c][k] as f64 * jt[c];
+                total[c] += coefs[c][k] as f64 * jt[c];
+            }
+            if kept[k].is_some() {
+                for c in 0..3 {
+                    want[c] -= coefs[c][k] as f64 * smooth[next][c];
+                }
+                next += 1;
             }
         }
-        (out[0].map(|x| x as f64), want)
+        (out[0].map(|x| x as f64), want, total, share)
     }
 
     #[test]
@@ -929,17 +1139,32 @@ mod tests {
         let sky = Sky::with_default_scale(SkyModel::Cie(12), sun).unwrap();
         let origin = Vec3A::from(Vec3::new(0.0, 0.5, 0.0));
         let floor = 1e-3 * sky.zenith_luminance();
-        let mut worst: f64 = 0.0;
-        for shading in [
+        // The worst error of the lobes alone (surfaces traced in full), and of the whole
+        // reflection (weak lobes: one sample a cluster).
+        let (mut worst, mut worst_weak): (f64, f64) = (0.0, 0.0);
+        let mut weak = 0;
+        let shadings = [
             "aluminium",
             "aluminium:0.08",
             "gltf:0.9,1,0.3",
             "gltf:0.9,1,0.15",
             "gltf:0.9,1,0.05",
             "gltf:0.2,1,0.4",
+            "gltf:0.5,0,0.3",
+            "gltf:0,0,0.15",
+            "gltf:0.8,0.5,0.2",
+            "gltf:1,0,0.3",
+            "gltf:0.7,0,0.1",
+            "gltf:0.5,1,0.49",
+            "gltf:0.3,0,0.49",
         ]
         .map(|p| Shading::parse_preset(p).unwrap())
-        {
+        .into_iter()
+        .chain([Shading::Gltf {
+            metallic: 0.0,
+            roughness: 0.3,
+        }]);
+        for shading in shadings {
             for (normal, view) in [
                 (DVec3::Y, DVec3::new(-1.0, 1.0, 0.0)),
                 (DVec3::Y, DVec3::new(-1.0, 0.3, 0.2)),
@@ -949,17 +1174,26 @@ mod tests {
                 (DVec3::new(0.0, 1.0, -1.0), DVec3::new(0.0, 1.0, 0.4)),
             ] {
                 let (n, v) = (normal.normalize(), view.normalize());
-                let (got, want) =
+                let (got, want, total, share) =
                     sampled_and_brute(&tracer, &shading, origin, n, v, &sky, &sampling);
                 // Relative, floored at 0.1% of the zenith's luminance (a lobe whose core is
                 // blocked keeps only its tail, a few cd/m^2).
                 for c in 0..3 {
-                    let e = (got[c] - want[c]).abs() / want[c].max(floor);
-                    worst = worst.max(e);
+                    let d = (got[c] - want[c]).abs();
+                    if share < WEAK_SHARE {
+                        worst_weak = worst_weak.max(d / total[c].max(floor));
+                    } else {
+                        worst = worst.max(d / want[c].max(floor));
+                    }
                 }
+                weak += (share < WEAK_SHARE) as usize;
             }
         }
         assert!(worst < 0.03, "worst {worst}");
+        assert!(
+            weak >= 6 && worst_weak < 0.01,
+            "{weak} weak lobes, worst {worst_weak}"
+        );
     }
 
     #[test]

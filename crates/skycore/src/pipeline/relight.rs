@@ -45,7 +45,7 @@ use crate::brdf::Brdf;
 use crate::frame::{LocalFrame, shared};
 use crate::image::Image;
 use crate::kernels::{MAX_DOTS, multi_dot, prefetch};
-use crate::material::{Resolved, Shading, Term};
+use crate::material::{Resolved, Shading, Term, view_step_of};
 use crate::scene::Tracer;
 use crate::spectrum::{Sampling, SamplingMode};
 use crate::sun::SunLight;
@@ -438,18 +438,13 @@ impl<'a> Relighter<'a> {
             )));
         }
         let mut terms: Vec<Term> = Vec::new();
-        // Per term: the grouping step of its view-dependent entries (None: a constant BRDF).
-        let mut steps: Vec<Option<f64>> = Vec::new();
         let mut material_terms = Vec::with_capacity(shadings.len());
         for s in shadings {
             let mut ids = Vec::new();
-            let step = s.view_step()?.map(|x| (x * scale).min(FRAC_PI_2));
             for t in s.terms()? {
                 let id = match terms.iter().position(|x| *x == t) {
                     Some(i) => i,
                     None => {
-                        let reference = t.reference()?;
-                        steps.push(step.filter(|_| reference.depends_on_view()));
                         terms.push(t);
                         terms.len() - 1
                     }
@@ -463,7 +458,7 @@ impl<'a> Relighter<'a> {
             LobeMode::Sampled => terms.iter().map(LobeSplit::of).collect::<Result<_>>()?,
             LobeMode::Table => vec![LobeSplit::Table; terms.len()],
         };
-        // The sampled terms of one material must share the first one's slope (its strata serve
+        // The sampled terms of one material must share the first one's lobe (its strata serve
         // them all).
         for ids in &material_terms {
             let sampled: Vec<u32> = ids
@@ -473,10 +468,35 @@ impl<'a> Relighter<'a> {
                 .collect();
             if sampled
                 .iter()
-                .any(|&t| splits[t as usize] != splits[sampled[0] as usize])
+                .any(|&t| splits[t as usize].lobe() != splits[sampled[0] as usize].lobe())
             {
                 for &t in &sampled {
                     splits[t as usize] = LobeSplit::Table;
+                }
+            }
+        }
+        // What the table integrates of each term, and per term the grouping step of its
+        // view-dependent entries (None: a constant BRDF, or nothing in the table), from its
+        // first material's terms as the table integrates them: a glTF dielectric whose lobe is
+        // sampled groups its smooth part on the smooth part's lattice.
+        let table_brdfs: Vec<Option<Brdf>> = terms
+            .iter()
+            .zip(&splits)
+            .map(|(t, split)| Ok(split.table_brdf(&t.reference()?)))
+            .collect::<Result<_>>()?;
+        let mut steps: Vec<Option<f64>> = vec![None; terms.len()];
+        let mut stepped = vec![false; terms.len()];
+        for ids in &material_terms {
+            let brdfs: Vec<Brdf> = ids
+                .iter()
+                .filter_map(|&t| table_brdfs[t as usize].clone())
+                .collect();
+            let step = view_step_of(&brdfs).map(|x| (x * scale).min(FRAC_PI_2));
+            for &t in ids {
+                let t = t as usize;
+                if !std::mem::replace(&mut stepped[t], true) {
+                    steps[t] =
+                        step.filter(|_| table_brdfs[t].as_ref().is_some_and(Brdf::depends_on_view));
                 }
             }
         }
@@ -526,8 +546,8 @@ impl<'a> Relighter<'a> {
                 coefs: shadings[m].coefs(s.base),
             };
             for (k, &t) in tids.iter().enumerate() {
-                // A sampled lobe has nothing in the table.
-                if splits[t as usize].is_sampled() {
+                // A sampled lobe alone has nothing in the table.
+                if !splits[t as usize].in_table() {
                     continue;
                 }
                 if let (Some(step), true) = (steps[t as usize], facet) {
@@ -841,10 +861,16 @@ impl<'a> Relighter<'a> {
                 own.mode, sampling.mode
             )));
         }
+        // Each term as the table integrates it: a glTF term whose lobe is sampled per surface
+        // by its smooth part alone (a term sampled whole has no entries; it keeps its BRDF).
         let mut resolved: Vec<Resolved> = self
             .terms
             .iter()
-            .map(|t| t.resolve(sampling))
+            .zip(&self.splits)
+            .map(|(t, split)| {
+                let r = t.resolve(sampling)?;
+                Ok(split.table_term(&r).unwrap_or(r))
+            })
             .collect::<Result<_>>()?;
         // A glTF dielectric whose lobe takes the grid: its base-1 term is its base-0 term (the
         // lobe alone) plus its smooth part, which is broad and goes on node tables, so the grid
@@ -1405,10 +1431,7 @@ impl<'a> Relighter<'a> {
             // Its sampled terms share one lobe (checked when the relighter was made).
             let lobe = tids
                 .iter()
-                .find_map(|&t| match self.splits[t as usize] {
-                    LobeSplit::Sampled(lobe) => Some(lobe),
-                    LobeSplit::Table => None,
-                })
+                .find_map(|&t| self.splits[t as usize].lobe())
                 .expect("a material with a sampled term");
             let m = m as u32;
             let (set, hit) =
