@@ -4,9 +4,9 @@
 //!
 //! `cargo run --release -p skycore --example relight_parts [ITERS] [weights|direct|combine|relight]`:
 //! with a part named, only that part is repeated (for a profiler), and its median and fastest
-//! time are printed. `SPONZA=lambert|default|r0.3` relights the criterion bench's Sponza atrium
+//! time are printed. `SPONZA=lambert|default|r0.3|r0.3-grey` relights the criterion bench's Sponza atrium
 //! (512 x 420, its cheap basis) with every material Lambert 0.5, glTF's default or a glTF
-//! dielectric of roughness 0.3 instead; `ALUMINIUM=1` makes the demo's four wall materials
+//! dielectric of roughness 0.3 (white, or base 0.5 as in the bench) instead; `ALUMINIUM=1` makes the demo's four wall materials
 //! aluminium, and `LOBES=table` keeps narrow lobes in the weight table instead of sampling
 //! them per surface.
 use glam::DVec3;
@@ -88,7 +88,13 @@ fn main() {
                     metallic: 0.0,
                     roughness: 0.3,
                 },
-                other => panic!("SPONZA={other}: lambert, default or r0.3"),
+                // The criterion bench's material.
+                "r0.3-grey" => Shading::GltfGrey {
+                    base: 0.5,
+                    metallic: 0.0,
+                    roughness: 0.3,
+                },
+                other => panic!("SPONZA={other}: lambert, default, r0.3 or r0.3-grey"),
             };
             vec![s; scene.materials.len().max(1)]
         }
