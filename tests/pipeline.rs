@@ -502,6 +502,72 @@ fn traced_lobes_are_kept_across_relighters_of_a_view() {
     assert!(kept.rgb == fresh.rgb, "reused lobes changed the image");
 }
 
+#[test]
+fn progressive_lobes_end_as_the_full_trace() {
+    // A progressive relighter (the viewer's) starts with drafts of its aluminium walls' lobes
+    // (one ray a cluster), close to the full trace; refined a run at a time, it ends with the
+    // same image as a relighter that traces in full at once, to the bit, and leaves the full
+    // sets in the cache.
+    let (scene, tracer, g) = demo_view(96, 78);
+    let b = basis_of(&scene, &tracer, &g, 6, 16);
+    let walls = ["brick", "concrete", "plaster", "metal"];
+    let shadings: Vec<Shading> = scene
+        .materials
+        .iter()
+        .map(|m| {
+            if walls.contains(&m.name.as_str()) {
+                Shading::parse_preset("aluminium").unwrap()
+            } else {
+                Shading::from_material(m)
+            }
+        })
+        .collect();
+    let light = clear_sky(30.0, 150.0, 6);
+    let make = || relighter_with(&scene, &tracer, &g, &b, &shadings, LobeMode::Sampled);
+    let (full, _) = make().relight(&light).unwrap();
+    let cache = std::sync::Arc::new(skycore::pipeline::lobes::LobeCache::default());
+    let mut p = make();
+    p.set_lobe_cache(cache.clone());
+    p.set_progressive_lobes(true);
+    let (draft, _) = p.relight(&light).unwrap();
+    let pending = p.lobes_pending();
+    let surfaces = p.lobe_stats().unwrap().surfaces;
+    assert!(
+        pending > 1024,
+        "{pending} surfaces pending: too few for several runs"
+    );
+    // Measured 2026-12-18: the draft against the full trace max 63% (a pixel beside an edge
+    // of its lobe), RMS 4.4% over lit pixels: a preview.
+    let (max, rms) = lit_errors(&draft, &full);
+    assert!(
+        max > 0.0 && max < 1.0 && rms < 0.06,
+        "draft: max {max}, RMS {rms}"
+    );
+    // One run at a time (a zero budget still traces one), moves in between.
+    let mut steps = 0;
+    while p.refine_lobes(&light, std::time::Duration::ZERO).unwrap() > 0 {
+        steps += 1;
+        p.relight(&light).unwrap();
+    }
+    assert!(steps >= 1 && p.lobes_pending() == 0);
+    let (done, _) = p.relight(&light).unwrap();
+    assert!(
+        done.rgb == full.rgb,
+        "the refined lobes differ from the full trace"
+    );
+    let stats = p.lobe_stats().unwrap();
+    assert!(
+        stats.pending == 0 && stats.surfaces >= surfaces / 2,
+        "{stats:?}"
+    );
+    // The next relighter of the view finds them whole.
+    let mut next = make();
+    next.set_lobe_cache(cache);
+    next.set_progressive_lobes(true);
+    let (again, _) = next.relight(&light).unwrap();
+    assert!(next.lobes_pending() == 0 && again.rgb == full.rgb);
+}
+
 /// A basis file of the demo scene for `g` and `b`.
 fn demo_file(
     scene: &Scene,

@@ -7,8 +7,9 @@
 //! time are printed. `SPONZA=lambert|default|r0.3|r0.3-grey` relights the criterion bench's Sponza atrium
 //! (512 x 420, its cheap basis) with every material Lambert 0.5, glTF's default or a glTF
 //! dielectric of roughness 0.3 (white, or base 0.5 as in the bench) instead; `ALUMINIUM=1` makes the demo's four wall materials
-//! aluminium, and `LOBES=table` keeps narrow lobes in the weight table instead of sampling
-//! them per surface.
+//! aluminium, `LOBES=table` keeps narrow lobes in the weight table instead of sampling
+//! them per surface, and `PROGRESSIVE=1` traces them as the viewer does (drafts first, then in
+//! full a step at a time, with a move after each).
 use glam::DVec3;
 use skycore::material::Shading;
 use skycore::pipeline::gbuffer::GBuffer;
@@ -120,6 +121,38 @@ fn main() {
         .and_then(|s| s.parse::<usize>().ok())
     {
         r.set_kernel_budget(mb << 20);
+    }
+    // PROGRESSIVE=1: the viewer's way, drafts first, then traced in full in steps of 0.25 s
+    // with a move after each step.
+    if std::env::var("PROGRESSIVE").is_ok() {
+        r.set_progressive_lobes(true);
+        let light = lighting(160.0);
+        let t = Instant::now();
+        r.relight(&light).unwrap();
+        let first = t.elapsed().as_secs_f64();
+        let s = r.lobe_stats().unwrap_or_default();
+        println!(
+            "draft: first relight {first:.2} s ({} rays), {} surfaces to trace in full",
+            s.rays, s.pending
+        );
+        let (t, mut steps, mut moves) = (Instant::now(), 0, Vec::new());
+        while r
+            .refine_lobes(&light, std::time::Duration::from_millis(250))
+            .unwrap()
+            > 0
+        {
+            steps += 1;
+            let m = Instant::now();
+            r.relight(&lighting(160.0 + steps as f64)).unwrap();
+            moves.push(m.elapsed().as_secs_f64() * 1e3);
+        }
+        moves.sort_by(f64::total_cmp);
+        println!(
+            "refined in {:.1} s, {steps} steps; moves between them: median {:.1} ms, slowest {:.1} ms",
+            t.elapsed().as_secs_f64(),
+            moves.get(moves.len() / 2).copied().unwrap_or(0.0),
+            moves.last().copied().unwrap_or(0.0)
+        );
     }
     if let Some(part) = part {
         let light = lighting(160.0);

@@ -4,11 +4,14 @@
 //!
 //! One worker serves one view. It keeps its [`Relighter`] (the table layout and per-pixel
 //! interpolation) until the materials change, and always answers the newest request: requests
-//! that queued up while it worked are skipped, so a fast drag never builds a backlog.
+//! that queued up while it worked are skipped, so a fast drag never builds a backlog. Narrow
+//! lobes that a material change needs start as drafts (one ray a cluster); while no request
+//! waits, the worker traces them in full a step at a time and sends the last request's picture
+//! again after each step ([`Frame::lobes_pending`] counts down to 0).
 
 use anyhow::Result;
 use std::sync::Arc;
-use std::sync::mpsc::{Receiver, Sender, channel};
+use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
 use std::time::Instant;
 
 use skycore::image::Image;
@@ -18,6 +21,10 @@ use skycore::view::View;
 
 use crate::gpu::Recipe;
 use crate::settings::Settings;
+
+/// Time a refinement step of drafted narrow lobes takes between requests
+/// ([`Relighter::refine_lobes`]): a slider move waits at most about this long for it.
+const LOBE_STEP: std::time::Duration = std::time::Duration::from_millis(250);
 
 /// A frame to compute.
 #[derive(Clone, Debug)]
@@ -50,6 +57,9 @@ pub struct Frame {
     /// Bounces applied (the settings' count, at most what the view prepared).
     pub bounces: usize,
     pub combine_s: f64,
+    /// Surfaces whose narrow lobes are still drafts: more frames of the same request follow
+    /// until it is 0.
+    pub lobes_pending: usize,
 }
 
 /// A relight worker thread of one view.
@@ -72,7 +82,29 @@ impl Worker {
             .spawn(move || {
                 let view = view;
                 let mut current: Option<(Vec<Shading>, Relighter<'_>)> = None;
-                while let Ok(mut req) = rx.recv() {
+                // The last request, while its narrow lobes are still drafts.
+                let mut refining: Option<Request> = None;
+                loop {
+                    let mut req = match refining.take() {
+                        // Between requests, trace a little more of the drafted lobes in full
+                        // and show the picture again.
+                        Some(last) => match rx.try_recv() {
+                            Ok(r) => r,
+                            Err(TryRecvError::Empty) => {
+                                if let (Some((_, r)), Ok(lighting)) =
+                                    (&current, last.settings.lighting())
+                                {
+                                    let _ = r.refine_lobes(&lighting, LOBE_STEP);
+                                }
+                                last
+                            }
+                            Err(TryRecvError::Disconnected) => return,
+                        },
+                        None => match rx.recv() {
+                            Ok(r) => r,
+                            Err(_) => return,
+                        },
+                    };
                     // Only the newest request matters.
                     while let Ok(newer) = rx.try_recv() {
                         req = newer;
@@ -82,7 +114,10 @@ impl Worker {
                             r.recycle(t);
                         }
                     }
-                    let r = run(&view, &mut current, req);
+                    let r = run(&view, &mut current, req.clone());
+                    if current.as_ref().is_some_and(|(_, r)| r.lobes_pending() > 0) {
+                        refining = Some(req);
+                    }
                     if tx.send(r).is_err() {
                         return;
                     }
@@ -112,9 +147,24 @@ impl Worker {
         self.frames.try_recv().ok()
     }
 
-    /// Waits for the next frame (tests, benchmarks, exports).
+    /// Waits for the next frame whose narrow lobes are traced in full (tests, benchmarks,
+    /// exports): drafts on the way are passed over.
     pub fn wait(&self) -> Option<Result<Frame>> {
-        self.frames.recv().ok()
+        // A material change's recipe comes with its first frame, a draft's.
+        let mut recipe = None;
+        loop {
+            match self.frames.recv().ok()? {
+                Ok(mut f) if f.lobes_pending > 0 => {
+                    recipe = f.recipe.take().or(recipe);
+                    self.recycle(f.table);
+                }
+                Ok(mut f) => {
+                    f.recipe = f.recipe.or(recipe);
+                    return Some(Ok(f));
+                }
+                e => return Some(e),
+            }
+        }
     }
 }
 
@@ -127,7 +177,9 @@ fn run<'v>(
     let shadings = req.settings.shadings(&view.scene);
     let mut recipe = None;
     if current.as_ref().is_none_or(|(s, _)| *s != shadings) {
-        let r = view.relighter(&shadings)?;
+        let mut r = view.relighter(&shadings)?;
+        // Narrow lobes first as drafts, traced in full between requests.
+        r.set_progressive_lobes(true);
         recipe = Some(Recipe::of(&r));
         *current = Some((shadings, r));
     }
@@ -167,5 +219,6 @@ fn run<'v>(
         indirect_s,
         bounces,
         combine_s: t3.elapsed().as_secs_f64(),
+        lobes_pending: relighter.lobes_pending(),
     })
 }

@@ -188,3 +188,45 @@ fn display_shader_matches_the_cpu_tone_map_and_false_colour() {
     }
     assert!(worst <= 1, "false colour differs by {worst} steps");
 }
+
+#[test]
+fn the_worker_shows_draft_lobes_then_the_full_trace() {
+    // Aluminium on half the materials: the worker's first frame has their narrow lobes as
+    // drafts (pending surfaces), it then refines them between requests and its last frame
+    // equals the relight of a relighter that traces them in full at once, to the bit.
+    let cache = common::scratch("worker-lobes");
+    let view = common::demo_view(&cache, 128, 104, 6, None);
+    let worker = Worker::start(view.clone(), Arc::new(|| {}));
+    let mut s = Settings::new(&view.scene, 6);
+    s.materials = (0..s.materials.len())
+        .map(|i| {
+            (i % 2 == 1).then_some(Shading::Aluminium {
+                slope: skycore::material::ALUMINIUM_SLOPE,
+            })
+        })
+        .collect();
+    worker.request(Request {
+        id: 0,
+        settings: s.clone(),
+        cpu_image: true,
+    });
+    let first = loop {
+        if let Some(f) = worker.poll() {
+            break f.unwrap();
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    };
+    assert!(first.lobes_pending > 0 && first.recipe.is_some());
+    let last = worker.wait().unwrap().unwrap();
+    assert_eq!(last.lobes_pending, 0);
+    let shadings = s.shadings(&view.scene);
+    // Traced afresh, not from the view's cache the worker filled.
+    let mut r = view.relighter(&shadings).unwrap();
+    r.set_lobe_cache(Arc::new(skycore::pipeline::lobes::LobeCache::default()));
+    let (want, _) = r.relight(&s.lighting().unwrap()).unwrap();
+    assert!(r.lobe_stats().unwrap().reused == 0);
+    assert!(
+        last.image.unwrap().rgb == want.rgb,
+        "the refined frame differs from the full trace"
+    );
+}

@@ -406,22 +406,38 @@ impl LobeCache {
         mode: SamplingMode,
         trace: impl FnOnce() -> LobeSet,
     ) -> (Arc<LobeSet>, bool) {
-        let key = (material, shading.clone(), mode);
-        {
-            let sets = self.sets.lock().unwrap_or_else(|e| e.into_inner());
-            if let Some((_, set)) = sets.iter().find(|(k, _)| *k == key) {
-                return (set.clone(), true);
-            }
+        if let Some(set) = self.get(material, shading, mode) {
+            return (set, true);
         }
         let set = Arc::new(trace());
+        self.insert(material, shading, mode, set.clone());
+        (set, false)
+    }
+
+    /// The kept lobes of `material` under `shading` and `mode`, if any.
+    pub fn get(
+        &self,
+        material: u32,
+        shading: &Shading,
+        mode: SamplingMode,
+    ) -> Option<Arc<LobeSet>> {
+        let key = (material, shading.clone(), mode);
+        let sets = self.sets.lock().unwrap_or_else(|e| e.into_inner());
+        sets.iter().find(|(k, _)| *k == key).map(|(_, s)| s.clone())
+    }
+
+    /// Keeps `set` as the lobes of `material` under `shading` and `mode` (the oldest sets go
+    /// while the kept ones are over [`LOBE_CACHE_BYTES`]).
+    pub fn insert(&self, material: u32, shading: &Shading, mode: SamplingMode, set: Arc<LobeSet>) {
+        let key = (material, shading.clone(), mode);
         let mut sets = self.sets.lock().unwrap_or_else(|e| e.into_inner());
-        sets.push((key, set.clone()));
+        sets.retain(|(k, _)| *k != key);
+        sets.push((key, set));
         while sets.len() > 1
             && sets.iter().map(|(_, s)| s.bytes()).sum::<usize>() > LOBE_CACHE_BYTES
         {
             sets.remove(0);
         }
-        (set, false)
     }
 }
 
@@ -542,20 +558,26 @@ impl Pattern {
 }
 
 impl LobeSet {
-    /// Traces the lobes of the surfaces `surfaces`, `surface(s)` giving each one's, every one
-    /// of the distribution `lobe`.
+    /// Traces the lobes of the surfaces `surfaces` (ascending), `surface(s)` giving each
+    /// one's, every one of the distribution `lobe`; a `draft` traces every surface as a weak
+    /// lobe is (one ray a cluster, no refinement: a first picture while the full trace runs,
+    /// [`crate::pipeline::relight::Relighter::refine_lobes`]).
     pub fn trace<'a>(
         surfaces: &[u32],
         lobe: Lobe,
         surface: impl Fn(usize) -> SurfaceLobe<'a> + Sync,
         tracer: &Tracer,
         sampling: &Sampling,
+        draft: bool,
     ) -> Self {
         let t0 = std::time::Instant::now();
         let pat = Pattern::new(&lobe);
         let per: Vec<(Vec<Cluster>, u64, u64)> = surfaces
             .par_iter()
-            .map(|&si| surface_clusters(&surface(si as usize), &lobe, &pat, tracer, sampling))
+            .map(|&si| {
+                let s = surface(si as usize);
+                surface_clusters(&s, &lobe, &pat, tracer, sampling, draft)
+            })
             .collect();
         let mut index = Vec::new();
         let mut start = vec![0u32];
@@ -596,9 +618,41 @@ impl LobeSet {
             + (self.start.len() + self.index.len()) * 4
     }
 
+    /// The sets `parts` of disjoint, ascending runs of surfaces, in that order, as one.
+    pub fn concat(parts: &[Arc<LobeSet>]) -> Self {
+        let mut out = Self {
+            start: vec![0],
+            ..Self::default()
+        };
+        for p in parts {
+            let base = out.clusters.len() as u32;
+            debug_assert!(
+                out.index
+                    .last()
+                    .zip(p.index.first())
+                    .is_none_or(|(a, b)| a < b),
+                "ascending runs"
+            );
+            out.index.extend_from_slice(&p.index);
+            out.start.extend(p.start[1..].iter().map(|s| s + base));
+            out.clusters.extend_from_slice(&p.clusters);
+            out.rays += p.rays;
+            out.refined += p.refined;
+            out.seconds += p.seconds;
+        }
+        out
+    }
+
     /// Adds each surface's sampled sky light (linear sRGB, cd/m^2) under `table` to `out`.
     pub fn add_light(&self, table: &SkyTable, out: &mut [[f32; 3]]) {
-        let light: Vec<[f32; 3]> = (0..self.index.len())
+        self.add_light_from(table, out, 0);
+    }
+
+    /// [`LobeSet::add_light`] for the surfaces `from` and on (a draft's, beyond what a full
+    /// trace has done).
+    pub fn add_light_from(&self, table: &SkyTable, out: &mut [[f32; 3]], from: u32) {
+        let first = self.index.partition_point(|&si| si < from);
+        let light: Vec<[f32; 3]> = (first..self.index.len())
             .into_par_iter()
             .map(|k| {
                 let clusters = &self.clusters[self.start[k] as usize..self.start[k + 1] as usize];
@@ -626,7 +680,7 @@ impl LobeSet {
                 acc
             })
             .collect();
-        for (&si, l) in self.index.iter().zip(light) {
+        for (&si, l) in self.index[first..].iter().zip(light) {
             let o = &mut out[si as usize];
             for (o, l) in o.iter_mut().zip(l) {
                 *o += l;
@@ -688,6 +742,7 @@ fn surface_clusters(
     pat: &Pattern,
     tracer: &Tracer,
     sampling: &Sampling,
+    draft: bool,
 ) -> (Vec<Cluster>, u64, u64) {
     let nrings = pat.rings.len();
     let v = s.view;
@@ -720,9 +775,9 @@ fn surface_clusters(
         let w = lobe.sample_geometry(l, v, h) * mass * share;
         (3, Sums::of(w, vh, world))
     };
-    // A weak lobe (a small share of the surface's reflection): one sample per cluster of
-    // strata, at the middle of its probability, and no refinement.
-    if lobe_share(s) < WEAK_SHARE {
+    // A weak lobe (a small share of the surface's reflection), or a draft: one sample per
+    // cluster of strata, at the middle of its probability, and no refinement.
+    if draft || lobe_share(s) < WEAK_SHARE {
         let mut merged = Vec::new();
         for (p, &pair) in pat.pairs.iter().enumerate() {
             let g = &pat.rings[p * CLUSTER.0];
@@ -1085,7 +1140,7 @@ mod tests {
                 .collect(),
         };
         let share = lobe_share(&surface());
-        let set = LobeSet::trace(&[0], lobe, |_| surface(), tracer, sampling);
+        let set = LobeSet::trace(&[0], lobe, |_| surface(), tracer, sampling, false);
         let mut out = [[0f32; 3]];
         set.add_light(&SkyTable::new(sky, sampling), &mut out);
         // The brute force of the whole terms less that of what the table keeps of them (a

@@ -301,13 +301,34 @@ pub struct Relighter<'a> {
     lobes: Mutex<Option<MaterialLobes>>,
     /// Where traced lobes are kept across relighters of the same view.
     lobe_cache: Arc<LobeCache>,
+    /// Whether lobes not in the cache start as drafts, traced in full by
+    /// [`Relighter::refine_lobes`] ([`Relighter::set_progressive_lobes`]).
+    progressive: bool,
     /// The shading of each scene material.
     shadings: Vec<Shading>,
 }
 
-/// A relighter's sampled lobes: the sampling mode, one set per material that has any, and how
-/// many came from the cache.
-type MaterialLobes = (SamplingMode, Vec<Arc<LobeSet>>, usize);
+/// A relighter's sampled lobes: the sampling mode, those of each material that has any, and
+/// how many came from the cache.
+type MaterialLobes = (SamplingMode, Vec<Lobes>, usize);
+
+/// One scene material's sampled lobes.
+enum Lobes {
+    /// Traced in full.
+    Full(Arc<LobeSet>),
+    /// A progressive relighter's draft of every surface, and the full trace of the first
+    /// `done` of them so far, in runs of [`LOBE_CHUNK`].
+    Partial {
+        material: u32,
+        surfaces: Vec<u32>,
+        draft: Arc<LobeSet>,
+        full: Vec<Arc<LobeSet>>,
+        done: usize,
+    },
+}
+
+/// Surfaces a step of [`Relighter::refine_lobes`] traces in full at a time.
+pub const LOBE_CHUNK: usize = 1024;
 
 /// What a relighter's sampled lobes hold and cost ([`Relighter::lobe_stats`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -323,6 +344,8 @@ pub struct LobeStats {
     pub seconds: f64,
     /// Materials whose lobes came from the [`LobeCache`] instead of being traced.
     pub reused: usize,
+    /// Surfaces whose lobes are still drafts ([`Relighter::refine_lobes`]).
+    pub pending: usize,
 }
 
 /// How a relighter integrates narrow lobes.
@@ -681,6 +704,7 @@ impl<'a> Relighter<'a> {
             splits,
             lobes: Mutex::new(None),
             lobe_cache: Arc::new(LobeCache::default()),
+            progressive: false,
             shadings: shadings.to_vec(),
         };
         relighter.kernels = (0..relighter.entries.len())
@@ -1311,13 +1335,7 @@ impl<'a> Relighter<'a> {
     /// their parts ([`GBuffer::resolve_rgb`]).
     pub fn direct(&self, lighting: &Lighting) -> Result<Vec<[f32; 3]>> {
         let g = self.gbuffer;
-        let view_local = self.view_local.get_or_init(|| {
-            g.surfaces
-                .par_iter()
-                .zip(&self.pixels)
-                .map(|(surf, px)| self.frames[px.frame as usize].to_local(g.view(surf)))
-                .collect()
-        });
+        let view_local = self.view_local();
         let sampling = &*lighting.sampling;
         let resolved: Vec<Resolved> = self
             .terms
@@ -1360,10 +1378,10 @@ impl<'a> Relighter<'a> {
             }
         }
         let lobes = self.lobes(sampling, &resolved, view_local);
-        if lobes.iter().any(|l| l.surfaces() > 0) {
+        if lobes.iter().any(|(l, _)| l.surfaces() > 0) {
             let table = SkyTable::new(&lighting.sky, sampling);
-            for l in &lobes {
-                l.add_light(&table, &mut per_surface);
+            for (l, from) in &lobes {
+                l.add_light_from(&table, &mut per_surface, *from);
             }
         }
         Ok(g.resolve_rgb(&per_surface, |d| backdrop.rgb(d)))
@@ -1375,6 +1393,13 @@ impl<'a> Relighter<'a> {
         self.lobe_cache = cache;
     }
 
+    /// Makes lobes that are not in the cache start as drafts (every surface one ray a cluster,
+    /// [`LobeSet::trace`]) for [`Relighter::refine_lobes`] to trace in full a run at a time: a
+    /// viewer's first picture after a material change, and its moves meanwhile.
+    pub fn set_progressive_lobes(&mut self, on: bool) {
+        self.progressive = on;
+    }
+
     /// The sampled lobes of the last relight ([`super::lobes`]), once one has made them.
     pub fn lobe_stats(&self) -> Option<LobeStats> {
         let kept = self.lobes.lock().unwrap_or_else(|e| e.into_inner());
@@ -1383,91 +1408,232 @@ impl<'a> Relighter<'a> {
                 reused: *reused,
                 ..LobeStats::default()
             };
-            for set in sets {
-                s.surfaces += set.surfaces();
+            let mut add = |set: &LobeSet| {
                 s.rays += set.rays;
                 s.refined += set.refined;
                 s.clusters += set.clusters();
                 s.bytes += set.bytes();
                 s.seconds += set.seconds;
+            };
+            for l in sets {
+                match l {
+                    Lobes::Full(set) => {
+                        add(set);
+                        s.surfaces += set.surfaces();
+                    }
+                    Lobes::Partial {
+                        surfaces,
+                        draft,
+                        full,
+                        done,
+                        ..
+                    } => {
+                        add(draft);
+                        full.iter().for_each(|f| add(f));
+                        s.surfaces += draft.surfaces();
+                        s.pending += surfaces.len() - done;
+                    }
+                }
             }
             s
         })
     }
 
-    /// The surfaces' sampled lobes under `sampling`, one set per scene material that has any
-    /// (from the cache, or traced on first use).
+    /// Surfaces whose lobes are still drafts (0 once [`Relighter::refine_lobes`] is done, or
+    /// when the relighter is not progressive).
+    pub fn lobes_pending(&self) -> usize {
+        self.lobe_stats().map_or(0, |s| s.pending)
+    }
+
+    /// Traces drafted lobes in full ([`Relighter::set_progressive_lobes`]) for about `budget`
+    /// (whole runs of [`LOBE_CHUNK`] surfaces, at least one), and returns how many surfaces are
+    /// still drafts.
+    /// A material whose trace is done goes to the lobe cache as a whole, the same set a
+    /// relighter that is not progressive traces.
+    pub fn refine_lobes(&self, lighting: &Lighting, budget: std::time::Duration) -> Result<usize> {
+        let sampling = &*lighting.sampling;
+        let resolved: Vec<Resolved> = self
+            .terms
+            .iter()
+            .map(|t| t.resolve(sampling))
+            .collect::<Result<_>>()?;
+        let view_local = self.view_local();
+        self.lobes(sampling, &resolved, view_local);
+        let t0 = Instant::now();
+        let mut kept = self.lobes.lock().unwrap_or_else(|e| e.into_inner());
+        let Some((mode, sets, _)) = kept.as_mut() else {
+            return Ok(0);
+        };
+        let (mut pending, mut first) = (0, true);
+        for l in sets.iter_mut() {
+            let Lobes::Partial {
+                material,
+                surfaces,
+                full,
+                done,
+                ..
+            } = l
+            else {
+                continue;
+            };
+            // At least one run a call, whatever the budget.
+            while *done < surfaces.len() && (first || t0.elapsed() < budget) {
+                first = false;
+                let run = &surfaces[*done..(*done + LOBE_CHUNK).min(surfaces.len())];
+                let set = self.trace_lobes(*material, run, sampling, &resolved, view_local, false);
+                full.push(Arc::new(set));
+                *done += run.len();
+            }
+            if *done == surfaces.len() {
+                let set = Arc::new(LobeSet::concat(full));
+                let m = *material as usize;
+                self.lobe_cache
+                    .insert(*material, &self.shadings[m], *mode, set.clone());
+                *l = Lobes::Full(set);
+            } else {
+                pending += surfaces.len() - *done;
+            }
+        }
+        Ok(pending)
+    }
+
+    /// Each pixel's view in its frame.
+    fn view_local(&self) -> &[DVec3] {
+        let g = self.gbuffer;
+        self.view_local.get_or_init(|| {
+            g.surfaces
+                .par_iter()
+                .zip(&self.pixels)
+                .map(|(surf, px)| self.frames[px.frame as usize].to_local(g.view(surf)))
+                .collect()
+        })
+    }
+
+    /// The surfaces of each scene material that has a sampled term (ascending).
+    fn sampled_surfaces(&self) -> Vec<Option<Vec<u32>>> {
+        let mut out: Vec<Option<Vec<u32>>> = self
+            .material_terms
+            .iter()
+            .map(|tids| {
+                tids.iter()
+                    .any(|&t| self.splits[t as usize].is_sampled())
+                    .then(Vec::new)
+            })
+            .collect();
+        for (si, px) in self.pixels.iter().enumerate() {
+            if let Some(Some(list)) = out.get_mut(px.material as usize) {
+                list.push(si as u32);
+            }
+        }
+        out
+    }
+
+    /// Traces the lobes of `surfaces` of material `m` (in full, or a draft).
+    fn trace_lobes(
+        &self,
+        m: u32,
+        surfaces: &[u32],
+        sampling: &Sampling,
+        resolved: &[Resolved],
+        view_local: &[DVec3],
+        draft: bool,
+    ) -> LobeSet {
+        let g = self.gbuffer;
+        let tids = &self.material_terms[m as usize];
+        // Its sampled terms share one lobe (checked when the relighter was made).
+        let lobe = tids
+            .iter()
+            .find_map(|&t| self.splits[t as usize].lobe())
+            .expect("a material with a sampled term");
+        LobeSet::trace(
+            surfaces,
+            lobe,
+            |si| {
+                let px = &self.pixels[si];
+                let terms: Vec<([f32; 3], &Resolved)> = tids
+                    .iter()
+                    .enumerate()
+                    .filter(|&(_, &t)| self.splits[t as usize].is_sampled())
+                    .map(|(k, &t)| {
+                        let coef = std::array::from_fn(|c| px.coefs[c][k.min(2)]);
+                        (coef, &resolved[t as usize])
+                    })
+                    .collect();
+                let s = &g.surfaces[si];
+                SurfaceLobe {
+                    origin: Vec3A::from(s.pos + s.normal * self.offset),
+                    frame: self.frames[px.frame as usize],
+                    view: view_local[si],
+                    terms,
+                }
+            },
+            self.tracer,
+            sampling,
+            draft,
+        )
+    }
+
+    /// The surfaces' sampled lobes under `sampling` (from the cache, traced on first use, or a
+    /// progressive relighter's drafts), as sets to add and the first surface each one serves.
     fn lobes(
         &self,
         sampling: &Sampling,
         resolved: &[Resolved],
         view_local: &[DVec3],
-    ) -> Vec<Arc<LobeSet>> {
+    ) -> Vec<(Arc<LobeSet>, u32)> {
         let mut kept = self.lobes.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some((mode, sets, _)) = kept.as_ref()
-            && *mode == sampling.mode
-        {
-            return sets.clone();
-        }
-        let g = self.gbuffer;
-        let (mut sets, mut reused) = (Vec::new(), 0);
-        // The surfaces of each material that has a sampled term.
-        let sampled: Vec<bool> = self
-            .material_terms
-            .iter()
-            .map(|tids| tids.iter().any(|&t| self.splits[t as usize].is_sampled()))
-            .collect();
-        let mut of_material: Vec<Vec<u32>> = vec![Vec::new(); sampled.len()];
-        for (si, px) in self.pixels.iter().enumerate() {
-            if sampled[px.material as usize] {
-                of_material[px.material as usize].push(si as u32);
-            }
-        }
-        for (m, tids) in self.material_terms.iter().enumerate() {
-            if !sampled[m] {
-                continue;
-            }
-            let surfaces = &of_material[m];
-            // Its sampled terms share one lobe (checked when the relighter was made).
-            let lobe = tids
-                .iter()
-                .find_map(|&t| self.splits[t as usize].lobe())
-                .expect("a material with a sampled term");
-            let m = m as u32;
-            let (set, hit) =
-                self.lobe_cache
-                    .get_or_trace(m, &self.shadings[m as usize], sampling.mode, || {
-                        LobeSet::trace(
+        if !matches!(kept.as_ref(), Some((mode, ..)) if *mode == sampling.mode) {
+            let (mut sets, mut reused) = (Vec::new(), 0);
+            for (m, surfaces) in self.sampled_surfaces().into_iter().enumerate() {
+                let Some(surfaces) = surfaces else {
+                    continue;
+                };
+                let (m, shading) = (m as u32, &self.shadings[m]);
+                let trace =
+                    |draft| self.trace_lobes(m, &surfaces, sampling, resolved, view_local, draft);
+                if self.progressive {
+                    if let Some(set) = self.lobe_cache.get(m, shading, sampling.mode) {
+                        reused += 1;
+                        sets.push(Lobes::Full(set));
+                    } else {
+                        sets.push(Lobes::Partial {
+                            material: m,
+                            draft: Arc::new(trace(true)),
                             surfaces,
-                            lobe,
-                            |si| {
-                                let px = &self.pixels[si];
-                                let terms: Vec<([f32; 3], &Resolved)> = tids
-                                    .iter()
-                                    .enumerate()
-                                    .filter(|&(_, &t)| self.splits[t as usize].is_sampled())
-                                    .map(|(k, &t)| {
-                                        let coef = std::array::from_fn(|c| px.coefs[c][k.min(2)]);
-                                        (coef, &resolved[t as usize])
-                                    })
-                                    .collect();
-                                let s = &g.surfaces[si];
-                                SurfaceLobe {
-                                    origin: Vec3A::from(s.pos + s.normal * self.offset),
-                                    frame: self.frames[px.frame as usize],
-                                    view: view_local[si],
-                                    terms,
-                                }
-                            },
-                            self.tracer,
-                            sampling,
-                        )
-                    });
-            reused += hit as usize;
-            sets.push(set);
+                            full: Vec::new(),
+                            done: 0,
+                        });
+                    }
+                } else {
+                    let (set, hit) =
+                        self.lobe_cache
+                            .get_or_trace(m, shading, sampling.mode, || trace(false));
+                    reused += hit as usize;
+                    sets.push(Lobes::Full(set));
+                }
+            }
+            *kept = Some((sampling.mode, sets, reused));
         }
-        *kept = Some((sampling.mode, sets.clone(), reused));
-        sets
+        let (_, sets, _) = kept.as_ref().expect("set above");
+        let mut out = Vec::new();
+        for l in sets {
+            match l {
+                Lobes::Full(set) => out.push((set.clone(), 0)),
+                Lobes::Partial {
+                    surfaces,
+                    draft,
+                    full,
+                    done,
+                    ..
+                } => {
+                    out.extend(full.iter().map(|f| (f.clone(), 0)));
+                    if let Some(&first) = surfaces.get(*done) {
+                        out.push((draft.clone(), first));
+                    }
+                }
+            }
+        }
+        out
     }
 
     /// The image from a weight table and the direct light: per surface pixel, term and

@@ -108,6 +108,8 @@ pub struct FrameStats {
     pub normals: usize,
     pub gpu_bytes: u64,
     pub basis_bytes: u64,
+    /// Surfaces whose narrow lobes are still drafts (the worker traces them in full).
+    pub lobes_pending: usize,
 }
 
 /// What the viewer is doing (for the status line and tests).
@@ -372,7 +374,9 @@ impl App {
 
     /// Whether the picture shows the current settings on the final stage.
     pub fn settled(&self) -> bool {
-        matches!(self.status(), Status::Ready { stage, of } if stage + 1 == of) && self.current()
+        matches!(self.status(), Status::Ready { stage, of } if stage + 1 == of)
+            && self.current()
+            && self.stats.lobes_pending == 0
     }
 
     /// Whether the picture shows the current settings, on whichever stage is up.
@@ -481,7 +485,17 @@ impl App {
     }
 
     fn take_frame(&mut self, ctx: &egui::Context, f: Frame) {
+        // A frame of an older request (the worker refining drafted lobes while a newer one
+        // was on its way; never a material change's first, which carries the recipe): only its
+        // table goes back.
+        if f.id + 1 < self.frames.next_id && f.recipe.is_none() {
+            if let Some(w) = &self.frames.worker {
+                w.recycle(f.table);
+            }
+            return;
+        }
         let started = self.frames.in_flight.take();
+        self.stats.lobes_pending = f.lobes_pending;
         self.stats.setup_ms = f.setup_s * 1e3;
         self.stats.weights_ms = f.weights_s * 1e3;
         self.stats.direct_ms = f.direct_s * 1e3;

@@ -55,6 +55,13 @@ impl StatusBar<'_> {
                 if self.on_gpu { "GPU" } else { "CPU combine" },
                 if self.on_gpu { s.gpu_ms } else { s.combine_ms },
             ));
+            if s.lobes_pending > 0 {
+                ui.separator();
+                ui.label(format!(
+                    "narrow lobes: drafts, {} surfaces to trace",
+                    s.lobes_pending
+                ));
+            }
             ui.separator();
             ui.label(format!(
                 "basis {:.1} MB · GPU {:.1} MB",
