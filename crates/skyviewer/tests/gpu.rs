@@ -81,13 +81,15 @@ fn gpu_relighting_equals_the_cpu_path_on_a_real_basis_file() {
         let mut gpu: Option<GpuView> = None;
         let mut used_pairs = false;
         // Preset 3: half the materials the aluminium preset, whose lobes are sampled per
-        // surface (`pipeline::lobes`) and reach the GPU with the direct sun.
+        // surface (`pipeline::lobes`) and reach the GPU with the direct sun; preset 4 half a
+        // glTF dielectric of roughness 0.3 (its lobe sampled, its smooth part in the table).
         for (alt, degree, preset) in [
             (35.0, 8, 0),
             (12.0, 5, 0),
             (60.0, 8, 1),
             (20.0, 7, 2),
             (25.0, 8, 3),
+            (30.0, 8, 4),
         ] {
             s.sun_altitude_deg = alt;
             s.degree = degree;
@@ -104,6 +106,12 @@ fn gpu_relighting_equals_the_cpu_path_on_a_real_basis_file() {
                     2 => Some(Shading::Measured { index: i % 3 }),
                     3 if i % 2 == 1 => Some(Shading::Aluminium {
                         slope: skycore::material::ALUMINIUM_SLOPE,
+                    }),
+                    // A glTF dielectric whose lobe is sampled and whose smooth part alone is
+                    // in the weight table.
+                    4 if i % 2 == 0 => Some(Shading::Gltf {
+                        metallic: 0.0,
+                        roughness: 0.3,
                     }),
                     _ => None,
                 })
