@@ -1212,6 +1212,7 @@ mod tests {
             "gltf:0.7,0,0.1",
             "gltf:0.5,1,0.49",
             "gltf:0.3,0,0.49",
+            "glass",
         ]
         .map(|p| Shading::parse_preset(p).unwrap())
         .into_iter()
