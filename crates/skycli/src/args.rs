@@ -457,9 +457,10 @@ pub struct ReferenceArgs {
     pub view: ViewArgs,
     #[command(flatten)]
     pub light: LightArgs,
-    /// Polar samples K of the hemisphere grid (2 K^2 rays per pixel).
-    #[arg(long, default_value_t = 64, allow_negative_numbers = true)]
-    pub samples: usize,
+    /// Polar samples K of the hemisphere grid (2 K^2 rays per pixel); by default 64, raised
+    /// (up to 128) until the materials' narrowest lobe is integrated on the grid.
+    #[arg(long, allow_negative_numbers = true)]
+    pub samples: Option<usize>,
     /// Samples per dimension of narrow glossy lobes.
     #[arg(long, default_value_t = 64, allow_negative_numbers = true)]
     pub lobe_samples: usize,

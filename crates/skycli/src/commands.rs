@@ -412,8 +412,8 @@ pub fn render_cmd(a: RenderArgs) -> Result<()> {
 pub fn reference_cmd(a: ReferenceArgs) -> Result<()> {
     image_io::format_of(&a.still.output)?;
     image_io_check_parent(&a.still.output)?;
-    let params = BruteParams {
-        k: a.samples,
+    let mut params = BruteParams {
+        k: a.samples.unwrap_or(BruteParams::default().k),
         lobe_q: a.lobe_samples,
         refine: a.refine,
     };
@@ -433,6 +433,10 @@ pub fn reference_cmd(a: ReferenceArgs) -> Result<()> {
     let light = lighting(&a.light, 1)?;
     let (scene, tracer) = load_scene(&a.scene, a.view.north_deg)?;
     let sh = shadings(&scene, &a.light.materials)?;
+    if a.samples.is_none() {
+        // Enough cells for the narrowest lobe of the materials (the bench's judge).
+        params.k = BruteParams::judging(&sh)?.k;
+    }
     let cam = camera(&a.view, &scene)?;
     let g =
         GBuffer::trace_antialiased(&scene, &tracer, cam, a.view.width, a.view.height, antialias)?;
@@ -484,10 +488,11 @@ pub fn reference_cmd(a: ReferenceArgs) -> Result<()> {
     }
     image_io::write(&a.still.output, &img, a.still.exposure)?;
     eprintln!(
-        "reference: {}x{}, {} surfaces, {} directions per pixel, {:.0} rays per surface pixel: {:.2} s",
+        "reference: {}x{}, {} surfaces, K = {} ({} directions per pixel), {:.0} rays per surface pixel: {:.2} s",
         g.width,
         g.height,
         g.surfaces.len(),
+        params.k,
         params.directions(),
         rays as f64 / g.surfaces.len().max(1) as f64,
         secs

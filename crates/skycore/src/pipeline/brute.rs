@@ -72,6 +72,25 @@ impl BruteParams {
         2 * self.k * self.k
     }
 
+    /// The settings for judging `shadings`: the defaults, with enough polar cells that every
+    /// lobe down to 4 of the default's cells wide is integrated by the refined grid rather than
+    /// by sampling its core (up to K = 128). At K = 64 the demo's roughness-0.3 metal facade
+    /// (GGX alpha 0.09, under the 0.098 that puts a lobe on the grid) had its core sampled in
+    /// rings tens of degrees wide past the core: that judge was 4.7% off K = 128 in one facade
+    /// pixel at the low sun, where K = 72 is within 0.41% of K = 128 and K = 128 within 0.26%
+    /// of K = 256 (`docs/pipeline.md`, "Narrow lobes").
+    pub fn judging(shadings: &[Shading]) -> Result<Self> {
+        let mut narrowest = f64::INFINITY;
+        for s in shadings {
+            for t in s.terms()? {
+                if let Some(w) = t.reference()?.lobe_width() {
+                    narrowest = narrowest.min(w);
+                }
+            }
+        }
+        Ok(Self::default().gridding(narrowest, 128))
+    }
+
     /// These settings with enough polar cells, up to `most`, that a lobe of width `width` is
     /// integrated on the refined grid instead of by sampling its core ([`point_terms`] samples
     /// a lobe narrower than four polar steps `dt = (pi / 2) / K`); unchanged if that takes
