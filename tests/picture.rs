@@ -359,3 +359,43 @@ fn edges_are_antialiased_like_a_supersampled_render() {
         100.0 * pct(&ea, 0.99)
     );
 }
+
+#[test]
+fn edge_parts_stay_within_their_budget_on_a_real_model() {
+    // Sponza's atrium, where 43% of the pixels are edges: with 3 x 3 sub-samples the edge
+    // pixels add at most EXTRA_SHARE of the centres' surfaces (beyond what pixels whose centre
+    // sees the sky need), and every edge pixel's parts and sky still cover it whole.
+    use skycore::pipeline::gbuffer::EXTRA_SHARE;
+    let scene = Scene::load(&skylight_tests::assets("sponza_lod4.glb"), 0.0).unwrap();
+    let tracer = Tracer::new(&scene).unwrap();
+    let cam = skycore::scene::Camera::look_at(
+        glam::DVec3::new(7.0, 1.7, 0.05),
+        glam::DVec3::new(-2.396926, 5.120201, 0.05),
+        60.0,
+    )
+    .unwrap();
+    let g = GBuffer::trace_antialiased(&scene, &tracer, cam, 96, 80, 3).unwrap();
+    let centres = g.index.iter().filter(|&&i| i != SKY).count();
+    let extra = g.surfaces.len() - centres;
+    // Pixels whose centre sees the sky keep their largest part whatever the budget.
+    let forced = g
+        .edges
+        .iter()
+        .filter(|e| g.index[e.pixel as usize] == SKY && !e.parts.is_empty())
+        .count();
+    // The view wants more than the budget (1.77x at 256 x 210 unbudgeted), so it is used up.
+    let budget = (EXTRA_SHARE * centres as f64) as usize;
+    assert_eq!(
+        extra,
+        budget.max(forced),
+        "{extra} extra surfaces for {centres} centres ({forced} forced)"
+    );
+    for e in &g.edges {
+        let cover: f32 = e.parts.iter().map(|p| p.1).sum::<f32>() + e.sky;
+        assert!(
+            (cover - 1.0).abs() < 1e-5,
+            "pixel {} covered {cover}",
+            e.pixel
+        );
+    }
+}

@@ -51,6 +51,12 @@ pub struct GBuffer {
 /// towards its largest part.
 pub const MAX_PARTS: usize = 4;
 
+/// Most further surfaces edge pixels add, as a share of the centres' surfaces (the
+/// anti-aliasing's budget of basis memory and relight work: the picture issue's 1.3x). Beyond
+/// it the parts of least estimated contrast with their pixel's own surface ([`contrast`],
+/// times their coverage) count towards that surface instead.
+pub const EXTRA_SHARE: f64 = 0.3;
+
 /// Largest sub-sample grid side ([`GBuffer::trace_antialiased`]).
 pub const MAX_ANTIALIAS: usize = 8;
 
@@ -93,7 +99,8 @@ impl GBuffer {
     /// Traces the primary rays: one through each pixel's centre, and on pixels whose
     /// neighbours see another surface (another plane or material, or the sky) a grid of
     /// `antialias` x `antialias` sub-samples, grouped by plane and material into an [`Edge`]
-    /// ([`MAX_PARTS`] surfaces at most) so that the pixel shows the mean of its sub-samples.
+    /// ([`MAX_PARTS`] surfaces at most, and over the image further surfaces within the budget
+    /// [`EXTRA_SHARE`]) so that the pixel shows the mean of its sub-samples.
     /// Sub-samples of one surface share one point, so the basis grows only by the further
     /// surfaces of edge pixels. Fails on a bad size or grid, and on a camera inside geometry
     /// (under 5% of the pixels see the sky and more than 90% of the hits are back faces).
@@ -217,19 +224,69 @@ impl GBuffer {
                 )
             })
             .collect();
-        for (pixel, parts, sky, sky_dir) in found {
-            let own = self.index[pixel as usize];
-            let mut out = Vec::with_capacity(parts.len());
-            for p in parts {
+        // Which parts get a surface of their own: within the budget, those of most
+        // estimated contrast with the pixel's own surface (the centre's, or where the centre
+        // sees the sky the largest part, which is always kept); the others count towards it.
+        let centres = self.surfaces.len();
+        let own_of = |pixel: u32| match self.index[pixel as usize] {
+            SKY => None,
+            s => Some(self.surfaces[s as usize]),
+        };
+        let mut mandatory = 0usize;
+        let mut candidates: Vec<(f32, usize, usize)> = Vec::new();
+        for (e, (pixel, parts, _, _)) in found.iter().enumerate() {
+            let own = own_of(*pixel);
+            let Some(reference) = own.or_else(|| parts.first().map(Part::surface)) else {
+                continue;
+            };
+            for (k, p) in parts.iter().enumerate() {
                 let s = p.surface();
+                if own.is_some_and(|o| same_surface(&o, &s, eye)) {
+                    continue;
+                }
+                if own.is_none() && k == 0 {
+                    mandatory += 1;
+                    continue;
+                }
+                let cover = p.count as f32 / n;
+                candidates.push((cover * contrast(&reference, &s, eye), e, k));
+            }
+        }
+        let budget = ((EXTRA_SHARE * centres as f64) as usize).saturating_sub(mandatory);
+        let mut kept: Vec<Vec<bool>> = found.iter().map(|f| vec![true; f.1.len()]).collect();
+        if candidates.len() > budget {
+            candidates.sort_by(|a, b| b.0.total_cmp(&a.0));
+            for &(_, e, k) in &candidates[budget..] {
+                kept[e][k] = false;
+            }
+        }
+        for ((pixel, parts, sky, sky_dir), kept) in found.into_iter().zip(kept) {
+            let own = self.index[pixel as usize];
+            let mut out: Vec<(u32, f32)> = Vec::with_capacity(parts.len());
+            let mut merged = 0.0f32;
+            for (p, keep) in parts.into_iter().zip(kept) {
+                let s = p.surface();
+                let cover = p.count as f32 / n;
                 let mine = own != SKY && same_surface(&self.surfaces[own as usize], &s, eye);
+                if !mine && !keep {
+                    merged += cover;
+                    continue;
+                }
                 let id = if mine {
                     own
                 } else {
                     self.surfaces.push(s);
                     (self.surfaces.len() - 1) as u32
                 };
-                out.push((id, p.count as f32 / n));
+                out.push((id, cover));
+            }
+            if merged > 0.0 {
+                // Towards the pixel's own surface (kept whenever a part was merged).
+                let reference = if own == SKY { out[0].0 } else { own };
+                match out.iter_mut().find(|(id, _)| *id == reference) {
+                    Some(o) => o.1 += merged,
+                    None => out.insert(0, (reference, merged)),
+                }
             }
             // A pixel whose sub-samples all see its own surface needs no mix.
             if sky == 0.0 && out.len() == 1 && out[0].0 == own {
@@ -394,6 +451,20 @@ fn same_surface(a: &Surface, b: &Surface, eye: Vec3) -> bool {
     a.material == b.material
         && a.normal.dot(b.normal) > 0.9995
         && a.normal.dot(b.pos - a.pos).abs() <= 1e-3 * (a.pos - eye).length()
+}
+
+/// How differently two surfaces of one pixel are likely lit and coloured, before any light is
+/// known: the angle between their normals (`1 - cos`), their materials, their base colours'
+/// luminance (relative) and their distances from the eye (relative: a silhouette against
+/// something far behind), each up to 1.
+pub fn contrast(a: &Surface, b: &Surface, eye: Vec3) -> f32 {
+    let lum = |c: [f32; 3]| 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2];
+    let (la, lb) = (lum(a.base), lum(b.base));
+    let (da, db) = ((a.pos - eye).length(), (b.pos - eye).length());
+    (1.0 - a.normal.dot(b.normal)).clamp(0.0, 1.0)
+        + (a.material != b.material) as u8 as f32
+        + ((la - lb).abs() / la.max(lb).max(0.05)).min(1.0)
+        + ((da - db).abs() / da.min(db).max(1e-6)).min(1.0)
 }
 
 /// The sub-samples of an edge pixel that see one surface.
