@@ -20,7 +20,9 @@ use skycore::sun::SunLight;
 use skycore::test_util::{Aabb, box_triangles};
 use skycore::visibility::MarchParams;
 use skycore::vq;
-use skylight_tests::{assets, basis_of, demo_view, demo_view_antialiased, reference_image};
+use skylight_tests::{
+    assets, basis_of, demo_view, demo_view_antialiased, reference_image, reference_image_with,
+};
 use std::f64::consts::PI;
 
 fn basis(degree: usize) -> Method {
@@ -348,16 +350,11 @@ fn lit_errors(a: &skycore::image::Image, reference: &skycore::image::Image) -> (
     (max, rms)
 }
 
-#[test]
-fn aluminium_walls_match_the_brute_force_at_the_defaults() {
-    // The seed's Figure 7(f) in small: the demo's four wall materials aluminium (Beckmann
-    // slope 0.15, spectral), N = 10, 32 bands, CIE clear sky with the sun at 10 degrees. The
-    // glossy issue's target: max <= 5%, RMS <= 0.5% over lit pixels. The walls' lobes are
-    // sampled per surface (`pipeline::lobes`); the weight table alone is far off.
-    let (scene, tracer, g) = demo_view(64, 52);
-    let b = basis_of(&scene, &tracer, &g, 10, 32);
+/// The demo's materials with its four wall materials (brick, concrete, plaster, the metal
+/// facade) the aluminium preset: the seed's Figure 7 d-f.
+fn aluminium_walls(scene: &Scene) -> Vec<Shading> {
     let walls = ["brick", "concrete", "plaster", "metal"];
-    let shadings: Vec<Shading> = scene
+    scene
         .materials
         .iter()
         .map(|m| {
@@ -367,7 +364,18 @@ fn aluminium_walls_match_the_brute_force_at_the_defaults() {
                 Shading::from_material(m)
             }
         })
-        .collect();
+        .collect()
+}
+
+#[test]
+fn aluminium_walls_match_the_brute_force_at_the_defaults() {
+    // The seed's Figure 7(f) in small: the demo's four wall materials aluminium (Beckmann
+    // slope 0.15, spectral), N = 10, 32 bands, CIE clear sky with the sun at 10 degrees. The
+    // glossy issue's target: max <= 5%, RMS <= 0.5% over lit pixels. The walls' lobes are
+    // sampled per surface (`pipeline::lobes`); the weight table alone is far off.
+    let (scene, tracer, g) = demo_view(64, 52);
+    let b = basis_of(&scene, &tracer, &g, 10, 32);
+    let shadings = aluminium_walls(&scene);
     let light = clear_sky(10.0, 260.0, 10);
     let reference = reference_image(&scene, &tracer, &g, &shadings, &light);
     let relit = |mode| {
@@ -417,20 +425,11 @@ fn glossy_dielectric_walls_match_the_brute_force_at_the_defaults() {
         .collect();
     let light = clear_sky(10.0, 260.0, 10);
     // The judge with the lobe (GGX alpha 0.09) on its refined grid, converged (below).
-    let reference = skycore::pipeline::brute::render(
-        &tracer,
-        &g,
-        scene.ray_offset(),
-        &shadings,
-        &light,
-        BruteParams {
-            k: 200,
-            ..BruteParams::default()
-        },
-        &|_, _| {},
-    )
-    .unwrap()
-    .0;
+    let params = BruteParams {
+        k: 200,
+        ..BruteParams::default()
+    };
+    let reference = reference_image_with(&scene, &tracer, &g, &shadings, &light, params);
     let relit = |mode| {
         let r = relighter_with(&scene, &tracer, &g, &b, &shadings, mode);
         r.relight(&light).unwrap().0
@@ -462,19 +461,8 @@ fn traced_lobes_are_kept_across_relighters_of_a_view() {
     // that of a relighter that traces them afresh, to the bit.
     let (scene, tracer, g) = demo_view(48, 40);
     let b = basis_of(&scene, &tracer, &g, 6, 16);
-    let walls = ["brick", "concrete", "plaster", "metal"];
     let alu = Shading::parse_preset("aluminium").unwrap();
-    let first: Vec<Shading> = scene
-        .materials
-        .iter()
-        .map(|m| {
-            if walls.contains(&m.name.as_str()) {
-                alu.clone()
-            } else {
-                Shading::from_material(m)
-            }
-        })
-        .collect();
+    let first = aluminium_walls(&scene);
     let mut second = first.clone();
     let other = (0..second.len())
         .find(|&i| second[i] != alu)
@@ -510,18 +498,7 @@ fn progressive_lobes_end_as_the_full_trace() {
     // sets in the cache.
     let (scene, tracer, g) = demo_view(96, 78);
     let b = basis_of(&scene, &tracer, &g, 6, 16);
-    let walls = ["brick", "concrete", "plaster", "metal"];
-    let shadings: Vec<Shading> = scene
-        .materials
-        .iter()
-        .map(|m| {
-            if walls.contains(&m.name.as_str()) {
-                Shading::parse_preset("aluminium").unwrap()
-            } else {
-                Shading::from_material(m)
-            }
-        })
-        .collect();
+    let shadings = aluminium_walls(&scene);
     let light = clear_sky(30.0, 150.0, 6);
     let make = || relighter_with(&scene, &tracer, &g, &b, &shadings, LobeMode::Sampled);
     let (full, _) = make().relight(&light).unwrap();

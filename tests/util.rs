@@ -177,13 +177,26 @@ pub fn reference_image(
     shadings: &[skycore::material::Shading],
     light: &skycore::pipeline::light::Lighting,
 ) -> skycore::image::Image {
+    let params = skycore::pipeline::brute::BruteParams::default();
+    reference_image_with(scene, tracer, g, shadings, light, params)
+}
+
+/// [`reference_image`] with the brute force's settings `params`.
+pub fn reference_image_with(
+    scene: &skycore::scene::Scene,
+    tracer: &skycore::scene::Tracer,
+    g: &skycore::pipeline::gbuffer::GBuffer,
+    shadings: &[skycore::material::Shading],
+    light: &skycore::pipeline::light::Lighting,
+    params: skycore::pipeline::brute::BruteParams,
+) -> skycore::image::Image {
     skycore::pipeline::brute::render(
         tracer,
         g,
         scene.ray_offset(),
         shadings,
         light,
-        skycore::pipeline::brute::BruteParams::default(),
+        params,
         &|_, _| {},
     )
     .unwrap()

@@ -189,7 +189,7 @@ impl GBuffer {
             .collect();
         let camera = self.camera;
         let n = (k * k) as f32;
-        let found: Vec<(u32, Vec<Part>, f32, Vec3)> = on_edge
+        let found: Vec<Found> = on_edge
             .par_iter()
             .map(|&i| {
                 let mut parts: Vec<Part> = Vec::new();
@@ -218,7 +218,7 @@ impl GBuffer {
                 }
                 (
                     i as u32,
-                    parts,
+                    parts.iter().map(|p| (p.surface(), p.count)).collect(),
                     sky as f32 / n,
                     sky_dir.try_normalize().unwrap_or(Vec3::Y),
                 )
@@ -236,11 +236,10 @@ impl GBuffer {
         let mut candidates: Vec<(f32, usize, usize)> = Vec::new();
         for (e, (pixel, parts, _, _)) in found.iter().enumerate() {
             let own = own_of(*pixel);
-            let Some(reference) = own.or_else(|| parts.first().map(Part::surface)) else {
+            let Some(reference) = own.or_else(|| parts.first().map(|p| p.0)) else {
                 continue;
             };
-            for (k, p) in parts.iter().enumerate() {
-                let s = p.surface();
+            for (k, &(s, count)) in parts.iter().enumerate() {
                 if own.is_some_and(|o| same_surface(&o, &s, eye)) {
                     continue;
                 }
@@ -248,7 +247,7 @@ impl GBuffer {
                     mandatory += 1;
                     continue;
                 }
-                let cover = p.count as f32 / n;
+                let cover = count as f32 / n;
                 candidates.push((cover * contrast(&reference, &s, eye), e, k));
             }
         }
@@ -264,9 +263,8 @@ impl GBuffer {
             let own = self.index[pixel as usize];
             let mut out: Vec<(u32, f32)> = Vec::with_capacity(parts.len());
             let mut merged = 0.0f32;
-            for (p, keep) in parts.into_iter().zip(kept) {
-                let s = p.surface();
-                let cover = p.count as f32 / n;
+            for ((s, count), keep) in parts.into_iter().zip(kept) {
+                let cover = count as f32 / n;
                 let mine = own != SKY && same_surface(&self.surfaces[own as usize], &s, eye);
                 if !mine && !keep {
                     merged += cover;
@@ -466,6 +464,10 @@ pub fn contrast(a: &Surface, b: &Surface, eye: Vec3) -> f32 {
         + ((la - lb).abs() / la.max(lb).max(0.05)).min(1.0)
         + ((da - db).abs() / da.min(db).max(1e-6)).min(1.0)
 }
+
+/// An edge pixel as its sub-samples found it: the pixel, its parts (each as one surface, with
+/// its sub-samples, largest first), its sky share and the sky's mean direction.
+type Found = (u32, Vec<(Surface, usize)>, f32, Vec3);
 
 /// The sub-samples of an edge pixel that see one surface.
 struct Part {
