@@ -886,13 +886,14 @@ fn sponza_culled_lines_equal_every_cut_triangle() {
 }
 
 /// A demo view's basis held as a gain-shape codebook only (weighted metric, f16 codewords
-/// and gains as stored).
+/// and gains as stored), with a residual stage of `residual` codewords when not 0.
 fn quantized_demo(
     w: usize,
     h: usize,
     n: usize,
     bands: usize,
     k: usize,
+    residual: usize,
 ) -> (
     Scene,
     Tracer,
@@ -902,24 +903,29 @@ fn quantized_demo(
     let (scene, tracer, g) = demo_view(w, h);
     let params = PrecomputeParams::new(n, bands);
     let mut b = precompute(&tracer, &g, scene.ray_offset(), params, &|_, _| {}).unwrap();
-    let scale = vq::luminance_scale(n, vq::SCALE_POWER);
-    let (mut cb, _) = vq::lbg_scaled(
-        b.raw().unwrap(),
-        skycore::basis::coefficients(n),
-        &scale,
-        vq::LbgParams::new(k),
-        true,
-        &|_, _| {},
-    )
-    .unwrap();
-    cb.round_to_f16();
+    let (cb, _) = b
+        .quantize(k, residual, vq::SCALE_POWER, true, &|_, _| {})
+        .unwrap();
+    assert_eq!(cb.len() - cb.first_len(), residual);
     b.set_codebook(cb, false).unwrap();
     (scene, tracer, g, b)
 }
 
 #[test]
 fn codebook_relighting_equals_per_pixel_relighting_of_the_codewords() {
-    let (scene, tracer, g, b) = quantized_demo(48, 40, 6, 16, 60);
+    codebook_relighting_equals_per_pixel_relighting(0);
+}
+
+/// With a residual stage the pairs hold both stages' codewords, and a pixel adds its
+/// residual's products to its first codeword's; per pixel, and the raw vectors the codebook
+/// reproduces, agree.
+#[test]
+fn two_stage_codebook_relighting_equals_per_pixel_and_the_reproduced_vectors() {
+    codebook_relighting_equals_per_pixel_relighting(24);
+}
+
+fn codebook_relighting_equals_per_pixel_relighting(residual: usize) {
+    let (scene, tracer, g, b) = quantized_demo(48, 40, 6, 16, 60, residual);
     let shadings: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
     let sun = Sun::from_degrees(30.0, 120.0).unwrap();
     let light = Lighting::new(
@@ -942,11 +948,31 @@ fn codebook_relighting_equals_per_pixel_relighting_of_the_codewords() {
     for (x, y) in a.rgb.iter().flatten().zip(p.rgb.iter().flatten()) {
         assert!((x - y).abs() <= 1e-6 * y.abs().max(1.0), "{x} vs {y}");
     }
+    // The same vectors held raw (each the gain times its codewords' sum) relight alike.
+    let cb = b.codebook().unwrap();
+    let dim = skycore::basis::coefficients(6);
+    let mut raw = vec![0f32; b.surfaces() * dim];
+    for (i, v) in raw.chunks_mut(dim).enumerate() {
+        cb.reconstruct(i, v);
+    }
+    let raw_basis = skycore::pipeline::precompute::BasisImage::new(
+        b.degree,
+        b.bands,
+        b.visibility,
+        b.surfaces(),
+        skycore::pipeline::precompute::Storage::Raw(raw),
+    )
+    .unwrap();
+    let r = Relighter::new(&g, &raw_basis, &tracer, scene.ray_offset(), &shadings).unwrap();
+    let (q, _) = r.relight(&light).unwrap();
+    for (x, y) in a.rgb.iter().flatten().zip(q.rgb.iter().flatten()) {
+        assert!((x - y).abs() <= 1e-5 * y.abs().max(1.0), "{x} vs {y}");
+    }
 }
 
 #[test]
 fn quantized_files_without_gbuffer_round_trip_and_check_the_view() {
-    let (scene, tracer, g, b) = quantized_demo(24, 20, 4, 8, 20);
+    let (scene, tracer, g, b) = quantized_demo(24, 20, 4, 8, 20, 0);
     let file = demo_file(&scene, g.clone(), b, false);
     let bytes = file.to_bytes();
     let mut back = BasisFile::from_bytes(&bytes).unwrap();
@@ -970,6 +996,52 @@ fn quantized_files_without_gbuffer_round_trip_and_check_the_view() {
         BasisFile::from_bytes(&bad)
             .unwrap_err()
             .contains("checksum")
+    );
+}
+
+/// A two-stage codebook reads back equal; a residual index pointed outside its stage (the
+/// checksum made to match) is one clear error, and so is a residual stage the reader cannot
+/// place.
+#[test]
+fn two_stage_codebook_files_round_trip_and_reject_damage() {
+    let (scene, _tracer, g, b) = quantized_demo(24, 20, 4, 8, 20, 8);
+    let surfaces = b.surfaces();
+    let k1 = b.codebook().unwrap().first_len();
+    let file = demo_file(&scene, g, b, false);
+    let bytes = file.to_bytes();
+    let back = BasisFile::from_bytes(&bytes).unwrap();
+    assert!(
+        back.basis.codebook() == file.basis.codebook(),
+        "both stages read back exactly"
+    );
+    assert!(back.basis.codebook().unwrap().residual.is_some());
+    // The payload ends: ... gains (2 a surface), the stage's first index (u32), its indices
+    // (u16 each), the CRC.
+    let n = bytes.len();
+    let indices_at = n - 4 - 2 * surfaces;
+    let first_at = indices_at - 4;
+    let mut bad = bytes.clone();
+    bad[indices_at..indices_at + 2].copy_from_slice(&3u16.to_le_bytes());
+    recrc(&mut bad);
+    let e = BasisFile::from_bytes(&bad).unwrap_err();
+    assert!(e.contains("residual codeword index 3 out of range"), "{e}");
+    let mut bad = bytes.clone();
+    bad[first_at..first_at + 4].copy_from_slice(&0u32.to_le_bytes());
+    recrc(&mut bad);
+    let e = BasisFile::from_bytes(&bad).unwrap_err();
+    assert!(e.contains("residual stage from codeword 0"), "{e}");
+    // A first-stage index into the residual stage's codewords.
+    let mut bad = bytes.clone();
+    let first_indices = indices_at - 4 - 2 * surfaces - 2 * surfaces;
+    bad[first_indices..first_indices + 2].copy_from_slice(&(k1 as u16 + 1).to_le_bytes());
+    recrc(&mut bad);
+    let e = BasisFile::from_bytes(&bad).unwrap_err();
+    assert!(
+        e.contains(&format!(
+            "codeword index {} out of range (K = {k1})",
+            k1 + 1
+        )),
+        "{e}"
     );
 }
 

@@ -356,6 +356,10 @@ pub struct CodebookArgs {
     /// Exponent p of the quantization metric's weights (l m)^-p (0: the seed's Euclidean).
     #[arg(long, default_value_t = skycore::vq::SCALE_POWER, allow_negative_numbers = true)]
     pub metric_power: f32,
+    /// Codewords of a residual stage after the first (two-stage VQ: each vector the sum of
+    /// two codewords, 2 bytes a pixel more); 0: none. Default: 2,048, at most --codebook's K.
+    #[arg(long, allow_negative_numbers = true)]
+    pub residual: Option<usize>,
     /// Keep the raw basis (and the G-buffer) in the file too.
     #[arg(long)]
     pub keep_raw: bool,

@@ -109,6 +109,7 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
             }
             Some(Quantize {
                 k,
+                residual: residual_codewords(a.vq.residual, k)?,
                 power,
                 gain_shape: !a.vq.no_gain,
                 keep_raw: a.vq.keep_raw,
@@ -172,9 +173,10 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
     let rays = file.basis.rays;
     if let Some(q) = &report.quantize {
         eprintln!(
-            "quantize: {surfaces} vectors of {} into {} codewords in {} iterations ({} splits): {:.2} s, {} bytes stored, distortion {:.3e} ({:.3e} of the mean energy), {:.1} candidate codewords per vector",
+            "quantize: {surfaces} vectors of {} into {} codewords{} in {} iterations ({} splits): {:.2} s, {} bytes stored, distortion {:.3e} ({:.3e} of the mean energy), {:.1} candidate codewords per vector",
             skycore::basis::coefficients(a.degree),
             q.codewords,
+            residual_text(q.residual_codewords),
             q.lbg.distortion.len(),
             q.lbg.splits,
             q.seconds,
@@ -209,6 +211,27 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
     Ok(())
 }
 
+/// The residual stage's codewords: `--residual` (0: none, else at least 2), by default
+/// [`vq::RESIDUAL_CODEWORDS`] but no more than the first stage's `k`.
+fn residual_codewords(residual: Option<usize>, k: usize) -> Result<usize> {
+    match residual {
+        Some(1) => {
+            bail!("--residual 1 is invalid: 0 (no residual stage) or at least 2 codewords")
+        }
+        Some(r) => Ok(r),
+        None => Ok(vq::RESIDUAL_CODEWORDS.min(k).max(2)),
+    }
+}
+
+/// " + K residual" after a codebook's first-stage size, when it has that stage.
+fn residual_text(k: usize) -> String {
+    if k == 0 {
+        String::new()
+    } else {
+        format!(" + {k} residual")
+    }
+}
+
 /// Quantizes a file's basis into `k` codewords (LBG), keeping the raw vectors if asked;
 /// without them the G-buffer is left out too (it is traced again at render time).
 fn quantize_file(file: &mut BasisFile, k: usize, opts: &CodebookArgs, quiet: bool) -> Result<()> {
@@ -216,11 +239,13 @@ fn quantize_file(file: &mut BasisFile, k: usize, opts: &CodebookArgs, quiet: boo
     if !(power.is_finite() && (0.0..=4.0).contains(&power)) {
         bail!("--metric-power {power} is invalid: between 0 and 4");
     }
+    let residual = residual_codewords(opts.residual, k)?;
     let b = &mut file.basis;
     let dim = skycore::basis::coefficients(b.degree);
     let t0 = Instant::now();
-    let bar = progress(LbgParams::new(k).max_iterations, quiet, "quantize");
-    let (cb, report) = b.quantize(k, power, !opts.no_gain, &|it, _| {
+    let stages = 1 + (residual > 0) as usize;
+    let bar = progress(LbgParams::new(k).max_iterations * stages, quiet, "quantize");
+    let (cb, report) = b.quantize(k, residual, power, !opts.no_gain, &|it, _| {
         bar.set_position(it as u64)
     })?;
     bar.finish_and_clear();
@@ -228,9 +253,10 @@ fn quantize_file(file: &mut BasisFile, k: usize, opts: &CodebookArgs, quiet: boo
     let mse = vq::distortion(raw, &cb);
     let energy = raw.iter().map(|&x| (x as f64) * (x as f64)).sum::<f64>() / b.surfaces() as f64;
     eprintln!(
-        "quantize: {} vectors of {dim} into {} codewords in {} iterations ({} splits): {:.2} s, {} bytes stored, distortion {:.3e} ({:.3e} of the mean energy), {:.1} candidate codewords per vector",
+        "quantize: {} vectors of {dim} into {} codewords{} in {} iterations ({} splits): {:.2} s, {} bytes stored, distortion {:.3e} ({:.3e} of the mean energy), {:.1} candidate codewords per vector",
         b.surfaces(),
-        cb.len(),
+        cb.first_len(),
+        residual_text(cb.len() - cb.first_len()),
         report.distortion.len(),
         report.splits,
         t0.elapsed().as_secs_f64(),

@@ -165,6 +165,7 @@ fn every_precompute_and_render_flag_beyond_its_range_is_refused() {
             "metric-power",
         ),
         (&["--codebook", "10", "--metric-power", "9"], "metric-power"),
+        (&["--codebook", "10", "--residual", "1"], "residual"),
     ] {
         refuse(pre(extra), needle, &out);
     }
@@ -237,6 +238,8 @@ fn every_precompute_and_render_flag_beyond_its_range_is_refused() {
     for (extra, needle) in [
         (&["--codebook", "0"][..], "codebook"),
         (&["--codebook", "100000000"], "codebook"),
+        (&["--codebook", "10", "--residual", "1"], "residual"),
+        (&["--codebook", "10", "--residual", "100000000"], "residual"),
         (&["--pca", "0"], "pca"),
         (&["--pca", "21"], "pca"),
     ] {

@@ -82,8 +82,10 @@ pub struct BounceSpec {
 /// How a view's basis is quantized ([`crate::pipeline::precompute::BasisImage::quantize`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Quantize {
-    /// Codewords.
+    /// Codewords of the first stage.
     pub k: usize,
+    /// Codewords of the residual stage ([`crate::vq::residual_stage`]; 0: none).
+    pub residual: usize,
     /// Exponent of [`crate::vq::luminance_scale`].
     pub power: f32,
     pub gain_shape: bool,
@@ -125,8 +127,10 @@ pub struct QuantizeReport {
     /// Mean squared vector error and the mean squared vector norm (the raw vectors' energy).
     pub distortion: f64,
     pub energy: f64,
-    /// Codewords made and bytes stored.
+    /// Codewords made (the first stage's, then the residual stage's: 0 without one) and
+    /// bytes stored.
     pub codewords: usize,
+    pub residual_codewords: usize,
     pub bytes: usize,
 }
 
@@ -195,15 +199,19 @@ pub fn precompute_view(
         None => None,
         Some(q) => {
             let t2 = Instant::now();
-            let max = crate::vq::LbgParams::new(q.k).max_iterations;
-            let (cb, lbg) = file.basis.quantize(q.k, q.power, q.gain_shape, &|it, _| {
-                progress(Progress::Quantize { iteration: it, max })
-            })?;
+            let stages = 1 + (q.residual > 0) as usize;
+            let max = crate::vq::LbgParams::new(q.k).max_iterations * stages;
+            let (cb, lbg) =
+                file.basis
+                    .quantize(q.k, q.residual, q.power, q.gain_shape, &|it, _| {
+                        progress(Progress::Quantize { iteration: it, max })
+                    })?;
             let raw = file.basis.raw().expect("quantized from raw vectors");
             let distortion = crate::vq::distortion(raw, &cb);
             let energy = raw.iter().map(|&x| (x as f64) * (x as f64)).sum::<f64>()
                 / file.basis.surfaces().max(1) as f64;
-            let (codewords, bytes) = (cb.len(), cb.bytes());
+            let (codewords, bytes) = (cb.first_len(), cb.bytes());
+            let residual_codewords = cb.len() - cb.first_len();
             file.basis.set_codebook(cb, q.keep_raw)?;
             if !q.keep_raw {
                 file.store_gbuffer = false;
@@ -214,6 +222,7 @@ pub fn precompute_view(
                 distortion,
                 energy,
                 codewords,
+                residual_codewords,
                 bytes,
             })
         }

@@ -42,6 +42,18 @@ impl LbgParams {
             seed: 0x5eed_1996,
         }
     }
+
+    /// A residual stage's ([`residual_stage`]): it stops when the distortion falls by less
+    /// than 1% an iteration. Residuals converge slowly (0.3% an iteration at the 30th on the
+    /// demo) and the images do not follow: stopping at the 10th (1% tolerance) left the
+    /// aluminium-walls images' worst pixels where 30 iterations put them (1.39 / 1.49 / 1.16%
+    /// against 1.44 / 1.68 / 1.12%, docs/vq.md) in half the time.
+    pub fn residual(k: usize) -> Self {
+        Self {
+            tolerance: 1e-2,
+            ..Self::new(k)
+        }
+    }
 }
 
 /// A codebook and the index of every vector's codeword.
@@ -49,15 +61,33 @@ impl LbgParams {
 pub struct Codebook {
     /// Vector dimension (N (N + 1)).
     pub dim: usize,
-    /// `K x dim`, row-major.
+    /// `K x dim`, row-major: the first stage's codewords, then the residual stage's when there
+    /// is one ([`Residual`]).
     pub codewords: Vec<f32>,
-    /// Per vector.
+    /// Per vector, its first-stage codeword.
     pub indices: Vec<u32>,
     /// Per-vector gains of gain-shape quantization (vector = gain x codeword), or `None`.
     pub gains: Option<Vec<f32>>,
+    /// The residual stage, when made: a second codeword per vector added to the first.
+    pub residual: Option<Residual>,
+}
+
+/// A residual (second) stage of a [`Codebook`] (two-stage VQ): vector `i` is
+/// `gain_i (c[indices_i] + c[residual.indices_i])`, the second codeword quantizing what the
+/// first left over. The stage's codewords follow the first stage's in
+/// [`Codebook::codewords`]; its first codeword is zero (vectors the stage cannot improve take
+/// it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Residual {
+    /// Codewords of the first stage: this stage's are `first..` of [`Codebook::codewords`].
+    pub first: usize,
+    /// Per vector, the index in [`Codebook::codewords`] (at least `first`) of its residual
+    /// codeword.
+    pub indices: Vec<u32>,
 }
 
 impl Codebook {
+    /// Codewords of both stages.
     pub fn len(&self) -> usize {
         self.codewords.len() / self.dim.max(1)
     }
@@ -66,13 +96,36 @@ impl Codebook {
         self.codewords.is_empty()
     }
 
+    /// Codewords of the first stage (all of them without a residual stage).
+    pub fn first_len(&self) -> usize {
+        self.residual.as_ref().map_or(self.len(), |r| r.first)
+    }
+
     pub fn codeword(&self, k: usize) -> &[f32] {
         &self.codewords[k * self.dim..(k + 1) * self.dim]
     }
 
-    /// The codeword of data vector `i` (multiply by [`Codebook::gain`] for the vector).
+    /// The first-stage codeword of data vector `i` (add [`Codebook::residual_vector`] and
+    /// multiply by [`Codebook::gain`] for the vector).
     pub fn vector(&self, i: usize) -> &[f32] {
         self.codeword(self.indices[i] as usize)
+    }
+
+    /// The residual codeword of data vector `i`, with a residual stage.
+    pub fn residual_vector(&self, i: usize) -> Option<&[f32]> {
+        let r = self.residual.as_ref()?;
+        Some(self.codeword(r.indices[i] as usize))
+    }
+
+    /// Data vector `i` as the codebook reproduces it (gain x the sum of its codewords).
+    pub fn reconstruct(&self, i: usize, out: &mut [f32]) {
+        let g = self.gain(i);
+        out.iter_mut()
+            .zip(self.vector(i))
+            .for_each(|(o, c)| *o = c * g);
+        if let Some(r) = self.residual_vector(i) {
+            out.iter_mut().zip(r).for_each(|(o, c)| *o += c * g);
+        }
     }
 
     /// Gain of data vector `i` (1 without gain-shape quantization).
@@ -81,10 +134,18 @@ impl Codebook {
         self.gains.as_ref().map_or(1.0, |g| g[i])
     }
 
-    /// Bytes as stored: f16 codewords, u16 (K <= 65,536) or u32 indices, f16 gains.
+    /// Whether indices are stored as u16 (every codeword index of both stages below 2^16).
+    pub fn narrow_indices(&self) -> bool {
+        self.len() <= 1 << 16
+    }
+
+    /// Bytes as stored: f16 codewords, u16 (K <= 65,536) or u32 indices (one a stage), f16
+    /// gains.
     pub fn bytes(&self) -> usize {
+        let index = if self.narrow_indices() { 2 } else { 4 };
+        let stages = 1 + self.residual.is_some() as usize;
         self.codewords.len() * 2
-            + self.indices.len() * if self.len() <= 1 << 16 { 2 } else { 4 }
+            + self.indices.len() * index * stages
             + self.gains.as_ref().map_or(0, |g| g.len() * 2)
     }
 
@@ -107,6 +168,19 @@ pub struct LbgReport {
     pub splits: usize,
     /// Mean codeword distance evaluations (started) per vector and iteration.
     pub candidates: f64,
+}
+
+impl LbgReport {
+    /// This run followed by `next` (a residual stage after its first: the residual stage's
+    /// distortion is the two stages' together, in the same space).
+    pub fn then(self, next: LbgReport) -> LbgReport {
+        let (a, b) = (self.distortion.len() as f64, next.distortion.len() as f64);
+        LbgReport {
+            candidates: (self.candidates * a + next.candidates * b) / (a + b).max(1.0),
+            splits: self.splits + next.splits,
+            distortion: self.distortion.into_iter().chain(next.distortion).collect(),
+        }
+    }
 }
 
 /// splitmix64: a small, seeded, portable generator.
@@ -389,6 +463,11 @@ impl<'a> SortedCodebook<'a> {
     }
 }
 
+/// Default codewords of the residual stage ([`residual_stage`]) after the first stage's: the
+/// fewest of 1,024 / 2,048 / 4,096 that keep the demo's aluminium-walls images within 2% of the
+/// unquantized relight at three suns behind 10,000 first-stage codewords (docs/vq.md).
+pub const RESIDUAL_CODEWORDS: usize = 2048;
+
 /// Default exponent `p` of [`luminance_scale`] (measured best of 0 .. 3, docs/vq.md).
 pub const SCALE_POWER: f32 = 2.0;
 
@@ -656,23 +735,122 @@ pub fn lbg(
             codewords,
             indices,
             gains: None,
+            residual: None,
         },
         report,
     ))
 }
 
-/// Mean squared distance of each vector to its codeword (original coordinates).
+/// Mean squared distance of each vector to its reproduction (original coordinates; both
+/// stages).
 pub fn distortion(data: &[f32], cb: &Codebook) -> f64 {
     let dim = cb.dim;
     data.par_chunks(dim)
         .enumerate()
         .map(|(i, v)| {
-            let g = cb.gain(i);
-            let q: Vec<f32> = cb.vector(i).iter().map(|c| c * g).collect();
+            let mut q = vec![0f32; dim];
+            cb.reconstruct(i, &mut q);
             partial_distance(v, &q, f32::INFINITY) as f64
         })
         .sum::<f64>()
         / (data.len() / dim) as f64
+}
+
+/// Adds a residual stage of `k` codewords (the first of them zero) to `cb`, a codebook of
+/// `data` made by [`lbg_scaled`] with the same `scale` and rounded to f16 as stored: LBG of
+/// what the first stage leaves over, in the same weighted space (and, with gain-shape
+/// quantization, relative to each vector's gain, as the first stage's error is). Each vector
+/// then takes the nearest of the stage's codewords, zero included. `progress` as [`lbg`]'s.
+///
+/// Measured on the demo (docs/vq.md): at 10,000 + 2,048 codewords the worst pixel of the
+/// aluminium-walls images is 1.4–1.5% off the unquantized relight where 10,000 codewords alone
+/// leave 2.0–3.2%, and 15,000 (more memory) 1.6–2.1%.
+pub fn residual_stage(
+    cb: &mut Codebook,
+    data: &[f32],
+    scale: &[f32],
+    params: LbgParams,
+    progress: &(dyn Fn(usize, f64) + Sync),
+) -> Result<LbgReport> {
+    let dim = cb.dim;
+    let count = cb.indices.len();
+    if cb.residual.is_some() {
+        return Err(Error::Setting(
+            "the codebook has a residual stage already".into(),
+        ));
+    }
+    if scale.len() != dim || data.len() != count * dim {
+        return Err(Error::Mismatch(format!(
+            "residual stage: {} values and {} scales for {count} vectors of {dim}",
+            data.len(),
+            scale.len()
+        )));
+    }
+    if params.k < 2 || params.k > count {
+        return Err(Error::Setting(format!(
+            "residual codebook size {} is invalid: between 2 and the number of vectors ({count})",
+            params.k
+        )));
+    }
+    // What the first stage leaves over, weighted (and per unit gain).
+    let residuals: Vec<f32> = data
+        .par_chunks(dim)
+        .enumerate()
+        .flat_map_iter(|(i, v)| {
+            let g = cb.gain(i);
+            let c = cb.vector(i);
+            let unit = if cb.gains.is_some() { g } else { 1.0 };
+            (0..dim).map(move |t| {
+                if unit > 0.0 {
+                    (v[t] / unit - c[t]) * scale[t]
+                } else {
+                    0.0
+                }
+            })
+        })
+        .collect();
+    let (stage, report) = lbg(
+        &residuals,
+        dim,
+        LbgParams {
+            k: params.k - 1,
+            ..params
+        },
+        progress,
+    )?;
+    // The stage's codewords (zero first) unscaled and rounded as stored; each vector takes the
+    // nearer of its LBG codeword and zero.
+    let f16 = |x: f32| half::f16::from_f32(x).to_f32();
+    let first = cb.len();
+    let mut words = vec![0f32; dim];
+    words.extend(
+        stage
+            .codewords
+            .chunks(dim)
+            .flat_map(|c| c.iter().zip(scale).map(move |(x, s)| f16(x / s))),
+    );
+    let indices: Vec<u32> = residuals
+        .par_chunks(dim)
+        .zip(stage.indices.par_iter())
+        .map(|(r, &k)| {
+            let w = &words[(k as usize + 1) * dim..(k as usize + 2) * dim];
+            let to_word: f32 = r
+                .iter()
+                .zip(w)
+                .zip(scale)
+                .map(|((x, c), s)| (x - c * s) * (x - c * s))
+                .sum();
+            let to_zero: f32 = r.iter().map(|x| x * x).sum();
+            if to_word < to_zero {
+                (first + 1 + k as usize) as u32
+            } else {
+                first as u32
+            }
+        })
+        .collect();
+    cb.codewords.extend_from_slice(&words);
+    cb.residual = Some(Residual { first, indices });
+    Ok(report)
 }
 
 #[cfg(test)]
@@ -756,6 +934,64 @@ mod tests {
         let (cb, _) = lbg_scaled(&x, 12, &scale, LbgParams::new(10), true, &|_, _| {}).unwrap();
         assert_eq!(cb.gains.as_ref().unwrap().len(), 30);
         assert!(distortion(&x, &cb) < 1e-8, "{}", distortion(&x, &cb));
+    }
+
+    #[test]
+    fn a_residual_stage_lowers_the_distortion_and_takes_the_nearest_codeword() {
+        let x = data(4000, 300, 9);
+        let scale: Vec<f32> = (0..12).map(|t| 1.0 / (1.0 + t as f32)).collect();
+        for gain_shape in [false, true] {
+            let (mut cb, _) =
+                lbg_scaled(&x, 12, &scale, LbgParams::new(40), gain_shape, &|_, _| {}).unwrap();
+            cb.round_to_f16();
+            let before = distortion(&x, &cb);
+            let k1 = cb.len();
+            residual_stage(&mut cb, &x, &scale, LbgParams::new(32), &|_, _| {}).unwrap();
+            let r = cb.residual.as_ref().unwrap();
+            assert_eq!((r.first, cb.first_len(), cb.len()), (k1, k1, k1 + 32));
+            assert!(
+                cb.codeword(k1).iter().all(|&c| c == 0.0),
+                "zero comes first"
+            );
+            let after = distortion(&x, &cb);
+            assert!(
+                after < 0.7 * before,
+                "gain-shape {gain_shape}: {before} -> {after}"
+            );
+            // Each vector's residual codeword is its nearest (zero included) in the weighted
+            // space, given its first-stage codeword.
+            for i in (0..4000).step_by(29) {
+                let err = |k: usize| -> f32 {
+                    let mut q = cb.vector(i).to_vec();
+                    q.iter_mut().zip(cb.codeword(k)).for_each(|(a, b)| *a += b);
+                    let g = cb.gain(i);
+                    (0..12)
+                        .map(|t| ((x[i * 12 + t] - g * q[t]) * scale[t]).powi(2))
+                        .sum()
+                };
+                let chosen = err(r.indices[i] as usize);
+                let best = (k1..cb.len()).map(err).fold(f32::INFINITY, f32::min);
+                assert!(
+                    chosen <= best * (1.0 + 1e-3) + 1e-9,
+                    "vector {i}: {chosen} vs {best}"
+                );
+            }
+            // Bad settings.
+            assert!(residual_stage(&mut cb, &x, &scale, LbgParams::new(8), &|_, _| {}).is_err());
+            let mut fresh = cb.clone();
+            fresh.residual = None;
+            assert!(residual_stage(&mut fresh, &x, &scale, LbgParams::new(1), &|_, _| {}).is_err());
+            assert!(
+                residual_stage(
+                    &mut fresh,
+                    &x[..12 * 100],
+                    &scale,
+                    LbgParams::new(8),
+                    &|_, _| {}
+                )
+                .is_err()
+            );
+        }
     }
 
     #[test]

@@ -23,7 +23,7 @@ use bytemuck::{Pod, Zeroable};
 use skycore::display::FalseColor;
 use skycore::pipeline::gbuffer::GBuffer;
 use skycore::pipeline::precompute::BasisImage;
-use skycore::pipeline::relight::{PixelRecord, WeightTable};
+use skycore::pipeline::relight::{NO_VECTOR, PixelRecord, WeightTable};
 use wgpu::util::DeviceExt;
 
 /// The relighting shader (`relight` entry point).
@@ -45,7 +45,7 @@ struct GpuPixel {
     vector: u32,
     gain: f32,
     terms: u32,
-    pad: u32,
+    residual: u32,
     entries: [u32; 12],
     weights: [f32; 12],
     coefs: [f32; 9],
@@ -62,7 +62,7 @@ impl From<&PixelRecord> for GpuPixel {
             vector: r.vector,
             gain: r.gain,
             terms: r.terms,
-            pad: 0,
+            residual: r.residual,
             entries: r.entries,
             weights: r.weights,
             coefs,
@@ -255,6 +255,13 @@ fn storage(
 }
 
 fn check_recipe(recipe: &Recipe, vector_count: u32) -> Result<()> {
+    if recipe
+        .records
+        .iter()
+        .any(|r| r.residual != NO_VECTOR && r.residual >= vector_count)
+    {
+        bail!("pixel records index residual codewords this view does not hold");
+    }
     match &recipe.pairs {
         None => {
             if recipe.records.iter().any(|r| r.vector >= vector_count) {
@@ -266,16 +273,38 @@ fn check_recipe(recipe: &Recipe, vector_count: u32) -> Result<()> {
                 bail!("pairs index codewords this view does not hold");
             }
             let n = p.len() as u32;
-            if recipe
-                .records
-                .iter()
-                .any(|r| r.entries.iter().any(|&e| e >= n.max(1)))
-            {
+            if recipe.records.iter().any(|r| {
+                r.entries
+                    .iter()
+                    .chain(&r.residual_entries)
+                    .any(|&e| e >= n.max(1))
+            }) {
                 bail!("pixel records index pairs that do not exist");
             }
         }
     }
     Ok(())
+}
+
+/// Under pairwise evaluation with a residual stage, the pair ids of every surface's residual
+/// corners (12 a surface, [`PixelRecord::residual_entries`]); a 16-byte placeholder otherwise.
+fn residual_id_buffer(device: &wgpu::Device, recipe: &Recipe) -> wgpu::Buffer {
+    let used = recipe.pairs.is_some() && recipe.records.iter().any(|r| r.residual != NO_VECTOR);
+    let ids: Vec<u32> = if used {
+        recipe
+            .records
+            .iter()
+            .flat_map(|r| r.residual_entries)
+            .collect()
+    } else {
+        Vec::new()
+    };
+    storage(
+        device,
+        "residual pair ids",
+        bytemuck::cast_slice(&ids),
+        wgpu::BufferUsages::empty(),
+    )
 }
 
 /// The pair list and its dot products (16-byte placeholders without pairs).
@@ -313,7 +342,7 @@ enum Access {
 
 /// `relight.wgsl`'s bindings (group 0) in binding order: each global's name and access. The
 /// layout, the bind group and the check against the WGSL (`layout` test) all read this table.
-const RELIGHT_BINDINGS: [(&str, Access); 9] = [
+const RELIGHT_BINDINGS: [(&str, Access); 10] = [
     ("params", Access::Uniform),
     ("vectors", Access::Read),
     ("weights", Access::Read),
@@ -323,6 +352,7 @@ const RELIGHT_BINDINGS: [(&str, Access); 9] = [
     ("linear", Access::ReadWrite),
     ("pairs", Access::Read),
     ("dots", Access::ReadWrite),
+    ("residual_ids", Access::Read),
 ];
 
 /// `display.wgsl`'s bindings (group 0) in binding order.
@@ -385,6 +415,7 @@ struct RelightBuffers {
     linear: wgpu::Buffer,
     pairs: wgpu::Buffer,
     dots: wgpu::Buffer,
+    residual_ids: wgpu::Buffer,
 }
 
 impl RelightBuffers {
@@ -400,6 +431,7 @@ impl RelightBuffers {
             "linear" => &self.linear,
             "pairs" => &self.pairs,
             "dots" => &self.dots,
+            "residual_ids" => &self.residual_ids,
             _ => unreachable!("relight.wgsl has no buffer '{name}'"),
         }
     }
@@ -559,6 +591,7 @@ impl GpuView {
         let relight_pipeline = pipeline("relight", RELIGHT_WGSL, &relight_layout, "relight");
         let pair_pipeline = pipeline("pair dots", RELIGHT_WGSL, &relight_layout, "pair_dots");
         let (pairs, dots, pair_count) = pair_buffers(&device, recipe.pairs.as_deref());
+        let residual_ids = residual_id_buffer(&device, recipe);
         let display_pipeline = pipeline("display", DISPLAY_WGSL, &display_layout, "show");
         // In DISPLAY_BINDINGS' order.
         let display_resources = [
@@ -581,6 +614,7 @@ impl GpuView {
             linear,
             pairs,
             dots,
+            residual_ids,
         };
         let relight_bind = Self::relight_bind(&device, &relight_layout, &buffers);
         if let Some(e) = pollster::block_on(scope.pop()) {
@@ -644,6 +678,7 @@ impl GpuView {
             .write_buffer(&self.buffers.pixels, 0, bytemuck::cast_slice(&records));
         let (pairs, dots, count) = pair_buffers(&self.device, recipe.pairs.as_deref());
         (self.buffers.pairs, self.buffers.dots, self.pair_count) = (pairs, dots, count);
+        self.buffers.residual_ids = residual_id_buffer(&self.device, recipe);
         self.use_pairs = recipe.pairs.is_some();
         self.rebind();
         Ok(())
@@ -662,6 +697,7 @@ impl GpuView {
             per_frame: self.buffers.weights.size()
                 + self.buffers.pairs.size()
                 + self.buffers.dots.size()
+                + self.buffers.residual_ids.size()
                 + self.buffers.direct.size()
                 + self.buffers.linear.size()
                 + self.width as u64 * self.height as u64 * 4,

@@ -110,7 +110,8 @@ pub fn cache_name(scene: &Scene, camera: &Camera, stage: &Stage) -> String {
     }
     // The settings behind the stage that are not in it.
     h.u64(vq::SCALE_POWER.to_bits() as u64);
-    h.u64(6); // layout version of this key (6: pixel reuse; 5: anti-aliasing, skyb 5; 4: bounces; 3: shared frame)
+    h.u64(vq::RESIDUAL_CODEWORDS as u64);
+    h.u64(7); // layout version of this key (7: residual VQ; 6: pixel reuse; 5: anti-aliasing, skyb 5; 4: bounces; 3: shared frame)
     format!("{:016x}.skyb", h.finish())
 }
 
@@ -165,6 +166,7 @@ pub fn compute(
         // Small files: the G-buffer is traced again on load.
         codebook: stage.codebook.map(|k| Quantize {
             k,
+            residual: vq::RESIDUAL_CODEWORDS.min(k).max(2),
             power: vq::SCALE_POWER,
             gain_shape: true,
             keep_raw: false,

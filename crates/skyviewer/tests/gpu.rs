@@ -156,6 +156,49 @@ fn gpu_relighting_equals_the_cpu_path_on_a_real_basis_file() {
     }
 }
 
+/// A two-stage codebook (the viewer quantizes with a residual stage) relit per pixel on the
+/// GPU adds each pixel's residual codeword's products, as the CPU does; pairwise evaluation
+/// is the other test's.
+#[test]
+fn gpu_per_pixel_relighting_of_a_two_stage_codebook_equals_the_cpu_path() {
+    use skycore::pipeline::relight::Evaluation;
+    let cache = common::scratch("gpu-residual");
+    let (device, queue, _) = headless_device().unwrap();
+    let view = common::demo_view(&cache, 80, 64, 6, Some(200));
+    let cb = view.file.basis.codebook().expect("quantized");
+    assert!(
+        cb.residual.is_some() && view.file.basis.is_quantized(),
+        "the viewer's codebook has a residual stage"
+    );
+    let s = Settings::new(&view.scene, 6);
+    let shadings = s.shadings(&view.scene);
+    let mut r = view.relighter(&shadings).unwrap();
+    r.set_evaluation(Evaluation::PerPixel).unwrap();
+    let lighting = s.lighting().unwrap();
+    let table = r.weight_table(&lighting).unwrap();
+    let direct = r.direct(&lighting).unwrap();
+    let cpu = r.combine(&table, &direct).unwrap();
+    let recipe = skyviewer::gpu::Recipe::of(&r);
+    assert!(recipe.pairs.is_none());
+    assert!(recipe.records.iter().all(|x| x.residual != u32::MAX));
+    let mut g = GpuView::new(device, queue, &view.file.gbuffer, &view.file.basis, &recipe).unwrap();
+    g.relight(&table, &direct, DisplayMode::Tone { ev100: 12.0 })
+        .unwrap();
+    let d = max_rel(&g.read_linear().unwrap(), &cpu);
+    assert!(d <= 1e-4, "GPU vs CPU: {d:.3e}");
+    // Without the residual codewords the picture is another one: the test sees them.
+    let mut first_only = recipe.clone();
+    first_only
+        .records
+        .iter_mut()
+        .for_each(|x| x.residual = u32::MAX);
+    g.set_recipe(&first_only).unwrap();
+    g.relight(&table, &direct, DisplayMode::Tone { ev100: 12.0 })
+        .unwrap();
+    let d = max_rel(&g.read_linear().unwrap(), &cpu);
+    assert!(d > 1e-3, "first stage alone: {d:.3e}");
+}
+
 #[test]
 fn display_shader_matches_the_cpu_tone_map_and_false_colour() {
     let cache = common::scratch("gpu-display");

@@ -172,14 +172,18 @@ pub(super) fn sweep(out: &Path, scene_path: &Path, w: usize, h: usize) -> Result
             &e,
         );
     }
-    // Codebook size (N = 10, gain-shape, the CLI's metric).
-    for k in [250usize, 1000, 4000] {
+    // Codebook size (N = 10, gain-shape, the CLI's metric), one stage and with a residual
+    // stage of a fifth as many codewords (the default's 2,048 behind 10,000).
+    for (k, residual) in [250usize, 1000, 4000]
+        .into_iter()
+        .flat_map(|k| [(k, 0), (k, k / 5)])
+    {
         if k >= surfaces {
             continue;
         }
         let mut q = b10.clone();
         let t0 = Instant::now();
-        let (cb, _) = q.quantize(k, vq::SCALE_POWER, true, &|_, _| {})?;
+        let (cb, _) = q.quantize(k, residual, vq::SCALE_POWER, true, &|_, _| {})?;
         let qt = t0.elapsed().as_secs_f64();
         let bytes = cb.bytes() as f64;
         q.set_codebook(cb, false)?;
@@ -189,7 +193,11 @@ pub(super) fn sweep(out: &Path, scene_path: &Path, w: usize, h: usize) -> Result
             push(
                 &mut t,
                 "codebook K",
-                k.to_string(),
+                if residual > 0 {
+                    format!("{k} + {residual} residual")
+                } else {
+                    k.to_string()
+                },
                 mat,
                 pre10 + qt,
                 rel,

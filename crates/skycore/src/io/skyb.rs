@@ -19,9 +19,9 @@
 //!               flags u32 (1: G-buffer stored, 2: raw basis stored,
 //!               4: codebook stored, 8: gain-shape gains stored, 16: bounces stored,
 //!               32: the bounces' open-sky flags stored, set with 16 by every writer since
-//!               2026-12-18),
+//!               2026-12-18, 64: the codebook has a residual stage),
 //!               G-buffer hash u64,
-//!               codebook size K u32,
+//!               codebook size K u32 (both stages' codewords),
 //!               scene path (u32 length + UTF-8)
 //! 16+H    4     CRC-32 of bytes 0 .. 16+H
 //! 20+H    ...   payload, each part present when its flag is set:
@@ -32,7 +32,9 @@
 //!               raw basis: S x N (N + 1) f32;
 //!               codebook: K x N (N + 1) f16 (IEEE half: 11 significant bits, ample for basis
 //!               values of a few units), then S indices (u16 when K <= 65,536, else u32),
-//!               then, with flag 8, S gains f16;
+//!               then, with flag 8, S gains f16, then with flag 64 the residual stage: its
+//!               first codeword's index K1 u32 (codewords K1 .. K are the stage's, K1 the
+//!               zero one) and S residual indices (u16 or u32 as the first);
 //!               bounces (flag 16): u64 length L, then L bytes ([`bounce_bytes`]'s layout)
 //! end-4   4     CRC-32 of the payload
 //!
@@ -61,7 +63,7 @@ use crate::pipeline::precompute::{
 };
 use crate::scene::{Camera, Fnv};
 use crate::visibility::MarchParams;
-use crate::vq::Codebook;
+use crate::vq::{Codebook, Residual};
 use crate::{Error, MAX_DEGREE, Result};
 
 /// File magic.
@@ -175,7 +177,8 @@ impl BasisFile {
             | (b.codebook().is_some() as u32) << 2
             | (gains as u32) << 3
             | (self.bounces.is_some() as u32) << 4
-            | (self.bounces.is_some() as u32) << 5;
+            | (self.bounces.is_some() as u32) << 5
+            | (b.codebook().is_some_and(|c| c.residual.is_some()) as u32) << 6;
         let surfaces = b.surfaces();
         let mut head = Vec::new();
         head.extend_from_slice(&self.scene_hash.to_le_bytes());
@@ -246,16 +249,23 @@ impl BasisFile {
             for &x in &cb.codewords {
                 out.extend_from_slice(&half::f16::from_f32(x).to_le_bytes());
             }
-            let wide = cb.len() > 1 << 16;
-            for &i in &cb.indices {
-                if wide {
-                    put_u32(&mut out, i);
-                } else {
-                    out.extend_from_slice(&(i as u16).to_le_bytes());
+            let wide = !cb.narrow_indices();
+            let put_indices = |out: &mut Vec<u8>, indices: &[u32]| {
+                for &i in indices {
+                    if wide {
+                        put_u32(out, i);
+                    } else {
+                        out.extend_from_slice(&(i as u16).to_le_bytes());
+                    }
                 }
-            }
+            };
+            put_indices(&mut out, &cb.indices);
             for &g in cb.gains.iter().flatten() {
                 out.extend_from_slice(&half::f16::from_f32(g).to_le_bytes());
+            }
+            if let Some(r) = &cb.residual {
+                put_u32(&mut out, r.first as u32);
+                put_indices(&mut out, &r.indices);
             }
         }
         if let Some(bounces) = &self.bounces {
@@ -386,7 +396,12 @@ impl BasisFile {
         let has_gains = flags & 8 != 0;
         let has_bounces = flags & 16 != 0;
         let has_open = flags & 32 != 0;
-        if flags > 63 || (has_gains && !has_cb) || (has_open && !has_bounces) {
+        let has_residual = flags & 64 != 0;
+        if flags > 127
+            || (has_gains && !has_cb)
+            || (has_open && !has_bounces)
+            || (has_residual && !has_cb)
+        {
             return Err(format!("unknown flags {flags}"));
         }
         if !has_raw && !has_cb {
@@ -406,9 +421,13 @@ impl BasisFile {
             payload += count as u64 * dim * 4;
         }
         if has_cb {
-            payload += k as u64 * dim * 2 + count as u64 * if k > 1 << 16 { 4 } else { 2 };
+            let index = if k > 1 << 16 { 4 } else { 2 };
+            payload += k as u64 * dim * 2 + count as u64 * index;
             if has_gains {
                 payload += count as u64 * 2;
+            }
+            if has_residual {
+                payload += 4 + count as u64 * index;
             }
         }
         if has_bounces {
@@ -503,18 +522,18 @@ impl BasisFile {
             if codewords.iter().any(|x| !x.is_finite()) {
                 return Err("codebook holds a non-finite value".into());
             }
-            let mut indices = Vec::with_capacity(count);
-            for _ in 0..count {
-                let i = if k > 1 << 16 {
-                    r.u32()?
-                } else {
-                    u16::from_le_bytes(r.take(2)?.try_into().unwrap()) as u32
-                };
-                if i as usize >= k {
-                    return Err(format!("codeword index {i} out of range (K = {k})"));
+            let indices = |r: &mut Reader| -> std::result::Result<Vec<u32>, String> {
+                let mut out = Vec::with_capacity(count);
+                for _ in 0..count {
+                    out.push(if k > 1 << 16 {
+                        r.u32()?
+                    } else {
+                        u16::from_le_bytes(r.take(2)?.try_into().unwrap()) as u32
+                    });
                 }
-                indices.push(i);
-            }
+                Ok(out)
+            };
+            let first_stage = indices(&mut r)?;
             let gains = if has_gains {
                 let g: Vec<f32> = r
                     .take(count * 2)?
@@ -528,11 +547,37 @@ impl BasisFile {
             } else {
                 None
             };
+            let residual = if has_residual {
+                let first = r.u32()? as usize;
+                if first == 0 || first >= k {
+                    return Err(format!("residual stage from codeword {first} of K = {k}"));
+                }
+                let second = indices(&mut r)?;
+                if let Some(&i) = second
+                    .iter()
+                    .find(|&&i| (i as usize) < first || i as usize >= k)
+                {
+                    return Err(format!(
+                        "residual codeword index {i} out of range ({first} .. {k})"
+                    ));
+                }
+                Some(Residual {
+                    first,
+                    indices: second,
+                })
+            } else {
+                None
+            };
+            let stage_end = residual.as_ref().map_or(k, |r| r.first);
+            if let Some(&i) = first_stage.iter().find(|&&i| i as usize >= stage_end) {
+                return Err(format!("codeword index {i} out of range (K = {stage_end})"));
+            }
             Some(Codebook {
                 dim: dim as usize,
                 codewords,
-                indices,
+                indices: first_stage,
                 gains,
+                residual,
             })
         } else {
             None

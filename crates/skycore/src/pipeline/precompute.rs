@@ -119,6 +119,16 @@ pub enum Storage {
     Both { raw: Vec<f32>, codebook: Codebook },
 }
 
+/// One surface's basis vector as held: `gain (vector + residual)`.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfaceVector<'a> {
+    /// The raw vector, or the first-stage codeword.
+    pub vector: &'a [f32],
+    /// The residual-stage codeword, with a two-stage codebook.
+    pub residual: Option<&'a [f32]>,
+    pub gain: f32,
+}
+
 /// The basis of every surface pixel of a G-buffer.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BasisImage {
@@ -171,9 +181,21 @@ impl BasisImage {
                     "codebook gains do not match its indices".into(),
                 ));
             }
-            if cb.indices.iter().any(|&k| k as usize >= cb.len()) {
+            if cb.indices.iter().any(|&k| k as usize >= cb.first_len()) {
                 return Err(Error::Mismatch(
                     "codebook index beyond its codewords".into(),
+                ));
+            }
+            if let Some(r) = &cb.residual
+                && (r.first == 0
+                    || r.first >= cb.len()
+                    || r.indices.len() != count
+                    || r.indices
+                        .iter()
+                        .any(|&k| (k as usize) < r.first || k as usize >= cb.len()))
+            {
+                return Err(Error::Mismatch(
+                    "codebook residual index outside its stage's codewords".into(),
                 ));
             }
             Ok(())
@@ -298,12 +320,20 @@ impl BasisImage {
         self
     }
 
-    /// The basis vector of surface `i` as (vector, gain): the raw one with gain 1 when kept,
-    /// else its codeword and gain.
-    pub fn vector_gain(&self, i: usize) -> (&[f32], f32) {
+    /// The basis vector of surface `i`: the raw one with gain 1 when kept, else its codewords
+    /// and gain.
+    pub fn vector_gain(&self, i: usize) -> SurfaceVector<'_> {
         match &self.storage {
-            Storage::Quantized(cb) => (cb.vector(i), cb.gain(i)),
-            _ => (self.vector(i), 1.0),
+            Storage::Quantized(cb) => SurfaceVector {
+                vector: cb.vector(i),
+                residual: cb.residual_vector(i),
+                gain: cb.gain(i),
+            },
+            _ => SurfaceVector {
+                vector: self.vector(i),
+                residual: None,
+                gain: 1.0,
+            },
         }
     }
 
@@ -319,9 +349,14 @@ impl BasisImage {
     /// Vector-quantizes the raw vectors into `k` codewords (LBG in the space weighted by
     /// [`crate::vq::luminance_scale`] with exponent `power`, gain-shape when `gain_shape`) and
     /// rounds the codebook to f16 as the file stores it; `progress(iteration, distortion)`.
+    ///
+    /// With `residual` of at least 2, a residual stage of that many codewords follows
+    /// ([`crate::vq::residual_stage`]; 0: none); its LBG reports after the first's, the
+    /// iteration count going on.
     pub fn quantize(
         &self,
         k: usize,
+        residual: usize,
         power: f32,
         gain_shape: bool,
         progress: &(dyn Fn(usize, f64) + Sync),
@@ -341,7 +376,19 @@ impl BasisImage {
             progress,
         )?;
         cb.round_to_f16();
-        Ok((cb, report))
+        if residual == 0 {
+            return Ok((cb, report));
+        }
+        let done = report.distortion.len();
+        let second = crate::vq::residual_stage(
+            &mut cb,
+            raw,
+            &scale,
+            crate::vq::LbgParams::residual(residual),
+            &|i, d| progress(done + i, d),
+        )?;
+        cb.round_to_f16();
+        Ok((cb, report.then(second)))
     }
 
     /// The raw basis vector of surface `i` when kept, else its codeword (without its gain:

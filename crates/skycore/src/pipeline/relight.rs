@@ -408,11 +408,15 @@ pub enum Evaluation {
 
 /// The distinct (codeword, entry) pairs of a view and each pixel's pair per term and corner.
 struct Pairs {
+    /// (codeword, entry); a residual stage's codewords are pairs of their own.
     list: Vec<(u32, u32)>,
     /// `[term * 4 + corner]` per surface.
     ids: Vec<[u32; 12]>,
     /// Per [`Plan`] corner, its pair.
     plan: Vec<u32>,
+    /// With a residual stage: the pairs of each surface's residual codeword, as `ids` and
+    /// `plan` are of its first.
+    residual: Option<(Vec<[u32; 12]>, Vec<u32>)>,
 }
 
 impl<'a> Relighter<'a> {
@@ -793,34 +797,44 @@ impl<'a> Relighter<'a> {
                 };
                 let mut map: HashMap<(u32, u32), u32> = HashMap::new();
                 let mut list = Vec::new();
-                let ids: Vec<[u32; 12]> = self
-                    .pixels
-                    .iter()
-                    .enumerate()
-                    .map(|(si, px)| {
-                        let k = cb.indices[si];
-                        let mut ids = [0u32; 12];
-                        for t in 0..3 {
-                            for c in 0..px.count[t] as usize {
-                                let key = (k, px.corners[t][c].entry);
-                                ids[t * 4 + c] = *map.entry(key).or_insert_with(|| {
-                                    list.push(key);
-                                    list.len() as u32 - 1
-                                });
+                let mut stage = |codeword: &dyn Fn(usize) -> u32| {
+                    let ids: Vec<[u32; 12]> = self
+                        .pixels
+                        .iter()
+                        .enumerate()
+                        .map(|(si, px)| {
+                            let k = codeword(si);
+                            let mut ids = [0u32; 12];
+                            for t in 0..3 {
+                                for c in 0..px.count[t] as usize {
+                                    let key = (k, px.corners[t][c].entry);
+                                    ids[t * 4 + c] = *map.entry(key).or_insert_with(|| {
+                                        list.push(key);
+                                        list.len() as u32 - 1
+                                    });
+                                }
                             }
+                            ids
+                        })
+                        .collect();
+                    // The plan's corners are the same pairs (those of non-zero weight).
+                    let mut plan = Vec::with_capacity(self.plan.corners.len());
+                    for si in 0..self.pixels.len() {
+                        let k = codeword(si);
+                        for c in &self.plan.corners[self.plan.of(si)] {
+                            plan.push(map[&(k, c.entry)]);
                         }
-                        ids
-                    })
-                    .collect();
-                // The plan's corners are the same pairs (those of non-zero weight).
-                let mut plan = Vec::with_capacity(self.plan.corners.len());
-                for si in 0..self.pixels.len() {
-                    let k = cb.indices[si];
-                    for c in &self.plan.corners[self.plan.of(si)] {
-                        plan.push(map[&(k, c.entry)]);
                     }
-                }
-                self.pairs = Some(Pairs { list, ids, plan });
+                    (ids, plan)
+                };
+                let (ids, plan) = stage(&|si| cb.indices[si]);
+                let residual = cb.residual.as_ref().map(|r| stage(&|si| r.indices[si]));
+                self.pairs = Some(Pairs {
+                    list,
+                    ids,
+                    plan,
+                    residual,
+                });
             }
         }
         Ok(())
@@ -1691,13 +1705,22 @@ impl<'a> Relighter<'a> {
             .map(|si| {
                 let range = self.plan.of(si);
                 let corners = &self.plan.corners[range.clone()];
-                let (b, gain) = self.basis.vector_gain(si);
+                let v = self.basis.vector_gain(si);
+                let (b, gain) = (v.vector, v.gain);
                 let mut rgb = [0f32; 3];
                 if let (Some(d), Some(p)) = (&pair_dots, &self.pairs) {
-                    for (c, &id) in corners.iter().zip(&p.plan[range]) {
+                    for (c, &id) in corners.iter().zip(&p.plan[range.clone()]) {
                         let d = d[id as usize];
                         for ch in 0..3 {
                             rgb[ch] += c.coef[ch] * d[ch];
+                        }
+                    }
+                    if let Some((_, plan)) = &p.residual {
+                        for (c, &id) in corners.iter().zip(&plan[range]) {
+                            let d = d[id as usize];
+                            for ch in 0..3 {
+                                rgb[ch] += c.coef[ch] * d[ch];
+                            }
                         }
                     }
                     return rgb.map(|v| v * gain);
@@ -1705,7 +1728,7 @@ impl<'a> Relighter<'a> {
                 // The vector a few surfaces on, on its way while this one is multiplied: the
                 // stream alone does not keep the products fed (combine -9%).
                 if si + PREFETCH < g.surfaces.len() {
-                    prefetch(self.basis.vector_gain(si + PREFETCH).0);
+                    prefetch(self.basis.vector_gain(si + PREFETCH).vector);
                 }
                 // Every product in one pass over the basis vector (a pass per MAX_DOTS
                 // products): per corner one (grey entry) or three (a channel each) weight
@@ -1729,6 +1752,14 @@ impl<'a> Relighter<'a> {
                 let mut d = [0f32; MAX_PRODUCTS];
                 for (w, o) in ws[..count].chunks(MAX_DOTS).zip(d.chunks_mut(MAX_DOTS)) {
                     multi_dot_truncated(w, b, n, ns, o);
+                }
+                // A residual codeword's products add to the first's.
+                if let Some(rv) = v.residual {
+                    let mut e = [0f32; MAX_PRODUCTS];
+                    for (w, o) in ws[..count].chunks(MAX_DOTS).zip(e.chunks_mut(MAX_DOTS)) {
+                        multi_dot_truncated(w, rv, n, ns, o);
+                    }
+                    d.iter_mut().zip(&e).for_each(|(a, b)| *a += b);
                 }
                 let (mut r, mut gr, mut bl) = (0f32, 0f32, 0f32);
                 for (&(c, ch), &dk) in into[..count].iter().zip(&d) {
@@ -1768,12 +1799,18 @@ impl<'a> Relighter<'a> {
             .iter()
             .enumerate()
             .map(|(si, px)| {
-                let (vector, gain) = match self.basis.codebook() {
-                    Some(cb) if quantized => (cb.indices[si], cb.gain(si)),
-                    _ => (si as u32, 1.0),
+                let (vector, residual, gain) = match self.basis.codebook() {
+                    Some(cb) if quantized => (
+                        cb.indices[si],
+                        cb.residual.as_ref().map_or(NO_VECTOR, |r| r.indices[si]),
+                        cb.gain(si),
+                    ),
+                    _ => (si as u32, NO_VECTOR, 1.0),
                 };
                 let mut r = PixelRecord {
                     vector,
+                    residual,
+                    residual_entries: [0; 12],
                     gain,
                     terms: self.material_terms[px.material as usize].len() as u32,
                     entries: [0; 12],
@@ -1797,9 +1834,18 @@ impl<'a> Relighter<'a> {
     pub fn pair_records(&self) -> Option<(Vec<[u32; 2]>, Vec<PixelRecord>)> {
         let p = self.pairs.as_ref()?;
         let mut records = self.pixel_records();
-        for (r, ids) in records.iter_mut().zip(&p.ids) {
+        for (si, (r, ids)) in records.iter_mut().zip(&p.ids).enumerate() {
             for (j, e) in r.entries.iter_mut().enumerate() {
                 *e = if r.weights[j] != 0.0 { ids[j] } else { 0 };
+            }
+            if let Some((second, _)) = &p.residual {
+                for (j, e) in r.residual_entries.iter_mut().enumerate() {
+                    *e = if r.weights[j] != 0.0 {
+                        second[si][j]
+                    } else {
+                        0
+                    };
+                }
             }
         }
         Some((p.list.iter().map(|&(k, e)| [k, e]).collect(), records))
@@ -1817,12 +1863,22 @@ pub struct WeightTable {
     pub mono: Vec<bool>,
 }
 
+/// [`PixelRecord::residual`] of a pixel without a residual codeword.
+pub const NO_VECTOR: u32 = u32::MAX;
+
 /// How one surface pixel is relit: per term `t < terms` and channel `c`, `J_tc = Σ_k
-/// weights[4t+k] · gain · (W[entries[4t+k], c] · V[vector])`, then `rgb_c = max(Σ_t
-/// coefs[c][t] J_tc + direct_c, 0)`. Unused corners have weight 0.
+/// weights[4t+k] · gain · (W[entries[4t+k], c] · (V[vector] + V[residual]))` (without the
+/// second term when `residual` is [`NO_VECTOR`]), then `rgb_c = max(Σ_t coefs[c][t] J_tc +
+/// direct_c, 0)`. Unused corners have weight 0. Under pairwise evaluation `entries` and
+/// `residual_entries` hold the pair ids of the first and the residual codeword.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PixelRecord {
     pub vector: u32,
+    /// The residual codeword of a two-stage codebook, or [`NO_VECTOR`].
+    pub residual: u32,
+    /// Pair ids of the residual codeword's corners (pairwise evaluation with a residual
+    /// stage; else 0).
+    pub residual_entries: [u32; 12],
     pub gain: f32,
     pub terms: u32,
     pub entries: [u32; 12],

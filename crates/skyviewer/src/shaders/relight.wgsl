@@ -14,6 +14,8 @@
 // With a codebook, pixels that share a codeword and a weight entry share the product: the
 // `pair_dots` pass computes one dot product per distinct (codeword, entry) pair, and
 // `relight` then reads `dots[id]` where the record's `entries` hold pair ids (METHOD.md 6).
+// A two-stage codebook gives a pixel a residual codeword as well (`residual`, NONE without):
+// its products add to the first's, per pixel or through its own pair ids (`residual_ids`).
 
 struct Params {
     width: u32,
@@ -33,7 +35,7 @@ struct Pixel {
     vector: u32,
     gain: f32,
     terms: u32,
-    pad: u32,
+    residual: u32,
     entries: array<u32, 12>,
     weights: array<f32, 12>,
     coefs: array<f32, 9>,
@@ -42,6 +44,7 @@ struct Pixel {
 
 const SKY: u32 = 0xffffffffu;
 const EDGE: u32 = 0x80000000u;
+const NONE: u32 = 0xffffffffu;
 
 @group(0) @binding(0) var<uniform> params: Params;
 // Basis vectors (codewords, or raw vectors), ns (ns + 1) each.
@@ -60,6 +63,9 @@ const EDGE: u32 = 0x80000000u;
 // Distinct (codeword, entry) pairs and their dot products, three channels each.
 @group(0) @binding(7) var<storage, read> pairs: array<vec2<u32>>;
 @group(0) @binding(8) var<storage, read_write> dots: array<f32>;
+// Under pairs with a residual stage: per surface, the pair ids of its residual codeword's
+// corners (12 a surface, as `entries`).
+@group(0) @binding(9) var<storage, read> residual_ids: array<u32>;
 
 fn dot_entry(entry: u32, ch: u32, vector: u32) -> f32 {
     let n = params.n;
@@ -96,6 +102,7 @@ fn pair_dots(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgrou
 fn shade(s: u32) -> vec3<f32> {
     let gain = pixels[s].gain;
     let vector = pixels[s].vector;
+    let residual = pixels[s].residual;
     let terms = min(pixels[s].terms, 3u);
     var j = array<vec3<f32>, 3>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
     for (var t = 0u; t < terms; t = t + 1u) {
@@ -107,8 +114,15 @@ fn shade(s: u32) -> vec3<f32> {
                 var v: vec3<f32>;
                 if (params.use_pairs == 1u) {
                     v = vec3<f32>(dots[3u * e], dots[3u * e + 1u], dots[3u * e + 2u]);
+                    if (residual != NONE) {
+                        let r = residual_ids[12u * s + t * 4u + c];
+                        v = v + vec3<f32>(dots[3u * r], dots[3u * r + 1u], dots[3u * r + 2u]);
+                    }
                 } else {
                     v = vec3<f32>(dot_entry(e, 0u, vector), dot_entry(e, 1u, vector), dot_entry(e, 2u, vector));
+                    if (residual != NONE) {
+                        v = v + vec3<f32>(dot_entry(e, 0u, residual), dot_entry(e, 1u, residual), dot_entry(e, 2u, residual));
+                    }
                 }
                 acc = acc + w * gain * v;
             }
