@@ -999,6 +999,85 @@ fn quantized_files_without_gbuffer_round_trip_and_check_the_view() {
     );
 }
 
+/// The demo's overview at `w x h` (3 x 3 anti-aliasing, as the balanced defaults), N = 10, 32
+/// bands, its four wall materials aluminium, relit at the suns of docs/vq.md (10/260, 20/100,
+/// 50/180 degrees, CIE clear) from the raw vectors and from a codebook of `k` codewords and a
+/// residual stage of `residual`: per sun the worst lit pixel's relative error of the quantized
+/// image against the unquantized one, and the codebook's bytes as stored.
+fn quantized_aluminium_errors(w: usize, h: usize, k: usize, residual: usize) -> (Vec<f64>, usize) {
+    let (scene, tracer, g) = skylight_tests::demo_view_antialiased(w, h, 3);
+    let raw = basis_of(&scene, &tracer, &g, 10, 32);
+    let mut quantized = raw.clone();
+    let (cb, _) = quantized
+        .quantize(k, residual, vq::SCALE_POWER, true, &|_, _| {})
+        .unwrap();
+    let bytes = cb.bytes();
+    quantized.set_codebook(cb, false).unwrap();
+    let shadings = aluminium_walls(&scene);
+    let a = Relighter::new(&g, &raw, &tracer, scene.ray_offset(), &shadings).unwrap();
+    let b = Relighter::new(&g, &quantized, &tracer, scene.ray_offset(), &shadings).unwrap();
+    let errors = [(10.0, 260.0), (20.0, 100.0), (50.0, 180.0)]
+        .iter()
+        .map(|&(alt, az)| {
+            let light = clear_sky(alt, az, 10);
+            let (exact, _) = a.relight(&light).unwrap();
+            let (q, _) = b.relight(&light).unwrap();
+            lit_errors(&q, &exact).0
+        })
+        .collect();
+    (errors, bytes)
+}
+
+/// The glossy issue's VQ row on a smaller view (181 x 148, 1/8 of the surfaces): a quarter of
+/// the default codewords in two stages, 2,500 + 512, keep every aluminium-walls image within 2%
+/// of the unquantized one; one stage of 4,000 codewords, more bytes, does not. (A codebook
+/// shrunk in proportion to the view, 1,250 + 256, does not reach 2% here: 4.75% at the low sun;
+/// a small view has fewer pixels alike.)
+#[test]
+fn two_stage_codebooks_keep_glossy_walls_within_two_percent() {
+    let pct = |e: &[f64]| {
+        e.iter()
+            .map(|x| format!("{:.2}%", 100.0 * x))
+            .collect::<Vec<_>>()
+    };
+    let (two, two_bytes) = quantized_aluminium_errors(181, 148, 2500, 512);
+    let (one, one_bytes) = quantized_aluminium_errors(181, 148, 4000, 0);
+    // Measured 2026-12-18: two stages 1.58 / 1.91 / 1.60% (819 kB), one stage 1.84 / 2.37 /
+    // 2.24% (984 kB).
+    eprintln!(
+        "two stages {:?} ({two_bytes} bytes), one {:?} ({one_bytes} bytes)",
+        pct(&two),
+        pct(&one)
+    );
+    assert!(two_bytes < one_bytes);
+    assert!(
+        two.iter().all(|&e| e <= 0.02),
+        "two stages: {:?}",
+        pct(&two)
+    );
+    assert!(
+        one.iter().any(|&e| e > 0.02),
+        "one stage: {:?} (the residual stage is needed)",
+        pct(&one)
+    );
+}
+
+/// The glossy issue's VQ row itself: the 512 x 420 view, 10,000 + 2,048 codewords (the
+/// defaults), max <= 2% at every sun within 5 MB. Measured 2026-12-18: 1.57 / 1.48 / 1.72%,
+/// 3.88 MB (52 s in a release build on two cores).
+#[test]
+#[ignore]
+fn the_default_codebook_keeps_glossy_walls_within_two_percent() {
+    let (errors, bytes) = quantized_aluminium_errors(512, 420, 10_000, vq::RESIDUAL_CODEWORDS);
+    let pct: Vec<String> = errors
+        .iter()
+        .map(|x| format!("{:.2}%", 100.0 * x))
+        .collect();
+    eprintln!("max {pct:?}, {bytes} bytes");
+    assert!(errors.iter().all(|&e| e <= 0.02), "{pct:?}");
+    assert!(bytes <= 5_000_000, "{bytes} bytes");
+}
+
 /// A two-stage codebook reads back equal; a residual index pointed outside its stage (the
 /// checksum made to match) is one clear error, and so is a residual stage the reader cannot
 /// place.
