@@ -463,9 +463,11 @@ impl<'a> SortedCodebook<'a> {
     }
 }
 
-/// Default codewords of the residual stage ([`residual_stage`]) after the first stage's: the
-/// fewest of 1,024 / 2,048 / 4,096 that keep the demo's aluminium-walls images within 2% of the
-/// unquantized relight at three suns behind 10,000 first-stage codewords (docs/vq.md).
+/// Default codewords of the residual stage ([`residual_stage`]) after the first stage's.
+/// Behind 10,000 first-stage codewords on the demo (docs/vq.md), 1,024 / 2,048 / 4,096 keep the
+/// aluminium-walls images within 1.7 / 1.5 / 1.5% of the unquantized relight at three suns;
+/// the scene as authored under a 15-degree sun takes 4.4 / 3.1 / 3.0%: 2,048 is where the
+/// gain flattens (0.23 MB more than 1,024, 0.45 MB less than 4,096).
 pub const RESIDUAL_CODEWORDS: usize = 2048;
 
 /// Default exponent `p` of [`luminance_scale`] (measured best of 0 .. 3, docs/vq.md).
