@@ -9,7 +9,8 @@
 //! dielectric of roughness 0.3 (white, or base 0.5 as in the bench) instead; `ALUMINIUM=1` makes the demo's four wall materials
 //! aluminium, `LOBES=table` keeps narrow lobes in the weight table instead of sampling
 //! them per surface, and `PROGRESSIVE=1` traces them as the viewer does (drafts first, then in
-//! full a step at a time, with a move after each).
+//! full a step at a time, with a move after each). `AA=k` traces the view with k x k
+//! sub-samples on edge pixels (the precompute's anti-aliasing).
 use glam::DVec3;
 use skycore::material::Shading;
 use skycore::pipeline::gbuffer::GBuffer;
@@ -63,7 +64,10 @@ fn main() {
         }
     };
     let tracer = Tracer::new(&scene).unwrap();
-    let full = GBuffer::trace(&scene, &tracer, camera, 512, 420).unwrap();
+    // AA=k: k x k sub-samples on edge pixels (the precompute's anti-aliasing); default 1.
+    let aa: usize = std::env::var("AA").map_or(1, |s| s.parse().expect("AA=k"));
+    let full = GBuffer::trace_antialiased(&scene, &tracer, camera, 512, 420, aa).unwrap();
+    println!("{} surfaces", full.surfaces.len());
     let basis = precompute(&tracer, &full, scene.ray_offset(), p, &|_, _| {}).unwrap();
     // ALUMINIUM=1: the demo's four wall materials aluminium (the seed's Figure 7 d-f).
     let aluminium = std::env::var("ALUMINIUM").is_ok();

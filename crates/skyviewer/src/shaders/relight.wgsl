@@ -67,18 +67,22 @@ const NONE: u32 = 0xffffffffu;
 // corners (12 a surface, as `entries`).
 @group(0) @binding(9) var<storage, read> residual_ids: array<u32>;
 
-fn dot_entry(entry: u32, ch: u32, vector: u32) -> f32 {
+// The three channels' products of entry `entry` with vector `vector` in one pass over the
+// vector, row sums first (as the CPU's truncated dot: the terms alternate in sign, and
+// shorter running sums round less).
+fn dot_entry3(entry: u32, vector: u32) -> vec3<f32> {
     let n = params.n;
     let ns = params.ns;
-    let w0 = (3u * entry + ch) * n * (n + 1u);
+    let nn = n * (n + 1u);
+    let w0 = 3u * entry * nn;
     let v0 = vector * ns * (ns + 1u);
-    // Row sums first (as the CPU's truncated dot): the terms alternate in sign, and shorter
-    // running sums round less.
-    var acc = 0.0;
+    var acc = vec3<f32>(0.0);
     for (var l = 0u; l < n; l = l + 1u) {
-        var row = 0.0;
+        var row = vec3<f32>(0.0);
         for (var m = 0u; m <= n; m = m + 1u) {
-            row = row + weights[w0 + l * (n + 1u) + m] * vectors[v0 + l * (ns + 1u) + m];
+            let at = l * (n + 1u) + m;
+            let v = vectors[v0 + l * (ns + 1u) + m];
+            row = row + v * vec3<f32>(weights[w0 + at], weights[w0 + nn + at], weights[w0 + 2u * nn + at]);
         }
         acc = acc + row;
     }
@@ -93,9 +97,10 @@ fn pair_dots(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgrou
         return;
     }
     let kv = pairs[p];
-    for (var ch = 0u; ch < 3u; ch = ch + 1u) {
-        dots[3u * p + ch] = dot_entry(kv.y, ch, kv.x);
-    }
+    let d = dot_entry3(kv.y, kv.x);
+    dots[3u * p] = d.x;
+    dots[3u * p + 1u] = d.y;
+    dots[3u * p + 2u] = d.z;
 }
 
 // Sky light of surface s per channel: sum over its terms of coefs * J.
@@ -119,9 +124,9 @@ fn shade(s: u32) -> vec3<f32> {
                         v = v + vec3<f32>(dots[3u * r], dots[3u * r + 1u], dots[3u * r + 2u]);
                     }
                 } else {
-                    v = vec3<f32>(dot_entry(e, 0u, vector), dot_entry(e, 1u, vector), dot_entry(e, 2u, vector));
+                    v = dot_entry3(e, vector);
                     if (residual != NONE) {
-                        v = v + vec3<f32>(dot_entry(e, 0u, residual), dot_entry(e, 1u, residual), dot_entry(e, 2u, residual));
+                        v = v + dot_entry3(e, residual);
                     }
                 }
                 acc = acc + w * gain * v;
