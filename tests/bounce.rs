@@ -339,18 +339,7 @@ fn image_bounces_measurement() {
     use skycore::sun::SunLight;
     for (name, cam, albedo) in [
         ("demo.glb", None, None),
-        (
-            "sponza_lod4.glb",
-            Some(
-                Camera::look_at(
-                    glam::DVec3::new(7.0, 1.7, 0.05),
-                    glam::DVec3::new(-2.396926, 5.120201, 0.05),
-                    60.0,
-                )
-                .unwrap(),
-            ),
-            Some(0.5),
-        ),
+        ("sponza_lod4.glb", Some(Camera::sponza_atrium()), Some(0.5)),
     ] {
         if std::env::var("ONLY").is_ok_and(|o| !name.starts_with(&o)) {
             continue;

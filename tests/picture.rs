@@ -368,12 +368,7 @@ fn edge_parts_stay_within_their_budget_on_a_real_model() {
     use skycore::pipeline::gbuffer::EXTRA_SHARE;
     let scene = Scene::load(&skylight_tests::assets("sponza_lod4.glb"), 0.0).unwrap();
     let tracer = Tracer::new(&scene).unwrap();
-    let cam = skycore::scene::Camera::look_at(
-        glam::DVec3::new(7.0, 1.7, 0.05),
-        glam::DVec3::new(-2.396926, 5.120201, 0.05),
-        60.0,
-    )
-    .unwrap();
+    let cam = skycore::scene::Camera::sponza_atrium();
     let g = GBuffer::trace_antialiased(&scene, &tracer, cam, 96, 80, 3).unwrap();
     let centres = g.index.iter().filter(|&&i| i != SKY).count();
     let extra = g.surfaces.len() - centres;

@@ -837,12 +837,7 @@ fn sponza_culled_lines_equal_every_cut_triangle() {
     let tracer = Tracer::new(&scene).unwrap();
     let each = Tracer::unmerged(&scene).unwrap();
     assert!(tracer.fan_occluders() < each.fan_occluders());
-    let camera = Camera::look_at(
-        DVec3::new(7.0, 1.7, 0.05),
-        DVec3::new(-2.396926, 5.120201, 0.05),
-        60.0,
-    )
-    .unwrap();
+    let camera = Camera::sponza_atrium();
     let g = GBuffer::trace(&scene, &tracer, camera, 16, 13).unwrap();
     let offset = scene.ray_offset();
     let (mut lines, mut open, mut blocked) = (0, 0, 0);

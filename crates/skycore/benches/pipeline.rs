@@ -67,12 +67,7 @@ fn bench(c: &mut Criterion) {
     let sponza_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/sponza_lod4.glb");
     let sponza = Scene::load(&sponza_path, 0.0).expect("assets/sponza_lod4.glb");
     let sponza_tracer = Tracer::new(&sponza).unwrap();
-    let atrium = skycore::scene::Camera::look_at(
-        glam::DVec3::new(7.0, 1.7, 0.05),
-        glam::DVec3::new(-2.396926, 5.120201, 0.05),
-        60.0,
-    )
-    .unwrap();
+    let atrium = skycore::scene::Camera::sponza_atrium();
     let sg = GBuffer::trace(&sponza, &sponza_tracer, atrium, 32, 26).unwrap();
     for acc in [Accuracy::Draft, Accuracy::Balanced] {
         let mut p = PrecomputeParams::new(10, acc.bands());

@@ -11,7 +11,6 @@
 //! them per surface, and `PROGRESSIVE=1` traces them as the viewer does (drafts first, then in
 //! full a step at a time, with a move after each). `AA=k` traces the view with k x k
 //! sub-samples on edge pixels (the precompute's anti-aliasing).
-use glam::DVec3;
 use skycore::material::Shading;
 use skycore::pipeline::gbuffer::GBuffer;
 use skycore::pipeline::light::Lighting;
@@ -46,9 +45,7 @@ fn main() {
     let (scene, camera, p) = match &sponza {
         Some(_) => {
             let scene = Scene::load(&assets.join("sponza_lod4.glb"), 0.0).unwrap();
-            let eye = DVec3::new(7.0, 1.7, 0.05);
-            let target = DVec3::new(-2.396926, 5.120201, 0.05);
-            let camera = Camera::new(eye, target - eye, DVec3::Y, 60f64.to_radians()).unwrap();
+            let camera = Camera::sponza_atrium();
             let mut p = PrecomputeParams::new(10, 8);
             p.visibility.lines = LineMethod::Rays;
             p.visibility.march.steps = 8;

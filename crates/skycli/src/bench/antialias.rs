@@ -48,8 +48,9 @@ fn relight(scene: &Scene, tracer: &Tracer, r: &Run, light: &Lighting) -> Result<
     Ok(relighter.relight(light)?.0)
 }
 
-/// Medians (ms) of seven relights of `a` and of `b`, taken in turns so that the machine's
-/// drift falls on both alike.
+/// Medians (ms) of 15 relights of `a` and of `b` after one of each (the first relight keeps
+/// BRDF values for the next ones), taken in turns whose order alternates, so that the
+/// machine's drift and whatever the one before leaves in the caches fall on both alike.
 fn relight_times(
     scene: &Scene,
     tracer: &Tracer,
@@ -59,9 +60,15 @@ fn relight_times(
     let shadings: Vec<Shading> = scene.materials.iter().map(Shading::from_material).collect();
     let ra = Relighter::new(&a.gbuffer, &a.basis, tracer, scene.ray_offset(), &shadings)?;
     let rb = Relighter::new(&b.gbuffer, &b.basis, tracer, scene.ray_offset(), &shadings)?;
+    ra.relight(light)?;
+    rb.relight(light)?;
     let (mut ta, mut tb) = (Vec::new(), Vec::new());
-    for _ in 0..7 {
-        for (r, t) in [(&ra, &mut ta), (&rb, &mut tb)] {
+    for round in 0..15 {
+        let mut turn = [(&ra, &mut ta), (&rb, &mut tb)];
+        if round % 2 == 1 {
+            turn.reverse();
+        }
+        for (r, t) in turn {
             let t0 = Instant::now();
             r.relight(light)?;
             t.push(t0.elapsed().as_secs_f64() * 1e3);
@@ -193,11 +200,7 @@ pub(super) fn antialias_study(out: &Path) -> Result<()> {
     )?;
     let sponza = Scene::load(&root.join("assets/sponza_lod4.glb"), 0.0)?;
     let sponza_tracer = Tracer::new(&sponza)?;
-    let atrium = Camera::look_at(
-        DVec3::new(7.0, 1.7, 0.05),
-        DVec3::new(-2.396926, 5.120201, 0.05),
-        60.0,
-    )?;
+    let atrium = Camera::sponza_atrium();
     scene_rows(
         &mut t,
         "Sponza atrium",

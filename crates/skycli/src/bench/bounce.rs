@@ -184,15 +184,7 @@ pub(super) fn image_study(out: &Path) -> Result<()> {
     let sampling = default_sampling();
     for (name, camera, lambert) in [
         ("demo.glb", None, false),
-        (
-            "sponza_lod4.glb",
-            Some(Camera::look_at(
-                DVec3::new(7.0, 1.7, 0.05),
-                DVec3::new(-2.396926, 5.120201, 0.05),
-                60.0,
-            )?),
-            true,
-        ),
+        ("sponza_lod4.glb", Some(Camera::sponza_atrium()), true),
     ] {
         let path = assets.join(name);
         let scene = std::sync::Arc::new(Scene::load(&path, 0.0)?);

@@ -25,6 +25,18 @@ impl Camera {
         Self::new(eye, target - eye, DVec3::Y, fov_deg.to_radians())
     }
 
+    /// The atrium view of `assets/sponza_lod4.glb` that the benchmarks, the tests and the
+    /// trade tables measure Sponza from (`--eye 7,1.7,0.05 --target -2.396926,5.120201,0.05
+    /// --fov 60`): the floor, the arcades and the galleries under the open roof.
+    pub fn sponza_atrium() -> Self {
+        Self::look_at(
+            DVec3::new(7.0, 1.7, 0.05),
+            DVec3::new(-2.396926, 5.120201, 0.05),
+            60.0,
+        )
+        .expect("a valid camera")
+    }
+
     /// A camera from its eye, forward direction (any length), up hint and vertical fov
     /// (radians). Fails on NaNs, a zero forward, a forward along the up hint or a fov outside
     /// `(0, 179]` degrees.
