@@ -1058,8 +1058,9 @@ fn two_stage_codebooks_keep_glossy_walls_within_two_percent() {
 }
 
 /// The glossy issue's VQ row itself: the 512 x 420 view, 10,000 + 2,048 codewords (the
-/// defaults), max <= 2% at every sun within 5 MB. Measured 2026-12-18: 1.57 / 1.48 / 1.72%,
-/// 3.88 MB (52 s in a release build on two cores).
+/// defaults), max <= 2% at every sun within 5 MB. Measured 2026-12-18: 1.63 / 1.87 / 1.46%,
+/// 3.88 MB (57 s in a release build on two cores; 1.57 / 1.48 / 1.72% with the residual stage
+/// trained on every vector instead of every third).
 #[test]
 #[ignore]
 fn the_default_codebook_keeps_glossy_walls_within_two_percent() {

@@ -463,11 +463,16 @@ impl<'a> SortedCodebook<'a> {
     }
 }
 
+/// Training vectors a codeword of the residual stage: [`residual_stage`] trains its LBG on
+/// every `n / (RESIDUAL_TRAINING k)`-th vector.
+pub const RESIDUAL_TRAINING: usize = 32;
+
 /// Default codewords of the residual stage ([`residual_stage`]) after the first stage's.
-/// Behind 10,000 first-stage codewords on the demo (docs/vq.md), 1,024 / 2,048 / 4,096 keep the
-/// aluminium-walls images within 1.7 / 1.5 / 1.5% of the unquantized relight at three suns;
-/// the scene as authored under a 15-degree sun takes 4.4 / 3.1 / 3.0%: 2,048 is where the
-/// gain flattens (0.23 MB more than 1,024, 0.45 MB less than 4,096).
+/// Behind 10,000 first-stage codewords on the demo (docs/vq.md; the stage trained on every
+/// vector), 1,024 / 2,048 / 4,096 keep the aluminium-walls images within 1.7 / 1.5 / 1.5% of
+/// the unquantized relight at three suns; the scene as authored under a 15-degree sun takes
+/// 4.4 / 3.1 / 3.0%: 2,048 is where the gain flattens (0.23 MB more than 1,024, 0.45 MB less
+/// than 4,096).
 pub const RESIDUAL_CODEWORDS: usize = 2048;
 
 /// Default exponent `p` of [`luminance_scale`] (measured best of 0 .. 3, docs/vq.md).
@@ -765,8 +770,11 @@ pub fn distortion(data: &[f32], cb: &Codebook) -> f64 {
 /// then takes the nearest of the stage's codewords, zero included. `progress` as [`lbg`]'s.
 ///
 /// Measured on the demo (docs/vq.md): at 10,000 + 2,048 codewords the worst pixel of the
-/// aluminium-walls images is 1.4–1.5% off the unquantized relight where 10,000 codewords alone
-/// leave 2.0–3.2%, and 15,000 (more memory) 1.6–2.1%.
+/// aluminium-walls images is 1.5–1.7% off the unquantized relight where 10,000 codewords alone
+/// leave 2.0–3.2%, and 15,000 (more memory) 1.6–2.1%. The stage's LBG trains on every
+/// `n / (RESIDUAL_TRAINING k)`-th vector (pixel order), then every vector takes its nearest
+/// codeword: a third of the vectors on the demo, 5 s instead of 10, the images within 0.2
+/// points of a stage trained on all of them.
 pub fn residual_stage(
     cb: &mut Codebook,
     data: &[f32],
@@ -811,15 +819,43 @@ pub fn residual_stage(
             })
         })
         .collect();
-    let (stage, report) = lbg(
-        &residuals,
-        dim,
-        LbgParams {
-            k: params.k - 1,
-            ..params
-        },
-        progress,
-    )?;
+    // Trained on every `stride`-th vector (pixel order: spread over the view), about
+    // RESIDUAL_TRAINING vectors a codeword; then every vector takes its nearest codeword.
+    let k2 = params.k - 1;
+    let stride = (count / (RESIDUAL_TRAINING * k2)).max(1);
+    let training: std::borrow::Cow<[f32]> = if stride == 1 {
+        std::borrow::Cow::Borrowed(&residuals)
+    } else {
+        residuals
+            .chunks(dim)
+            .step_by(stride)
+            .flatten()
+            .copied()
+            .collect()
+    };
+    let (stage, report) = lbg(&training, dim, LbgParams { k: k2, ..params }, progress)?;
+    let nearest: Vec<u32> = if stride == 1 {
+        stage.indices.clone()
+    } else {
+        // Exact nearest codeword of every vector, in the training data's principal axes,
+        // starting from the codeword of the training vector before it.
+        let pca = Pca::fit(&training, dim);
+        let words = rotate(&pca, &stage.codewords);
+        let sorted = SortedCodebook::new(&words, dim);
+        drop(training);
+        residuals
+            .par_chunks(dim)
+            .enumerate()
+            .map_init(
+                || vec![0f32; dim],
+                |x, (i, r)| {
+                    pca.project(r, dim, x);
+                    let guess = stage.indices[(i / stride).min(stage.indices.len() - 1)] as usize;
+                    sorted.nearest(x, guess).0 as u32
+                },
+            )
+            .collect()
+    };
     // The stage's codewords (zero first) unscaled and rounded as stored; each vector takes the
     // nearer of its LBG codeword and zero.
     let f16 = |x: f32| half::f16::from_f32(x).to_f32();
@@ -833,7 +869,7 @@ pub fn residual_stage(
     );
     let indices: Vec<u32> = residuals
         .par_chunks(dim)
-        .zip(stage.indices.par_iter())
+        .zip(nearest.par_iter())
         .map(|(r, &k)| {
             let w = &words[(k as usize + 1) * dim..(k as usize + 2) * dim];
             let to_word: f32 = r
