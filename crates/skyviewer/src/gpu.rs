@@ -1080,7 +1080,7 @@ mod layout {
             &relight,
             "Pixel",
             size_of::<GpuPixel>(),
-            &fields!(GpuPixel: vector, gain, terms, entries, weights, coefs),
+            &fields!(GpuPixel: vector, gain, terms, residual, entries, weights, coefs),
         );
         check(
             &relight,
@@ -1089,6 +1089,7 @@ mod layout {
             &fields!(RelightParams: width, height, n, ns, use_pairs, pair_count),
         );
         assert_eq!(u32_const(&relight, "SKY"), skycore::pipeline::gbuffer::SKY);
+        assert_eq!(u32_const(&relight, "NONE"), NO_VECTOR);
         assert_eq!(
             u32_const(&relight, "EDGE"),
             skycore::pipeline::gbuffer::EDGE
