@@ -80,7 +80,8 @@ struct RelightParams {
     ns: u32,
     use_pairs: u32,
     pair_count: u32,
-    pad: [u32; 2],
+    residual_at: u32,
+    pad: u32,
 }
 
 #[repr(C)]
@@ -286,37 +287,19 @@ fn check_recipe(recipe: &Recipe, vector_count: u32) -> Result<()> {
     Ok(())
 }
 
-/// Under pairwise evaluation with a residual stage, the pair ids of every surface's residual
-/// corners (12 a surface, [`PixelRecord::residual_entries`]); a 16-byte placeholder otherwise.
-fn residual_id_buffer(device: &wgpu::Device, recipe: &Recipe) -> wgpu::Buffer {
-    let used = recipe.pairs.is_some() && recipe.records.iter().any(|r| r.residual != NO_VECTOR);
-    let ids: Vec<u32> = if used {
-        recipe
-            .records
-            .iter()
-            .flat_map(|r| r.residual_entries)
-            .collect()
-    } else {
-        Vec::new()
-    };
-    storage(
-        device,
-        "residual pair ids",
-        bytemuck::cast_slice(&ids),
-        wgpu::BufferUsages::empty(),
-    )
-}
-
-/// The pair list and its dot products (16-byte placeholders without pairs).
-fn pair_buffers(
-    device: &wgpu::Device,
-    pairs: Option<&[[u32; 2]]>,
-) -> (wgpu::Buffer, wgpu::Buffer, u32) {
-    let list = pairs.unwrap_or(&[]);
+/// The pair list (as u32 twins) followed, with a residual stage, by every surface's residual
+/// pair ids (12 a surface, [`PixelRecord::residual_entries`]), and the pairs' dot products;
+/// 16-byte placeholders without pairs.
+fn pair_buffers(device: &wgpu::Device, recipe: &Recipe) -> (wgpu::Buffer, wgpu::Buffer, u32) {
+    let list = recipe.pairs.as_deref().unwrap_or(&[]);
+    let mut words: Vec<u32> = bytemuck::cast_slice(list).to_vec();
+    if !list.is_empty() && recipe.records.iter().any(|r| r.residual != NO_VECTOR) {
+        words.extend(recipe.records.iter().flat_map(|r| r.residual_entries));
+    }
     let buf = storage(
         device,
         "pairs",
-        bytemuck::cast_slice(list),
+        bytemuck::cast_slice(&words),
         wgpu::BufferUsages::empty(),
     );
     let dots = device.create_buffer(&wgpu::BufferDescriptor {
@@ -342,7 +325,7 @@ enum Access {
 
 /// `relight.wgsl`'s bindings (group 0) in binding order: each global's name and access. The
 /// layout, the bind group and the check against the WGSL (`layout` test) all read this table.
-const RELIGHT_BINDINGS: [(&str, Access); 10] = [
+const RELIGHT_BINDINGS: [(&str, Access); 9] = [
     ("params", Access::Uniform),
     ("vectors", Access::Read),
     ("weights", Access::Read),
@@ -352,7 +335,6 @@ const RELIGHT_BINDINGS: [(&str, Access); 10] = [
     ("linear", Access::ReadWrite),
     ("pairs", Access::Read),
     ("dots", Access::ReadWrite),
-    ("residual_ids", Access::Read),
 ];
 
 /// `display.wgsl`'s bindings (group 0) in binding order.
@@ -415,7 +397,6 @@ struct RelightBuffers {
     linear: wgpu::Buffer,
     pairs: wgpu::Buffer,
     dots: wgpu::Buffer,
-    residual_ids: wgpu::Buffer,
 }
 
 impl RelightBuffers {
@@ -431,7 +412,6 @@ impl RelightBuffers {
             "linear" => &self.linear,
             "pairs" => &self.pairs,
             "dots" => &self.dots,
-            "residual_ids" => &self.residual_ids,
             _ => unreachable!("relight.wgsl has no buffer '{name}'"),
         }
     }
@@ -590,8 +570,7 @@ impl GpuView {
             };
         let relight_pipeline = pipeline("relight", RELIGHT_WGSL, &relight_layout, "relight");
         let pair_pipeline = pipeline("pair dots", RELIGHT_WGSL, &relight_layout, "pair_dots");
-        let (pairs, dots, pair_count) = pair_buffers(&device, recipe.pairs.as_deref());
-        let residual_ids = residual_id_buffer(&device, recipe);
+        let (pairs, dots, pair_count) = pair_buffers(&device, recipe);
         let display_pipeline = pipeline("display", DISPLAY_WGSL, &display_layout, "show");
         // In DISPLAY_BINDINGS' order.
         let display_resources = [
@@ -614,7 +593,6 @@ impl GpuView {
             linear,
             pairs,
             dots,
-            residual_ids,
         };
         let relight_bind = Self::relight_bind(&device, &relight_layout, &buffers);
         if let Some(e) = pollster::block_on(scope.pop()) {
@@ -676,9 +654,8 @@ impl GpuView {
         let records: Vec<GpuPixel> = recipe.records.iter().map(GpuPixel::from).collect();
         self.queue
             .write_buffer(&self.buffers.pixels, 0, bytemuck::cast_slice(&records));
-        let (pairs, dots, count) = pair_buffers(&self.device, recipe.pairs.as_deref());
+        let (pairs, dots, count) = pair_buffers(&self.device, recipe);
         (self.buffers.pairs, self.buffers.dots, self.pair_count) = (pairs, dots, count);
-        self.buffers.residual_ids = residual_id_buffer(&self.device, recipe);
         self.use_pairs = recipe.pairs.is_some();
         self.rebind();
         Ok(())
@@ -697,7 +674,6 @@ impl GpuView {
             per_frame: self.buffers.weights.size()
                 + self.buffers.pairs.size()
                 + self.buffers.dots.size()
-                + self.buffers.residual_ids.size()
                 + self.buffers.direct.size()
                 + self.buffers.linear.size()
                 + self.width as u64 * self.height as u64 * 4,
@@ -764,7 +740,8 @@ impl GpuView {
             ns: self.ns,
             use_pairs: self.use_pairs as u32,
             pair_count: self.pair_count,
-            pad: [0; 2],
+            residual_at: 2 * self.pair_count,
+            pad: 0,
         };
         self.queue
             .write_buffer(&self.buffers.params, 0, bytemuck::bytes_of(&p));
@@ -1073,6 +1050,18 @@ mod layout {
         assert_eq!(got, want, "{shader}: WGSL bindings vs the Rust table");
     }
 
+    /// A window's device (eframe's) has WebGPU's default limits, not the adapter's: the
+    /// relight shader must bind no more storage buffers than those allow.
+    #[test]
+    fn the_relight_bindings_fit_the_default_limits() {
+        let storage = RELIGHT_BINDINGS
+            .iter()
+            .filter(|(_, a)| matches!(a, Access::Read | Access::ReadWrite))
+            .count() as u32;
+        let limit = wgpu::Limits::default().max_storage_buffers_per_shader_stage;
+        assert!(storage <= limit, "{storage} storage buffers, limit {limit}");
+    }
+
     #[test]
     fn rust_structs_and_constants_match_the_wgsl() {
         let relight = module(RELIGHT_WGSL);
@@ -1086,7 +1075,7 @@ mod layout {
             &relight,
             "Params",
             size_of::<RelightParams>(),
-            &fields!(RelightParams: width, height, n, ns, use_pairs, pair_count),
+            &fields!(RelightParams: width, height, n, ns, use_pairs, pair_count, residual_at),
         );
         assert_eq!(u32_const(&relight, "SKY"), skycore::pipeline::gbuffer::SKY);
         assert_eq!(u32_const(&relight, "NONE"), NO_VECTOR);

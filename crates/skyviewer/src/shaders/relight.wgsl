@@ -15,7 +15,7 @@
 // `pair_dots` pass computes one dot product per distinct (codeword, entry) pair, and
 // `relight` then reads `dots[id]` where the record's `entries` hold pair ids (METHOD.md 6).
 // A two-stage codebook gives a pixel a residual codeword as well (`residual`, NONE without):
-// its products add to the first's, per pixel or through its own pair ids (`residual_ids`).
+// its products add to the first's, per pixel or through its own pair ids (after the pairs).
 
 struct Params {
     width: u32,
@@ -26,7 +26,9 @@ struct Params {
     // 1: records hold pair ids into `dots`; 0: entry ids.
     use_pairs: u32,
     pair_count: u32,
-    pad0: u32,
+    // Under pairs with a residual stage: where in `pairs` (in u32s) the surfaces' residual
+    // pair ids start (12 a surface, as `entries`).
+    residual_at: u32,
     pad1: u32,
 }
 
@@ -60,12 +62,11 @@ const NONE: u32 = 0xffffffffu;
 @group(0) @binding(5) var<storage, read> direct: array<f32>;
 // Linear rgb (cd/m^2) and alpha 1 on surfaces, 0 on the sky.
 @group(0) @binding(6) var<storage, read_write> linear: array<vec4<f32>>;
-// Distinct (codeword, entry) pairs and their dot products, three channels each.
-@group(0) @binding(7) var<storage, read> pairs: array<vec2<u32>>;
+// Distinct (codeword, entry) pairs as u32 twins, then (with a residual stage, from
+// `params.residual_at`) each surface's residual pair ids; and the pairs' dot products, three
+// channels each. (One buffer for both: WebGPU's default limit is 8 storage buffers a stage.)
+@group(0) @binding(7) var<storage, read> pairs: array<u32>;
 @group(0) @binding(8) var<storage, read_write> dots: array<f32>;
-// Under pairs with a residual stage: per surface, the pair ids of its residual codeword's
-// corners (12 a surface, as `entries`).
-@group(0) @binding(9) var<storage, read> residual_ids: array<u32>;
 
 // The three channels' products of entry `entry` with vector `vector` in one pass over the
 // vector, row sums first (as the CPU's truncated dot: the terms alternate in sign, and
@@ -96,8 +97,7 @@ fn pair_dots(@builtin(global_invocation_id) id: vec3<u32>, @builtin(num_workgrou
     if (p >= params.pair_count) {
         return;
     }
-    let kv = pairs[p];
-    let d = dot_entry3(kv.y, kv.x);
+    let d = dot_entry3(pairs[2u * p + 1u], pairs[2u * p]);
     dots[3u * p] = d.x;
     dots[3u * p + 1u] = d.y;
     dots[3u * p + 2u] = d.z;
@@ -120,7 +120,7 @@ fn shade(s: u32) -> vec3<f32> {
                 if (params.use_pairs == 1u) {
                     v = vec3<f32>(dots[3u * e], dots[3u * e + 1u], dots[3u * e + 2u]);
                     if (residual != NONE) {
-                        let r = residual_ids[12u * s + t * 4u + c];
+                        let r = pairs[params.residual_at + 12u * s + t * 4u + c];
                         v = v + vec3<f32>(dots[3u * r], dots[3u * r + 1u], dots[3u * r + 2u]);
                     }
                 } else {
