@@ -111,10 +111,20 @@ impl Codebook {
         self.codeword(self.indices[i] as usize)
     }
 
-    /// The residual codeword of data vector `i`, with a residual stage.
+    /// The residual codeword of data vector `i`, with a residual stage and unless it is the
+    /// stage's zero codeword.
     pub fn residual_vector(&self, i: usize) -> Option<&[f32]> {
         let r = self.residual.as_ref()?;
-        Some(self.codeword(r.indices[i] as usize))
+        let k = r.indices[i] as usize;
+        (k != r.first).then(|| self.codeword(k))
+    }
+
+    /// The index of data vector `i`'s residual codeword, with a residual stage and unless it
+    /// is the stage's zero codeword.
+    pub fn residual_index(&self, i: usize) -> Option<u32> {
+        let r = self.residual.as_ref()?;
+        let k = r.indices[i];
+        (k as usize != r.first).then_some(k)
     }
 
     /// Data vector `i` as the codebook reproduces it (gain x the sum of its codewords).

@@ -180,7 +180,13 @@ fn gpu_per_pixel_relighting_of_a_two_stage_codebook_equals_the_cpu_path() {
     let cpu = r.combine(&table, &direct).unwrap();
     let recipe = skyviewer::gpu::Recipe::of(&r);
     assert!(recipe.pairs.is_none());
-    assert!(recipe.records.iter().all(|x| x.residual != u32::MAX));
+    // Pixels whose residual codeword is the stage's zero one carry none.
+    let with = recipe
+        .records
+        .iter()
+        .filter(|x| x.residual != u32::MAX)
+        .count();
+    assert!(2 * with > recipe.records.len(), "{with} residual codewords");
     let mut g = GpuView::new(device, queue, &view.file.gbuffer, &view.file.basis, &recipe).unwrap();
     g.relight(&table, &direct, DisplayMode::Tone { ev100: 12.0 })
         .unwrap();

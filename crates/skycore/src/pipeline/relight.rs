@@ -777,12 +777,19 @@ impl<'a> Relighter<'a> {
         self.lobe_rule = rule;
     }
 
-    /// Dot products a per-pixel relight does (pixels x terms x corners).
+    /// Dot products a per-pixel relight does (pixels x terms x corners, twice from a two-stage
+    /// codebook: the residual codeword's too).
     fn references(&self) -> usize {
-        self.pixels
-            .iter()
-            .map(|p| p.count.iter().map(|&c| c as usize).sum::<usize>())
-            .sum()
+        let stages = match self.basis.codebook() {
+            Some(cb) if self.basis.is_quantized() && cb.residual.is_some() => 2,
+            _ => 1,
+        };
+        stages
+            * self
+                .pixels
+                .iter()
+                .map(|p| p.count.iter().map(|&c| c as usize).sum::<usize>())
+                .sum::<usize>()
     }
 
     /// Chooses the evaluation; [`Evaluation::Pairs`] needs a codebook-only basis.
@@ -1802,7 +1809,7 @@ impl<'a> Relighter<'a> {
                 let (vector, residual, gain) = match self.basis.codebook() {
                     Some(cb) if quantized => (
                         cb.indices[si],
-                        cb.residual.as_ref().map_or(NO_VECTOR, |r| r.indices[si]),
+                        cb.residual_index(si).unwrap_or(NO_VECTOR),
                         cb.gain(si),
                     ),
                     _ => (si as u32, NO_VECTOR, 1.0),
