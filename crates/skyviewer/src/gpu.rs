@@ -290,11 +290,30 @@ fn check_recipe(recipe: &Recipe, vector_count: u32) -> Result<()> {
 /// The pair list (as u32 twins) followed, with a residual stage, by every surface's residual
 /// pair ids (12 a surface, [`PixelRecord::residual_entries`]), and the pairs' dot products;
 /// 16-byte placeholders without pairs.
-fn pair_buffers(device: &wgpu::Device, recipe: &Recipe) -> (wgpu::Buffer, wgpu::Buffer, u32) {
+/// An error (the caller relights on the CPU) when either exceeds the device's storage buffer
+/// binding limit.
+fn pair_buffers(
+    device: &wgpu::Device,
+    recipe: &Recipe,
+) -> Result<(wgpu::Buffer, wgpu::Buffer, u32)> {
     let list = recipe.pairs.as_deref().unwrap_or(&[]);
     let mut words: Vec<u32> = bytemuck::cast_slice(list).to_vec();
     if !list.is_empty() && recipe.records.iter().any(|r| r.residual != NO_VECTOR) {
         words.extend(recipe.records.iter().flat_map(|r| r.residual_entries));
+    }
+    let limits = device.limits();
+    let max = limits
+        .max_storage_buffer_binding_size
+        .min(limits.max_buffer_size);
+    for (what, bytes) in [
+        ("pair list", words.len() as u64 * 4),
+        ("pair products", list.len() as u64 * 12),
+    ] {
+        if bytes > max {
+            bail!(
+                "the {what} ({bytes} bytes) exceed this GPU's storage buffer limit ({max} bytes): relighting on the CPU"
+            );
+        }
     }
     let buf = storage(
         device,
@@ -308,7 +327,7 @@ fn pair_buffers(device: &wgpu::Device, recipe: &Recipe) -> (wgpu::Buffer, wgpu::
         usage: wgpu::BufferUsages::STORAGE,
         mapped_at_creation: false,
     });
-    (buf, dots, list.len() as u32)
+    Ok((buf, dots, list.len() as u32))
 }
 
 /// How a shader binds a resource.
@@ -570,7 +589,7 @@ impl GpuView {
             };
         let relight_pipeline = pipeline("relight", RELIGHT_WGSL, &relight_layout, "relight");
         let pair_pipeline = pipeline("pair dots", RELIGHT_WGSL, &relight_layout, "pair_dots");
-        let (pairs, dots, pair_count) = pair_buffers(&device, recipe);
+        let (pairs, dots, pair_count) = pair_buffers(&device, recipe)?;
         let display_pipeline = pipeline("display", DISPLAY_WGSL, &display_layout, "show");
         // In DISPLAY_BINDINGS' order.
         let display_resources = [
@@ -651,10 +670,10 @@ impl GpuView {
             );
         }
         check_recipe(recipe, self.vector_count)?;
+        let (pairs, dots, count) = pair_buffers(&self.device, recipe)?;
         let records: Vec<GpuPixel> = recipe.records.iter().map(GpuPixel::from).collect();
         self.queue
             .write_buffer(&self.buffers.pixels, 0, bytemuck::cast_slice(&records));
-        let (pairs, dots, count) = pair_buffers(&self.device, recipe);
         (self.buffers.pairs, self.buffers.dots, self.pair_count) = (pairs, dots, count);
         self.use_pairs = recipe.pairs.is_some();
         self.rebind();
