@@ -1376,27 +1376,29 @@ impl<'a> Relighter<'a> {
                 .par_iter()
                 .map(|f| f.to_local(s.direction))
                 .collect();
+            // Shadows first, then the BRDF only where the sun reaches (in a courtyard most
+            // surfaces that face the sun are in shadow: 95% of the Sponza atrium's at 40°).
+            let facing: Vec<bool> = (0..g.surfaces.len())
+                .into_par_iter()
+                .map(|si| {
+                    let px = &self.pixels[si];
+                    g.surfaces[si].normal.as_dvec3().dot(s.direction) > 0.0
+                        && px.coefs.iter().flatten().any(|&c| c != 0.0)
+                })
+                .collect();
+            let lit = shadow_fractions(g, self.tracer, self.offset, s.direction, &facing);
             per_surface.par_iter_mut().enumerate().for_each(|(si, o)| {
-                let surf = &g.surfaces[si];
-                let cos = surf.normal.as_dvec3().dot(s.direction);
-                if cos <= 0.0 {
+                if lit[si] == 0.0 {
                     return;
                 }
+                let cos = g.surfaces[si].normal.as_dvec3().dot(s.direction);
                 let px = &self.pixels[si];
                 let tids = &self.material_terms[px.material as usize];
                 let terms = tids.iter().map(|&t| &resolved[t as usize]);
                 let ll = sun_in_frame[px.frame as usize];
                 let e = sun_local(cos, ll, view_local[si], terms, s);
-                *o = mix(&px.coefs, &e, tids.len()).map(|v| v as f32);
+                *o = mix(&px.coefs, &e, tids.len()).map(|v| (v * lit[si] as f64) as f32);
             });
-            let facing: Vec<bool> = per_surface
-                .iter()
-                .map(|c| c.iter().any(|&v| v != 0.0))
-                .collect();
-            let lit = shadow_fractions(g, self.tracer, self.offset, s.direction, &facing);
-            for (o, f) in per_surface.iter_mut().zip(lit) {
-                *o = o.map(|v| v * f);
-            }
         }
         let lobes = self.lobes(sampling, &resolved, view_local);
         if lobes.iter().any(|(l, _)| l.surfaces() > 0) {
