@@ -1377,12 +1377,15 @@ impl<'a> Relighter<'a> {
                 .map(|f| f.to_local(s.direction))
                 .collect();
             // Shadows first, then the BRDF only where the sun reaches (in a courtyard most
-            // surfaces that face the sun are in shadow: 95% of the Sponza atrium's at 40°).
+            // surfaces that face the sun are in shadow: 95% of the Sponza atrium's at 40°). A
+            // surface takes a shadow ray where the sun and the eye are both above its plane
+            // (else every BRDF is 0) and its colour is not black.
             let facing: Vec<bool> = (0..g.surfaces.len())
                 .into_par_iter()
                 .map(|si| {
                     let px = &self.pixels[si];
                     g.surfaces[si].normal.as_dvec3().dot(s.direction) > 0.0
+                        && view_local[si].z > 0.0
                         && px.coefs.iter().flatten().any(|&c| c != 0.0)
                 })
                 .collect();
