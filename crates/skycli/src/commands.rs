@@ -212,14 +212,14 @@ pub fn precompute_cmd(a: PrecomputeArgs) -> Result<()> {
 }
 
 /// The residual stage's codewords: `--residual` (0: none, else at least 2), by default
-/// [`vq::RESIDUAL_CODEWORDS`] but no more than the first stage's `k`.
+/// [`vq::default_residual`].
 fn residual_codewords(residual: Option<usize>, k: usize) -> Result<usize> {
     match residual {
         Some(1) => {
             bail!("--residual 1 is invalid: 0 (no residual stage) or at least 2 codewords")
         }
         Some(r) => Ok(r),
-        None => Ok(vq::RESIDUAL_CODEWORDS.min(k).max(2)),
+        None => Ok(vq::default_residual(k)),
     }
 }
 

@@ -114,9 +114,7 @@ impl Codebook {
     /// The residual codeword of data vector `i`, with a residual stage and unless it is the
     /// stage's zero codeword.
     pub fn residual_vector(&self, i: usize) -> Option<&[f32]> {
-        let r = self.residual.as_ref()?;
-        let k = r.indices[i] as usize;
-        (k != r.first).then(|| self.codeword(k))
+        self.residual_index(i).map(|k| self.codeword(k as usize))
     }
 
     /// The index of data vector `i`'s residual codeword, with a residual stage and unless it
@@ -125,6 +123,42 @@ impl Codebook {
         let r = self.residual.as_ref()?;
         let k = r.indices[i];
         (k as usize != r.first).then_some(k)
+    }
+
+    /// Checks that every first-stage index names a first-stage codeword and every residual
+    /// index one of the residual stage's (which starts after the first codeword and ends
+    /// before the last), one message naming the first index that does not.
+    pub fn check_indices(&self) -> std::result::Result<(), String> {
+        let (k, first_len) = (self.len(), self.first_len());
+        if let Some(r) = &self.residual {
+            if r.first == 0 || r.first >= k {
+                return Err(format!(
+                    "residual stage from codeword {} of K = {k}",
+                    r.first
+                ));
+            }
+            if r.indices.len() != self.indices.len() {
+                return Err(format!(
+                    "{} residual indices for {} vectors",
+                    r.indices.len(),
+                    self.indices.len()
+                ));
+            }
+            if let Some(&i) = r
+                .indices
+                .iter()
+                .find(|&&i| (i as usize) < r.first || i as usize >= k)
+            {
+                return Err(format!(
+                    "residual codeword index {i} out of range ({} .. {k})",
+                    r.first
+                ));
+            }
+        }
+        match self.indices.iter().find(|&&i| i as usize >= first_len) {
+            Some(&i) => Err(format!("codeword index {i} out of range (K = {first_len})")),
+            None => Ok(()),
+        }
     }
 
     /// Data vector `i` as the codebook reproduces it (gain x the sum of its codewords).
@@ -484,6 +518,12 @@ pub const RESIDUAL_TRAINING: usize = 32;
 /// 4.4 / 3.1 / 3.0%: 2,048 is where the gain flattens (0.23 MB more than 1,024, 0.45 MB less
 /// than 4,096).
 pub const RESIDUAL_CODEWORDS: usize = 2048;
+
+/// The residual stage's size behind a first stage of `k` codewords when none is asked for:
+/// [`RESIDUAL_CODEWORDS`], but no more than `k` (and at least the stage's 2).
+pub fn default_residual(k: usize) -> usize {
+    RESIDUAL_CODEWORDS.min(k).max(2)
+}
 
 /// Default exponent `p` of [`luminance_scale`] (measured best of 0 .. 3, docs/vq.md).
 pub const SCALE_POWER: f32 = 2.0;

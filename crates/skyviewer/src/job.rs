@@ -166,7 +166,7 @@ pub fn compute(
         // Small files: the G-buffer is traced again on load.
         codebook: stage.codebook.map(|k| Quantize {
             k,
-            residual: vq::RESIDUAL_CODEWORDS.min(k).max(2),
+            residual: vq::default_residual(k),
             power: vq::SCALE_POWER,
             gain_shape: true,
             keep_raw: false,

@@ -547,31 +547,16 @@ impl BasisFile {
             } else {
                 None
             };
+            // Index ranges are checked with the rest of the basis (`BasisImage::new`).
             let residual = if has_residual {
                 let first = r.u32()? as usize;
-                if first == 0 || first >= k {
-                    return Err(format!("residual stage from codeword {first} of K = {k}"));
-                }
-                let second = indices(&mut r)?;
-                if let Some(&i) = second
-                    .iter()
-                    .find(|&&i| (i as usize) < first || i as usize >= k)
-                {
-                    return Err(format!(
-                        "residual codeword index {i} out of range ({first} .. {k})"
-                    ));
-                }
                 Some(Residual {
                     first,
-                    indices: second,
+                    indices: indices(&mut r)?,
                 })
             } else {
                 None
             };
-            let stage_end = residual.as_ref().map_or(k, |r| r.first);
-            if let Some(&i) = first_stage.iter().find(|&&i| i as usize >= stage_end) {
-                return Err(format!("codeword index {i} out of range (K = {stage_end})"));
-            }
             Some(Codebook {
                 dim: dim as usize,
                 codewords,

@@ -181,24 +181,7 @@ impl BasisImage {
                     "codebook gains do not match its indices".into(),
                 ));
             }
-            if cb.indices.iter().any(|&k| k as usize >= cb.first_len()) {
-                return Err(Error::Mismatch(
-                    "codebook index beyond its codewords".into(),
-                ));
-            }
-            if let Some(r) = &cb.residual
-                && (r.first == 0
-                    || r.first >= cb.len()
-                    || r.indices.len() != count
-                    || r.indices
-                        .iter()
-                        .any(|&k| (k as usize) < r.first || k as usize >= cb.len()))
-            {
-                return Err(Error::Mismatch(
-                    "codebook residual index outside its stage's codewords".into(),
-                ));
-            }
-            Ok(())
+            cb.check_indices().map_err(Error::Mismatch)
         };
         match &storage {
             Storage::Raw(raw) => check_raw(raw)?,
