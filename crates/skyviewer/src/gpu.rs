@@ -80,8 +80,7 @@ struct RelightParams {
     ns: u32,
     use_pairs: u32,
     pair_count: u32,
-    residual_at: u32,
-    pad: u32,
+    pad: [u32; 2],
 }
 
 #[repr(C)]
@@ -287,11 +286,25 @@ fn check_recipe(recipe: &Recipe, vector_count: u32) -> Result<()> {
     Ok(())
 }
 
+/// An error (the caller relights on the CPU) when a storage buffer of `bytes` exceeds what
+/// `device` can bind.
+fn fits_binding(device: &wgpu::Device, what: &str, bytes: u64) -> Result<()> {
+    let limits = device.limits();
+    let max = limits
+        .max_storage_buffer_binding_size
+        .min(limits.max_buffer_size);
+    if bytes > max {
+        bail!(
+            "the {what} ({bytes} bytes) exceed this GPU's storage buffer limit ({max} bytes): relighting on the CPU"
+        );
+    }
+    Ok(())
+}
+
 /// The pair list (as u32 twins) followed, with a residual stage, by every surface's residual
-/// pair ids (12 a surface, [`PixelRecord::residual_entries`]), and the pairs' dot products;
-/// 16-byte placeholders without pairs.
-/// An error (the caller relights on the CPU) when either exceeds the device's storage buffer
-/// binding limit.
+/// pair ids (12 a surface, [`PixelRecord::residual_entries`], from `2 pair_count` on), and
+/// the pairs' dot products; 16-byte placeholders without pairs. An error when either exceeds
+/// the device's binding limit ([`fits_binding`]).
 fn pair_buffers(
     device: &wgpu::Device,
     recipe: &Recipe,
@@ -301,20 +314,8 @@ fn pair_buffers(
     if !list.is_empty() && recipe.records.iter().any(|r| r.residual != NO_VECTOR) {
         words.extend(recipe.records.iter().flat_map(|r| r.residual_entries));
     }
-    let limits = device.limits();
-    let max = limits
-        .max_storage_buffer_binding_size
-        .min(limits.max_buffer_size);
-    for (what, bytes) in [
-        ("pair list", words.len() as u64 * 4),
-        ("pair products", list.len() as u64 * 12),
-    ] {
-        if bytes > max {
-            bail!(
-                "the {what} ({bytes} bytes) exceed this GPU's storage buffer limit ({max} bytes): relighting on the CPU"
-            );
-        }
-    }
+    fits_binding(device, "pair list", words.len() as u64 * 4)?;
+    fits_binding(device, "pair products", list.len() as u64 * 12)?;
     let buf = storage(
         device,
         "pairs",
@@ -465,17 +466,7 @@ impl GpuView {
         let records: Vec<GpuPixel> = records.iter().map(GpuPixel::from).collect();
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let limits = device.limits();
-        let max_binding = limits.max_storage_buffer_binding_size;
-        let max_buffer = limits.max_buffer_size;
-        let check = |what: &str, bytes: u64| -> Result<()> {
-            if bytes > max_binding.min(max_buffer) {
-                bail!(
-                    "the {what} ({bytes} bytes) exceed this GPU's storage buffer limit ({} bytes): relighting on the CPU",
-                    max_binding.min(max_buffer)
-                );
-            }
-            Ok(())
-        };
+        let check = |what: &str, bytes: u64| fits_binding(&device, what, bytes);
         let pixels_n = g.width * g.height;
         check("basis vectors", vectors.len() as u64 * 4)?;
         check(
@@ -759,8 +750,7 @@ impl GpuView {
             ns: self.ns,
             use_pairs: self.use_pairs as u32,
             pair_count: self.pair_count,
-            residual_at: 2 * self.pair_count,
-            pad: 0,
+            pad: [0; 2],
         };
         self.queue
             .write_buffer(&self.buffers.params, 0, bytemuck::bytes_of(&p));
@@ -1094,7 +1084,7 @@ mod layout {
             &relight,
             "Params",
             size_of::<RelightParams>(),
-            &fields!(RelightParams: width, height, n, ns, use_pairs, pair_count, residual_at),
+            &fields!(RelightParams: width, height, n, ns, use_pairs, pair_count),
         );
         assert_eq!(u32_const(&relight, "SKY"), skycore::pipeline::gbuffer::SKY);
         assert_eq!(u32_const(&relight, "NONE"), NO_VECTOR);

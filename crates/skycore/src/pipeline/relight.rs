@@ -1721,14 +1721,10 @@ impl<'a> Relighter<'a> {
                 let (b, gain) = (v.vector, v.gain);
                 let mut rgb = [0f32; 3];
                 if let (Some(d), Some(p)) = (&pair_dots, &self.pairs) {
-                    for (c, &id) in corners.iter().zip(&p.plan[range.clone()]) {
-                        let d = d[id as usize];
-                        for ch in 0..3 {
-                            rgb[ch] += c.coef[ch] * d[ch];
-                        }
-                    }
-                    if let Some((_, plan)) = &p.residual {
-                        for (c, &id) in corners.iter().zip(&plan[range]) {
+                    // The first codeword's pairs, then the residual codeword's.
+                    let plans = std::iter::once(&p.plan).chain(p.residual.as_ref().map(|r| &r.1));
+                    for plan in plans {
+                        for (c, &id) in corners.iter().zip(&plan[range.clone()]) {
                             let d = d[id as usize];
                             for ch in 0..3 {
                                 rgb[ch] += c.coef[ch] * d[ch];

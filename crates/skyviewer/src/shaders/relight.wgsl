@@ -26,9 +26,7 @@ struct Params {
     // 1: records hold pair ids into `dots`; 0: entry ids.
     use_pairs: u32,
     pair_count: u32,
-    // Under pairs with a residual stage: where in `pairs` (in u32s) the surfaces' residual
-    // pair ids start (12 a surface, as `entries`).
-    residual_at: u32,
+    pad0: u32,
     pad1: u32,
 }
 
@@ -63,7 +61,7 @@ const NONE: u32 = 0xffffffffu;
 // Linear rgb (cd/m^2) and alpha 1 on surfaces, 0 on the sky.
 @group(0) @binding(6) var<storage, read_write> linear: array<vec4<f32>>;
 // Distinct (codeword, entry) pairs as u32 twins, then (with a residual stage, from
-// `params.residual_at`) each surface's residual pair ids; and the pairs' dot products, three
+// 2 pair_count on) each surface's residual pair ids, 12 a surface as `entries`; and the pairs' dot products, three
 // channels each. (One buffer for both: WebGPU's default limit is 8 storage buffers a stage.)
 @group(0) @binding(7) var<storage, read> pairs: array<u32>;
 @group(0) @binding(8) var<storage, read_write> dots: array<f32>;
@@ -120,7 +118,7 @@ fn shade(s: u32) -> vec3<f32> {
                 if (params.use_pairs == 1u) {
                     v = vec3<f32>(dots[3u * e], dots[3u * e + 1u], dots[3u * e + 2u]);
                     if (residual != NONE) {
-                        let r = pairs[params.residual_at + 12u * s + t * 4u + c];
+                        let r = pairs[2u * params.pair_count + 12u * s + t * 4u + c];
                         v = v + vec3<f32>(dots[3u * r], dots[3u * r + 1u], dots[3u * r + 2u]);
                     }
                 } else {
